@@ -1,0 +1,236 @@
+"""Two-link planar manipulator of the paper's section 5, eqs. (5.1)-(5.3).
+
+The plant is
+
+    qdd = M(q)^{-1} (u - C(q, dq) dq) + D(t)                                     (5.1)
+
+with, by (5.2),
+
+    M11 = a1 + 2 a3 cos q2 + 2 a4 sin q2,   M22 = a2,   M12 = M21 = a2 + a3 cos q2 + a4 sin q2,
+    h   = a3 sin q2 - a4 cos q2,            C = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]],
+
+and the coefficients a1..a4 derived from the physical parameters by (5.3). The disturbance D(t) is added to the
+joint accelerations directly, as (5.1) writes it.
+
+State layout everywhere: ``x = [q1, dq1, q2, dq2]`` (the paper's order). Every function here is pure and batched
+over leading axes: ``x`` has shape ``(..., 4)``, ``u`` and ``d`` shape ``(..., 2)``, and the coefficient array
+``a`` shape ``(4,)`` or ``(..., 4)`` (one plant per batch element).
+
+:func:`rk4_step_scalar` is a pure-Python fast path of :func:`rk4_step` for one plant (numpy's per-call overhead
+dominates on arrays of four numbers); ``tests/test_dynamics.py`` holds the two equal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "PlantParams",
+    "accelerations",
+    "coriolis_matrix",
+    "mass_matrix",
+    "rk4_step",
+    "rk4_step_scalar",
+    "state_derivative",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Physical parameters of the two-link arm; the defaults are the paper's (section 5).
+
+    Masses in kg, lengths in m, inertias in kg*m^2, ``delta_e`` in degrees. ``payload`` is a point mass in kg at
+    distance ``payload_distance`` (m) from joint 2 along the second link's centre-of-mass line; it is folded into
+    the second link's mass, centre of mass and inertia (default: no payload).
+    """
+
+    m1: float = 1.0
+    me: float = 2.0
+    l1: float = 1.0
+    lc1: float = 0.5
+    lce: float = 0.6
+    I1: float = 0.12
+    Ie: float = 0.25
+    delta_e: float = 30.0
+    payload: float = 0.0
+    payload_distance: float = 1.2
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+                raise TypeError(f"PlantParams.{f.name} must be a real number, got {value!r}")
+            if not math.isfinite(float(value)):
+                raise ValueError(f"PlantParams.{f.name} must be finite, got {value!r}")
+            if f.name in ("m1", "me", "l1", "I1", "Ie") and value <= 0:
+                raise ValueError(f"PlantParams.{f.name} must be > 0, got {value!r}")
+            if f.name in ("lc1", "lce", "payload", "payload_distance") and value < 0:
+                raise ValueError(f"PlantParams.{f.name} must be >= 0, got {value!r}")
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> PlantParams:
+        """Build from a mapping, rejecting unknown keys with a ``ValueError`` that names them."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown plant parameter(s) {unknown}; expected a subset of {sorted(known)}")
+        return cls(**{k: float(v) for k, v in values.items()})
+
+    def to_dict(self) -> dict[str, float]:
+        return {k: float(v) for k, v in asdict(self).items()}
+
+    def replace(self, **changes: float) -> PlantParams:
+        """A copy with some fields changed (validated like the constructor)."""
+        return replace(self, **changes)
+
+    def coefficients(self) -> FloatArray:
+        """``[a1, a2, a3, a4]`` of eq. (5.3), with the payload folded into link 2."""
+        me, lce, ie = self.me, self.lce, self.Ie
+        if self.payload > 0.0:
+            mp, dp = self.payload, self.payload_distance
+            m_tot = me + mp
+            lce_new = (me * lce + mp * dp) / m_tot
+            # Parallel-axis theorem about the new centre of mass.
+            ie = ie + me * (lce - lce_new) ** 2 + mp * (dp - lce_new) ** 2
+            me, lce = m_tot, lce_new
+        delta = math.radians(self.delta_e)
+        a1 = self.I1 + self.m1 * self.lc1**2 + ie + me * lce**2 + me * self.l1**2
+        a2 = ie + me * lce**2
+        a3 = me * self.l1 * lce * math.cos(delta)
+        a4 = me * self.l1 * lce * math.sin(delta)
+        return np.array([a1, a2, a3, a4], dtype=np.float64)
+
+
+def _split_coefficients(a: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.shape[-1:] != (4,):
+        raise ValueError(f"plant coefficients must have shape (..., 4) [a1, a2, a3, a4], got {arr.shape}")
+    return arr[..., 0], arr[..., 1], arr[..., 2], arr[..., 3]
+
+
+def mass_matrix(q2: ArrayLike, a: ArrayLike) -> FloatArray:
+    """Inertia matrix M(q) of eq. (5.2), shape ``(..., 2, 2)``; it depends on q2 only."""
+    a1, a2, a3, a4 = _split_coefficients(a)
+    q2 = np.asarray(q2, dtype=np.float64)
+    m12 = a2 + a3 * np.cos(q2) + a4 * np.sin(q2)
+    m11 = a1 + 2.0 * (m12 - a2)
+    m22 = np.broadcast_to(a2, m12.shape)
+    return np.stack([np.stack([m11, m12], axis=-1), np.stack([m12, m22], axis=-1)], axis=-2)
+
+
+def coriolis_matrix(x: ArrayLike, a: ArrayLike) -> FloatArray:
+    """Coriolis/centrifugal matrix C(q, dq) of eq. (5.1), shape ``(..., 2, 2)``."""
+    _, _, a3, a4 = _split_coefficients(a)
+    x = np.asarray(x, dtype=np.float64)
+    dq1, q2, dq2 = x[..., 1], x[..., 2], x[..., 3]
+    h = a3 * np.sin(q2) - a4 * np.cos(q2)
+    zero = np.zeros_like(h * dq1)
+    return np.stack(
+        [np.stack([-h * dq2, -h * (dq1 + dq2)], axis=-1), np.stack([h * dq1, zero], axis=-1)], axis=-2
+    )
+
+
+def accelerations(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> FloatArray:
+    """Joint accelerations ``qdd = M^{-1}(u - C dq) + d`` of eq. (5.1), shape ``(..., 2)``.
+
+    M is inverted in closed form (it is 2 x 2, symmetric positive definite for physical parameters).
+    """
+    a1, a2, a3, a4 = _split_coefficients(a)
+    x = np.asarray(x, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    dq1, q2, dq2 = x[..., 1], x[..., 2], x[..., 3]
+    c, s = np.cos(q2), np.sin(q2)
+    m12 = a2 + a3 * c + a4 * s
+    m11 = a1 + 2.0 * (m12 - a2)
+    h = a3 * s - a4 * c
+    # r = u - C dq,  C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]
+    r1 = u[..., 0] + h * dq2 * (2.0 * dq1 + dq2)
+    r2 = u[..., 1] - h * dq1 * dq1
+    inv_det = 1.0 / (m11 * a2 - m12 * m12)
+    qdd1 = (a2 * r1 - m12 * r2) * inv_det + d[..., 0]
+    qdd2 = (m11 * r2 - m12 * r1) * inv_det + d[..., 1]
+    return np.stack([qdd1, qdd2], axis=-1)
+
+
+def state_derivative(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> FloatArray:
+    """``dx/dt`` for ``x = [q1, dq1, q2, dq2]``, shape ``(..., 4)``."""
+    x = np.asarray(x, dtype=np.float64)
+    qdd = accelerations(x, u, d, a)
+    return np.stack([x[..., 1], qdd[..., 0], x[..., 3], qdd[..., 1]], axis=-1)
+
+
+def rk4_step(
+    x: ArrayLike,
+    u: ArrayLike,
+    d_stages: tuple[ArrayLike, ArrayLike, ArrayLike],
+    h: float,
+    a: ArrayLike,
+) -> FloatArray:
+    """One classical Runge-Kutta step of length ``h`` with the torque ``u`` held over the step.
+
+    ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and ``t + h`` (equal for a piecewise-constant signal
+    whose edges fall on step boundaries).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    d0, dm, d1 = d_stages
+    k1 = state_derivative(x, u, d0, a)
+    k2 = state_derivative(x + 0.5 * h * k1, u, dm, a)
+    k3 = state_derivative(x + 0.5 * h * k2, u, dm, a)
+    k4 = state_derivative(x + h * k3, u, d1, a)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _accel_scalar(
+    dq1: float, q2: float, dq2: float, u1: float, u2: float, a1: float, a2: float, a3: float, a4: float
+) -> tuple[float, float]:
+    c = math.cos(q2)
+    s = math.sin(q2)
+    m12 = a2 + a3 * c + a4 * s
+    m11 = a1 + 2.0 * (m12 - a2)
+    h = a3 * s - a4 * c
+    r1 = u1 + h * dq2 * (2.0 * dq1 + dq2)
+    r2 = u2 - h * dq1 * dq1
+    inv_det = 1.0 / (m11 * a2 - m12 * m12)
+    return (a2 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+
+
+def rk4_step_scalar(
+    x: tuple[float, float, float, float],
+    u: tuple[float, float],
+    d_stages: tuple[tuple[float, float], tuple[float, float], tuple[float, float]],
+    h: float,
+    a: tuple[float, float, float, float],
+) -> tuple[float, float, float, float]:
+    """Pure-Python :func:`rk4_step` for one plant (same formula, Python floats in and out)."""
+    q1, v1, q2, v2 = x
+    u1, u2 = u
+    a1, a2, a3, a4 = a
+    (d01, d02), (dm1, dm2), (de1, de2) = d_stages
+    hh = 0.5 * h
+
+    f1, f2 = _accel_scalar(v1, q2, v2, u1, u2, a1, a2, a3, a4)
+    k1 = (v1, f1 + d01, v2, f2 + d02)
+    y2, y3, y4 = v1 + hh * k1[1], q2 + hh * k1[2], v2 + hh * k1[3]
+    f1, f2 = _accel_scalar(y2, y3, y4, u1, u2, a1, a2, a3, a4)
+    k2 = (y2, f1 + dm1, y4, f2 + dm2)
+    y2, y3, y4 = v1 + hh * k2[1], q2 + hh * k2[2], v2 + hh * k2[3]
+    f1, f2 = _accel_scalar(y2, y3, y4, u1, u2, a1, a2, a3, a4)
+    k3 = (y2, f1 + dm1, y4, f2 + dm2)
+    y2, y3, y4 = v1 + h * k3[1], q2 + h * k3[2], v2 + h * k3[3]
+    f1, f2 = _accel_scalar(y2, y3, y4, u1, u2, a1, a2, a3, a4)
+    k4 = (y2, f1 + de1, y4, f2 + de2)
+    w = h / 6.0
+    return (
+        q1 + w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        v1 + w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        q2 + w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+        v2 + w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+    )

@@ -1,0 +1,291 @@
+"""Reference trajectories and disturbances: small, vectorised objects the env is configured with.
+
+The paper's scenario (section 5) uses ``y_d1 = y_d2 = sin t`` (:class:`Sinusoid`) and ``d1 = d2 = square(2 pi t)``
+(:class:`SquareWave`, MATLAB's ``square``: +1 on ``[k, k + 1/2)``, -1 on ``[k + 1/2, k + 1)``, never 0).
+
+Every signal has two joints. Parameters broadcast: a scalar applies to both joints, a length-2 sequence gives one
+value per joint, and an array of shape ``(N, 2)`` gives one signal per environment of a batch. ``value(t)`` takes
+a time (or an array of times) and returns shape ``t.shape + (2,)`` (or ``(N, 2)`` for batched parameters).
+
+Piecewise-constant signals (square wave, step) are evaluated by the env at the midpoint of each plant step,
+computed from the integer step index, so a step never straddles an edge by round-off: see
+:meth:`Signal.edges_aligned`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "CallableReference",
+    "CallableSignal",
+    "Reference",
+    "Signal",
+    "Sinusoid",
+    "SquareWave",
+    "Step",
+    "Zero",
+    "reference_from_config",
+    "paper_disturbance",
+    "paper_reference",
+    "signal_from_config",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        arr = np.full(2, float(arr))
+    elif arr.shape[-1] != 2 or arr.ndim > 2:
+        raise ValueError(f"{name} must be a scalar, a pair (one per joint) or shape (N, 2); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    if positive and np.any(arr <= 0):
+        raise ValueError(f"{name} must be > 0, got {arr.tolist()}")
+    if nonnegative and np.any(arr < 0):
+        raise ValueError(f"{name} must be >= 0, got {arr.tolist()}")
+    return arr
+
+
+def _times(t: ArrayLike) -> FloatArray:
+    return np.asarray(t, dtype=np.float64)[..., None]
+
+
+def _is_multiple(x: float, h: float) -> bool:
+    n = x / h
+    return abs(n - round(n)) <= 1e-9 * max(1.0, abs(n))
+
+
+class Signal(ABC):
+    """A two-joint signal of time. Subclasses implement :meth:`value`."""
+
+    #: True when the signal is constant between edges; the env then samples it at plant-step midpoints.
+    piecewise_constant: bool = False
+
+    @abstractmethod
+    def value(self, t: ArrayLike) -> FloatArray:
+        """The signal at time(s) ``t`` (s), shape ``t.shape + (2,)``."""
+
+    def edges_aligned(self, h: float) -> bool:
+        """Whether every discontinuity falls on a multiple of the plant step ``h`` (always true if smooth)."""
+        return True
+
+    def __call__(self, t: ArrayLike) -> FloatArray:
+        return self.value(t)
+
+
+class Reference(ABC):
+    """A reference trajectory with its first two derivatives (the sliding surface needs dy_d; eq. 2.7 ddy_d)."""
+
+    @abstractmethod
+    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(y_d, dy_d, ddy_d)`` at time(s) ``t``, each of shape ``t.shape + (2,)``."""
+
+
+class Sinusoid(Signal, Reference):
+    """``A sin(w t + phi) + c`` per joint; ``frequency`` w in rad/s. Also usable as a reference."""
+
+    def __init__(
+        self, amplitude: ArrayLike = 1.0, frequency: ArrayLike = 1.0, phase: ArrayLike = 0.0, offset: ArrayLike = 0.0
+    ) -> None:
+        self.amplitude = _per_joint("amplitude", amplitude)
+        self.frequency = _per_joint("frequency", frequency, nonnegative=True)
+        self.phase = _per_joint("phase", phase)
+        self.offset = _per_joint("offset", offset)
+
+    def value(self, t: ArrayLike) -> FloatArray:
+        return self.amplitude * np.sin(self.frequency * _times(t) + self.phase) + self.offset
+
+    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        arg = self.frequency * _times(t) + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        w = self.frequency
+        return self.amplitude * s + self.offset, self.amplitude * w * c, -self.amplitude * w * w * s
+
+    def __repr__(self) -> str:
+        return (
+            f"Sinusoid(amplitude={self.amplitude.tolist()}, frequency={self.frequency.tolist()}, "
+            f"phase={self.phase.tolist()}, offset={self.offset.tolist()})"
+        )
+
+
+class SquareWave(Signal):
+    """MATLAB's ``A * square(2 pi (t - shift) / period, 100 * duty)``.
+
+    +A on ``[shift + k P, shift + k P + duty P)`` and -A on the rest of each period, never 0. The paper's
+    disturbance is ``SquareWave(amplitude=1, period=1)``.
+    """
+
+    piecewise_constant = True
+
+    def __init__(
+        self, amplitude: ArrayLike = 1.0, period: ArrayLike = 1.0, shift: ArrayLike = 0.0, duty: float = 0.5
+    ) -> None:
+        self.amplitude = _per_joint("amplitude", amplitude)
+        self.period = _per_joint("period", period, positive=True)
+        self.shift = _per_joint("shift", shift)
+        if not 0.0 < float(duty) < 1.0:
+            raise ValueError(f"duty must be in (0, 1), got {duty!r}")
+        self.duty = float(duty)
+
+    def value(self, t: ArrayLike) -> FloatArray:
+        cycles = (_times(t) - self.shift) / self.period
+        frac = cycles - np.floor(cycles)
+        return np.where(frac < self.duty, self.amplitude, -self.amplitude)
+
+    def edges_aligned(self, h: float) -> bool:
+        return all(
+            _is_multiple(float(p), h) and _is_multiple(float(p) * self.duty, h) and _is_multiple(float(s), h)
+            for p, s in zip(self.period.ravel(), np.broadcast_to(self.shift, self.period.shape).ravel())
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"SquareWave(amplitude={self.amplitude.tolist()}, period={self.period.tolist()}, "
+            f"shift={self.shift.tolist()}, duty={self.duty})"
+        )
+
+
+class Step(Signal):
+    """``0`` before ``time`` and ``amplitude`` from ``time`` on."""
+
+    piecewise_constant = True
+
+    def __init__(self, amplitude: ArrayLike = 1.0, time: ArrayLike = 0.0) -> None:
+        self.amplitude = _per_joint("amplitude", amplitude)
+        self.time = _per_joint("time", time)
+
+    def value(self, t: ArrayLike) -> FloatArray:
+        return np.where(_times(t) >= self.time, self.amplitude, 0.0 * self.amplitude)
+
+    def edges_aligned(self, h: float) -> bool:
+        return all(_is_multiple(float(x), h) for x in self.time.ravel())
+
+    def __repr__(self) -> str:
+        return f"Step(amplitude={self.amplitude.tolist()}, time={self.time.tolist()})"
+
+
+class Zero(Signal, Reference):
+    """Identically zero (no disturbance, or regulation to the origin)."""
+
+    piecewise_constant = True
+
+    def value(self, t: ArrayLike) -> FloatArray:
+        return np.zeros(np.shape(t) + (2,))
+
+    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        z = self.value(t)
+        return z, z.copy(), z.copy()
+
+    def __repr__(self) -> str:
+        return "Zero()"
+
+
+class CallableSignal(Signal):
+    """Wraps a user function ``fn(t) -> (d1, d2)``; evaluated per time, so slower than the built-in signals."""
+
+    def __init__(self, fn: Callable[[float], ArrayLike], piecewise_constant: bool = False) -> None:
+        if not callable(fn):
+            raise TypeError(f"CallableSignal needs a callable, got {fn!r}")
+        self.fn = fn
+        self.piecewise_constant = bool(piecewise_constant)
+
+    def value(self, t: ArrayLike) -> FloatArray:
+        times = np.asarray(t, dtype=np.float64)
+        out = np.empty(times.shape + (2,))
+        for idx in np.ndindex(times.shape):
+            v = np.asarray(self.fn(float(times[idx])), dtype=np.float64)
+            if v.shape != (2,):
+                raise ValueError(f"the signal function must return 2 values, got shape {v.shape} at t={times[idx]}")
+            out[idx] = v
+        return out
+
+    def edges_aligned(self, h: float) -> bool:
+        return True
+
+    def __repr__(self) -> str:
+        return f"CallableSignal({self.fn!r})"
+
+
+class CallableReference(Reference):
+    """Wraps a user function ``fn(t) -> (y_d, dy_d, ddy_d)``, each a pair."""
+
+    def __init__(self, fn: Callable[[float], tuple[ArrayLike, ArrayLike, ArrayLike]]) -> None:
+        if not callable(fn):
+            raise TypeError(f"CallableReference needs a callable, got {fn!r}")
+        self.fn = fn
+
+    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        times = np.asarray(t, dtype=np.float64)
+        out = np.empty((3, *times.shape, 2))
+        for idx in np.ndindex(times.shape):
+            parts = self.fn(float(times[idx]))
+            if len(parts) != 3:
+                raise ValueError("the reference function must return (y_d, dy_d, ddy_d)")
+            for j, p in enumerate(parts):
+                v = np.asarray(p, dtype=np.float64)
+                if v.shape != (2,):
+                    raise ValueError(f"each part of the reference must be a pair, got shape {v.shape}")
+                out[(j, *idx)] = v
+        return out[0], out[1], out[2]
+
+
+_SIGNALS: dict[str, type[Signal]] = {"sine": Sinusoid, "square": SquareWave, "step": Step, "zero": Zero}
+
+
+def signal_from_config(config: Mapping[str, Any] | Signal | None) -> Signal:
+    """Build a disturbance from ``{"kind": "square" | "sine" | "step" | "zero", **parameters}``."""
+    if config is None:
+        return Zero()
+    if isinstance(config, Signal):
+        return config
+    if not isinstance(config, Mapping):
+        raise TypeError(f"a signal config must be a mapping with a 'kind' key or a Signal, got {config!r}")
+    params = dict(config)
+    kind = params.pop("kind", None)
+    if kind not in _SIGNALS:
+        raise ValueError(f"unknown signal kind {kind!r}; expected one of {sorted(_SIGNALS)}")
+    try:
+        return _SIGNALS[kind](**params)
+    except TypeError as exc:
+        raise ValueError(f"bad parameters {sorted(params)} for signal kind {kind!r}: {exc}") from None
+
+
+def reference_from_config(config: Mapping[str, Any] | Reference | None) -> Reference:
+    """Build a reference from ``{"kind": "sine" | "zero", **parameters}`` (default: the paper's ``sin t``)."""
+    if config is None:
+        return Sinusoid()
+    if isinstance(config, Reference):
+        return config
+    if not isinstance(config, Mapping):
+        raise TypeError(f"a reference config must be a mapping with a 'kind' key or a Reference, got {config!r}")
+    params = dict(config)
+    kind = params.pop("kind", None)
+    if kind == "zero":
+        if params:
+            raise ValueError(f"reference kind 'zero' takes no parameters, got {sorted(params)}")
+        return Zero()
+    if kind != "sine":
+        raise ValueError(f"unknown reference kind {kind!r}; expected 'sine' or 'zero'")
+    try:
+        return Sinusoid(**params)
+    except TypeError as exc:
+        raise ValueError(f"bad parameters {sorted(params)} for reference kind 'sine': {exc}") from None
+
+
+def paper_disturbance() -> SquareWave:
+    """``d1 = d2 = square(2 pi t)``, section 5."""
+    return SquareWave(amplitude=1.0, period=1.0)
+
+
+def paper_reference() -> Sinusoid:
+    """``y_d1 = y_d2 = sin t``, section 5."""
+    return Sinusoid(amplitude=1.0, frequency=1.0)
+
