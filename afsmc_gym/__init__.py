@@ -1,6 +1,21 @@
-"""afsmc-gym: the two-link tracking benchmark of the DAFSMC paper as a Gymnasium environment."""
+"""afsmc-gym: the two-link tracking benchmark of the DAFSMC paper as a Gymnasium environment.
+
+Importing the package registers ``TwoLinkTracking-v0`` (single env and native vector env).
+"""
+
+from gymnasium.envs.registration import register, registry
 
 from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 
 __version__ = "0.1.0"
-__all__ = ["PlantParams", "__version__"]
+__all__ = ["PlantParams", "TwoLinkTrackingEnv", "TwoLinkTrackingVectorEnv", "__version__"]
+
+if "TwoLinkTracking-v0" not in registry:
+    # No max_episode_steps: the env truncates itself at `horizon` seconds, which stays right when the control
+    # period changes.
+    register(
+        id="TwoLinkTracking-v0",
+        entry_point="afsmc_gym.envs.two_link_tracking:TwoLinkTrackingEnv",
+        vector_entry_point="afsmc_gym.envs.two_link_tracking_vector:TwoLinkTrackingVectorEnv",
+    )

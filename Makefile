@@ -1,0 +1,45 @@
+# The README's two commands are `make run` and `make test`; .ci/run calls `make test`.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+STAMP  := $(VENV)/.installed
+
+.PHONY: install run test pytest lint format check-codestyle type bench clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install -c constraints.txt torch==2.13.0
+	$(PIP) install -c constraints.txt -e ".[rl,dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+## The main job: evaluate the paper's controllers (and the committed agents) and reproduce Tables 2-3, Figures 1-4.
+run: $(STAMP)
+	$(PY) -m afsmc_gym.cli evaluate --out outputs/evaluation
+
+## The whole test suite (what CI runs).
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+pytest: test
+
+lint: $(STAMP)
+	$(PY) -m ruff check afsmc_gym baselines tests benchmarks
+
+format: $(STAMP)
+	$(PY) -m ruff format afsmc_gym baselines tests benchmarks
+	$(PY) -m ruff check --fix afsmc_gym baselines tests benchmarks
+
+check-codestyle: $(STAMP)
+	$(PY) -m ruff format --check afsmc_gym baselines tests benchmarks
+
+type: $(STAMP)
+	$(PY) -m mypy afsmc_gym
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_env.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache

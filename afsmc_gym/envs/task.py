@@ -1,0 +1,196 @@
+"""The tracking task's settings, shared by the single env and the native vector env (one place validates them)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from gymnasium import logger
+from numpy.typing import ArrayLike, NDArray
+
+from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.signals import (
+    Reference,
+    Signal,
+    paper_disturbance,
+    paper_reference,
+    reference_from_config,
+    signal_from_config,
+)
+
+__all__ = ["PAPER_INITIAL_STATE", "RESET_OPTION_KEYS", "TaskSpec", "as_params"]
+
+#: x0 = [q1, dq1, q2, dq2] of section 5.
+PAPER_INITIAL_STATE = (1.0, 0.0, 1.0, 0.0)
+#: Keys accepted by ``reset(options=...)``.
+RESET_OPTION_KEYS = frozenset({"state", "params", "disturbance", "reference"})
+
+
+def _positive(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return v
+
+
+def _nonnegative(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    return v
+
+
+def as_params(value: PlantParams | Mapping[str, Any] | None) -> PlantParams:
+    """A :class:`PlantParams` from itself, a mapping of its fields, or ``None`` (the paper's)."""
+    if value is None:
+        return PlantParams()
+    if isinstance(value, PlantParams):
+        return value
+    if isinstance(value, Mapping):
+        return PlantParams.from_dict(dict(value))
+    raise TypeError(f"params must be a PlantParams or a mapping of its fields, got {value!r}")
+
+
+def as_state(value: ArrayLike, name: str = "initial state") -> NDArray[np.float64]:
+    """Validate a plant state ``[q1, dq1, q2, dq2]``."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (4,):
+        raise ValueError(f"{name} must have shape (4,) [q1, dq1, q2, dq2], got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Everything that defines an episode of the tracking task; built from the env's keyword arguments."""
+
+    control_period: float = 1e-3
+    substeps: int = 1
+    horizon: float | None = 20.0
+    params: PlantParams = field(default_factory=PlantParams)
+    reference: Reference = field(default_factory=paper_reference)
+    disturbance: Signal = field(default_factory=paper_disturbance)
+    initial_state: tuple[float, float, float, float] = PAPER_INITIAL_STATE
+    init_noise: float = 0.0
+    param_noise: float = 0.0
+    max_torque: float = 100.0
+    error_weight: float = 1.0
+    torque_weight: float = 1e-4
+    max_angle: float = 100.0
+    max_velocity: float = 1000.0
+    divergence_penalty: float = 10.0
+
+    @classmethod
+    def build(
+        cls,
+        control_period: float = 1e-3,
+        substeps: int = 1,
+        horizon: float | None = 20.0,
+        params: PlantParams | Mapping[str, Any] | None = None,
+        reference: Reference | Mapping[str, Any] | None = None,
+        disturbance: Signal | Mapping[str, Any] | None | str = "paper",
+        initial_state: Sequence[float] = PAPER_INITIAL_STATE,
+        init_noise: float = 0.0,
+        param_noise: float = 0.0,
+        max_torque: float = 100.0,
+        reward_weights: Sequence[float] = (1.0, 1e-4),
+        max_angle: float = 100.0,
+        max_velocity: float = 1000.0,
+        divergence_penalty: float = 10.0,
+    ) -> TaskSpec:
+        """Validate the env's keyword arguments; every bad value raises an error that names it."""
+        control_period = _positive("control_period", control_period)
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if horizon is not None:
+            horizon = _positive("horizon", horizon)
+            n = horizon / control_period
+            if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                raise ValueError(
+                    f"horizon ({horizon} s) must be a whole number of control periods ({control_period} s)"
+                )
+        if isinstance(disturbance, str):
+            if disturbance != "paper":
+                raise ValueError(f"disturbance must be a Signal, a mapping, None or 'paper', got {disturbance!r}")
+            dist: Signal = paper_disturbance()
+        else:
+            dist = signal_from_config(disturbance)
+        weights = tuple(float(w) for w in reward_weights)
+        if len(weights) != 2 or not all(math.isfinite(w) and w >= 0 for w in weights):
+            raise ValueError(f"reward_weights must be two finite values >= 0 (error, torque), got {reward_weights!r}")
+        spec = cls(
+            control_period=control_period,
+            substeps=int(substeps),
+            horizon=horizon,
+            params=as_params(params),
+            reference=reference_from_config(reference),
+            disturbance=dist,
+            initial_state=tuple(as_state(initial_state).tolist()),  # type: ignore[arg-type]
+            init_noise=_nonnegative("init_noise", init_noise),
+            param_noise=_nonnegative("param_noise", param_noise),
+            max_torque=_positive("max_torque", max_torque),
+            error_weight=weights[0],
+            torque_weight=weights[1],
+            max_angle=_positive("max_angle", max_angle),
+            max_velocity=_positive("max_velocity", max_velocity),
+            divergence_penalty=_nonnegative("divergence_penalty", divergence_penalty),
+        )
+        if spec.param_noise >= 1.0:
+            raise ValueError(f"param_noise is a relative range and must be < 1, got {param_noise!r}")
+        spec.check_disturbance(spec.disturbance)
+        return spec
+
+    @property
+    def plant_step(self) -> float:
+        """The plant's integration step ``h = control_period / substeps`` (s)."""
+        return self.control_period / self.substeps
+
+    @property
+    def max_steps(self) -> int | None:
+        """Control steps per episode (``None``: no time limit)."""
+        if self.horizon is None:
+            return None
+        return round(self.horizon / self.control_period)
+
+    def check_disturbance(self, disturbance: Signal) -> None:
+        if not disturbance.edges_aligned(self.plant_step):
+            logger.warn(
+                f"the edges of {disturbance!r} do not all fall on plant-step boundaries (h = {self.plant_step} s); "
+                "steps that straddle an edge see the value at their midpoint"
+            )
+
+    def draw_params(self, base: PlantParams, rng: np.random.Generator) -> PlantParams:
+        """Perturb each physical parameter by a relative uniform draw in ``+-param_noise`` (if configured)."""
+        if self.param_noise == 0.0:
+            return base
+        names = ("m1", "me", "l1", "lc1", "lce", "I1", "Ie", "delta_e")
+        factors = rng.uniform(1.0 - self.param_noise, 1.0 + self.param_noise, size=len(names))
+        return base.replace(**{n: getattr(base, n) * f for n, f in zip(names, factors)})
+
+    def draw_state(self, base: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
+        """Add a uniform draw in ``+-init_noise`` to each state component (if configured)."""
+        if self.init_noise == 0.0:
+            return base.copy()
+        return base + rng.uniform(-self.init_noise, self.init_noise, size=4)
+
+
+def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Reject unknown ``reset`` options with an error that lists the valid keys."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"reset options must be a mapping, got {options!r}")
+    unknown = sorted(set(options) - RESET_OPTION_KEYS)
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; expected a subset of {sorted(RESET_OPTION_KEYS)}")
+    return dict(options)
