@@ -34,6 +34,7 @@ __all__ = [
     "accelerations",
     "coriolis_matrix",
     "mass_matrix",
+    "rk4_components",
     "rk4_step",
     "rk4_step_scalar",
     "state_derivative",
@@ -137,6 +138,26 @@ def coriolis_matrix(x: ArrayLike, a: ArrayLike) -> FloatArray:
     )
 
 
+def _accel(
+    v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: Any, a4: Any, sin: Any, cos: Any
+) -> Any:
+    """``M^{-1}(u - C dq)`` by components; works on floats (``math``) and arrays (``numpy``) alike.
+
+    With ``p = a3 cos q2 + a4 sin q2``: ``M12 = a2 + p``, ``M11 = a1 + 2p``, ``h = a3 sin q2 - a4 cos q2``,
+    ``C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]``, and M is inverted in closed form.
+    """
+    c = cos(q2)
+    s = sin(q2)
+    p = a3 * c + a4 * s
+    m12 = a2 + p
+    m11 = a1 + 2.0 * p
+    h = a3 * s - a4 * c
+    r1 = u1 + h * v2 * (2.0 * v1 + v2)
+    r2 = u2 - h * v1 * v1
+    inv_det = 1.0 / (m11 * a2 - m12 * m12)
+    return (a2 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+
+
 def accelerations(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> FloatArray:
     """Joint accelerations ``qdd = M^{-1}(u - C dq) + d`` of eq. (5.1), shape ``(..., 2)``.
 
@@ -146,18 +167,8 @@ def accelerations(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> Flo
     x = np.asarray(x, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     d = np.asarray(d, dtype=np.float64)
-    dq1, q2, dq2 = x[..., 1], x[..., 2], x[..., 3]
-    c, s = np.cos(q2), np.sin(q2)
-    m12 = a2 + a3 * c + a4 * s
-    m11 = a1 + 2.0 * (m12 - a2)
-    h = a3 * s - a4 * c
-    # r = u - C dq,  C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]
-    r1 = u[..., 0] + h * dq2 * (2.0 * dq1 + dq2)
-    r2 = u[..., 1] - h * dq1 * dq1
-    inv_det = 1.0 / (m11 * a2 - m12 * m12)
-    qdd1 = (a2 * r1 - m12 * r2) * inv_det + d[..., 0]
-    qdd2 = (m11 * r2 - m12 * r1) * inv_det + d[..., 1]
-    return np.stack([qdd1, qdd2], axis=-1)
+    f1, f2 = _accel(x[..., 1], x[..., 2], x[..., 3], u[..., 0], u[..., 1], a1, a2, a3, a4, np.sin, np.cos)
+    return np.stack([f1 + d[..., 0], f2 + d[..., 1]], axis=-1)
 
 
 def state_derivative(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> FloatArray:
@@ -165,6 +176,46 @@ def state_derivative(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> 
     x = np.asarray(x, dtype=np.float64)
     qdd = accelerations(x, u, d, a)
     return np.stack([x[..., 1], qdd[..., 0], x[..., 3], qdd[..., 1]], axis=-1)
+
+
+def rk4_components(
+    x: tuple[Any, Any, Any, Any],
+    u: tuple[Any, Any],
+    d_stages: tuple[tuple[Any, Any], tuple[Any, Any], tuple[Any, Any]],
+    h: float,
+    a: tuple[Any, Any, Any, Any],
+    sin: Any = np.sin,
+    cos: Any = np.cos,
+) -> tuple[Any, Any, Any, Any]:
+    """Classical RK4 over one step ``h`` by components ``(q1, dq1, q2, dq2)``, the torque held over the step.
+
+    The one implementation behind :func:`rk4_step` (numpy arrays of any shape) and :func:`rk4_step_scalar`
+    (Python floats with ``math.sin``/``math.cos``). ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and
+    ``t + h``.
+    """
+    q1, v1, q2, v2 = x
+    u1, u2 = u
+    a1, a2, a3, a4 = a
+    (d01, d02), (dm1, dm2), (de1, de2) = d_stages
+    hh = 0.5 * h
+    f1, f2 = _accel(v1, q2, v2, u1, u2, a1, a2, a3, a4, sin, cos)
+    k1v1, k1v2 = f1 + d01, f2 + d02
+    y2, y3, y4 = v1 + hh * k1v1, q2 + hh * v2, v2 + hh * k1v2
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4, sin, cos)
+    k2q1, k2v1, k2q2, k2v2 = y2, f1 + dm1, y4, f2 + dm2
+    y2, y3, y4 = v1 + hh * k2v1, q2 + hh * k2q2, v2 + hh * k2v2
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4, sin, cos)
+    k3q1, k3v1, k3q2, k3v2 = y2, f1 + dm1, y4, f2 + dm2
+    y2, y3, y4 = v1 + h * k3v1, q2 + h * k3q2, v2 + h * k3v2
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4, sin, cos)
+    k4q1, k4v1, k4q2, k4v2 = y2, f1 + de1, y4, f2 + de2
+    w = h / 6.0
+    return (
+        q1 + w * (v1 + 2.0 * (k2q1 + k3q1) + k4q1),
+        v1 + w * (k1v1 + 2.0 * (k2v1 + k3v1) + k4v1),
+        q2 + w * (v2 + 2.0 * (k2q2 + k3q2) + k4q2),
+        v2 + w * (k1v2 + 2.0 * (k2v2 + k3v2) + k4v2),
+    )
 
 
 def rk4_step(
@@ -176,30 +227,21 @@ def rk4_step(
 ) -> FloatArray:
     """One classical Runge-Kutta step of length ``h`` with the torque ``u`` held over the step.
 
-    ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and ``t + h`` (equal for a piecewise-constant signal
-    whose edges fall on step boundaries).
+    Batched over leading axes. ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and ``t + h`` (equal for a
+    piecewise-constant signal whose edges fall on step boundaries).
     """
     x = np.asarray(x, dtype=np.float64)
-    d0, dm, d1 = d_stages
-    k1 = state_derivative(x, u, d0, a)
-    k2 = state_derivative(x + 0.5 * h * k1, u, dm, a)
-    k3 = state_derivative(x + 0.5 * h * k2, u, dm, a)
-    k4 = state_derivative(x + h * k3, u, d1, a)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def _accel_scalar(
-    dq1: float, q2: float, dq2: float, u1: float, u2: float, a1: float, a2: float, a3: float, a4: float
-) -> tuple[float, float]:
-    c = math.cos(q2)
-    s = math.sin(q2)
-    m12 = a2 + a3 * c + a4 * s
-    m11 = a1 + 2.0 * (m12 - a2)
-    h = a3 * s - a4 * c
-    r1 = u1 + h * dq2 * (2.0 * dq1 + dq2)
-    r2 = u2 - h * dq1 * dq1
-    inv_det = 1.0 / (m11 * a2 - m12 * m12)
-    return (a2 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+    u = np.asarray(u, dtype=np.float64)
+    stages = tuple(np.asarray(d, dtype=np.float64) for d in d_stages)
+    a1, a2, a3, a4 = _split_coefficients(a)
+    out = rk4_components(
+        (x[..., 0], x[..., 1], x[..., 2], x[..., 3]),
+        (u[..., 0], u[..., 1]),
+        tuple((d[..., 0], d[..., 1]) for d in stages),  # type: ignore[arg-type]
+        h,
+        (a1, a2, a3, a4),
+    )
+    return np.stack(np.broadcast_arrays(*out), axis=-1)
 
 
 def rk4_step_scalar(
@@ -209,28 +251,5 @@ def rk4_step_scalar(
     h: float,
     a: tuple[float, float, float, float],
 ) -> tuple[float, float, float, float]:
-    """Pure-Python :func:`rk4_step` for one plant (same formula, Python floats in and out)."""
-    q1, v1, q2, v2 = x
-    u1, u2 = u
-    a1, a2, a3, a4 = a
-    (d01, d02), (dm1, dm2), (de1, de2) = d_stages
-    hh = 0.5 * h
-
-    f1, f2 = _accel_scalar(v1, q2, v2, u1, u2, a1, a2, a3, a4)
-    k1 = (v1, f1 + d01, v2, f2 + d02)
-    y2, y3, y4 = v1 + hh * k1[1], q2 + hh * k1[2], v2 + hh * k1[3]
-    f1, f2 = _accel_scalar(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k2 = (y2, f1 + dm1, y4, f2 + dm2)
-    y2, y3, y4 = v1 + hh * k2[1], q2 + hh * k2[2], v2 + hh * k2[3]
-    f1, f2 = _accel_scalar(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k3 = (y2, f1 + dm1, y4, f2 + dm2)
-    y2, y3, y4 = v1 + h * k3[1], q2 + h * k3[2], v2 + h * k3[3]
-    f1, f2 = _accel_scalar(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k4 = (y2, f1 + de1, y4, f2 + de2)
-    w = h / 6.0
-    return (
-        q1 + w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-        v1 + w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-        q2 + w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-        v2 + w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-    )
+    """:func:`rk4_step` for one plant on Python floats: the same code path, with ``math`` in place of numpy."""
+    return rk4_components(x, u, d_stages, h, a, math.sin, math.cos)  # type: ignore[no-any-return]

@@ -39,12 +39,16 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
-def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> FloatArray:
+def _per_joint(
+    name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False
+) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 0:
         arr = np.full(2, float(arr))
     elif arr.shape[-1] != 2 or arr.ndim > 2:
-        raise ValueError(f"{name} must be a scalar, a pair (one per joint) or shape (N, 2); got shape {arr.shape}")
+        raise ValueError(
+            f"{name} must be a scalar, a pair (one per joint) or shape (N, 2); got shape {arr.shape}"
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     if positive and np.any(arr <= 0):
@@ -93,7 +97,11 @@ class Sinusoid(Signal, Reference):
     """``A sin(w t + phi) + c`` per joint; ``frequency`` w in rad/s. Also usable as a reference."""
 
     def __init__(
-        self, amplitude: ArrayLike = 1.0, frequency: ArrayLike = 1.0, phase: ArrayLike = 0.0, offset: ArrayLike = 0.0
+        self,
+        amplitude: ArrayLike = 1.0,
+        frequency: ArrayLike = 1.0,
+        phase: ArrayLike = 0.0,
+        offset: ArrayLike = 0.0,
     ) -> None:
         self.amplitude = _per_joint("amplitude", amplitude)
         self.frequency = _per_joint("frequency", frequency, nonnegative=True)
@@ -203,7 +211,9 @@ class CallableSignal(Signal):
         for idx in np.ndindex(times.shape):
             v = np.asarray(self.fn(float(times[idx])), dtype=np.float64)
             if v.shape != (2,):
-                raise ValueError(f"the signal function must return 2 values, got shape {v.shape} at t={times[idx]}")
+                raise ValueError(
+                    f"the signal function must return 2 values, got shape {v.shape} at t={times[idx]}"
+                )
             out[idx] = v
         return out
 
@@ -265,7 +275,9 @@ def reference_from_config(config: Mapping[str, Any] | Reference | None) -> Refer
     if isinstance(config, Reference):
         return config
     if not isinstance(config, Mapping):
-        raise TypeError(f"a reference config must be a mapping with a 'kind' key or a Reference, got {config!r}")
+        raise TypeError(
+            f"a reference config must be a mapping with a 'kind' key or a Reference, got {config!r}"
+        )
     params = dict(config)
     kind = params.pop("kind", None)
     if kind == "zero":
@@ -288,4 +300,3 @@ def paper_disturbance() -> SquareWave:
 def paper_reference() -> Sinusoid:
     """``y_d1 = y_d2 = sin t``, section 5."""
     return Sinusoid(amplitude=1.0, frequency=1.0)
-

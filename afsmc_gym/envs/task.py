@@ -121,13 +121,17 @@ class TaskSpec:
                 )
         if isinstance(disturbance, str):
             if disturbance != "paper":
-                raise ValueError(f"disturbance must be a Signal, a mapping, None or 'paper', got {disturbance!r}")
+                raise ValueError(
+                    f"disturbance must be a Signal, a mapping, None or 'paper', got {disturbance!r}"
+                )
             dist: Signal = paper_disturbance()
         else:
             dist = signal_from_config(disturbance)
         weights = tuple(float(w) for w in reward_weights)
         if len(weights) != 2 or not all(math.isfinite(w) and w >= 0 for w in weights):
-            raise ValueError(f"reward_weights must be two finite values >= 0 (error, torque), got {reward_weights!r}")
+            raise ValueError(
+                f"reward_weights must be two finite values >= 0 (error, torque), got {reward_weights!r}"
+            )
         spec = cls(
             control_period=control_period,
             substeps=int(substeps),
@@ -192,5 +196,7 @@ def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
         raise TypeError(f"reset options must be a mapping, got {options!r}")
     unknown = sorted(set(options) - RESET_OPTION_KEYS)
     if unknown:
-        raise ValueError(f"unknown reset option(s) {unknown}; expected a subset of {sorted(RESET_OPTION_KEYS)}")
+        raise ValueError(
+            f"unknown reset option(s) {unknown}; expected a subset of {sorted(RESET_OPTION_KEYS)}"
+        )
     return dict(options)

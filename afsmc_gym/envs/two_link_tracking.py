@@ -115,7 +115,9 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self.spec_task = TaskSpec.build(**kwargs)
         task = self.spec_task
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
         self.render_mode = render_mode
         self.control_period = task.control_period
         self.substeps = task.substeps
@@ -321,4 +323,3 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-

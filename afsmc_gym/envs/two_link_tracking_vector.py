@@ -12,8 +12,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from afsmc_gym.dynamics import PlantParams, rk4_step
-from afsmc_gym.envs.tables import disturbance_stages
+from afsmc_gym.dynamics import PlantParams, rk4_components
+from afsmc_gym.envs.tables import SignalTable, disturbance_stages, is_shared
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal, reference_from_config, signal_from_config
@@ -38,7 +38,9 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, params: Any = None, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, num_envs: int = 1, params: Any = None, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
@@ -61,7 +63,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
 
         n = self.num_envs
         self._rngs = [seeding.np_random(None)[0] for _ in range(n)]
-        self._x = np.zeros((n, 4))
+        self._xs = np.zeros((4, n))  # components as rows: [q1, dq1, q2, dq2]
         self._k = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._iae = np.zeros((n, 2))
@@ -70,16 +72,44 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._u = np.zeros((n, 2))
         self._d = np.zeros((n, 2))
         self._e = np.zeros((n, 2))
-        self._obs = np.zeros((n, OBS_DIM))
+        self._obs_t = np.zeros((OBS_DIM, n))  # observation, transposed
         self._prev_done = np.zeros(n, dtype=bool)
         self._diverged_now = np.zeros(n, dtype=bool)
         self._fixed_params: list[PlantParams] | None = None
         self._fixed_state: FloatArray | None = None
         self._reset_called = False
         self._episode_params = list(self._base_params)
-        self._a = np.stack([p.coefficients() for p in self._episode_params])
+        self._a = np.stack([p.coefficients() for p in self._episode_params], axis=1)  # (4, N)
+        self._a_uniform = True
         self.reference: Reference = task.reference
         self.disturbance: Signal = task.disturbance
+        self._table: SignalTable | None = None
+        self._set_signals(task.reference, task.disturbance)
+
+    def _set_signals(self, reference: Reference, disturbance: Signal) -> None:
+        self.reference, self.disturbance = reference, disturbance
+        if is_shared(reference, disturbance):
+            if self._table is None or (self._table.reference, self._table.disturbance) != (
+                reference,
+                disturbance,
+            ):
+                self._table = SignalTable(reference, disturbance, self.h)
+        else:
+            self._table = None
+
+    def _signals(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        """Reference rows ``(6, N)`` at ``k h`` and disturbance stage rows ``(6, N)`` of plant step ``k``."""
+        if self._table is not None:
+            return self._table.gather(k)
+        yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
+        d0, dm, d1 = disturbance_stages(self.disturbance, k, self.h)
+        return np.concatenate([yd, dyd, ddyd], axis=-1).T, np.concatenate([d0, dm, d1], axis=-1).T
+
+    def _coefficients(self) -> tuple[Any, Any, Any, Any]:
+        a = self._a
+        if self._a_uniform:
+            return float(a[0, 0]), float(a[1, 0]), float(a[2, 0]), float(a[3, 0])
+        return a[0], a[1], a[2], a[3]
 
     def _params_list(self, params: Any) -> list[PlantParams]:
         if isinstance(params, Sequence) and not isinstance(params, (str, Mapping)):
@@ -97,10 +127,11 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             if self._fixed_params is None:
                 self._episode_params[i] = task.draw_params(self._base_params[i], self._rngs[i])
             if self._fixed_state is None:
-                self._x[i] = task.draw_state(x0, self._rngs[i])
+                self._xs[:, i] = task.draw_state(x0, self._rngs[i])
             else:
-                self._x[i] = self._fixed_state[i]
-        self._a[idx] = np.stack([self._episode_params[i].coefficients() for i in idx.tolist()])
+                self._xs[:, i] = self._fixed_state[i]
+        self._a[:, idx] = np.stack([self._episode_params[i].coefficients() for i in idx.tolist()], axis=1)
+        self._a_uniform = bool(np.all(self._a == self._a[:, :1]))
         self._k[idx] = 0
         self._steps[idx] = 0
         self._iae[idx] = 0.0
@@ -108,8 +139,8 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._isv[idx] = 0.0
         self._u[idx] = 0.0
         self._d[idx] = 0.0
-        yd, dyd, ddyd = self._reference_at(self._k)
-        self._write_obs(idx, yd[idx], dyd[idx], ddyd[idx])
+        ref, _ = self._signals(self._k[idx])
+        self._write_obs(idx, self._xs[:, idx], ref)
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: Mapping[str, Any] | None = None
@@ -132,46 +163,55 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             if st.shape == (4,):
                 st = np.broadcast_to(as_state(st, "options['state']"), (self.num_envs, 4))
             elif st.shape != (self.num_envs, 4) or not np.all(np.isfinite(st)):
-                raise ValueError(f"options['state'] must be finite with shape (4,) or ({self.num_envs}, 4), got {st.shape}")
+                raise ValueError(
+                    f"options['state'] must be finite with shape (4,) or ({self.num_envs}, 4), got {st.shape}"
+                )
             self._fixed_state = np.array(st)
-        self.reference = reference_from_config(opts["reference"]) if "reference" in opts else task.reference
+        reference = reference_from_config(opts["reference"]) if "reference" in opts else task.reference
         if "disturbance" in opts:
-            self.disturbance = signal_from_config(opts["disturbance"])
-            task.check_disturbance(self.disturbance)
+            disturbance = signal_from_config(opts["disturbance"])
+            task.check_disturbance(disturbance)
         else:
-            self.disturbance = task.disturbance
+            disturbance = task.disturbance
+        self._set_signals(reference, disturbance)
         self._reset_envs(np.arange(self.num_envs))
         self._prev_done[:] = False
         self._reset_called = True
         zeros = np.zeros(self.num_envs, dtype=bool)
-        return self._obs.copy(), self._info(zeros, zeros)
+        return self._obs_t.T.copy(), self._info(zeros, zeros)
 
     # ------------------------------------------------------------------ step
-    def _reference_at(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return self.reference.evaluate(k.astype(np.float64) * self.h)
-
-    def _write_obs(self, idx: Any, yd: FloatArray, dyd: FloatArray, ddyd: FloatArray) -> None:
-        x = self._x[idx]
-        obs = self._obs
-        obs[idx, 0:4] = x
-        e = yd - x[:, 0::2]
-        obs[idx, 4:6] = e
-        obs[idx, 6:8] = dyd - x[:, 1::2]
-        obs[idx, 8:10] = yd
-        obs[idx, 10:12] = dyd
-        obs[idx, 12:14] = ddyd
-        self._e[idx] = e
+    def _write_obs(self, idx: Any, xs: FloatArray, ref: FloatArray) -> None:
+        """Observation columns ``idx`` from state rows ``xs`` (4, n) and reference rows ``ref`` (6, n)."""
+        obs = self._obs_t
+        e = ref[0:2] - xs[0::2]
+        if isinstance(idx, slice):
+            obs[0:4] = xs
+            obs[4:6] = e
+            obs[6:8] = ref[2:4] - xs[1::2]
+            obs[8:14] = ref
+            self._e[:] = e.T
+        else:
+            obs[0:4, idx] = xs
+            obs[4:6, idx] = e
+            obs[6:8, idx] = ref[2:4] - xs[1::2]
+            obs[8:14, idx] = ref
+            self._e[idx] = e.T
 
     def _check_action(self, actions: Any) -> FloatArray:
         try:
             u = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise TypeError(f"actions must be an array of shape ({self.num_envs}, 2), got {actions!r}") from None
+            raise TypeError(
+                f"actions must be an array of shape ({self.num_envs}, 2), got {actions!r}"
+            ) from None
         if u.shape != (self.num_envs, 2):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2) in N*m, got shape {u.shape}")
         if not np.all(np.isfinite(u)):
             bad = np.argwhere(~np.isfinite(u))[:, 0]
-            raise ValueError(f"actions must be finite; envs {sorted(set(bad.tolist()))} have non-finite torques")
+            raise ValueError(
+                f"actions must be finite; envs {sorted(set(bad.tolist()))} have non-finite torques"
+            )
         return u
 
     def step(
@@ -184,59 +224,85 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         lim = task.max_torque
         u = np.clip(u_raw, -lim, lim)
         saturated = np.any(u != u_raw, axis=1)
+        ut = np.ascontiguousarray(u.T)
         h = self.h
-        x = self._x
-        k = k_start = self._k
-        e = self._e
-        iae0 = self._iae.sum(axis=1)
+        a = self._coefficients()
+        xs = self._xs
+        k_start = self._k
+        k = k_start
         done_before = self._prev_done
         # Envs that ended on the previous step are not integrated: they are reset below (NEXT_STEP autoreset).
         active = ~done_before
+        all_active = bool(active.all())
+        e_t = np.ascontiguousarray(self._e.T)
+        iae = np.zeros((2, self.num_envs))
+        itae = np.zeros((2, self.num_envs))
+        diverged = np.zeros(self.num_envs, dtype=bool)
+        ref = self._obs_t[8:14]
         with np.errstate(over="ignore", invalid="ignore"):
             for _ in range(self.substeps):
-                d0, dm, d1 = disturbance_stages(self.disturbance, k, h)
-                x_new = rk4_step(x, u, (d0, dm, d1), h, self._a)
-                # NaN fails every comparison, so a non-finite state counts as out of bounds.
-                ok = np.all(np.abs(x_new[:, 0::2]) <= task.max_angle, axis=1) & np.all(
-                    np.abs(x_new[:, 1::2]) <= task.max_velocity, axis=1
+                ref, dist = self._signals(k)
+                new = rk4_components(
+                    (xs[0], xs[1], xs[2], xs[3]),
+                    (ut[0], ut[1]),
+                    ((dist[0], dist[1]), (dist[2], dist[3]), (dist[4], dist[5])),
+                    h,
+                    a,
                 )
-                newly_diverged = active & ~ok
-                if newly_diverged.any():
-                    self._diverged_now |= newly_diverged
-                active = active & ok
-                if not active.all():
-                    x_new[~active] = x[~active]
-                t0 = (k * h)[:, None]
-                k = k + active
-                t1 = (k * h)[:, None]
-                yd, dyd, ddyd = self._reference_at(k)
-                e_new = np.where(active[:, None], yd - x_new[:, 0::2], e)
-                a0, a1 = np.abs(e), np.abs(e_new)
-                w = (0.5 * h) * active[:, None]
-                self._iae += w * (a0 + a1)
-                self._itae += w * (t0 * a0 + t1 * a1)
-                self._d = np.where(active[:, None], dm, self._d)
-                e, x = e_new, x_new
-        held = ((k - k_start) * h)[:, None]
-        self._x, self._k = x, k
-        self._isv += u * u * held
-        self._u = np.where(done_before[:, None], self._u, u)
+                x_new = np.stack(new)
+                # NaN fails every comparison, so a non-finite state counts as out of bounds.
+                in_bounds = (np.abs(x_new[0::2]).max() <= task.max_angle) and (
+                    np.abs(x_new[1::2]).max() <= task.max_velocity
+                )
+                if not (in_bounds and all_active):
+                    ok = np.all(np.abs(x_new[0::2]) <= task.max_angle, axis=0) & np.all(
+                        np.abs(x_new[1::2]) <= task.max_velocity, axis=0
+                    )
+                    diverged |= active & ~ok
+                    active = active & ok
+                    all_active = bool(active.all())
+                    x_new[:, ~active] = xs[:, ~active]
+                t0 = k * h
+                k = k + active if not all_active else k + 1
+                t1 = k * h
+                ref, _ = self._signals(k)
+                e_new = ref[0:2] - x_new[0::2]
+                if not all_active:
+                    e_new[:, ~active] = e_t[:, ~active]
+                a0, a1 = np.abs(e_t), np.abs(e_new)
+                w = 0.5 * h if all_active else (0.5 * h) * active
+                iae += w * (a0 + a1)
+                itae += w * (t0 * a0 + t1 * a1)
+                d_mid = dist[2:4].T
+                self._d = d_mid.copy() if all_active else np.where(active[:, None], d_mid, self._d)
+                e_t, xs = e_new, x_new
+        self._xs, self._k = xs, k
+        held = (k - k_start) * h
+        isv = ut * ut * held
+        self._iae += iae.T
+        self._itae += itae.T
+        self._isv += isv.T
+        self._u = u if not done_before.any() else np.where(done_before[:, None], self._u, u)
         self._steps += 1
-        diverged = self._diverged_now
-        self._diverged_now = np.zeros(self.num_envs, dtype=bool)
-        d_iae = self._iae.sum(axis=1) - iae0
-        d_isv = ((u * u) * held).sum(axis=1)
-        reward = -(task.error_weight * d_iae + task.torque_weight * d_isv) / self.control_period
-        terminated = diverged.copy()
+        reward = (
+            -(task.error_weight * iae.sum(axis=0) + task.torque_weight * isv.sum(axis=0))
+            / self.control_period
+        )
+        terminated = diverged
         if self.max_steps is not None:
             truncated = (self._steps >= self.max_steps) & ~terminated
             left = self.max_steps - self._steps + 1
         else:
             truncated = np.zeros(self.num_envs, dtype=bool)
             left = np.ones(self.num_envs, dtype=np.int64)
-        reward = np.where(diverged, -task.divergence_penalty * left, reward)
-        live = np.flatnonzero(~diverged & ~done_before)
-        self._write_obs(live, yd[live], dyd[live], ddyd[live])
+        if diverged.any():
+            reward = np.where(diverged, -task.divergence_penalty * left, reward)
+        live = ~diverged & ~done_before
+        if live.all():
+            self._write_obs(slice(None), xs, ref)
+        else:
+            idx = np.flatnonzero(live)
+            self._write_obs(idx, xs[:, idx], ref[:, idx])
         info = self._info(saturated & ~done_before, diverged)
         if done_before.any():
             idx = np.flatnonzero(done_before)
@@ -245,7 +311,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             terminated[idx] = False
             truncated[idx] = False
         self._prev_done = terminated | truncated
-        return self._obs.copy(), reward, terminated, truncated, info
+        return self._obs_t.T.copy(), reward, terminated, truncated, info
 
     def _info(self, saturated: NDArray[np.bool_], diverged: NDArray[np.bool_]) -> dict[str, Any]:
         return {
@@ -263,7 +329,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     @property
     def state(self) -> FloatArray:
         """The plant states, shape ``(num_envs, 4)``, rows ``[q1, dq1, q2, dq2]``."""
-        return self._x.copy()
+        return self._xs.T.copy()
 
     @property
     def time(self) -> FloatArray:

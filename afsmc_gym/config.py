@@ -1,0 +1,315 @@
+"""Typed, frozen configurations of the three controllers, loaded from YAML.
+
+The dataclass defaults are the single source of truth for the paper's parameters (section 5);
+``configs/paper.yaml`` in the repository writes the same values out (``tests/test_config.py`` holds the two equal)
+and :func:`paper_yaml` regenerates it.
+
+YAML layout: one mapping per controller, keyed by its name::
+
+    CSW:   {dt: 0.001, lam: [5.0, 5.0], ..., eta: [13.0, 6.0], k0: 0.0, csw_omega_hat: false}
+    FSW:   {...}
+    VUFSW: {...}
+
+A controller section may omit keys (their defaults apply); unknown keys, wrong lengths, negative gains or bounds
+and non-finite values raise ``ValueError`` naming the key. Numbers written like ``1e6`` (which PyYAML reads as a
+string) are converted explicitly.
+
+Every reading of the paper that DESIGN.md lists has a named switch here:
+
+- ``fsw_contracted_input`` (FSW): evaluate FSW's switching basis at ``s / alpha(s)`` as (4.11) literally writes;
+  default False (fixed universe, alpha = 1).
+- ``k0`` and ``csw_omega_hat`` (CSW): the extra ``k0 s_i`` term and the ``omega_hat`` compensation of the
+  reconstructed law of ref. [21]; defaults 0 and False.
+- ``projection`` (all): apply the projection operators of (4.18)/(4.29); default True (False: raw laws, for the
+  sensitivity study only).
+- The bounds ``Me``, ``Ms``, ``M`` and the initial values ``beta0`` (beta_1(0) = 5 > M_1 = 2 is the published
+  default and is kept) are plain fields, so that the bound sweep of the reproduction report is a config change.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, ClassVar
+
+import yaml
+
+__all__ = [
+    "CONFIG_CLASSES",
+    "CSWConfig",
+    "ControllerConfig",
+    "FSWConfig",
+    "VUFSWConfig",
+    "config_from_dict",
+    "default_config",
+    "load_configs",
+    "paper_yaml",
+]
+
+Pair = tuple[float, float]
+
+
+def _to_float(cls_name: str, key: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{cls_name}.{key} must be a real number, got {value!r}")
+    if isinstance(value, str):
+        try:
+            value = float(value)  # PyYAML reads '1e6' (no dot, no sign in the exponent) as a string
+        except ValueError:
+            raise ValueError(f"{cls_name}.{key} must be a real number, got the string {value!r}") from None
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{cls_name}.{key} must be a real number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{cls_name}.{key} must be finite, got {value!r}")
+    return out
+
+
+def _to_vector(cls_name: str, key: str, value: Any, length: int) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
+        raise ValueError(f"{cls_name}.{key} must be a list of {length} numbers, got {value!r}")
+    if len(value) != length:
+        raise ValueError(f"{cls_name}.{key} must have length {length}, got {len(value)}: {list(value)!r}")
+    return tuple(_to_float(cls_name, key, v) for v in value)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Parameters shared by the three controllers (section 5); the defaults are the paper's.
+
+    Fields are validated and normalised (numbers to ``float``, sequences to tuples) on construction.
+    """
+
+    #: Control period in s over which the adaptation laws are integrated (explicit Euler); it must equal the
+    #: env's control period.
+    dt: float = 0.001
+    #: Sliding-surface slopes lambda_i of ``s_i = de_i + lambda_i e_i`` (2.5), one per joint.
+    lam: Pair = (5.0, 5.0)
+    #: Adaptation gain gamma_1 of the equivalent-control parameters theta_e (4.18), (4.29).
+    gamma1: float = 1.0
+    #: Adaptation gain gamma of the compensation term omega_hat (4.18), (4.29).
+    gamma: float = 1.0
+    #: Bounds M_ei on ||theta_ei|| (4.8), one per joint.
+    Me: Pair = (2.0, 1.0)
+    #: Initial value of every one of the 81 entries of theta_ei (Design procedure, step 3: 0).
+    theta_e0: float = 0.0
+    #: Initial value of omega_hat_i, one per joint.
+    omega_hat0: Pair = (0.0, 0.0)
+    #: Half-width E of the universe [-E, E] of every input of the equivalent-control system (section 5: 1).
+    eq_universe: float = 1.0
+    #: Number of triangular sets per input of the equivalent-control system (section 5: 3, so 81 rules).
+    eq_sets: int = 3
+    #: Apply the projection operators of (4.18)/(4.29) (False: the raw laws; sensitivity study only).
+    projection: bool = True
+
+    name: ClassVar[str] = "base"
+    _pairs: ClassVar[tuple[str, ...]] = ("lam", "Me", "omega_hat0")
+    _vectors: ClassVar[dict[str, int]] = {}
+    _bools: ClassVar[tuple[str, ...]] = ("projection",)
+    _ints: ClassVar[tuple[str, ...]] = ("eq_sets",)
+    _positive: ClassVar[tuple[str, ...]] = ("dt", "lam", "eq_universe")
+    _nonnegative: ClassVar[tuple[str, ...]] = ("gamma1", "gamma", "Me")
+
+    def __post_init__(self) -> None:
+        cls = type(self).__name__
+        for f in fields(self):
+            key = f.name
+            value = getattr(self, key)
+            if key in self._bools:
+                if not isinstance(value, bool):
+                    raise ValueError(f"{cls}.{key} must be true or false, got {value!r}")
+                continue
+            if key in self._ints:
+                if isinstance(value, bool) or not isinstance(value, int) or value < 2:
+                    raise ValueError(f"{cls}.{key} must be an integer >= 2, got {value!r}")
+                continue
+            if key in self._pairs:
+                norm: Any = _to_vector(cls, key, value, 2)
+            elif key in self._vectors:
+                norm = _to_vector(cls, key, value, self._vectors[key])
+            else:
+                norm = _to_float(cls, key, value)
+            vals = norm if isinstance(norm, tuple) else (norm,)
+            if key in self._positive and any(v <= 0 for v in vals):
+                raise ValueError(f"{cls}.{key} must be > 0, got {value!r}")
+            if key in self._nonnegative and any(v < 0 for v in vals):
+                raise ValueError(f"{cls}.{key} must be >= 0, got {value!r}")
+            object.__setattr__(self, key, norm)
+        self._check_extra()
+
+    def _check_extra(self) -> None:
+        """Cross-field checks of subclasses."""
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        """The valid keys of this config, in declaration order."""
+        return [f.name for f in fields(cls)]
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> ControllerConfig:
+        """Build from a mapping; unknown keys raise ``ValueError`` naming them and listing the valid ones."""
+        if not isinstance(values, Mapping):
+            raise ValueError(f"a {cls.__name__} must be built from a mapping, got {values!r}")
+        valid = cls.field_names()
+        unknown = [k for k in values if k not in valid]
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; valid keys are {valid}")
+        return cls(**dict(values))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain YAML-ready values (tuples become lists)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    def replace(self, **changes: Any) -> ControllerConfig:
+        """A validated copy with some fields changed (unknown keys raise ``ValueError``)."""
+        merged = self.to_dict()
+        valid = self.field_names()
+        unknown = [k for k in changes if k not in valid]
+        if unknown:
+            raise ValueError(f"unknown {type(self).__name__} key(s) {unknown}; valid keys are {valid}")
+        merged.update(changes)
+        return type(self)(**merged)
+
+
+@dataclass(frozen=True)
+class CSWConfig(ControllerConfig):
+    """DAFSMC with a classical switching term (ref. [21], the paper's comparison controller).
+
+    ``u_i = theta_ei' xi(x) + eta_i sign(s_i) [+ k0 s_i] [+ omega_hat_i]``.
+    """
+
+    #: Switching gains eta_i (section 5: 13, 6).
+    eta: Pair = (13.0, 6.0)
+    #: Gain of an extra linear term ``k0 s_i`` (reading of [21]; default 0: absent).
+    k0: float = 0.0
+    #: Add the adaptive compensation ``omega_hat_i`` with ``d omega_hat_i / dt = gamma s_i`` (default False).
+    csw_omega_hat: bool = False
+
+    name: ClassVar[str] = "CSW"
+    _pairs = (*ControllerConfig._pairs, "eta")
+    _bools = (*ControllerConfig._bools, "csw_omega_hat")
+    _nonnegative = (*ControllerConfig._nonnegative, "eta", "k0")
+
+
+@dataclass(frozen=True)
+class _SwitchingFuzzyConfig(ControllerConfig):
+    """Fields shared by FSW and VUFSW: the switching fuzzy system (4.10)-(4.11), Table 1, and the universe."""
+
+    #: Consequents theta_si of the 7 rules NB..PB, initial (FSW) or fixed (VUFSW) values (section 5).
+    theta_s0: tuple[float, ...] = (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0)
+    #: Half-width E of the switching system's input universe [-E, E] (section 5: 2).
+    sw_universe: float = 2.0
+    #: lambda of the contraction-expansion factor alpha(s) = 1 - lambda exp(-k s^2) (section 5: 0.95).
+    vu_lambda: float = 0.95
+    #: k of the contraction-expansion factor (section 5: 1).
+    vu_k: float = 1.0
+
+    _vectors: ClassVar[dict[str, int]] = {"theta_s0": 7}
+    _positive = (*ControllerConfig._positive, "sw_universe")
+    _nonnegative = (*ControllerConfig._nonnegative, "vu_k", "vu_lambda")
+
+    def _check_extra(self) -> None:
+        if not self.vu_lambda < 1.0:
+            raise ValueError(
+                f"{type(self).__name__}.vu_lambda must be < 1 so that alpha > 0, got {self.vu_lambda}"
+            )
+
+
+@dataclass(frozen=True)
+class FSWConfig(_SwitchingFuzzyConfig):
+    """DAFSMC with a fuzzy switching term (section 4.2): control law (4.13), adaptation laws (4.18)."""
+
+    #: Adaptation gain gamma_2 of theta_s (4.18).
+    gamma2: float = 8.0
+    #: Bounds M_si on ||theta_si|| (4.12), one per joint.
+    Ms: Pair = (50.0, 20.0)
+    #: Evaluate the switching basis at s / alpha(s), as (4.11) literally writes (default False: alpha = 1).
+    fsw_contracted_input: bool = False
+
+    name: ClassVar[str] = "FSW"
+    _pairs = (*ControllerConfig._pairs, "Ms")
+    _bools = (*ControllerConfig._bools, "fsw_contracted_input")
+    _nonnegative = (*_SwitchingFuzzyConfig._nonnegative, "gamma2", "Ms")
+
+
+@dataclass(frozen=True)
+class VUFSWConfig(_SwitchingFuzzyConfig):
+    """DAFSMC with a variable-universe fuzzy switching term (section 4.3): law (4.24), adaptation laws (4.29)."""
+
+    #: Adaptation gain gamma_3 of beta (4.29).
+    gamma3: float = 8.0
+    #: Bounds M_i on |beta_i| (4.23), one per joint.
+    M: Pair = (2.0, 2.0)
+    #: Initial output scaling beta_i(0) (section 5: diag(5, 1); beta_1(0) > M_1 is kept as published).
+    beta0: Pair = (5.0, 1.0)
+
+    name: ClassVar[str] = "VUFSW"
+    _pairs = (*ControllerConfig._pairs, "M", "beta0")
+    _nonnegative = (*_SwitchingFuzzyConfig._nonnegative, "gamma3", "M")
+
+
+CONFIG_CLASSES: dict[str, type[ControllerConfig]] = {"CSW": CSWConfig, "FSW": FSWConfig, "VUFSW": VUFSWConfig}
+
+
+def _canonical_name(name: str) -> str:
+    if not isinstance(name, str):
+        raise ValueError(f"a controller name must be a string, got {name!r}")
+    for key in CONFIG_CLASSES:
+        if key.lower() == name.lower():
+            return key
+    raise ValueError(
+        f"unknown controller {name!r}; valid names are {list(CONFIG_CLASSES)} (case-insensitive)"
+    )
+
+
+def default_config(name: str) -> ControllerConfig:
+    """The paper's configuration (section 5) of controller ``name`` ("CSW", "FSW", "VUFSW"; case-insensitive)."""
+    return CONFIG_CLASSES[_canonical_name(name)]()
+
+
+def config_from_dict(name: str, values: Mapping[str, Any] | None = None) -> ControllerConfig:
+    """The config of controller ``name`` from a mapping of overrides of the paper's defaults."""
+    return CONFIG_CLASSES[_canonical_name(name)].from_dict(values or {})
+
+
+def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
+    """Read a YAML file of controller sections (see the module docstring) into configs, keyed by canonical name.
+
+    Controllers absent from the file are absent from the result; unknown sections raise ``ValueError``.
+    """
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh)
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise ValueError(
+            f"{path}: the top level must map controller names to sections, got {type(data).__name__}"
+        )
+    out: dict[str, ControllerConfig] = {}
+    for key, section in data.items():
+        name = _canonical_name(str(key))
+        if section is not None and not isinstance(section, Mapping):
+            raise ValueError(f"{path}: section {key!r} must be a mapping of parameters, got {section!r}")
+        try:
+            out[name] = config_from_dict(name, section)
+        except ValueError as exc:
+            raise ValueError(f"{path}: section {key!r}: {exc}") from None
+    return out
+
+
+def paper_yaml() -> str:
+    """The paper's configurations of all three controllers as YAML text (the content of configs/paper.yaml)."""
+    header = (
+        "# Controller parameters of the paper, section 5 (generated from afsmc_gym.config.paper_yaml();\n"
+        "# the dataclass defaults in afsmc_gym/config.py are the source of truth, tests/test_config.py checks\n"
+        "# that this file equals them).\n"
+    )
+    body = {name: cls().to_dict() for name, cls in CONFIG_CLASSES.items()}
+    return header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None)

@@ -1,0 +1,70 @@
+"""The paper's three controllers as fixed policies with SB3's predict protocol.
+
+- :class:`CSWController`: DAFSMC with classical switching (ref. [21], the comparison controller).
+- :class:`FSWController`: DAFSMC with a fuzzy switching term, laws (4.13), (4.18).
+- :class:`VUFSWController`: DAFSMC with a variable-universe fuzzy switching term, laws (4.24), (4.29).
+
+:func:`make_controller` builds one by name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, _canonical_name
+from afsmc_gym.controllers.base import ControllerHistory, FuzzySMCController, project_vector, sliding_surface
+from afsmc_gym.controllers.csw import CSWController
+from afsmc_gym.controllers.fsw import FSWController
+from afsmc_gym.controllers.vufsw import VUFSWController
+
+__all__ = [
+    "CONTROLLERS",
+    "CSWController",
+    "ControllerHistory",
+    "FSWController",
+    "FuzzySMCController",
+    "VUFSWController",
+    "make_controller",
+    "project_vector",
+    "sliding_surface",
+]
+
+#: Controller classes by canonical name.
+CONTROLLERS: dict[str, type[FuzzySMCController]] = {
+    "CSW": CSWController,
+    "FSW": FSWController,
+    "VUFSW": VUFSWController,
+}
+
+
+def make_controller(
+    name: str,
+    config: ControllerConfig | Mapping[str, Any] | None = None,
+    *,
+    record: bool = False,
+    history: ControllerHistory | None = None,
+    num_envs: int | None = None,
+    **overrides: Any,
+) -> FuzzySMCController:
+    """Build the controller ``name`` ("CSW", "FSW" or "VUFSW", case-insensitive).
+
+    ``config`` is that controller's config object, a mapping of fields, or None (the paper's defaults, section 5);
+    ``overrides`` replace single fields (``make_controller("vufsw", M=(5.0, 5.0))``). Unknown names or keys raise
+    ``ValueError`` listing the valid ones. ``record=True`` (or a ``history``) records internals per step.
+    """
+    key = _canonical_name(name)
+    cls = CONFIG_CLASSES[key]
+    if config is None:
+        cfg: ControllerConfig = cls()
+    elif isinstance(config, ControllerConfig):
+        if not isinstance(config, cls):
+            raise ValueError(f"controller {key} needs a {cls.__name__}, got a {type(config).__name__}")
+        cfg = config
+    elif isinstance(config, Mapping):
+        cfg = cls.from_dict(config)
+    else:
+        raise ValueError(f"config must be a {cls.__name__}, a mapping or None, got {config!r}")
+    if overrides:
+        cfg = cfg.replace(**overrides)
+    return CONTROLLERS[key](cfg, record=record, history=history, num_envs=num_envs)  # type: ignore[arg-type]

@@ -1,0 +1,497 @@
+"""Machinery shared by the three direct adaptive fuzzy sliding-mode controllers (DAFSMC) of the paper.
+
+Every controller here is a fixed policy over the ``TwoLinkTracking`` observation (:mod:`afsmc_gym.observation`):
+it sees only ``obs = [q1, dq1, q2, dq2, e1, e2, de1, de2, yd1, yd2, dyd1, dyd2, ddyd1, ddyd2]`` and keeps its
+adaptive state itself, one copy per environment index, in arrays of shape ``(N, ...)``.
+
+Shared parts:
+
+- the sliding surfaces ``s_i = de_i + lambda_i e_i`` (2.5) with r_i = 2;
+- the equivalent control ``u_eq,i = theta_ei' xi(x)`` (4.9), with ``xi`` the 81-rule product basis of
+  :func:`afsmc_gym.fuzzy.equivalent_control_basis` over ``x = [q1, dq1, q2, dq2]``;
+- its adaptation law with the projection of (4.18)/(4.29) (:func:`project_vector`)::
+
+      g = gamma1 s_i xi(x)
+      d theta_ei/dt = g - theta_ei theta_ei' g / ||theta_ei||^2   if ||theta_ei|| >= M_ei and theta_ei' g > 0
+                    = g                                           otherwise
+
+  ("on or outside the bound", never ``== M``: an exact equality never happens in floating point; never a clip);
+- the compensation ``omega_hat_i`` with ``d omega_hat_i / dt = gamma s_i`` (4.18), (4.29).
+
+Timing: a call with the observation at ``t_k`` computes ``u_k`` from the current estimates, then integrates the
+adaptation laws over the control period ``dt`` (config field) by explicit Euler, the derivatives evaluated at
+``t_k``. Explicit Euler on a projected law keeps a norm on its bound only to first order: while the projection is
+active ``||theta||^2`` grows by ``dt^2 ||d theta/dt||^2`` per step, an O(dt) creep over a run that vanishes as dt
+shrinks (the projection, active on or outside the bound, stops any outward drift beyond that).
+
+Batch size: fixed by :meth:`FuzzySMCController.reset` (``num_envs=``) or, if not given, by the first call after
+the reset. A later call with another batch size raises ``ValueError``, except in :meth:`~FuzzySMCController.predict`
+when ``episode_start`` is true for every environment: all states are then re-initialised at the new size.
+
+For a single environment (N = 1) a pure-Python fast path replaces the numpy batch path (numpy's per-call overhead
+dominates on arrays of a few numbers); ``tests/test_controllers.py`` holds the two equal.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from afsmc_gym.config import ControllerConfig
+from afsmc_gym.fuzzy import ProductBasis, equivalent_control_basis
+from afsmc_gym.observation import OBS_DIM
+
+__all__ = [
+    "ControllerHistory",
+    "FuzzySMCController",
+    "project_vector",
+    "sliding_surface",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def sliding_surface(e: ArrayLike, de: ArrayLike, lam: ArrayLike) -> FloatArray:
+    """``s_i = de_i + lambda_i e_i`` (2.5) with r_i = 2; shapes broadcast (``(..., 2)``)."""
+    return np.asarray(de, dtype=np.float64) + np.asarray(lam, dtype=np.float64) * np.asarray(
+        e, dtype=np.float64
+    )
+
+
+def project_vector(theta: ArrayLike, g: ArrayLike, bound: ArrayLike) -> FloatArray:
+    """Projected update of (4.18)/(4.29) for a vector estimate: dense reference implementation.
+
+    ``theta`` and the raw update ``g`` have shape ``(..., n)``, ``bound`` broadcasts against ``(...)``. Returns
+    ``g - theta theta' g / ||theta||^2`` where ``||theta|| >= bound`` and ``theta' g > 0``, else ``g``.
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    g = np.asarray(g, dtype=np.float64)
+    tg = np.einsum("...j,...j->...", theta, g)
+    nrm2 = np.einsum("...j,...j->...", theta, theta)
+    active = (np.sqrt(nrm2) >= bound) & (tg > 0) & (nrm2 > 0)
+    c = np.where(active, tg / np.where(nrm2 > 0, nrm2, 1.0), 0.0)
+    return g - c[..., None] * theta
+
+
+class ControllerHistory:
+    """Per-step internals of a controller, for plots; recording is off unless a history is attached.
+
+    Each recorded step stores, per environment, the values used to compute ``u_k`` at ``t_k`` (estimates
+    before that step's adaptation update):
+
+    ========== ============= ===============================================================
+    key        shape / step  meaning
+    ========== ============= ===============================================================
+    s          (N, 2)        sliding surfaces (2.5)
+    theta_e_norm (N, 2)      ``||theta_ei||``
+    omega_hat  (N, 2)        compensation estimates
+    theta_s    (N, 2, 7)     FSW only: switching consequents
+    beta       (N, 2)        VUFSW only: output scaling factors
+    u_eq       (N, 2)        equivalent control ``theta_ei' xi(x)``
+    u_sw       (N, 2)        switching part (CSW: ``eta sign(s) + k0 s``)
+    u_c        (N, 2)        compensation part ``omega_hat`` (0 when a controller has none)
+    u          (N, 2)        torque, ``u_eq + u_sw + u_c``
+    ========== ============= ===============================================================
+
+    :meth:`as_arrays` stacks them to ``(T, N, ...)``; ``squeeze=True`` drops N when it is 1.
+    """
+
+    def __init__(self) -> None:
+        self._rows: dict[str, list[FloatArray]] = {}
+        self._len = 0
+
+    def append(self, values: Mapping[str, ArrayLike]) -> None:
+        """Add one step (a mapping key -> array of shape ``(N, ...)``)."""
+        for key, v in values.items():
+            self._rows.setdefault(key, []).append(np.array(v, dtype=np.float64))
+        self._len += 1
+
+    def clear(self) -> None:
+        """Forget every recorded step."""
+        self._rows.clear()
+        self._len = 0
+
+    def __len__(self) -> int:
+        return self._len
+
+    def keys(self) -> list[str]:
+        """Recorded keys."""
+        return list(self._rows)
+
+    def as_arrays(self, squeeze: bool = True) -> dict[str, FloatArray]:
+        """Every key stacked to shape ``(T, N, ...)`` (``(T, ...)`` when N is 1 and ``squeeze``)."""
+        out = {}
+        for key, rows in self._rows.items():
+            arr = np.stack(rows)
+            if squeeze and arr.shape[1] == 1:
+                arr = arr[:, 0]
+            out[key] = arr
+        return out
+
+    def __getitem__(self, key: str) -> FloatArray:
+        if key not in self._rows:
+            raise KeyError(f"no recorded key {key!r}; recorded keys are {self.keys()}")
+        return self.as_arrays()[key]
+
+
+class FuzzySMCController(ABC):
+    """Base class: sliding surface, equivalent-control fuzzy system and its law, state, SB3 predict protocol.
+
+    Public API (the same for CSW, FSW and VUFSW):
+
+    - ``predict(observation, state=None, episode_start=None, deterministic=True) -> (actions, None)``: SB3's
+      ``PolicyPredictor`` protocol. ``observation`` of shape ``(14,)`` gives actions of shape ``(2,)``,
+      ``(N, 14)`` gives ``(N, 2)``. Where ``episode_start[i]`` is true, env i's adaptive state is reset first.
+      Each call advances the adaptive state by one control period.
+    - ``act(obs)``: the same without ``episode_start``; returns the actions.
+    - ``reset(num_envs=None)``: every estimate back to its initial value; the batch size is ``num_envs`` or, if
+      None, the size of the next call. Also clears the attached history.
+    - ``reset_envs(mask_or_indices)``: reset some environments only.
+    - ``history``: a :class:`ControllerHistory` or None (no recording, no cost).
+    - ``theta_e`` ``(N, 2, 81)``, ``omega_hat`` ``(N, 2)`` (and ``theta_s`` / ``beta`` in subclasses): the current
+      estimates (read-only views); :meth:`internals` returns copies of all of them.
+    """
+
+    config_class: ClassVar[type[ControllerConfig]] = ControllerConfig
+    name: ClassVar[str] = "base"
+    #: Whether the compensation term omega_hat is part of the control law.
+    uses_omega_hat: bool = True
+
+    def __init__(
+        self,
+        config: ControllerConfig | None = None,
+        *,
+        record: bool = False,
+        history: ControllerHistory | None = None,
+        num_envs: int | None = None,
+    ) -> None:
+        if config is None:
+            config = self.config_class()
+        if not isinstance(config, self.config_class):
+            raise ValueError(
+                f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}"
+            )
+        self.config = config
+        self.history: ControllerHistory | None = (
+            history if history is not None else (ControllerHistory() if record else None)
+        )
+        c = config
+        self.dt = float(c.dt)
+        self._lam = np.array(c.lam)
+        self._lam1, self._lam2 = c.lam
+        self._gamma1 = float(c.gamma1)
+        self._gamma = float(c.gamma)
+        self._me = np.array(c.Me)
+        self._me1, self._me2 = c.Me
+        self._projection = bool(c.projection)
+        self.basis: ProductBasis = equivalent_control_basis(c.eq_universe, c.eq_sets)
+        self._n_rules = self.basis.n_rules
+        part = self.basis.partitions[0]
+        self._eq_lo = part.lo
+        self._eq_hi = part.hi
+        self._eq_width = part.width
+        self._eq_kmax = part.n - 2
+        self._strides = [int(v) for v in self.basis.strides]
+        offsets = self.basis._corner_offsets
+        self._offsets2 = np.concatenate((offsets, offsets + self._n_rules))
+        self._num_envs: int | None = None
+        self._theta_e = np.zeros((0, 2, self._n_rules))
+        self._omega_hat = np.zeros((0, 2))
+        self.reset(num_envs)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def num_envs(self) -> int | None:
+        """Batch size the state is allocated for (None until the first call after a reset without num_envs)."""
+        return self._num_envs
+
+    @property
+    def theta_e(self) -> FloatArray:
+        """Equivalent-control consequents ``theta_ei``, shape ``(N, 2, 81)`` (read-only view)."""
+        v = self._theta_e.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def omega_hat(self) -> FloatArray:
+        """Compensation estimates ``omega_hat_i``, shape ``(N, 2)`` (read-only view)."""
+        v = self._omega_hat.view()
+        v.flags.writeable = False
+        return v
+
+    def internals(self) -> dict[str, FloatArray]:
+        """Copies of all current estimates."""
+        return {"theta_e": self._theta_e.copy(), "omega_hat": self._omega_hat.copy()}
+
+    def reset(self, num_envs: int | None = None) -> None:
+        """Reset every estimate to its initial value and clear the history.
+
+        ``num_envs`` fixes the batch size; None defers it to the next call (which then fixes it).
+        """
+        if num_envs is not None and (
+            isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1
+        ):
+            raise ValueError(f"num_envs must be a positive integer or None, got {num_envs!r}")
+        if self.history is not None:
+            self.history.clear()
+        self._num_envs = None if num_envs is None else int(num_envs)
+        if self._num_envs is not None:
+            self._allocate(self._num_envs)
+
+    def _allocate(self, n: int) -> None:
+        self._num_envs = n
+        c = self.config
+        self._theta_e = np.full((n, 2, self._n_rules), float(c.theta_e0))
+        if n == 1:  # views for the single-env fast path
+            self._flat = self._theta_e.reshape(-1)
+            self._row0 = self._theta_e[0, 0]
+            self._row1 = self._theta_e[0, 1]
+        self._omega_hat = np.tile(np.array(c.omega_hat0), (n, 1))
+        self._allocate_switching(n)
+
+    def reset_envs(self, envs: ArrayLike) -> None:
+        """Reset the estimates of some environments: a boolean mask of shape ``(N,)`` or integer indices."""
+        if self._num_envs is None:
+            return
+        sel = np.asarray(envs)
+        if sel.dtype == bool:
+            if sel.shape != (self._num_envs,):
+                raise ValueError(f"an env mask must have shape ({self._num_envs},), got {sel.shape}")
+            idx = np.flatnonzero(sel)
+        else:
+            idx = np.atleast_1d(sel).astype(np.intp)
+            if idx.size and (idx.min() < 0 or idx.max() >= self._num_envs):
+                raise ValueError(f"env indices must be in [0, {self._num_envs}), got {idx.tolist()}")
+        if idx.size == 0:
+            return
+        c = self.config
+        self._theta_e[idx] = float(c.theta_e0)
+        self._omega_hat[idx] = np.array(c.omega_hat0)
+        self._reset_switching(idx)
+
+    # ------------------------------------------------------------------ protocol
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """SB3 ``PolicyPredictor.predict``: actions for a ``(14,)`` or ``(N, 14)`` observation.
+
+        ``state`` is ignored and None is returned in its place (the adaptive state lives in the controller);
+        ``deterministic`` is ignored (the controller is deterministic).
+        """
+        obs, single = self._check_obs(observation)
+        n = obs.shape[0]
+        starts = None
+        if episode_start is not None:
+            starts = np.asarray(episode_start)
+            if starts.ndim == 0:
+                starts = starts.reshape(1)
+            if starts.shape != (n,):
+                raise ValueError(
+                    f"episode_start must have shape ({n},) for {n} observation(s), got {starts.shape}"
+                )
+            starts = starts.astype(bool)
+        if self._num_envs is not None and n != self._num_envs and starts is not None and bool(starts.all()):
+            self._allocate(n)
+        actions = self._act(obs, starts)
+        return (actions[0] if single else actions), None
+
+    def act(self, obs: ArrayLike) -> FloatArray:
+        """The torque for a ``(14,)`` observation (shape ``(2,)``) or an ``(N, 14)`` batch (``(N, 2)``)."""
+        arr, single = self._check_obs(obs)
+        actions = self._act(arr, None)
+        return actions[0] if single else actions
+
+    __call__ = act
+
+    def _check_obs(self, observation: ArrayLike) -> tuple[FloatArray, bool]:
+        try:
+            obs = np.asarray(observation, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), got {observation!r}"
+            ) from None
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None]
+        if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
+            raise ValueError(
+                f"the observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {obs.shape}"
+            )
+        return obs, single
+
+    def _act(self, obs: FloatArray, starts: np.ndarray | None) -> FloatArray:
+        n = obs.shape[0]
+        if self._num_envs is None:
+            self._allocate(n)
+        elif n != self._num_envs:
+            raise ValueError(
+                f"{type(self).__name__} holds state for {self._num_envs} env(s) but got {n} observation(s); "
+                "call reset(num_envs=...) to change the batch size"
+            )
+        if starts is not None and starts.any():
+            self.reset_envs(starts)
+        if n == 1:
+            lst = obs[0].tolist()
+            if not all(map(math.isfinite, lst)):
+                raise ValueError(f"the observation must be finite, got {lst}")
+            return self._step_scalar(lst)
+        if not np.isfinite(obs).all():
+            bad = np.argwhere(~np.isfinite(obs))
+            raise ValueError(
+                f"the observation must be finite; non-finite entries at (env, index) {bad.tolist()[:10]}"
+            )
+        return self._step_batch(obs)
+
+    # ------------------------------------------------------------------ batched path
+    def _step_batch(self, obs: FloatArray) -> FloatArray:
+        s = obs[:, 6:8] + self._lam * obs[:, 4:6]
+        idx, w = self.basis.sparse(obs[:, 0:4])  # (N, 16) each
+        idx3 = np.broadcast_to(idx[:, None, :], (idx.shape[0], 2, idx.shape[1]))
+        gathered = np.take_along_axis(self._theta_e, idx3, axis=2)  # (N, 2, 16)
+        u_eq = np.einsum("nij,nj->ni", gathered, w)
+        u_sw, pending = self._switching_batch(s)
+        u_c = self._omega_hat.copy() if self.uses_omega_hat else np.zeros_like(s)
+        u = u_eq + u_sw + u_c
+        if self.history is not None:
+            rec = {
+                "s": s,
+                "theta_e_norm": np.sqrt(np.einsum("nij,nij->ni", self._theta_e, self._theta_e)),
+                "omega_hat": self._omega_hat,
+                **self._switching_record(),
+                "u_eq": u_eq,
+                "u_sw": u_sw,
+                "u_c": u_c,
+                "u": u,
+            }
+            self.history.append(rec)
+        # theta_e law (4.18)/(4.29): g = gamma1 s xi, theta' g = gamma1 s u_eq.
+        dt = self.dt
+        gs = self._gamma1 * s
+        if self._projection:
+            tg = gs * u_eq
+            nrm2 = np.einsum("nij,nij->ni", self._theta_e, self._theta_e)
+            active = (np.sqrt(nrm2) >= self._me) & (tg > 0) & (nrm2 > 0)
+            if active.any():
+                factor = 1.0 - dt * np.where(active, tg / np.where(nrm2 > 0, nrm2, 1.0), 0.0)
+                self._theta_e *= factor[:, :, None]
+                gathered = gathered * factor[:, :, None]
+        np.put_along_axis(self._theta_e, idx3, gathered + dt * gs[:, :, None] * w[:, None, :], axis=2)
+        self._adapt_switching_batch(s, pending)
+        if self.uses_omega_hat:
+            self._omega_hat += (dt * self._gamma) * s
+        return u
+
+    # ------------------------------------------------------------------ single-env fast path
+    def _step_scalar(self, o: list[float]) -> FloatArray:
+        """One step for one env from the observation as a list of floats; returns shape (1, 2)."""
+        s1 = o[6] + self._lam1 * o[4]
+        s2 = o[7] + self._lam2 * o[5]
+        lo, hi, width, kmax, strides = self._eq_lo, self._eq_hi, self._eq_width, self._eq_kmax, self._strides
+        base = 0
+        ab = []
+        for j in range(4):
+            z = o[j]
+            if z <= lo:
+                k, f = 0, 0.0
+            elif z >= hi:
+                k, f = kmax, 1.0
+            else:
+                t = (z - lo) / width
+                k = int(t)
+                if k > kmax:
+                    k = kmax
+                f = t - k
+            base += k * strides[j]
+            ab.append((1.0 - f, f))
+        (a0, b0), (a1, b1), (a2, b2), (a3, b3) = ab
+        w01 = (a0 * a1, a0 * b1, b0 * a1, b0 * b1)
+        w23 = (a2 * a3, a2 * b3, b2 * a3, b2 * b3)
+        w = np.array([p * q for p in w01 for q in w23])
+        flat = self._flat
+        idx = self._offsets2 + base  # the 16 active rules of both joints in the flat (2 * 81,) state
+        ue1, ue2 = (flat[idx].reshape(2, -1) @ w).tolist()
+        usw1, usw2, pending = self._switching_scalar(s1, s2)
+        if self.uses_omega_hat:
+            om = self._omega_hat[0]
+            uc1, uc2 = om.tolist()
+        else:
+            uc1 = uc2 = 0.0
+        u1 = ue1 + usw1 + uc1
+        u2 = ue2 + usw2 + uc2
+        if self.history is not None:
+            rec = {
+                "s": [[s1, s2]],
+                "theta_e_norm": np.sqrt(np.einsum("nij,nij->ni", self._theta_e, self._theta_e)),
+                "omega_hat": self._omega_hat,
+                **self._switching_record(),
+                "u_eq": [[ue1, ue2]],
+                "u_sw": [[usw1, usw2]],
+                "u_c": [[uc1, uc2]],
+                "u": [[u1, u2]],
+            }
+            self.history.append(rec)
+        dt = self.dt
+        g1 = self._gamma1 * s1
+        g2 = self._gamma1 * s2
+        if self._projection:
+            # theta_e' g = gamma1 s u_eq; project where ||theta_e|| >= Me and theta_e' g > 0.
+            tg1 = g1 * ue1
+            if tg1 > 0:
+                r = self._row0
+                n2 = float(np.dot(r, r))
+                if n2 > 0 and math.sqrt(n2) >= self._me1:
+                    r *= 1.0 - dt * (tg1 / n2)
+            tg2 = g2 * ue2
+            if tg2 > 0:
+                r = self._row1
+                n2 = float(np.dot(r, r))
+                if n2 > 0 and math.sqrt(n2) >= self._me2:
+                    r *= 1.0 - dt * (tg2 / n2)
+        flat[idx] = flat[idx] + np.concatenate((w * (dt * g1), w * (dt * g2)))
+        self._adapt_switching_scalar(s1, s2, pending)
+        if self.uses_omega_hat:
+            k = dt * self._gamma
+            om[0] += k * s1
+            om[1] += k * s2
+        return np.array([[u1, u2]])
+
+    # ------------------------------------------------------------------ subclass hooks
+    @abstractmethod
+    def _allocate_switching(self, n: int) -> None:
+        """Allocate the switching part's state for n envs at its initial value."""
+
+    @abstractmethod
+    def _reset_switching(self, idx: np.ndarray) -> None:
+        """Reset the switching part's state of the envs ``idx``."""
+
+    @abstractmethod
+    def _switching_batch(self, s: FloatArray) -> tuple[FloatArray, Any]:
+        """``(u_sw, pending)`` for surfaces ``s`` of shape (N, 2); ``pending`` is passed to the update."""
+
+    @abstractmethod
+    def _adapt_switching_batch(self, s: FloatArray, pending: Any) -> None:
+        """One Euler step of the switching part's adaptation law."""
+
+    @abstractmethod
+    def _switching_scalar(self, s1: float, s2: float) -> tuple[float, float, Any]:
+        """Single-env version of :meth:`_switching_batch`."""
+
+    @abstractmethod
+    def _adapt_switching_scalar(self, s1: float, s2: float, pending: Any) -> None:
+        """Single-env version of :meth:`_adapt_switching_batch`."""
+
+    def _switching_record(self) -> dict[str, FloatArray]:
+        """The switching part's estimates to record (copied by the history)."""
+        return {}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(config={self.config!r}, num_envs={self._num_envs})"
