@@ -1,8 +1,8 @@
 """Typed, frozen configurations of the three controllers, loaded from YAML.
 
 The dataclass defaults are the single source of truth for the paper's parameters (section 5);
-``configs/paper.yaml`` in the repository writes the same values out (``tests/test_config.py`` holds the two equal)
-and :func:`paper_yaml` regenerates it.
+``configs/paper.yaml`` in the repository writes the same values out (``tests/test_config.py`` holds the two
+equal) and :func:`paper_yaml` regenerates it.
 
 YAML layout: one mapping per controller, keyed by its name::
 
@@ -10,20 +10,23 @@ YAML layout: one mapping per controller, keyed by its name::
     FSW:   {...}
     VUFSW: {...}
 
-A controller section may omit keys (their defaults apply); unknown keys, wrong lengths, negative gains or bounds
-and non-finite values raise ``ValueError`` naming the key. Numbers written like ``1e6`` (which PyYAML reads as a
-string) are converted explicitly.
+A controller section may omit keys (their defaults apply); unknown keys, wrong lengths, negative gains or
+bounds and non-finite values raise ``ValueError`` naming the key. Numbers written like ``1e6`` (which PyYAML
+reads as a string) are converted explicitly.
 
 Every reading of the paper that DESIGN.md lists has a named switch here:
 
-- ``fsw_contracted_input`` (FSW): evaluate FSW's switching basis at ``s / alpha(s)`` as (4.11) literally writes;
+- ``fsw_contracted_input`` (FSW): evaluate FSW's switching basis at ``s / alpha(s)`` as (4.11) literally
+writes;
   default False (fixed universe, alpha = 1).
 - ``k0`` and ``csw_omega_hat`` (CSW): the extra ``k0 s_i`` term and the ``omega_hat`` compensation of the
   reconstructed law of ref. [21]; defaults 0 and False.
-- ``projection`` (all): apply the projection operators of (4.18)/(4.29); default True (False: raw laws, for the
+- ``projection`` (all): apply the projection operators of (4.18)/(4.29); default True (False: raw laws, for
+the
   sensitivity study only).
 - The bounds ``Me``, ``Ms``, ``M`` and the initial values ``beta0`` (beta_1(0) = 5 > M_1 = 2 is the published
-  default and is kept) are plain fields, so that the bound sweep of the reproduction report is a config change.
+  default and is kept) are plain fields, so that the bound sweep of the reproduction report is a config
+  change.
 """
 
 from __future__ import annotations
@@ -241,7 +244,8 @@ class FSWConfig(_SwitchingFuzzyConfig):
 
 @dataclass(frozen=True)
 class VUFSWConfig(_SwitchingFuzzyConfig):
-    """DAFSMC with a variable-universe fuzzy switching term (section 4.3): law (4.24), adaptation laws (4.29)."""
+    """DAFSMC with a variable-universe fuzzy switching term (section 4.3): law (4.24), adaptation laws
+    (4.29)."""
 
     #: Adaptation gain gamma_3 of beta (4.29).
     gamma3: float = 8.0
@@ -270,7 +274,8 @@ def _canonical_name(name: str) -> str:
 
 
 def default_config(name: str) -> ControllerConfig:
-    """The paper's configuration (section 5) of controller ``name`` ("CSW", "FSW", "VUFSW"; case-insensitive)."""
+    """The paper's configuration (section 5) of controller ``name`` ("CSW", "FSW", "VUFSW";
+    case-insensitive)."""
     return CONFIG_CLASSES[_canonical_name(name)]()
 
 
@@ -280,7 +285,8 @@ def config_from_dict(name: str, values: Mapping[str, Any] | None = None) -> Cont
 
 
 def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
-    """Read a YAML file of controller sections (see the module docstring) into configs, keyed by canonical name.
+    """Read a YAML file of controller sections (see the module docstring) into configs, keyed by canonical
+    name.
 
     Controllers absent from the file are absent from the result; unknown sections raise ``ValueError``.
     """
@@ -305,11 +311,12 @@ def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
 
 
 def paper_yaml() -> str:
-    """The paper's configurations of all three controllers as YAML text (the content of configs/paper.yaml)."""
+    """The paper's configurations of all three controllers as YAML text (the content of
+    configs/paper.yaml)."""
     header = (
         "# Controller parameters of the paper, section 5 (generated from afsmc_gym.config.paper_yaml();\n"
-        "# the dataclass defaults in afsmc_gym/config.py are the source of truth, tests/test_config.py checks\n"
-        "# that this file equals them).\n"
+        "# the dataclass defaults in afsmc_gym/config.py are the source of truth;\n"
+        "# tests/test_config.py checks that this file equals them).\n"
     )
     body = {name: cls().to_dict() for name, cls in CONFIG_CLASSES.items()}
     return header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None)

@@ -8,22 +8,25 @@ with the fuzzy basis
 
     xi_j(z) = prod_i A_ij(z_i),   j = 1..N                                                 (3.3)
 
-(the paper writes (3.3) without the centre-average denominator ``sum_j prod_i A_ij(z_i)``; on a partition of unity
-like the ones here that denominator is 1, so the two coincide and the basis sums to 1).
+(the paper writes (3.3) without the centre-average denominator ``sum_j prod_i A_ij(z_i)``; on a partition of
+unity like the ones here that denominator is 1, so the two coincide and the basis sums to 1).
 
 Every input is covered by a :class:`TriangularPartition`: ``n`` triangular sets with peaks uniformly spaced on
-``[lo, hi]`` and overlap 0.5 (each set reaches zero at the peaks of its neighbours), so at most two memberships of
-an input are nonzero and the memberships of one input sum to 1. With ``shoulders=True`` (the default) the outer
-sets are shoulders: membership 1 beyond the ends of the universe, so the basis never vanishes.
+``[lo, hi]`` and overlap 0.5 (each set reaches zero at the peaks of its neighbours), so at most two
+memberships of an input are nonzero and the memberships of one input sum to 1. With ``shoulders=True`` (the
+default) the outer sets are shoulders: membership 1 beyond the ends of the universe, so the basis never
+vanishes.
 
-A :class:`ProductBasis` over ``m`` partitions has ``prod_i n_i`` rules in :func:`itertools.product` order: rule
-``j`` is the tuple ``(j_1, ..., j_m)`` of set indices in ``itertools.product(range(n_1), ..., range(n_m))``, the
-first input varying slowest, so ``j = sum_i j_i * prod_{l > i} n_l``. The equivalent-control system of (4.9) (four
-inputs, three sets each, 81 rules) is :func:`equivalent_control_basis`.
+A :class:`ProductBasis` over ``m`` partitions has ``prod_i n_i`` rules in :func:`itertools.product` order:
+rule ``j`` is the tuple ``(j_1, ..., j_m)`` of set indices in
+``itertools.product(range(n_1), ..., range(n_m))``, the first input varying slowest, so
+``j = sum_i j_i * prod_{l > i} n_l``. The equivalent-control system of (4.9) (four inputs, three sets each, 81
+rules) is :func:`equivalent_control_basis`.
 
 Variable universe (3.4)-(3.5): the universe ``[-E, E]`` of an input contracts to ``[-alpha(z) E, alpha(z) E]``
-with the contraction-expansion factor ``alpha(z) = 1 - lambda exp(-k z^2)`` (section 5); evaluating the sets of the
-contracted universe at ``z`` is evaluating the initial sets at ``z / alpha(z)`` (:func:`contracted_input`).
+with the contraction-expansion factor ``alpha(z) = 1 - lambda exp(-k z^2)`` (section 5); evaluating the sets
+of the contracted universe at ``z`` is evaluating the initial sets at ``z / alpha(z)``
+(:func:`contracted_input`).
 """
 
 from __future__ import annotations
@@ -55,8 +58,9 @@ class TriangularPartition:
 
     Peaks ``c_j = lo + j w`` with ``w = (hi - lo) / (n - 1)``, ``j = 0..n-1``. Memberships:
 
-        A_j(z) = max(0, 1 - |z - c_j| / w)                         (interior sets, and all sets for |z| inside)
-        A_0(z) = 1 for z <= lo,   A_{n-1}(z) = 1 for z >= hi       (shoulders, when ``shoulders=True``)
+        A_j(z) = max(0, 1 - |z - c_j| / w)                         (interior sets, and all sets for |z|
+        inside) A_0(z) = 1 for z <= lo,   A_{n-1}(z) = 1 for z >= hi       (shoulders, when
+        ``shoulders=True``)
 
     With shoulders the memberships equal the triangles evaluated at ``clip(z, lo, hi)``, so they sum to 1 for
     every real ``z``. Without shoulders they vanish outside ``(lo - w, hi + w)``.
@@ -87,16 +91,17 @@ class TriangularPartition:
 
     def membership(self, z: ArrayLike) -> FloatArray:
         """All memberships ``A_j(z)``, shape ``z.shape + (n,)`` (formula in the class docstring)."""
-        z = np.asarray(z, dtype=np.float64)
+        zz = np.asarray(z, dtype=np.float64)
         if self.shoulders:
-            z = np.clip(z, self.lo, self.hi)
-        return np.maximum(0.0, 1.0 - np.abs(z[..., None] - self.centres) / self.width)
+            zz = np.clip(zz, self.lo, self.hi)
+        return np.maximum(0.0, 1.0 - np.abs(zz[..., None] - self.centres) / self.width)
 
     def active(self, z: ArrayLike) -> tuple[IntArray, FloatArray]:
         """Sparse memberships: ``(k, f)`` with ``A_k(z) = 1 - f``, ``A_{k+1}(z) = f`` and all others 0.
 
-        ``k`` is in ``[0, n - 2]`` and ``f`` in ``[0, 1]``; shapes are ``z.shape``. Only defined with shoulders
-        (without them a point outside the universe has fewer than two, possibly zero, nonzero memberships).
+        ``k`` is in ``[0, n - 2]`` and ``f`` in ``[0, 1]``; shapes are ``z.shape``. Only defined with
+        shoulders (without them a point outside the universe has fewer than two, possibly zero, nonzero
+        memberships).
         """
         if not self.shoulders:
             raise ValueError("TriangularPartition.active needs shoulders=True (use membership() otherwise)")
@@ -120,10 +125,11 @@ class TriangularPartition:
 
 
 def contraction_factor(z: ArrayLike, lam: float = 0.95, k: float = 1.0) -> FloatArray:
-    """Contraction-expansion factor ``alpha(z) = 1 - lam exp(-k z^2)`` of the variable universe (3.4), section 5.
+    """Contraction-expansion factor ``alpha(z) = 1 - lam exp(-k z^2)`` of the variable universe (3.4), section
+    5.
 
-    ``alpha(0) = 1 - lam`` (the narrowest universe) and ``alpha -> 1`` as ``|z| -> inf``. Needs ``0 <= lam < 1``
-    (so that ``alpha > 0``) and ``k >= 0``.
+    ``alpha(0) = 1 - lam`` (the narrowest universe) and ``alpha -> 1`` as ``|z| -> inf``. Needs
+    ``0 <= lam < 1`` (so that ``alpha > 0``) and ``k >= 0``.
     """
     _check_vu(lam, k)
     z = np.asarray(z, dtype=np.float64)
@@ -131,7 +137,8 @@ def contraction_factor(z: ArrayLike, lam: float = 0.95, k: float = 1.0) -> Float
 
 
 def contracted_input(z: ArrayLike, lam: float = 0.95, k: float = 1.0) -> FloatArray:
-    """``z / alpha(z)``: the point at which the initial sets are evaluated on the contracted universe (3.5)."""
+    """``z / alpha(z)``: the point at which the initial sets are evaluated on the contracted universe
+    (3.5)."""
     z = np.asarray(z, dtype=np.float64)
     return z / contraction_factor(z, lam, k)
 
@@ -179,7 +186,8 @@ class ProductBasis:
         return z
 
     def __call__(self, z: ArrayLike) -> FloatArray:
-        """The dense basis ``xi(z)``, shape ``z.shape[:-1] + (n_rules,)``, in rule order (one call for a batch)."""
+        """The dense basis ``xi(z)``, shape ``z.shape[:-1] + (n_rules,)``, in rule order (one call for a
+        batch)."""
         z = self._split(z)
         out = self.partitions[0].membership(z[..., 0])
         for i in range(1, self.n_inputs):
@@ -188,7 +196,8 @@ class ProductBasis:
         return out
 
     def sparse(self, z: ArrayLike) -> tuple[IntArray, FloatArray]:
-        """The ``2^m`` possibly nonzero entries: ``(indices, weights)``, each of shape ``z.shape[:-1] + (2^m,)``.
+        """The ``2^m`` possibly nonzero entries: ``(indices, weights)``, each of shape
+        ``z.shape[:-1] + (2^m,)``.
 
         ``xi(z)[indices] = weights`` and every other entry is 0. The indices of one point are distinct.
         Needs shoulders on every input.
@@ -216,7 +225,8 @@ class ProductBasis:
 
 
 def equivalent_control_basis(universe: float = 1.0, n_sets: int = 3, shoulders: bool = True) -> ProductBasis:
-    """The basis ``xi(x)`` of (4.9): inputs ``x = [q1, dq1, q2, dq2]``, ``n_sets`` sets each on ``[-E, E]``."""
+    """The basis ``xi(x)`` of (4.9): inputs ``x = [q1, dq1, q2, dq2]``, ``n_sets`` sets each on
+    ``[-E, E]``."""
     part = TriangularPartition(-universe, universe, n_sets, shoulders)
     return ProductBasis([part] * 4)
 

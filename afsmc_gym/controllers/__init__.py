@@ -49,9 +49,10 @@ def make_controller(
 ) -> FuzzySMCController:
     """Build the controller ``name`` ("CSW", "FSW" or "VUFSW", case-insensitive).
 
-    ``config`` is that controller's config object, a mapping of fields, or None (the paper's defaults, section 5);
-    ``overrides`` replace single fields (``make_controller("vufsw", M=(5.0, 5.0))``). Unknown names or keys raise
-    ``ValueError`` listing the valid ones. ``record=True`` (or a ``history``) records internals per step.
+    ``config`` is that controller's config object, a mapping of fields, or None (the paper's defaults, section
+    5); ``overrides`` replace single fields (``make_controller("vufsw", M=(5.0, 5.0))``). Unknown names or
+    keys raise ``ValueError`` listing the valid ones. ``record=True`` (or a ``history``) records internals per
+    step.
     """
     key = _canonical_name(name)
     cls = CONFIG_CLASSES[key]

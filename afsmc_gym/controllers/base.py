@@ -1,8 +1,9 @@
 """Machinery shared by the three direct adaptive fuzzy sliding-mode controllers (DAFSMC) of the paper.
 
-Every controller here is a fixed policy over the ``TwoLinkTracking`` observation (:mod:`afsmc_gym.observation`):
-it sees only ``obs = [q1, dq1, q2, dq2, e1, e2, de1, de2, yd1, yd2, dyd1, dyd2, ddyd1, ddyd2]`` and keeps its
-adaptive state itself, one copy per environment index, in arrays of shape ``(N, ...)``.
+Every controller here is a fixed policy over the ``TwoLinkTracking`` observation
+(:mod:`afsmc_gym.observation`): it sees only
+``obs = [q1, dq1, q2, dq2, e1, e2, de1, de2, yd1, yd2, dyd1, dyd2, ddyd1, ddyd2]`` and keeps its adaptive
+state itself, one copy per environment index, in arrays of shape ``(N, ...)``.
 
 Shared parts:
 
@@ -15,21 +16,24 @@ Shared parts:
       d theta_ei/dt = g - theta_ei theta_ei' g / ||theta_ei||^2   if ||theta_ei|| >= M_ei and theta_ei' g > 0
                     = g                                           otherwise
 
-  ("on or outside the bound", never ``== M``: an exact equality never happens in floating point; never a clip);
+  ("on or outside the bound", never ``== M``: an exact equality never happens in floating point; never a
+  clip);
 - the compensation ``omega_hat_i`` with ``d omega_hat_i / dt = gamma s_i`` (4.18), (4.29).
 
-Timing: a call with the observation at ``t_k`` computes ``u_k`` from the current estimates, then integrates the
-adaptation laws over the control period ``dt`` (config field) by explicit Euler, the derivatives evaluated at
-``t_k``. Explicit Euler on a projected law keeps a norm on its bound only to first order: while the projection is
-active ``||theta||^2`` grows by ``dt^2 ||d theta/dt||^2`` per step, an O(dt) creep over a run that vanishes as dt
-shrinks (the projection, active on or outside the bound, stops any outward drift beyond that).
+Timing: a call with the observation at ``t_k`` computes ``u_k`` from the current estimates, then integrates
+the adaptation laws over the control period ``dt`` (config field) by explicit Euler, the derivatives evaluated
+at ``t_k``. Explicit Euler on a projected law keeps a norm on its bound only to first order: while the
+projection is active ``||theta||^2`` grows by ``dt^2 ||d theta/dt||^2`` per step, an O(dt) creep over a run
+that vanishes as dt shrinks (the projection, active on or outside the bound, stops any outward drift beyond
+that).
 
-Batch size: fixed by :meth:`FuzzySMCController.reset` (``num_envs=``) or, if not given, by the first call after
-the reset. A later call with another batch size raises ``ValueError``, except in :meth:`~FuzzySMCController.predict`
-when ``episode_start`` is true for every environment: all states are then re-initialised at the new size.
+Batch size: fixed by :meth:`FuzzySMCController.reset` (``num_envs=``) or, if not given, by the first call
+after the reset. A later call with another batch size raises ``ValueError``, except in
+:meth:`~FuzzySMCController.predict` when ``episode_start`` is true for every environment: all states are then
+re-initialised at the new size.
 
-For a single environment (N = 1) a pure-Python fast path replaces the numpy batch path (numpy's per-call overhead
-dominates on arrays of a few numbers); ``tests/test_controllers.py`` holds the two equal.
+For a single environment (N = 1) a pure-Python fast path replaces the numpy batch path (numpy's per-call
+overhead dominates on arrays of a few numbers); ``tests/test_controllers.py`` holds the two equal.
 """
 
 from __future__ import annotations
@@ -66,8 +70,9 @@ def sliding_surface(e: ArrayLike, de: ArrayLike, lam: ArrayLike) -> FloatArray:
 def project_vector(theta: ArrayLike, g: ArrayLike, bound: ArrayLike) -> FloatArray:
     """Projected update of (4.18)/(4.29) for a vector estimate: dense reference implementation.
 
-    ``theta`` and the raw update ``g`` have shape ``(..., n)``, ``bound`` broadcasts against ``(...)``. Returns
-    ``g - theta theta' g / ||theta||^2`` where ``||theta|| >= bound`` and ``theta' g > 0``, else ``g``.
+    ``theta`` and the raw update ``g`` have shape ``(..., n)``, ``bound`` broadcasts against ``(...)``.
+    Returns ``g - theta theta' g / ||theta||^2`` where ``||theta|| >= bound`` and ``theta' g > 0``, else
+    ``g``.
     """
     theta = np.asarray(theta, dtype=np.float64)
     g = np.asarray(g, dtype=np.float64)
@@ -149,11 +154,13 @@ class FuzzySMCController(ABC):
       ``(N, 14)`` gives ``(N, 2)``. Where ``episode_start[i]`` is true, env i's adaptive state is reset first.
       Each call advances the adaptive state by one control period.
     - ``act(obs)``: the same without ``episode_start``; returns the actions.
-    - ``reset(num_envs=None)``: every estimate back to its initial value; the batch size is ``num_envs`` or, if
+    - ``reset(num_envs=None)``: every estimate back to its initial value; the batch size is ``num_envs`` or,
+    if
       None, the size of the next call. Also clears the attached history.
     - ``reset_envs(mask_or_indices)``: reset some environments only.
     - ``history``: a :class:`ControllerHistory` or None (no recording, no cost).
-    - ``theta_e`` ``(N, 2, 81)``, ``omega_hat`` ``(N, 2)`` (and ``theta_s`` / ``beta`` in subclasses): the current
+    - ``theta_e`` ``(N, 2, 81)``, ``omega_hat`` ``(N, 2)`` (and ``theta_s`` / ``beta`` in subclasses): the
+    current
       estimates (read-only views); :meth:`internals` returns copies of all of them.
     """
 
@@ -207,7 +214,8 @@ class FuzzySMCController(ABC):
     # ------------------------------------------------------------------ state
     @property
     def num_envs(self) -> int | None:
-        """Batch size the state is allocated for (None until the first call after a reset without num_envs)."""
+        """Batch size the state is allocated for (None until the first call after a reset without
+        num_envs)."""
         return self._num_envs
 
     @property
@@ -317,7 +325,8 @@ class FuzzySMCController(ABC):
             obs = np.asarray(observation, dtype=np.float64)
         except (TypeError, ValueError):
             raise ValueError(
-                f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), got {observation!r}"
+                f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), "
+                f"got {observation!r}"
             ) from None
         single = obs.ndim == 1
         if single:
@@ -459,9 +468,9 @@ class FuzzySMCController(ABC):
         flat[idx] = flat[idx] + np.concatenate((w * (dt * g1), w * (dt * g2)))
         self._adapt_switching_scalar(s1, s2, pending)
         if self.uses_omega_hat:
-            k = dt * self._gamma
-            om[0] += k * s1
-            om[1] += k * s2
+            kg = dt * self._gamma
+            om[0] += kg * s1
+            om[1] += kg * s2
         return np.array([[u1, u2]])
 
     # ------------------------------------------------------------------ subclass hooks

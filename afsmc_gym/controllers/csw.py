@@ -1,4 +1,5 @@
-"""DAFSMC with a classical switching term (CSW): the comparison controller of the paper's section 5, ref. [21].
+"""DAFSMC with a classical switching term (CSW): the comparison controller of the paper's section 5, ref.
+[21].
 
 Boulkroune et al. [21] (the paper does not print its law). Reading (DESIGN.md), with r_i = 2:
 
@@ -7,8 +8,8 @@ Boulkroune et al. [21] (the paper does not print its law). Reading (DESIGN.md), 
     d theta_ei / dt = Proj_{||theta_ei|| <= M_ei}(gamma1 s_i xi(x))                        (4.18), first line
     d omega_hat_i / dt = gamma s_i           (only with ``csw_omega_hat=True``)            (4.18), last line
 
-with ``sign(0) = 0``, eta = (13, 6), and the projection of :mod:`afsmc_gym.controllers.base`. The bracketed terms
-are switches of :class:`~afsmc_gym.config.CSWConfig` (defaults: ``k0 = 0``, ``csw_omega_hat = False``).
+with ``sign(0) = 0``, eta = (13, 6), and the projection of :mod:`afsmc_gym.controllers.base`. The bracketed
+terms are switches of :class:`~afsmc_gym.config.CSWConfig` (defaults: ``k0 = 0``, ``csw_omega_hat = False``).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ __all__ = ["CSWController"]
 
 
 class CSWController(FuzzySMCController):
-    """DAFSMC with classical switching, ref. [21]: ``u_i = theta_ei' xi(x) + eta_i sign(s_i)`` (see module doc).
+    """DAFSMC with classical switching, ref. [21]: ``u_i = theta_ei' xi(x) + eta_i sign(s_i)`` (see module
+    doc).
 
     The history's ``u_sw`` is ``eta_i sign(s_i) + k0 s_i`` and ``u_c`` is ``omega_hat_i`` (0 unless
     ``csw_omega_hat``).

@@ -2,20 +2,21 @@
 
 With r_i = 2 and ``s_i = de_i + lambda_i e_i`` (2.5):
 
-    u_i = theta_ei' xi(x) + theta_si' xi_s(s_i) + omega_hat_i                              (4.13), u_ci = omega_hat_i
-    d theta_ei / dt  = Proj_{||theta_ei|| <= M_ei}(gamma1 s_i xi(x))                       (4.18)
+    u_i = theta_ei' xi(x) + theta_si' xi_s(s_i) + omega_hat_i                              (4.13), u_ci =
+    omega_hat_i d theta_ei / dt  = Proj_{||theta_ei|| <= M_ei}(gamma1 s_i xi(x))                       (4.18)
     d theta_si / dt  = Proj_{||theta_si|| <= M_si}(gamma2 s_i xi_s(s_i))                   (4.18)
     d omega_hat_i/dt = gamma s_i                                                           (4.18)
 
 ``xi_s`` is the 7-set switching basis on [-2, 2] (Table 1, rules NB..PB, shoulders) and theta_si(0) =
 [-3, -2, -1, 0, 1, 2, 3]. Eq. (4.11) writes the basis at ``s_i / alpha_i(s_i)``; by default FSW uses the fixed
-universe (alpha = 1), the variable universe being what defines VUFSW, and ``fsw_contracted_input=True`` switches to
-the literal reading. ``Proj`` is the vector projection of :mod:`afsmc_gym.controllers.base`.
+universe (alpha = 1), the variable universe being what defines VUFSW, and ``fsw_contracted_input=True``
+switches to the literal reading. ``Proj`` is the vector projection of :mod:`afsmc_gym.controllers.base`.
 """
 
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any
 
 import numpy as np
@@ -118,17 +119,21 @@ class FSWController(FuzzySMCController):
 
     def _adapt_switching_scalar(self, s1: float, s2: float, pending: Any) -> None:
         dt = self.dt
-        rows = []
-        for s, (row, k, f, u), ms in zip((s1, s2), pending, (self._ms1, self._ms2)):
+        ts0 = self._theta_s[0]
+        for i, (s, (row, k, f, u), ms) in enumerate(
+            zip((s1, s2), pending, (self._ms1, self._ms2), strict=True)
+        ):
             g = self._gamma2 * s
+            dg = dt * g
             tg = g * u
             if self.config.projection and tg > 0:
-                n2 = sum(v * v for v in row)
+                n2 = sum(map(operator.mul, row, row))
                 if n2 > 0 and math.sqrt(n2) >= ms:
                     fac = 1.0 - dt * (tg / n2)
                     row = [v * fac for v in row]
-            dg = dt * g
-            row[k] = row[k] + dg * (1.0 - f)
-            row[k + 1] = row[k + 1] + dg * f
-            rows.append(row)
-        self._theta_s[0] = rows
+                    row[k] = row[k] + dg * (1.0 - f)
+                    row[k + 1] = row[k + 1] + dg * f
+                    ts0[i] = row
+                    continue
+            ts0[i, k] = row[k] + dg * (1.0 - f)
+            ts0[i, k + 1] = row[k + 1] + dg * f

@@ -8,10 +8,10 @@ With r_i = 2 and ``s_i = de_i + lambda_i e_i`` (2.5):
                        the update points outward (sign(beta_i) * update > 0)               (4.29)
     d omega_hat_i/dt = gamma s_i                                                           (4.29)
 
-``zeta_s(s) = xi_s(s / alpha(s))`` is the 7-set switching basis on [-2, 2] (Table 1, shoulders) evaluated on the
-contracted universe, ``alpha(s) = 1 - lambda exp(-k s^2)`` (3.4)-(3.5), lambda = 0.95, k = 1 (section 5).
-theta_si stays at its initial value [-3, -2, -1, 0, 1, 2, 3]; beta(0) = diag(5, 1) with M = (2, 2) (beta_1 starts
-outside its bound and, by the rule above, can then only shrink).
+``zeta_s(s) = xi_s(s / alpha(s))`` is the 7-set switching basis on [-2, 2] (Table 1, shoulders) evaluated on
+the contracted universe, ``alpha(s) = 1 - lambda exp(-k s^2)`` (3.4)-(3.5), lambda = 0.95, k = 1 (section 5).
+theta_si stays at its initial value [-3, -2, -1, 0, 1, 2, 3]; beta(0) = diag(5, 1) with M = (2, 2) (beta_1
+starts outside its bound and, by the rule above, can then only shrink).
 """
 
 from __future__ import annotations
