@@ -133,14 +133,10 @@ def coriolis_matrix(x: ArrayLike, a: ArrayLike) -> FloatArray:
     dq1, q2, dq2 = x[..., 1], x[..., 2], x[..., 3]
     h = a3 * np.sin(q2) - a4 * np.cos(q2)
     zero = np.zeros_like(h * dq1)
-    return np.stack(
-        [np.stack([-h * dq2, -h * (dq1 + dq2)], axis=-1), np.stack([h * dq1, zero], axis=-1)], axis=-2
-    )
+    return np.stack([np.stack([-h * dq2, -h * (dq1 + dq2)], axis=-1), np.stack([h * dq1, zero], axis=-1)], axis=-2)
 
 
-def _accel(
-    v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: Any, a4: Any, sin: Any, cos: Any
-) -> Any:
+def _accel(v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: Any, a4: Any, sin: Any, cos: Any) -> Any:
     """``M^{-1}(u - C dq)`` by components; works on floats (``math``) and arrays (``numpy``) alike.
 
     With ``p = a3 cos q2 + a4 sin q2``: ``M12 = a2 + p``, ``M11 = a1 + 2p``, ``h = a3 sin q2 - a4 cos q2``,

@@ -30,25 +30,21 @@ __all__ = [
     "SquareWave",
     "Step",
     "Zero",
-    "reference_from_config",
     "paper_disturbance",
     "paper_reference",
+    "reference_from_config",
     "signal_from_config",
 ]
 
 FloatArray = NDArray[np.float64]
 
 
-def _per_joint(
-    name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False
-) -> FloatArray:
+def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 0:
         arr = np.full(2, float(arr))
     elif arr.shape[-1] != 2 or arr.ndim > 2:
-        raise ValueError(
-            f"{name} must be a scalar, a pair (one per joint) or shape (N, 2); got shape {arr.shape}"
-        )
+        raise ValueError(f"{name} must be a scalar, a pair (one per joint) or shape (N, 2); got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     if positive and np.any(arr <= 0):
@@ -151,7 +147,7 @@ class SquareWave(Signal):
     def edges_aligned(self, h: float) -> bool:
         return all(
             _is_multiple(float(p), h) and _is_multiple(float(p) * self.duty, h) and _is_multiple(float(s), h)
-            for p, s in zip(self.period.ravel(), np.broadcast_to(self.shift, self.period.shape).ravel())
+            for p, s in zip(*(x.ravel() for x in np.broadcast_arrays(self.period, self.shift)), strict=True)
         )
 
     def __repr__(self) -> str:
@@ -186,7 +182,7 @@ class Zero(Signal, Reference):
     piecewise_constant = True
 
     def value(self, t: ArrayLike) -> FloatArray:
-        return np.zeros(np.shape(t) + (2,))
+        return np.zeros((*np.shape(t), 2))
 
     def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         z = self.value(t)
@@ -207,13 +203,11 @@ class CallableSignal(Signal):
 
     def value(self, t: ArrayLike) -> FloatArray:
         times = np.asarray(t, dtype=np.float64)
-        out = np.empty(times.shape + (2,))
+        out = np.empty((*times.shape, 2))
         for idx in np.ndindex(times.shape):
             v = np.asarray(self.fn(float(times[idx])), dtype=np.float64)
             if v.shape != (2,):
-                raise ValueError(
-                    f"the signal function must return 2 values, got shape {v.shape} at t={times[idx]}"
-                )
+                raise ValueError(f"the signal function must return 2 values, got shape {v.shape} at t={times[idx]}")
             out[idx] = v
         return out
 
@@ -275,9 +269,7 @@ def reference_from_config(config: Mapping[str, Any] | Reference | None) -> Refer
     if isinstance(config, Reference):
         return config
     if not isinstance(config, Mapping):
-        raise TypeError(
-            f"a reference config must be a mapping with a 'kind' key or a Reference, got {config!r}"
-        )
+        raise TypeError(f"a reference config must be a mapping with a 'kind' key or a Reference, got {config!r}")
     params = dict(config)
     kind = params.pop("kind", None)
     if kind == "zero":

@@ -129,7 +129,11 @@ def test_scalar_fast_path_equals_batched(seed: int) -> None:
     d = [rng.uniform(-1, 1, size=2) for _ in range(3)]
     batched = rk4_step(x, u, (d[0], d[1], d[2]), 1e-3, a)
     scalar = rk4_step_scalar(
-        tuple(x), tuple(u), tuple(tuple(v) for v in d), 1e-3, tuple(a)  # type: ignore[arg-type]
+        tuple(x),
+        tuple(u),
+        tuple(tuple(v) for v in d),
+        1e-3,
+        tuple(a),  # type: ignore[arg-type]
     )
     assert_allclose(scalar, batched, rtol=1e-14, atol=1e-15)
 
@@ -143,7 +147,12 @@ def test_state_derivative_layout() -> None:
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"m1": -1.0}, "m1"), ({"Ie": 0.0}, "Ie"), ({"lce": float("nan")}, "lce"), ({"payload": -0.1}, "payload")],
+    [
+        ({"m1": -1.0}, "m1"),
+        ({"Ie": 0.0}, "Ie"),
+        ({"lce": float("nan")}, "lce"),
+        ({"payload": -0.1}, "payload"),
+    ],
 )
 def test_bad_params_raise(kwargs: dict[str, float], match: str) -> None:
     with pytest.raises(ValueError, match=match):

@@ -45,9 +45,7 @@ class ArmRenderer:
         x2, y2 = x1 + self.l2 * np.cos(q1 + q2), y1 + self.l2 * np.sin(q1 + q2)
         return [0.0, x1, x2], [0.0, y1, y2]
 
-    def draw(
-        self, state: NDArray[np.float64], reference: tuple[float, float], time: float
-    ) -> NDArray[np.uint8]:
+    def draw(self, state: NDArray[np.float64], reference: tuple[float, float], time: float) -> NDArray[np.uint8]:
         ax = self.ax
         ax.clear()
         reach = self.l1 + self.l2

@@ -98,7 +98,7 @@ class TaskSpec:
         horizon: float | None = 20.0,
         params: PlantParams | Mapping[str, Any] | None = None,
         reference: Reference | Mapping[str, Any] | None = None,
-        disturbance: Signal | Mapping[str, Any] | None | str = "paper",
+        disturbance: Signal | Mapping[str, Any] | str | None = "paper",
         initial_state: Sequence[float] = PAPER_INITIAL_STATE,
         init_noise: float = 0.0,
         param_noise: float = 0.0,
@@ -121,17 +121,13 @@ class TaskSpec:
                 )
         if isinstance(disturbance, str):
             if disturbance != "paper":
-                raise ValueError(
-                    f"disturbance must be a Signal, a mapping, None or 'paper', got {disturbance!r}"
-                )
+                raise ValueError(f"disturbance must be a Signal, a mapping, None or 'paper', got {disturbance!r}")
             dist: Signal = paper_disturbance()
         else:
             dist = signal_from_config(disturbance)
         weights = tuple(float(w) for w in reward_weights)
         if len(weights) != 2 or not all(math.isfinite(w) and w >= 0 for w in weights):
-            raise ValueError(
-                f"reward_weights must be two finite values >= 0 (error, torque), got {reward_weights!r}"
-            )
+            raise ValueError(f"reward_weights must be two finite values >= 0 (error, torque), got {reward_weights!r}")
         spec = cls(
             control_period=control_period,
             substeps=int(substeps),
@@ -179,7 +175,7 @@ class TaskSpec:
             return base
         names = ("m1", "me", "l1", "lc1", "lce", "I1", "Ie", "delta_e")
         factors = rng.uniform(1.0 - self.param_noise, 1.0 + self.param_noise, size=len(names))
-        return base.replace(**{n: getattr(base, n) * f for n, f in zip(names, factors)})
+        return base.replace(**{n: getattr(base, n) * f for n, f in zip(names, factors, strict=True)})
 
     def draw_state(self, base: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
         """Add a uniform draw in ``+-init_noise`` to each state component (if configured)."""
@@ -196,7 +192,5 @@ def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
         raise TypeError(f"reset options must be a mapping, got {options!r}")
     unknown = sorted(set(options) - RESET_OPTION_KEYS)
     if unknown:
-        raise ValueError(
-            f"unknown reset option(s) {unknown}; expected a subset of {sorted(RESET_OPTION_KEYS)}"
-        )
+        raise ValueError(f"unknown reset option(s) {unknown}; expected a subset of {sorted(RESET_OPTION_KEYS)}")
     return dict(options)

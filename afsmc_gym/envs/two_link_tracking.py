@@ -115,9 +115,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self.spec_task = TaskSpec.build(**kwargs)
         task = self.spec_task
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
-            )
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
         self.control_period = task.control_period
         self.substeps = task.substeps
@@ -224,7 +222,15 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         ref = self._ref
         for _ in range(self.substeps):
             stages = table.disturbance_at(k)
-            x_new = rk4_step_scalar(x, (u1, u2), stages, h, a)
+            try:
+                x_new = rk4_step_scalar(x, (u1, u2), stages, h, a)
+            except (
+                ZeroDivisionError,
+                OverflowError,
+                ValueError,
+            ):  # Python floats raise where numpy gives NaN
+                diverged = True
+                break
             q1, v1, q2, v2 = x_new
             if not (abs(q1) <= lim_q and abs(q2) <= lim_q and abs(v1) <= lim_v and abs(v2) <= lim_v):
                 diverged = True  # also catches NaN: every comparison with NaN is False
@@ -282,9 +288,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         )
 
     def _info(self, saturated: bool, diverged: bool) -> dict[str, Any]:
-        vals = np.array(
-            [*self._e, *self._u_last, *self._d_last, *self._iae, *self._itae, *self._isv], dtype=np.float64
-        )
+        vals = np.array([*self._e, *self._u_last, *self._d_last, *self._iae, *self._itae, *self._isv], dtype=np.float64)
         return {
             "time": self._k * self.h,
             "e": vals[0:2],
@@ -309,7 +313,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         return self._k * self.h
 
     # ------------------------------------------------------------------ rendering
-    def render(self) -> FloatArray | None:  # type: ignore[override]
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
         if self.render_mode is None:
             gym.logger.warn('render() needs render_mode="rgb_array" or "human" when the env is made')
             return None

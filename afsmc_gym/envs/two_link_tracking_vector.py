@@ -38,9 +38,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(
-        self, num_envs: int = 1, params: Any = None, render_mode: str | None = None, **kwargs: Any
-    ) -> None:
+    def __init__(self, num_envs: int = 1, params: Any = None, render_mode: str | None = None, **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
@@ -202,19 +200,15 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         try:
             u = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise TypeError(
-                f"actions must be an array of shape ({self.num_envs}, 2), got {actions!r}"
-            ) from None
+            raise TypeError(f"actions must be an array of shape ({self.num_envs}, 2), got {actions!r}") from None
         if u.shape != (self.num_envs, 2):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2) in N*m, got shape {u.shape}")
         if not np.all(np.isfinite(u)):
             bad = np.argwhere(~np.isfinite(u))[:, 0]
-            raise ValueError(
-                f"actions must be finite; envs {sorted(set(bad.tolist()))} have non-finite torques"
-            )
+            raise ValueError(f"actions must be finite; envs {sorted(set(bad.tolist()))} have non-finite torques")
         return u
 
-    def step(
+    def step(  # type: ignore[override]
         self, actions: FloatArray
     ) -> tuple[FloatArray, NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         if not self._reset_called:
@@ -284,10 +278,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._isv += isv.T
         self._u = u if not done_before.any() else np.where(done_before[:, None], self._u, u)
         self._steps += 1
-        reward = (
-            -(task.error_weight * iae.sum(axis=0) + task.torque_weight * isv.sum(axis=0))
-            / self.control_period
-        )
+        reward = -(task.error_weight * iae.sum(axis=0) + task.torque_weight * isv.sum(axis=0)) / self.control_period
         terminated = diverged
         if self.max_steps is not None:
             truncated = (self._steps >= self.max_steps) & ~terminated
@@ -334,4 +325,4 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     @property
     def time(self) -> FloatArray:
         """The simulated time of each env in seconds, shape ``(num_envs,)``."""
-        return self._k * self.h
+        return np.asarray(self._k * self.h, dtype=np.float64)

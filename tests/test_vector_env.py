@@ -1,0 +1,123 @@
+"""The native vector env: same trajectories as N single envs, NEXT_STEP autoreset, isolation of divergence."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import afsmc_gym  # noqa: F401
+from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
+from afsmc_gym.signals import SquareWave
+
+
+def make_vec(n: int, **kwargs: object) -> gym.vector.VectorEnv:
+    return gym.make_vec("TwoLinkTracking-v0", num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"init_noise": 0.3, "param_noise": 0.2}, {"control_period": 1e-2, "substeps": 10}]
+)
+def test_vector_env_equals_n_single_envs(kwargs: dict[str, object]) -> None:
+    n = 4
+    venv = make_vec(n, horizon=0.3, **kwargs)
+    singles = [TwoLinkTrackingEnv(horizon=0.3, **kwargs) for _ in range(n)]  # type: ignore[arg-type]
+    obs_v, _ = venv.reset(seed=10)
+    obs_s = [env.reset(seed=10 + i)[0] for i, env in enumerate(singles)]
+    assert_allclose(obs_v, np.stack(obs_s), rtol=0, atol=0)
+    rng = np.random.default_rng(0)
+    steps = round(0.3 / singles[0].control_period)
+    for t in range(steps + 3):  # past the horizon: autoreset
+        u = rng.uniform(-10, 10, size=(n, 2))
+        obs_v, r_v, te_v, tr_v, info_v = venv.step(u)
+        for i, env in enumerate(singles):
+            if t == steps:  # NEXT_STEP autoreset: the step after truncation is a reset
+                o, _ = env.reset()
+                assert_allclose(obs_v[i], o, rtol=1e-12, atol=1e-13)
+                assert r_v[i] == 0.0 and not tr_v[i]
+                continue
+            o, r, te, tr, info = env.step(u[i])
+            assert_allclose(obs_v[i], o, rtol=1e-10, atol=1e-12)
+            assert r_v[i] == pytest.approx(r, rel=1e-10)
+            assert (te_v[i], tr_v[i]) == (te, tr)
+            for key in ("IAE", "ITAE", "ISV", "e", "u", "disturbance"):
+                assert_allclose(info_v[key][i], info[key], rtol=1e-10, atol=1e-12)
+    venv.close()
+
+
+def test_per_env_plants_and_signals() -> None:
+    plants = [PlantParams(), PlantParams(me=3.0)]
+    dist = SquareWave(amplitude=np.array([[1.0, 1.0], [0.5, 0.5]]))
+    venv = TwoLinkTrackingVectorEnv(num_envs=2, params=plants, disturbance=dist, horizon=0.2)
+    venv.reset(seed=0)
+    singles = [
+        TwoLinkTrackingEnv(params=plants[0], horizon=0.2),
+        TwoLinkTrackingEnv(params=plants[1], disturbance=SquareWave(amplitude=0.5), horizon=0.2),
+    ]
+    for env in singles:
+        env.reset(seed=0)
+    for _ in range(150):
+        obs_v, *_ = venv.step(np.ones((2, 2)))
+        for i, env in enumerate(singles):
+            o, *_ = env.step(np.ones(2))
+            assert_allclose(obs_v[i], o, rtol=1e-10, atol=1e-12)
+
+
+def test_divergence_is_isolated_and_flagged() -> None:
+    venv = TwoLinkTrackingVectorEnv(num_envs=3, max_velocity=50.0, disturbance=None)
+    ref = TwoLinkTrackingEnv(max_velocity=50.0, disturbance=None)
+    venv.reset(seed=0)
+    ref.reset(seed=0)
+    u = np.zeros((3, 2))
+    u[1] = [100.0, -100.0]
+    ended = False
+    for _ in range(3000):
+        obs, reward, term, trunc, info = venv.step(u)
+        o_ref, *_ = ref.step(u[0])
+        assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
+        assert_allclose(obs[0], o_ref, rtol=1e-10, atol=1e-12)
+        if term[1]:
+            assert info["diverged"][1] and not info["diverged"][0] and not term[0] and not term[2]
+            assert reward[1] < -1000
+            ended = True
+            break
+    assert ended
+    obs, reward, term, trunc, info = venv.step(np.zeros((3, 2)))  # env 1 autoresets, the others go on
+    assert_allclose(obs[1, :4], [1.0, 0.0, 1.0, 0.0])
+    assert reward[1] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("actions", "match"),
+    [
+        (np.zeros((2, 2)), "shape"),
+        (np.zeros(6), "shape"),
+        (np.array([[0.0, 1.0], [np.nan, 0.0], [0, 0]]), "envs \\[1\\]"),
+    ],
+)
+def test_bad_actions(actions: np.ndarray, match: str) -> None:
+    venv = TwoLinkTrackingVectorEnv(num_envs=3)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        venv.step(actions)
+
+
+def test_bad_construction() -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        TwoLinkTrackingVectorEnv(num_envs=0)
+    with pytest.raises(ValueError, match="one entry per env"):
+        TwoLinkTrackingVectorEnv(num_envs=3, params=[PlantParams()])
+    with pytest.raises(RuntimeError, match="reset"):
+        TwoLinkTrackingVectorEnv(num_envs=2).step(np.zeros((2, 2)))
+
+
+def test_reset_state_option_per_env() -> None:
+    venv = TwoLinkTrackingVectorEnv(num_envs=2)
+    states = np.array([[0.1, 0.0, 0.2, 0.0], [0.3, 0.1, -0.2, 0.0]])
+    obs, _ = venv.reset(options={"state": states})
+    assert_allclose(obs[:, :4], states)
+    assert_allclose(venv.state, states)
+    with pytest.raises(ValueError, match="shape"):
+        venv.reset(options={"state": np.zeros((3, 4))})
