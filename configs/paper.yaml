@@ -1,6 +1,6 @@
 # Controller parameters of the paper, section 5 (generated from afsmc_gym.config.paper_yaml();
-# the dataclass defaults in afsmc_gym/config.py are the source of truth, tests/test_config.py checks
-# that this file equals them).
+# the dataclass defaults in afsmc_gym/config.py are the source of truth;
+# tests/test_config.py checks that this file equals them).
 CSW:
   dt: 0.001
   lam: [5.0, 5.0]

@@ -314,6 +314,16 @@ class FuzzySMCController(ABC):
 
     def act(self, obs: ArrayLike) -> FloatArray:
         """The torque for a ``(14,)`` observation (shape ``(2,)``) or an ``(N, 14)`` batch (``(N, 2)``)."""
+        if (
+            self._num_envs == 1
+            and type(obs) is np.ndarray
+            and obs.shape == (OBS_DIM,)
+            and obs.dtype == np.float64
+        ):  # fast path: one env, one float64 observation
+            lst = obs.tolist()
+            if not all(map(math.isfinite, lst)):
+                raise ValueError(f"the observation must be finite, got {lst}")
+            return np.array(self._step_scalar(lst))
         arr, single = self._check_obs(obs)
         actions = self._act(arr, None)
         return actions[0] if single else actions
@@ -352,7 +362,7 @@ class FuzzySMCController(ABC):
             lst = obs[0].tolist()
             if not all(map(math.isfinite, lst)):
                 raise ValueError(f"the observation must be finite, got {lst}")
-            return self._step_scalar(lst)
+            return np.array([self._step_scalar(lst)])
         if not np.isfinite(obs).all():
             bad = np.argwhere(~np.isfinite(obs))
             raise ValueError(
@@ -400,30 +410,29 @@ class FuzzySMCController(ABC):
         return u
 
     # ------------------------------------------------------------------ single-env fast path
-    def _step_scalar(self, o: list[float]) -> FloatArray:
-        """One step for one env from the observation as a list of floats; returns shape (1, 2)."""
+    def _step_scalar(self, o: list[float]) -> list[float]:
+        """One step for one env from the observation as a list of floats; returns ``[u1, u2]``."""
         s1 = o[6] + self._lam1 * o[4]
         s2 = o[7] + self._lam2 * o[5]
-        lo, hi, width, kmax, strides = self._eq_lo, self._eq_hi, self._eq_width, self._eq_kmax, self._strides
-        base = 0
-        ab = []
-        for j in range(4):
-            z = o[j]
+        lo, hi, width, kmax = self._eq_lo, self._eq_hi, self._eq_width, self._eq_kmax
+        kf = []
+        for z in o[:4]:
             if z <= lo:
-                k, f = 0, 0.0
+                kf.append((0, 0.0))
             elif z >= hi:
-                k, f = kmax, 1.0
+                kf.append((kmax, 1.0))
             else:
                 t = (z - lo) / width
                 k = int(t)
                 if k > kmax:
                     k = kmax
-                f = t - k
-            base += k * strides[j]
-            ab.append((1.0 - f, f))
-        (a0, b0), (a1, b1), (a2, b2), (a3, b3) = ab
-        w01 = (a0 * a1, a0 * b1, b0 * a1, b0 * b1)
-        w23 = (a2 * a3, a2 * b3, b2 * a3, b2 * b3)
+                kf.append((k, t - k))
+        (k0, f0), (k1, f1), (k2, f2), (k3, f3) = kf
+        st0, st1, st2, st3 = self._strides
+        base = k0 * st0 + k1 * st1 + k2 * st2 + k3 * st3
+        a0, a1, a2, a3 = 1.0 - f0, 1.0 - f1, 1.0 - f2, 1.0 - f3
+        w01 = (a0 * a1, a0 * f1, f0 * a1, f0 * f1)
+        w23 = (a2 * a3, a2 * f3, f2 * a3, f2 * f3)
         w = np.array([p * q for p in w01 for q in w23])
         flat = self._flat
         idx = self._offsets2 + base  # the 16 active rules of both joints in the flat (2 * 81,) state
@@ -471,7 +480,7 @@ class FuzzySMCController(ABC):
             kg = dt * self._gamma
             om[0] += kg * s1
             om[1] += kg * s2
-        return np.array([[u1, u2]])
+        return [u1, u2]
 
     # ------------------------------------------------------------------ subclass hooks
     @abstractmethod

@@ -118,22 +118,26 @@ class FSWController(FuzzySMCController):
         return u1, u2, ((r1, k1, f1, u1), (r2, k2, f2, u2))
 
     def _adapt_switching_scalar(self, s1: float, s2: float, pending: Any) -> None:
-        dt = self.dt
+        (r1, k1, f1, u1), (r2, k2, f2, u2) = pending
         ts0 = self._theta_s[0]
-        for i, (s, (row, k, f, u), ms) in enumerate(
-            zip((s1, s2), pending, (self._ms1, self._ms2), strict=True)
-        ):
-            g = self._gamma2 * s
-            dg = dt * g
-            tg = g * u
-            if self.config.projection and tg > 0:
-                n2 = sum(map(operator.mul, row, row))
-                if n2 > 0 and math.sqrt(n2) >= ms:
-                    fac = 1.0 - dt * (tg / n2)
-                    row = [v * fac for v in row]
-                    row[k] = row[k] + dg * (1.0 - f)
-                    row[k + 1] = row[k + 1] + dg * f
-                    ts0[i] = row
-                    continue
-            ts0[i, k] = row[k] + dg * (1.0 - f)
-            ts0[i, k + 1] = row[k + 1] + dg * f
+        self._adapt_row(ts0, 0, r1, k1, f1, u1, s1, self._ms1)
+        self._adapt_row(ts0, 1, r2, k2, f2, u2, s2, self._ms2)
+
+    def _adapt_row(
+        self, ts0: FloatArray, i: int, row: list[float], k: int, f: float, u: float, s: float, ms: float
+    ) -> None:
+        dt = self.dt
+        g = self._gamma2 * s
+        dg = dt * g
+        tg = g * u  # theta_s' g with g = gamma2 s xi_s
+        if tg > 0 and self._projection:
+            n2 = sum(map(operator.mul, row, row))
+            if n2 > 0 and math.sqrt(n2) >= ms:
+                fac = 1.0 - dt * (tg / n2)
+                row = [v * fac for v in row]
+                row[k] = row[k] + dg * (1.0 - f)
+                row[k + 1] = row[k + 1] + dg * f
+                ts0[i] = row
+                return
+        ts0[i, k] = row[k] + dg * (1.0 - f)
+        ts0[i, k + 1] = row[k + 1] + dg * f

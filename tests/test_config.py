@@ -1,0 +1,118 @@
+"""Tests of afsmc_gym.config: the paper's defaults, YAML loading and validation."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from afsmc_gym.config import (
+    CONFIG_CLASSES,
+    CSWConfig,
+    FSWConfig,
+    VUFSWConfig,
+    config_from_dict,
+    default_config,
+    load_configs,
+    paper_yaml,
+)
+
+PAPER_YAML = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
+
+
+def test_defaults_are_section_5() -> None:
+    v = VUFSWConfig()
+    assert v.lam == (5.0, 5.0) and v.gamma1 == 1.0 and v.gamma3 == 8.0 and v.gamma == 1.0
+    assert v.Me == (2.0, 1.0) and v.M == (2.0, 2.0) and v.beta0 == (5.0, 1.0)
+    assert v.vu_lambda == 0.95 and v.vu_k == 1.0 and v.dt == 0.001
+    assert v.theta_s0 == (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0) and v.theta_e0 == 0.0
+    f = FSWConfig()
+    assert f.gamma2 == 8.0 and f.Ms == (50.0, 20.0) and f.fsw_contracted_input is False
+    c = CSWConfig()
+    assert c.eta == (13.0, 6.0) and c.k0 == 0.0 and c.csw_omega_hat is False
+
+
+def test_repo_yaml_equals_embedded_defaults() -> None:
+    loaded = load_configs(PAPER_YAML)
+    assert set(loaded) == set(CONFIG_CLASSES)
+    for name, cls in CONFIG_CLASSES.items():
+        assert loaded[name] == cls()
+    assert PAPER_YAML.read_text(encoding="utf-8") == paper_yaml()
+
+
+@pytest.mark.parametrize("name", ["csw", "FSW", "VuFsW"])
+def test_default_config_by_name(name: str) -> None:
+    assert default_config(name) == CONFIG_CLASSES[name.upper()]()
+
+
+def test_unknown_key_names_it_and_lists_valid_ones() -> None:
+    with pytest.raises(ValueError, match=r"'gamma4'.*valid keys are \[.*'gamma3'"):
+        VUFSWConfig.from_dict({"gamma4": 1.0})
+    with pytest.raises(ValueError, match="'eta'"):
+        config_from_dict("FSW", {"eta": [1.0, 2.0]})  # a CSW key is not an FSW key
+    with pytest.raises(ValueError, match="unknown controller 'PID'"):
+        default_config("PID")
+
+
+@pytest.mark.parametrize(
+    ("cls", "values", "match"),
+    [
+        (VUFSWConfig, {"M": [1.0, 2.0, 3.0]}, "M must have length 2"),
+        (FSWConfig, {"theta_s0": [0.0, 1.0]}, "theta_s0 must have length 7"),
+        (CSWConfig, {"eta": [-1.0, 6.0]}, "eta must be >= 0"),
+        (VUFSWConfig, {"gamma3": -8.0}, "gamma3 must be >= 0"),
+        (FSWConfig, {"Ms": [50.0, -1.0]}, "Ms must be >= 0"),
+        (CSWConfig, {"dt": 0.0}, "dt must be > 0"),
+        (CSWConfig, {"lam": [5.0, 0.0]}, "lam must be > 0"),
+        (CSWConfig, {"gamma1": math.nan}, "gamma1 must be finite"),
+        (VUFSWConfig, {"beta0": [math.inf, 1.0]}, "beta0 must be finite"),
+        (CSWConfig, {"k0": "fast"}, "k0 must be a real number"),
+        (CSWConfig, {"k0": True}, "k0 must be a real number"),
+        (CSWConfig, {"csw_omega_hat": 1}, "csw_omega_hat must be true or false"),
+        (VUFSWConfig, {"vu_lambda": 1.0}, "vu_lambda must be < 1"),
+        (CSWConfig, {"eq_sets": 1}, "eq_sets must be an integer >= 2"),
+        (CSWConfig, {"lam": 5.0}, "lam must be a list of 2 numbers"),
+    ],
+)
+def test_bad_values_raise_naming_the_key(cls: type, values: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        cls.from_dict(values)
+
+
+def test_yaml_strings_like_1e6_are_converted(tmp_path: Path) -> None:
+    path = tmp_path / "c.yaml"
+    path.write_text("VUFSW:\n  M: [1e6, 2]\n  gamma3: 1e1\nfsw: {fsw_contracted_input: true}\n", encoding="utf-8")
+    assert yaml.safe_load(path.read_text())["VUFSW"]["gamma3"] == "1e1"  # PyYAML's reading
+    cfgs = load_configs(path)
+    assert cfgs["VUFSW"].M == (1e6, 2.0) and cfgs["VUFSW"].gamma3 == 10.0
+    assert cfgs["FSW"].fsw_contracted_input is True and cfgs["FSW"].gamma2 == 8.0
+    assert "CSW" not in cfgs
+
+
+def test_yaml_errors_name_file_and_section(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text("CSW:\n  etta: [1, 2]\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"bad.yaml: section 'CSW'.*'etta'"):
+        load_configs(path)
+    path.write_text("LQR: {}\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="unknown controller 'LQR'"):
+        load_configs(path)
+    path.write_text("YAML .inf:\n", encoding="utf-8")
+    with pytest.raises(ValueError):
+        load_configs(path)
+    path.write_text("CSW: {k0: .inf}\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="k0 must be finite"):
+        load_configs(path)
+
+
+def test_replace_and_round_trip() -> None:
+    c = VUFSWConfig().replace(M=[5, 5])
+    assert c.M == (5.0, 5.0) and isinstance(c, VUFSWConfig)
+    assert VUFSWConfig.from_dict(c.to_dict()) == c
+    with pytest.raises(ValueError, match="'Mx'"):
+        c.replace(Mx=1.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.M = (1.0, 1.0)  # type: ignore[misc]
