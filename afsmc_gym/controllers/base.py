@@ -62,9 +62,7 @@ FloatArray = NDArray[np.float64]
 
 def sliding_surface(e: ArrayLike, de: ArrayLike, lam: ArrayLike) -> FloatArray:
     """``s_i = de_i + lambda_i e_i`` (2.5) with r_i = 2; shapes broadcast (``(..., 2)``)."""
-    return np.asarray(de, dtype=np.float64) + np.asarray(lam, dtype=np.float64) * np.asarray(
-        e, dtype=np.float64
-    )
+    return np.asarray(de, dtype=np.float64) + np.asarray(lam, dtype=np.float64) * np.asarray(e, dtype=np.float64)
 
 
 def project_vector(theta: ArrayLike, g: ArrayLike, bound: ArrayLike) -> FloatArray:
@@ -180,9 +178,7 @@ class FuzzySMCController(ABC):
         if config is None:
             config = self.config_class()
         if not isinstance(config, self.config_class):
-            raise ValueError(
-                f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}"
-            )
+            raise ValueError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}")
         self.config = config
         self.history: ControllerHistory | None = (
             history if history is not None else (ControllerHistory() if record else None)
@@ -303,9 +299,7 @@ class FuzzySMCController(ABC):
             if starts.ndim == 0:
                 starts = starts.reshape(1)
             if starts.shape != (n,):
-                raise ValueError(
-                    f"episode_start must have shape ({n},) for {n} observation(s), got {starts.shape}"
-                )
+                raise ValueError(f"episode_start must have shape ({n},) for {n} observation(s), got {starts.shape}")
             starts = starts.astype(bool)
         if self._num_envs is not None and n != self._num_envs and starts is not None and bool(starts.all()):
             self._allocate(n)
@@ -315,10 +309,7 @@ class FuzzySMCController(ABC):
     def act(self, obs: ArrayLike) -> FloatArray:
         """The torque for a ``(14,)`` observation (shape ``(2,)``) or an ``(N, 14)`` batch (``(N, 2)``)."""
         if (
-            self._num_envs == 1
-            and type(obs) is np.ndarray
-            and obs.shape == (OBS_DIM,)
-            and obs.dtype == np.float64
+            self._num_envs == 1 and type(obs) is np.ndarray and obs.shape == (OBS_DIM,) and obs.dtype == np.float64
         ):  # fast path: one env, one float64 observation
             lst = obs.tolist()
             if not all(map(math.isfinite, lst)):
@@ -335,16 +326,14 @@ class FuzzySMCController(ABC):
             obs = np.asarray(observation, dtype=np.float64)
         except (TypeError, ValueError):
             raise ValueError(
-                f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), "
-                f"got {observation!r}"
+                f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), got {observation!r}"
             ) from None
+        shape = obs.shape
         single = obs.ndim == 1
         if single:
             obs = obs[None]
         if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
-            raise ValueError(
-                f"the observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {obs.shape}"
-            )
+            raise ValueError(f"the observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {shape}")
         return obs, single
 
     def _act(self, obs: FloatArray, starts: np.ndarray | None) -> FloatArray:
@@ -365,9 +354,7 @@ class FuzzySMCController(ABC):
             return np.array([self._step_scalar(lst)])
         if not np.isfinite(obs).all():
             bad = np.argwhere(~np.isfinite(obs))
-            raise ValueError(
-                f"the observation must be finite; non-finite entries at (env, index) {bad.tolist()[:10]}"
-            )
+            raise ValueError(f"the observation must be finite; non-finite entries at (env, index) {bad.tolist()[:10]}")
         return self._step_batch(obs)
 
     # ------------------------------------------------------------------ batched path

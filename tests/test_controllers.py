@@ -1,0 +1,308 @@
+"""Tests of afsmc_gym.controllers: control laws, adaptation laws, projections, the SB3 protocol, closed loop."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
+from afsmc_gym.controllers import (
+    CSWController,
+    FSWController,
+    FuzzySMCController,
+    VUFSWController,
+    make_controller,
+    project_vector,
+)
+from afsmc_gym.fuzzy import contracted_input, equivalent_control_basis, switching_partition
+
+NAMES = ["CSW", "FSW", "VUFSW"]
+XI = equivalent_control_basis()
+SW = switching_partition()
+
+
+def random_obs(rng: np.random.Generator, n: int | None = None, scale: float = 1.0) -> np.ndarray:
+    shape = (14,) if n is None else (n, 14)
+    return rng.normal(scale=scale, size=shape)
+
+
+def rollout(name: str, horizon: float = 20.0, record: bool = False, **overrides: object):
+    """The paper scenario (section 5) on the real env: returns (controller, errors (T+1, 2), torques (T, 2))."""
+    env = gym.make("TwoLinkTracking-v0", horizon=horizon).unwrapped
+    ctrl = make_controller(name, record=record, **overrides)
+    obs, _ = env.reset(seed=0)
+    errors, torques = [obs[4:6].copy()], []
+    done = False
+    while not done:
+        u = ctrl.act(obs)
+        obs, _, term, trunc, _ = env.step(u)
+        errors.append(obs[4:6].copy())
+        torques.append(u)
+        done = term or trunc
+    return ctrl, np.array(errors), np.array(torques)
+
+
+@pytest.fixture(scope="module")
+def paper_runs() -> dict[str, tuple]:
+    return {name: rollout(name, record=True) for name in NAMES}
+
+
+# ---------------------------------------------------------------------------- factory
+@pytest.mark.parametrize(("name", "cls"), [("csw", CSWController), ("FSW", FSWController), ("vuFSW", VUFSWController)])
+def test_make_controller(name: str, cls: type) -> None:
+    ctrl = make_controller(name)
+    assert type(ctrl) is cls and isinstance(ctrl, FuzzySMCController)
+
+
+def test_make_controller_errors() -> None:
+    with pytest.raises(ValueError, match=r"unknown controller 'SMC'.*\['CSW', 'FSW', 'VUFSW'\]"):
+        make_controller("SMC")
+    with pytest.raises(ValueError, match="'gammma'"):
+        make_controller("VUFSW", gammma=1.0)
+    with pytest.raises(ValueError, match="needs a VUFSWConfig"):
+        make_controller("VUFSW", make_controller("FSW").config)
+    assert make_controller("VUFSW", {"M": [3, 3]}, gamma3=4.0).config.M == (3.0, 3.0)
+
+
+# ---------------------------------------------------------------------------- laws by hand
+def hand_law(ctrl: FuzzySMCController, obs: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The control law and one Euler step of the adaptation law, computed densely from the current state."""
+    c = ctrl.config
+    st = ctrl.internals()
+    dt = c.dt
+    s = obs[..., 6:8] + np.array(c.lam) * obs[..., 4:6]
+    xi = XI(obs[..., 0:4])  # (N, 81)
+    th = st["theta_e"]
+    u = np.einsum("nij,nj->ni", th, xi)
+    new = {"theta_e": th + dt * project_vector(th, c.gamma1 * s[..., None] * xi[:, None, :], np.array(c.Me))}
+    om = st["omega_hat"]
+    if isinstance(ctrl, CSWController):
+        u = u + np.array(c.eta) * np.sign(s) + c.k0 * s + (om if c.csw_omega_hat else 0.0)
+        new["omega_hat"] = om + dt * c.gamma * s if c.csw_omega_hat else om
+    elif isinstance(ctrl, FSWController):
+        z = contracted_input(s, c.vu_lambda, c.vu_k) if c.fsw_contracted_input else s
+        mu = SW.membership(z)  # (N, 2, 7)
+        ts = st["theta_s"]
+        u = u + np.einsum("nij,nij->ni", ts, mu) + om
+        new["theta_s"] = ts + dt * project_vector(ts, c.gamma2 * s[..., None] * mu, np.array(c.Ms))
+        new["omega_hat"] = om + dt * c.gamma * s
+    else:
+        mu = SW.membership(contracted_input(s, c.vu_lambda, c.vu_k))
+        phi = mu @ np.array(c.theta_s0)
+        beta = st["beta"]
+        u = u + beta * phi + om
+        raw = c.gamma3 * s * phi
+        raw = np.where((np.abs(beta) >= np.array(c.M)) & (np.sign(beta) * raw > 0), 0.0, raw)
+        new["beta"] = beta + dt * raw
+        new["omega_hat"] = om + dt * c.gamma * s
+    return u, new
+
+
+CASES = [
+    ("CSW", {}),
+    ("CSW", {"k0": 2.0, "csw_omega_hat": True}),
+    ("FSW", {}),
+    ("FSW", {"fsw_contracted_input": True}),
+    ("VUFSW", {}),
+    ("FSW", {"Me": (0.05, 0.05), "Ms": (1.0, 1.0)}),  # projections active
+    ("VUFSW", {"Me": (0.05, 0.05), "M": (0.5, 0.5)}),
+]
+
+
+@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize(("name", "overrides"), CASES)
+def test_torque_and_update_equal_the_laws_by_hand(name: str, overrides: dict, n: int) -> None:
+    rng = np.random.default_rng(42)
+    ctrl = make_controller(name, **overrides)
+    for _ in range(300):  # move the estimates away from their initial values
+        ctrl.act(random_obs(rng, n, scale=0.8))
+    for _ in range(20):
+        obs = random_obs(rng, n, scale=0.8)
+        u_hand, new = hand_law(ctrl, obs)
+        u = ctrl.act(obs if n > 1 else obs[0])
+        assert_allclose(np.reshape(u, (n, 2)), u_hand, rtol=1e-12, atol=1e-12)
+        after = ctrl.internals()
+        for key, value in new.items():
+            assert_allclose(after[key], value, rtol=1e-12, atol=1e-13, err_msg=key)
+
+
+def test_sparse_single_env_path_equals_batched_path() -> None:
+    rng = np.random.default_rng(3)
+    for name, overrides in CASES:
+        single = make_controller(name, **overrides)
+        batch = make_controller(name, num_envs=2, **overrides)
+        for _ in range(2000):
+            obs = random_obs(rng, scale=0.7)
+            u1 = single.act(obs)
+            u2 = batch.act(np.stack([obs, obs]))
+            assert_allclose(u2, np.stack([u1, u1]), rtol=1e-11, atol=1e-11)
+        for key, value in single.internals().items():
+            assert_allclose(batch.internals()[key], np.concatenate([value, value]), rtol=1e-10, atol=1e-12)
+
+
+def test_project_vector_inside_bound_and_inward_is_untouched() -> None:
+    theta = np.array([0.3, 0.4])  # norm 0.5
+    g = np.array([1.0, 1.0])
+    assert_allclose(project_vector(theta, g, 1.0), g)  # inside
+    assert_allclose(project_vector(theta, -g, 0.5), -g)  # on the bound, pointing inward
+    p = project_vector(theta, g, 0.5)  # on the bound, outward: tangential component only
+    assert_allclose(p @ theta, 0.0, atol=1e-15)
+    assert_allclose(project_vector(theta, g, 0.4), p)  # outside: projected too (>= M, not == M)
+
+
+# ---------------------------------------------------------------------------- closed loop
+def test_projections_keep_estimates_within_bounds(paper_runs: dict) -> None:
+    # Explicit Euler keeps a projected norm on its bound to first order only: ||theta||^2 grows by
+    # dt^2 ||dtheta/dt||^2 per step while projected, so allow a relative O(dt) excess of 1 %.
+    for name in NAMES:
+        ctrl = paper_runs[name][0]
+        h = ctrl.history.as_arrays()
+        assert np.all(h["theta_e_norm"] <= np.array(ctrl.config.Me) * 1.01), name
+    h = paper_runs["FSW"][0].history.as_arrays()
+    assert np.all(np.linalg.norm(h["theta_s"], axis=-1) <= np.array([50.0, 20.0]) * 1.01)
+    beta = paper_runs["VUFSW"][0].history.as_arrays()["beta"]
+    assert np.all(beta[:, 0] <= 5.0)  # beta_1(0) = 5 > M_1 = 2: it can only shrink
+    assert np.all(beta[:, 1] <= 2.0 + 8.0 * 0.001 * 20.0)  # one Euler step beyond M_2 at most
+    assert np.all(beta[:, 1] >= 1.0 - 1e-12)
+
+
+def test_projection_off_switch_lets_estimates_leave_their_bound() -> None:
+    ctrl, _, _ = rollout("VUFSW", horizon=5.0, projection=False)
+    assert ctrl.beta[0, 0] > 5.0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_closed_loop_paper_scenario_is_bounded(paper_runs: dict, name: str) -> None:
+    ctrl, e, u = paper_runs[name]
+    assert np.all(np.isfinite(e)) and np.all(np.isfinite(u))
+    assert np.max(np.abs(e)) < 3.0
+    assert np.max(np.abs(u)) < 100.0
+
+
+def test_vufsw_tracks_the_reference(paper_runs: dict) -> None:
+    _, e, _ = paper_runs["VUFSW"]
+    assert np.max(np.abs(e[-1000:])) < 0.02  # last second of 20 s
+
+
+def test_history_records_the_three_parts_of_u(paper_runs: dict) -> None:
+    for name in NAMES:
+        ctrl, _, u = paper_runs[name]
+        h = ctrl.history.as_arrays()
+        assert len(ctrl.history) == 20000
+        assert_allclose(h["u_eq"] + h["u_sw"] + h["u_c"], h["u"], atol=1e-12)
+        assert_allclose(h["u"], u)
+        assert h["s"].shape == (20000, 2)
+    assert paper_runs["FSW"][0].history.as_arrays()["theta_s"].shape == (20000, 2, 7)
+    assert "beta" in paper_runs["VUFSW"][0].history.keys()
+    assert make_controller("CSW").history is None
+
+
+def test_seeded_runs_are_deterministic() -> None:
+    a = rollout("VUFSW", horizon=2.0)
+    b = rollout("VUFSW", horizon=2.0)
+    assert_allclose(a[1], b[1], rtol=0, atol=0)
+    assert_allclose(a[2], b[2], rtol=0, atol=0)
+
+
+# ---------------------------------------------------------------------------- SB3 protocol
+@pytest.mark.parametrize("name", NAMES)
+def test_evaluate_policy_runs(name: str) -> None:
+    venv = make_vec_env("TwoLinkTracking-v0", n_envs=2, env_kwargs={"horizon": 0.5})
+    ctrl = make_controller(name)
+    mean, std = evaluate_policy(ctrl, venv, n_eval_episodes=4, warn=False)
+    assert np.isfinite(mean) and np.isfinite(std)
+    assert ctrl.num_envs == 2
+
+
+def test_predict_shapes_and_state() -> None:
+    rng = np.random.default_rng(0)
+    ctrl = make_controller("VUFSW")
+    a, state = ctrl.predict(random_obs(rng))
+    assert a.shape == (2,) and state is None
+    ctrl.reset()
+    a, _ = ctrl.predict(random_obs(rng, 5), episode_start=np.ones(5, dtype=bool))
+    assert a.shape == (5, 2)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_batched_predict_equals_n_single_controllers(name: str) -> None:
+    rng = np.random.default_rng(7)
+    n = 4
+    batch = make_controller(name)
+    singles = [make_controller(name) for _ in range(n)]
+    for _ in range(500):
+        obs = random_obs(rng, n, scale=0.7)
+        a, _ = batch.predict(obs)
+        for i in range(n):
+            assert_allclose(a[i], singles[i].predict(obs[i])[0], rtol=1e-11, atol=1e-11)
+
+
+def test_episode_start_resets_only_that_env() -> None:
+    rng = np.random.default_rng(8)
+    ctrl = make_controller("FSW")
+    for _ in range(200):
+        ctrl.predict(random_obs(rng, 3), episode_start=np.zeros(3, dtype=bool))
+    before = ctrl.internals()
+    fresh = make_controller("FSW", num_envs=3).internals()
+    obs = random_obs(rng, 3)
+    ref = make_controller("FSW", num_envs=3)
+    ref._theta_e[:] = before["theta_e"]
+    ref._theta_s[:] = before["theta_s"]
+    ref._omega_hat[:] = before["omega_hat"]
+    ref.reset_envs([1])
+    a_ref = ref.act(obs)
+    a, _ = ctrl.predict(obs, episode_start=np.array([False, True, False]))
+    assert_allclose(a, a_ref)
+    # env 1 restarted from the initial estimates, envs 0 and 2 kept theirs (then one step each)
+    assert not np.allclose(ctrl.internals()["theta_s"][0], fresh["theta_s"][0])
+    assert_allclose(ref.internals()["theta_s"], ctrl.internals()["theta_s"])
+
+
+def test_batch_size_rules() -> None:
+    rng = np.random.default_rng(9)
+    ctrl = make_controller("CSW")
+    ctrl.act(random_obs(rng, 3))
+    with pytest.raises(ValueError, match="holds state for 3 env"):
+        ctrl.act(random_obs(rng, 2))
+    with pytest.raises(ValueError, match="holds state for 3 env"):
+        ctrl.predict(random_obs(rng, 2), episode_start=np.array([True, False]))
+    ctrl.predict(random_obs(rng, 2), episode_start=np.array([True, True]))  # every env restarts: re-init
+    assert ctrl.num_envs == 2
+    ctrl.reset(num_envs=5)
+    assert ctrl.theta_e.shape == (5, 2, 81)
+
+
+@pytest.mark.parametrize(
+    ("obs", "match"),
+    [
+        (np.zeros(13), r"shape \(14,\) or \(N, 14\).*got \(13,\)"),
+        (np.zeros((2, 3, 14)), r"got \(2, 3, 14\)"),
+        (np.zeros((0, 14)), "N >= 1"),
+        (np.full(14, np.nan), "must be finite"),
+        (np.array([[0.0] * 14, [np.inf] + [0.0] * 13]), r"non-finite entries at \(env, index\) \[\[1, 0\]\]"),
+        ("hello", "must be numeric"),
+    ],
+)
+def test_bad_observations_raise(obs: object, match: str) -> None:
+    ctrl = make_controller("VUFSW")
+    with pytest.raises(ValueError, match=match):
+        ctrl.act(obs)  # type: ignore[arg-type]
+
+
+def test_bad_observation_on_fast_path_raises() -> None:
+    ctrl = make_controller("FSW")
+    ctrl.act(np.zeros(14))
+    with pytest.raises(ValueError, match="must be finite"):
+        ctrl.act(np.full(14, np.nan))
+    with pytest.raises(ValueError, match="episode_start must have shape"):
+        ctrl.predict(np.zeros(14), episode_start=np.ones(3, dtype=bool))
+
+
+def test_read_only_views() -> None:
+    ctrl = make_controller("VUFSW", num_envs=1)
+    with pytest.raises(ValueError):
+        ctrl.beta[0, 0] = 1.0
