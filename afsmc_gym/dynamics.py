@@ -140,18 +140,19 @@ def _accel(v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: An
     """``M^{-1}(u - C dq)`` by components; works on floats (``math``) and arrays (``numpy``) alike.
 
     With ``p = a3 cos q2 + a4 sin q2``: ``M12 = a2 + p``, ``M11 = a1 + 2p``, ``h = a3 sin q2 - a4 cos q2``,
+    ``det M = a2 (a1 - a2) - p^2``,
     ``C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]``, and M is inverted in closed form.
     """
     c = cos(q2)
     s = sin(q2)
     p = a3 * c + a4 * s
     m12 = a2 + p
-    m11 = a1 + 2.0 * p
     h = a3 * s - a4 * c
     r1 = u1 + h * v2 * (2.0 * v1 + v2)
     r2 = u2 - h * v1 * v1
-    inv_det = 1.0 / (m11 * a2 - m12 * m12)
-    return (a2 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+    # det M = M11 M22 - M12^2 = (a1 + 2p) a2 - (a2 + p)^2 = a2 (a1 - a2) - p^2
+    inv_det = 1.0 / (a2 * (a1 - a2) - p * p)
+    return (a2 * r1 - m12 * r2) * inv_det, ((a1 + 2.0 * p) * r2 - m12 * r1) * inv_det
 
 
 def accelerations(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> FloatArray:

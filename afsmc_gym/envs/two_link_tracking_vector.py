@@ -61,18 +61,18 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
 
         n = self.num_envs
         self._rngs = [seeding.np_random(None)[0] for _ in range(n)]
-        self._xs = np.zeros((4, n))  # components as rows: [q1, dq1, q2, dq2]
+        # Per-env quantities are stored as rows (component, env) so each component is contiguous. Arrays that
+        # leave the env (observations, info) are never written in place afterwards: each step makes new ones.
+        self._xs = np.zeros((4, n))  # [q1, dq1, q2, dq2]
         self._k = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
-        self._iae = np.zeros((n, 2))
-        self._itae = np.zeros((n, 2))
-        self._isv = np.zeros((n, 2))
-        self._u = np.zeros((n, 2))
-        self._d = np.zeros((n, 2))
-        self._e = np.zeros((n, 2))
-        self._obs_t = np.zeros((OBS_DIM, n))  # observation, transposed
+        self._iae = np.zeros((2, n))
+        self._itae = np.zeros((2, n))
+        self._isv = np.zeros((2, n))
+        self._u = np.zeros((2, n))
+        self._d = np.zeros((2, n))
+        self._obs_t = np.zeros((OBS_DIM, n))
         self._prev_done = np.zeros(n, dtype=bool)
-        self._diverged_now = np.zeros(n, dtype=bool)
         self._fixed_params: list[PlantParams] | None = None
         self._fixed_state: FloatArray | None = None
         self._reset_called = False
@@ -98,6 +98,9 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     def _signals(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
         """Reference rows ``(6, N)`` at ``k h`` and disturbance stage rows ``(6, N)`` of plant step ``k``."""
         if self._table is not None:
+            k0 = int(k[0])
+            if k0 == k.min() == k.max():  # envs in lockstep: one column, broadcast over the batch
+                return self._table.gather(k[:1])
             return self._table.gather(k)
         yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
         d0, dm, d1 = disturbance_stages(self.disturbance, k, self.h)
@@ -121,24 +124,24 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         """Draw initial states (and parameters, if randomised) for envs ``idx`` from their own generators."""
         task = self.spec_task
         x0 = np.asarray(task.initial_state)
+        xs = self._xs.copy()
         for i in idx.tolist():
             if self._fixed_params is None:
                 self._episode_params[i] = task.draw_params(self._base_params[i], self._rngs[i])
-            if self._fixed_state is None:
-                self._xs[:, i] = task.draw_state(x0, self._rngs[i])
-            else:
-                self._xs[:, i] = self._fixed_state[i]
+            xs[:, i] = task.draw_state(x0, self._rngs[i]) if self._fixed_state is None else self._fixed_state[i]
+        self._xs = xs
         self._a[:, idx] = np.stack([self._episode_params[i].coefficients() for i in idx.tolist()], axis=1)
         self._a_uniform = bool(np.all(self._a == self._a[:, :1]))
         self._k[idx] = 0
         self._steps[idx] = 0
-        self._iae[idx] = 0.0
-        self._itae[idx] = 0.0
-        self._isv[idx] = 0.0
-        self._u[idx] = 0.0
-        self._d[idx] = 0.0
+        for name in ("_iae", "_itae", "_isv", "_u", "_d"):
+            arr = np.array(getattr(self, name))
+            arr[:, idx] = 0.0
+            setattr(self, name, arr)
         ref, _ = self._signals(self._k[idx])
-        self._write_obs(idx, self._xs[:, idx], ref)
+        obs = self._obs_t.copy()
+        obs[:, idx] = self._observation(xs[:, idx], np.broadcast_to(ref, (6, idx.size)))
+        self._obs_t = obs
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: Mapping[str, Any] | None = None
@@ -176,25 +179,13 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._prev_done[:] = False
         self._reset_called = True
         zeros = np.zeros(self.num_envs, dtype=bool)
-        return self._obs_t.T.copy(), self._info(zeros, zeros)
+        return self._obs_t.T, self._info(zeros, zeros)
 
     # ------------------------------------------------------------------ step
-    def _write_obs(self, idx: Any, xs: FloatArray, ref: FloatArray) -> None:
-        """Observation columns ``idx`` from state rows ``xs`` (4, n) and reference rows ``ref`` (6, n)."""
-        obs = self._obs_t
-        e = ref[0:2] - xs[0::2]
-        if isinstance(idx, slice):
-            obs[0:4] = xs
-            obs[4:6] = e
-            obs[6:8] = ref[2:4] - xs[1::2]
-            obs[8:14] = ref
-            self._e[:] = e.T
-        else:
-            obs[0:4, idx] = xs
-            obs[4:6, idx] = e
-            obs[6:8, idx] = ref[2:4] - xs[1::2]
-            obs[8:14, idx] = ref
-            self._e[idx] = e.T
+    @staticmethod
+    def _observation(xs: FloatArray, ref: FloatArray) -> FloatArray:
+        """Observation rows ``(14, n)`` from state rows ``xs`` (4, n) and reference rows ``ref`` (6 or broadcast)."""
+        return np.concatenate([xs, ref[0:2] - xs[0::2], ref[2:4] - xs[1::2], np.broadcast_to(ref, (6, xs.shape[1]))])
 
     def _check_action(self, actions: Any) -> FloatArray:
         try:
@@ -216,69 +207,76 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         u_raw = self._check_action(actions)
         task = self.spec_task
         lim = task.max_torque
-        u = np.clip(u_raw, -lim, lim)
-        saturated = np.any(u != u_raw, axis=1)
-        ut = np.ascontiguousarray(u.T)
+        ut = u_raw.T
+        if np.abs(ut).max() > lim:
+            ut = np.clip(ut, -lim, lim)
+            saturated = np.any(ut != u_raw.T, axis=0)
+        else:
+            saturated = np.zeros(self.num_envs, dtype=bool)
         h = self.h
         a = self._coefficients()
         xs = self._xs
-        k_start = self._k
-        k = k_start
+        k_start = k = self._k
         done_before = self._prev_done
+        any_done_before = bool(done_before.any())
         # Envs that ended on the previous step are not integrated: they are reset below (NEXT_STEP autoreset).
         active = ~done_before
-        all_active = bool(active.all())
-        e_t = np.ascontiguousarray(self._e.T)
-        iae = np.zeros((2, self.num_envs))
-        itae = np.zeros((2, self.num_envs))
+        all_active = not any_done_before
+        e_t = self._obs_t[4:6]
+        iae = itae = 0.0
         diverged = np.zeros(self.num_envs, dtype=bool)
         ref = self._obs_t[8:14]
-        with np.errstate(over="ignore", invalid="ignore"):
+        d_mid = self._d
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for _ in range(self.substeps):
-                ref, dist = self._signals(k)
-                new = rk4_components(
-                    (xs[0], xs[1], xs[2], xs[3]),
-                    (ut[0], ut[1]),
-                    ((dist[0], dist[1]), (dist[2], dist[3]), (dist[4], dist[5])),
-                    h,
-                    a,
-                )
-                x_new = np.stack(new)
-                # NaN fails every comparison, so a non-finite state counts as out of bounds.
-                in_bounds = (np.abs(x_new[0::2]).max() <= task.max_angle) and (
-                    np.abs(x_new[1::2]).max() <= task.max_velocity
-                )
-                if not (in_bounds and all_active):
-                    ok = np.all(np.abs(x_new[0::2]) <= task.max_angle, axis=0) & np.all(
-                        np.abs(x_new[1::2]) <= task.max_velocity, axis=0
+                _, dist = self._signals(k)
+                x_new = np.stack(
+                    rk4_components(
+                        (xs[0], xs[1], xs[2], xs[3]),
+                        (ut[0], ut[1]),
+                        ((dist[0], dist[1]), (dist[2], dist[3]), (dist[4], dist[5])),
+                        h,
+                        a,
                     )
+                )
+                # NaN fails every comparison, so a non-finite state counts as out of bounds.
+                if not (
+                    all_active
+                    and np.abs(x_new[0::2]).max() <= task.max_angle
+                    and np.abs(x_new[1::2]).max() <= task.max_velocity
+                ):
+                    ok = (np.abs(x_new[0::2]) <= task.max_angle).all(axis=0) & (
+                        np.abs(x_new[1::2]) <= task.max_velocity
+                    ).all(axis=0)
                     diverged |= active & ~ok
                     active = active & ok
                     all_active = bool(active.all())
                     x_new[:, ~active] = xs[:, ~active]
                 t0 = k * h
-                k = k + active if not all_active else k + 1
+                k = k + 1 if all_active else k + active
                 t1 = k * h
                 ref, _ = self._signals(k)
                 e_new = ref[0:2] - x_new[0::2]
+                a0 = np.abs(e_t)
                 if not all_active:
                     e_new[:, ~active] = e_t[:, ~active]
-                a0, a1 = np.abs(e_t), np.abs(e_new)
+                a1 = np.abs(e_new)
                 w = 0.5 * h if all_active else (0.5 * h) * active
-                iae += w * (a0 + a1)
-                itae += w * (t0 * a0 + t1 * a1)
-                d_mid = dist[2:4].T
-                self._d = d_mid.copy() if all_active else np.where(active[:, None], d_mid, self._d)
+                iae = iae + w * (a0 + a1)
+                itae = itae + w * (t0 * a0 + t1 * a1)
+                d_mid = dist[2:4] if all_active else np.where(active, dist[2:4], d_mid)
                 e_t, xs = e_new, x_new
         self._xs, self._k = xs, k
         held = (k - k_start) * h
         isv = ut * ut * held
-        self._iae += iae.T
-        self._itae += itae.T
-        self._isv += isv.T
-        self._u = u if not done_before.any() else np.where(done_before[:, None], self._u, u)
+        self._iae = self._iae + iae
+        self._itae = self._itae + itae
+        self._isv = self._isv + isv
+        self._d = np.broadcast_to(d_mid, (2, self.num_envs))  # read-only view; never written in place
+        self._u = ut if not any_done_before else np.where(done_before, self._u, ut)
         self._steps += 1
-        reward = -(task.error_weight * iae.sum(axis=0) + task.torque_weight * isv.sum(axis=0)) / self.control_period
+        reward = -(task.error_weight * (iae[0] + iae[1]) + task.torque_weight * (isv[0] + isv[1])) / self.control_period
+        reward = np.broadcast_to(reward, (self.num_envs,)).copy()
         terminated = diverged
         if self.max_steps is not None:
             truncated = (self._steps >= self.max_steps) & ~terminated
@@ -288,33 +286,33 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             left = np.ones(self.num_envs, dtype=np.int64)
         if diverged.any():
             reward = np.where(diverged, -task.divergence_penalty * left, reward)
-        live = ~diverged & ~done_before
-        if live.all():
-            self._write_obs(slice(None), xs, ref)
-        else:
-            idx = np.flatnonzero(live)
-            self._write_obs(idx, xs[:, idx], ref[:, idx])
+        obs = self._observation(xs, ref)
+        stale = diverged | done_before
+        if stale.any():  # a diverged env keeps its last finite observation
+            obs[:, stale] = self._obs_t[:, stale]
+        self._obs_t = obs
         info = self._info(saturated & ~done_before, diverged)
-        if done_before.any():
+        if any_done_before:
             idx = np.flatnonzero(done_before)
             self._reset_envs(idx)
             reward[idx] = 0.0
             terminated[idx] = False
             truncated[idx] = False
         self._prev_done = terminated | truncated
-        return self._obs_t.T.copy(), reward, terminated, truncated, info
+        return self._obs_t.T, reward, terminated, truncated, info
 
     def _info(self, saturated: NDArray[np.bool_], diverged: NDArray[np.bool_]) -> dict[str, Any]:
+        # Views of arrays that are never written again: safe to hand out without copies.
         return {
             "time": self._k * self.h,
-            "e": self._e.copy(),
-            "u": self._u.copy(),
-            "disturbance": self._d.copy(),
-            "IAE": self._iae.copy(),
-            "ITAE": self._itae.copy(),
-            "ISV": self._isv.copy(),
-            "saturated": saturated.copy(),
-            "diverged": diverged.copy(),
+            "e": self._obs_t[4:6].T,
+            "u": self._u.T,
+            "disturbance": self._d.T,
+            "IAE": self._iae.T,
+            "ITAE": self._itae.T,
+            "ISV": self._isv.T,
+            "saturated": saturated,
+            "diverged": diverged,
         }
 
     @property
