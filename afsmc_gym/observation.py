@@ -17,7 +17,7 @@ The plant parameters, the disturbance and the time are not observed.
 
 from __future__ import annotations
 
-__all__ = ["DDYD", "DE", "DYD", "E", "OBS_DIM", "OBS_NAMES", "STATE", "YD"]
+__all__ = ["DDYD", "DE", "DYD", "OBS_DIM", "OBS_NAMES", "STATE", "YD", "E"]
 
 OBS_NAMES: tuple[str, ...] = (
     "q1", "dq1", "q2", "dq2", "e1", "e2", "de1", "de2",

@@ -223,7 +223,8 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         active = ~done_before
         all_active = not any_done_before
         e_t = self._obs_t[4:6]
-        iae = itae = 0.0
+        iae: Any = 0.0
+        itae: Any = 0.0
         diverged = np.zeros(self.num_envs, dtype=bool)
         ref = self._obs_t[8:14]
         d_mid = self._d
