@@ -220,9 +220,7 @@ class _SwitchingFuzzyConfig(ControllerConfig):
 
     def _check_extra(self) -> None:
         if not self.vu_lambda < 1.0:
-            raise ValueError(
-                f"{type(self).__name__}.vu_lambda must be < 1 so that alpha > 0, got {self.vu_lambda}"
-            )
+            raise ValueError(f"{type(self).__name__}.vu_lambda must be < 1 so that alpha > 0, got {self.vu_lambda}")
 
 
 @dataclass(frozen=True)
@@ -268,9 +266,7 @@ def _canonical_name(name: str) -> str:
     for key in CONFIG_CLASSES:
         if key.lower() == name.lower():
             return key
-    raise ValueError(
-        f"unknown controller {name!r}; valid names are {list(CONFIG_CLASSES)} (case-insensitive)"
-    )
+    raise ValueError(f"unknown controller {name!r}; valid names are {list(CONFIG_CLASSES)} (case-insensitive)")
 
 
 def default_config(name: str) -> ControllerConfig:
@@ -295,9 +291,7 @@ def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
     if data is None:
         return {}
     if not isinstance(data, Mapping):
-        raise ValueError(
-            f"{path}: the top level must map controller names to sections, got {type(data).__name__}"
-        )
+        raise ValueError(f"{path}: the top level must map controller names to sections, got {type(data).__name__}")
     out: dict[str, ControllerConfig] = {}
     for key, section in data.items():
         name = _canonical_name(str(key))

@@ -75,9 +75,7 @@ class TriangularPartition:
         if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 2:
             raise ValueError(f"a triangular partition needs an integer n >= 2 sets, got n={self.n!r}")
         if not (math.isfinite(self.lo) and math.isfinite(self.hi)) or not self.lo < self.hi:
-            raise ValueError(
-                f"a triangular partition needs finite lo < hi, got lo={self.lo!r}, hi={self.hi!r}"
-            )
+            raise ValueError(f"a triangular partition needs finite lo < hi, got lo={self.lo!r}, hi={self.hi!r}")
 
     @property
     def width(self) -> float:
@@ -231,8 +229,6 @@ def equivalent_control_basis(universe: float = 1.0, n_sets: int = 3, shoulders: 
     return ProductBasis([part] * 4)
 
 
-def switching_partition(
-    universe: float = 2.0, n_sets: int = 7, shoulders: bool = True
-) -> TriangularPartition:
+def switching_partition(universe: float = 2.0, n_sets: int = 7, shoulders: bool = True) -> TriangularPartition:
     """The partition of the switching system's input ``s_i`` (4.10)-(4.11), Table 1: NB..PB on ``[-E, E]``."""
     return TriangularPartition(-universe, universe, n_sets, shoulders)
