@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from gymnasium import logger
+from gymnasium import logger, spaces
 from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import (
     Reference,
     Signal,
@@ -161,6 +162,24 @@ class TaskSpec:
         if self.horizon is None:
             return None
         return round(self.horizon / self.control_period)
+
+    def spaces(self) -> tuple[spaces.Box, spaces.Box]:
+        """``(action_space, observation_space)`` of one env: torques in N*m, and the 14 observations."""
+        high = np.full(2, self.max_torque)
+        return (
+            spaces.Box(-high, high, dtype=np.float64),
+            spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64),
+        )
+
+    def episode_signals(self, opts: Mapping[str, Any]) -> tuple[Reference, Signal]:
+        """The reference and disturbance of an episode: from validated reset options, else the task's."""
+        reference = reference_from_config(opts["reference"]) if "reference" in opts else self.reference
+        if "disturbance" in opts:
+            disturbance = signal_from_config(opts["disturbance"])
+            self.check_disturbance(disturbance)
+        else:
+            disturbance = self.disturbance
+        return reference, disturbance
 
     def check_disturbance(self, disturbance: Signal) -> None:
         if not disturbance.edges_aligned(self.plant_step):

@@ -8,15 +8,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import PlantParams, rk4_step_scalar
 from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import PAPER_INITIAL_STATE, TaskSpec, as_params, as_state, check_options
-from afsmc_gym.observation import OBS_DIM
-from afsmc_gym.signals import Reference, Signal, reference_from_config, signal_from_config
+from afsmc_gym.signals import Reference, Signal
 
 __all__ = ["TwoLinkTrackingEnv"]
 
@@ -121,9 +119,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self.substeps = task.substeps
         self.h = task.plant_step
         self.max_steps = task.max_steps
-        high = np.full(2, task.max_torque)
-        self.action_space = spaces.Box(-high, high, dtype=np.float64)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        self.action_space, self.observation_space = task.spaces()  # type: ignore[assignment]
 
         self._table_cache: dict[tuple[int, int], SignalTable] = {}
         self._renderer: ArmRenderer | None = None
@@ -158,12 +154,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
             params = as_params(opts["params"])  # exactly as given: no randomisation
         else:
             params = task.draw_params(task.params, self.np_random)
-        reference = reference_from_config(opts["reference"]) if "reference" in opts else task.reference
-        if "disturbance" in opts:
-            disturbance = signal_from_config(opts["disturbance"])
-            task.check_disturbance(disturbance)
-        else:
-            disturbance = task.disturbance
+        reference, disturbance = task.episode_signals(opts)
         if "state" in opts:
             x0 = as_state(opts["state"], "options['state']")
         else:

@@ -6,7 +6,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -16,7 +15,7 @@ from afsmc_gym.dynamics import PlantParams, rk4_components
 from afsmc_gym.envs.tables import SignalTable, disturbance_stages, is_shared
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.observation import OBS_DIM
-from afsmc_gym.signals import Reference, Signal, reference_from_config, signal_from_config
+from afsmc_gym.signals import Reference, Signal
 
 __all__ = ["TwoLinkTrackingVectorEnv"]
 
@@ -53,9 +52,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self.substeps = task.substeps
         self.h = task.plant_step
         self.max_steps = task.max_steps
-        high = np.full(2, task.max_torque)
-        self.single_action_space = spaces.Box(-high, high, dtype=np.float64)
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        self.single_action_space, self.single_observation_space = task.spaces()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
@@ -168,13 +165,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                     f"options['state'] must be finite with shape (4,) or ({self.num_envs}, 4), got {st.shape}"
                 )
             self._fixed_state = np.array(st)
-        reference = reference_from_config(opts["reference"]) if "reference" in opts else task.reference
-        if "disturbance" in opts:
-            disturbance = signal_from_config(opts["disturbance"])
-            task.check_disturbance(disturbance)
-        else:
-            disturbance = task.disturbance
-        self._set_signals(reference, disturbance)
+        self._set_signals(*task.episode_signals(opts))
         self._reset_envs(np.arange(self.num_envs))
         self._prev_done[:] = False
         self._reset_called = True
