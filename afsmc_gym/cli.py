@@ -1,0 +1,172 @@
+"""Command line: ``afsmc-gym evaluate`` (Tables 2-3 and Figures 1-4) and ``afsmc-gym report`` (docs/reproduction.md).
+
+Also runnable as ``python -m afsmc_gym.cli``. ``evaluate`` runs the paper's controllers (all three unless
+``--policy`` picks some) and the SB3 agents given by ``--agent PATH`` or found under ``baselines/trained/*/``,
+prints the table beside the paper's, and writes ``results.json``, ``results.csv``, ``results.md`` and the PNG
+figures into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["build_parser", "main"]
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``afsmc-gym`` argument parser."""
+    parser = argparse.ArgumentParser(prog="afsmc-gym", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    ev = sub.add_parser("evaluate", help="score policies with the paper's indices; write results and figures")
+    ev.add_argument("--out", default="outputs/evaluation", help="output folder (default: %(default)s)")
+    ev.add_argument(
+        "--policy",
+        action="append",
+        metavar="NAME",
+        help="a controller to run: CSW, FSW or VUFSW (repeatable; default: all three)",
+    )
+    ev.add_argument(
+        "--agent", action="append", default=[], metavar="PATH", help="an SB3 agent run folder or zip (repeatable)"
+    )
+    ev.add_argument(
+        "--agents-dir",
+        default="baselines/trained",
+        help="score every agent found in the sub-folders of this folder if stable-baselines3 is installed "
+        "(default: %(default)s)",
+    )
+    ev.add_argument("--no-discover", action="store_true", help="do not look for agents in --agents-dir")
+    ev.add_argument(
+        "--horizons",
+        nargs="+",
+        type=_positive_float,
+        default=[20.0, 100.0],
+        metavar="SECONDS",
+        help="horizons in s (default: 20 100, the paper's Tables 2 and 3; one run of the longest gives all)",
+    )
+    ev.add_argument(
+        "--control-period",
+        type=_positive_float,
+        default=1e-3,
+        help="control period in s; the controllers' dt follows it (default: %(default)s)",
+    )
+    ev.add_argument("--substeps", type=_positive_int, default=1, help="RK4 plant steps per control period")
+    ev.add_argument("--config", help="YAML file of controller sections (see afsmc_gym.config); default: the paper's")
+    ev.add_argument("--jobs", type=_positive_int, help="worker processes (default: one per policy, at most the CPUs)")
+    ev.add_argument(
+        "--plot-horizon", type=_positive_float, help="time axis of the figures in s (default: shortest horizon)"
+    )
+    ev.add_argument("--no-figures", action="store_true", help="skip Figures 1-4")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    rp = sub.add_parser("report", help="regenerate docs/reproduction.md with its figures and the ablation")
+    rp.add_argument("--out", default="docs", help="output folder (default: %(default)s)")
+    rp.add_argument("--jobs", type=_positive_int, help="worker processes (default: the CPUs)")
+    rp.add_argument(
+        "--quick",
+        action="store_true",
+        help="short horizons (2 s and 4 s) and no 0.1 ms runs: to check the machinery, not for the docs",
+    )
+    rp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from afsmc_gym.config import load_configs
+    from afsmc_gym.evaluation import (
+        default_jobs,
+        discover_agents,
+        evaluate,
+        resolve_specs,
+        sb3_available,
+        write_results,
+    )
+    from afsmc_gym.evaluation.policies import AgentSpec
+
+    configs = load_configs(args.config) if args.config else None
+    specs = resolve_specs(args.policy, args.agent, configs)
+    if args.agent and not sb3_available():
+        raise ImportError(
+            "scoring SB3 agents (--agent) needs stable-baselines3, which is not installed: pip install -e '.[rl]'"
+        )
+    if not args.no_discover:
+        found = discover_agents(args.agents_dir)
+        if found and not sb3_available():
+            print(
+                f"note: {len(found)} agent(s) under {args.agents_dir} not scored: stable-baselines3 is not installed",
+                file=sys.stderr,
+            )
+        elif found:
+            given = {Path(a).resolve() for a in args.agent}
+            extra = [s for s in found if Path(s.path).resolve() not in given]
+            specs += [AgentSpec(s.path, optional=True) for s in extra]
+    jobs = args.jobs or default_jobs(len(specs))
+    ev = evaluate(
+        specs,
+        args.horizons,
+        control_period=args.control_period,
+        substeps=args.substeps,
+        record=not args.no_figures,
+        jobs=jobs,
+        progress=not args.no_progress,
+    )
+    paths = write_results(ev, args.out, figures=not args.no_figures, t_max=args.plot_horizon)
+    names = ", ".join(ev.rollouts)
+    print(ev.table.to_markdown())
+    print(
+        f"{len(ev.rollouts)} policies ({names}) over {max(args.horizons):g} s in {ev.elapsed:.2f} s "
+        f"({jobs} process(es)); wrote {', '.join(p.name for p in paths.values())} to {args.out}"
+    )
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from afsmc_gym.evaluation.report import build_report
+
+    path = build_report(args.out, jobs=args.jobs, quick=args.quick, progress=not args.no_progress)
+    print(f"wrote {path}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``afsmc-gym`` / ``python -m afsmc_gym.cli``; returns the exit status.
+
+    Bad input (an unknown policy, a missing agent path, a missing optional dependency) prints
+    ``afsmc-gym: error: ...`` and returns 2.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "evaluate":
+            return _evaluate(args)
+        return _report(args)
+    except (ValueError, FileNotFoundError, ImportError) as exc:
+        print(f"afsmc-gym: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,211 @@
+"""The paper's performance indices as a data object: :class:`IndexTable`.
+
+Layout (the ``results.json`` contract, DESIGN.md): horizon in seconds as a string (``"20"``, ``"100"``) ->
+policy name (``"CSW"``, ``"FSW"``, ``"VUFSW"`` or an agent's name) -> joint (``"rod1"``, ``"rod2"``) -> index
+(``"IAE"``, ``"ITAE"``, ``"ISV"``) -> float, with
+
+    IAE_i = int_0^T |e_i| dt,   ITAE_i = int_0^T t |e_i| dt,   ISV_i = int_0^T u_i^2 dt
+
+integrated by the env on the plant's own grid (see :class:`afsmc_gym.envs.TwoLinkTrackingEnv`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from afsmc_gym.evaluation.paper import paper_table
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["INDICES", "JOINTS", "IndexTable", "Indices", "horizon_key"]
+
+#: Joint keys of the tables ("rod1" is joint 1).
+JOINTS: tuple[str, str] = ("rod1", "rod2")
+#: Index keys, in the paper's column order.
+INDICES: tuple[str, str, str] = ("IAE", "ITAE", "ISV")
+
+#: joint -> index -> value, for one policy at one horizon.
+Indices = dict[str, dict[str, float]]
+
+
+def horizon_key(horizon: float) -> str:
+    """The ``results.json`` key of a horizon in seconds: ``20.0 -> "20"``, ``0.5 -> "0.5"``."""
+    h = float(horizon)
+    if not math.isfinite(h) or h <= 0:
+        raise ValueError(f"a horizon must be a finite number of seconds > 0, got {horizon!r}")
+    return str(int(h)) if h.is_integer() else repr(h)
+
+
+def _check_indices(where: str, joints: Any) -> Indices:
+    if not isinstance(joints, Mapping) or set(joints) != set(JOINTS):
+        got = sorted(joints) if isinstance(joints, Mapping) else joints
+        raise ValueError(f"{where}: expected the joints {list(JOINTS)}, got {got!r}")
+    out: Indices = {}
+    for j in JOINTS:
+        idx = joints[j]
+        if not isinstance(idx, Mapping) or set(idx) != set(INDICES):
+            got = sorted(idx) if isinstance(idx, Mapping) else idx
+            raise ValueError(f"{where}.{j}: expected the indices {list(INDICES)}, got {got!r}")
+        row: dict[str, float] = {}
+        for i in INDICES:
+            v = idx[i]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"{where}.{j}.{i} must be a number, got {v!r}")
+            row[i] = float(v)
+        out[j] = row
+    return out
+
+
+@dataclass
+class IndexTable:
+    """IAE, ITAE and ISV per joint, per policy, per horizon (see the module docstring for the layout).
+
+    A policy that diverged before a horizon has NaN there (``diverged`` gives the time it diverged at).
+    """
+
+    values: dict[str, dict[str, Indices]] = field(default_factory=dict)
+    #: policy name -> time (s) at which its run diverged, for the policies that did.
+    diverged: dict[str, float] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> IndexTable:
+        """Validate and copy a ``results.json``-shaped mapping (wrong keys or values raise ``ValueError``)."""
+        if not isinstance(data, Mapping):
+            raise ValueError(f"an index table must be a mapping of horizons, got {data!r}")
+        values: dict[str, dict[str, Indices]] = {}
+        for h, policies in data.items():
+            if not isinstance(h, str):
+                raise ValueError(f"horizon keys must be strings of seconds such as '20', got {h!r}")
+            if not isinstance(policies, Mapping):
+                raise ValueError(f"[{h!r}] must map policy names to joints, got {policies!r}")
+            values[h] = {str(p): _check_indices(f"[{h!r}][{p!r}]", joints) for p, joints in policies.items()}
+        return cls(values)
+
+    @classmethod
+    def paper(cls) -> IndexTable:
+        """Tables 2 and 3 of the paper."""
+        return cls.from_dict(paper_table())
+
+    def set(self, horizon: str, policy: str, indices: Mapping[str, Mapping[str, float]]) -> None:
+        """Set one policy's indices at one horizon (validated)."""
+        self.values.setdefault(horizon, {})[policy] = _check_indices(f"[{horizon!r}][{policy!r}]", indices)
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def horizons(self) -> list[str]:
+        """Horizon keys, shortest first."""
+        return sorted(self.values, key=float)
+
+    @property
+    def policies(self) -> list[str]:
+        """Policy names in order of first appearance."""
+        seen: dict[str, None] = {}
+        for h in self.horizons:
+            for p in self.values[h]:
+                seen.setdefault(p)
+        return list(seen)
+
+    def value(self, horizon: str, policy: str, joint: str, index: str) -> float:
+        """One cell; a missing key raises ``KeyError`` naming what exists."""
+        try:
+            return self.values[horizon][policy][joint][index]
+        except KeyError:
+            raise KeyError(
+                f"no value for ({horizon!r}, {policy!r}, {joint!r}, {index!r}); horizons {self.horizons}, "
+                f"policies {self.policies}"
+            ) from None
+
+    def cells(self) -> Iterator[tuple[str, str, str, str, float]]:
+        """``(horizon, policy, joint, index, value)`` for every cell, in table order."""
+        for h in self.horizons:
+            for p, joints in self.values[h].items():
+                for j in JOINTS:
+                    for i in INDICES:
+                        yield h, p, j, i, joints[j][i]
+
+    def to_dict(self) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
+        """The ``results.json`` layout, as plain nested dicts (a copy)."""
+        return {
+            h: {p: {j: dict(joints[j]) for j in JOINTS} for p, joints in self.values[h].items()} for h in self.horizons
+        }
+
+    def ratios(self, reference: IndexTable) -> IndexTable:
+        """Cell-wise ``self / reference`` where the reference has the cell (NaN where it is 0)."""
+        out = IndexTable()
+        for h in self.horizons:
+            for p, joints in self.values[h].items():
+                ref = reference.values.get(h, {}).get(p)
+                if ref is None:
+                    continue
+                out.set(
+                    h,
+                    p,
+                    {
+                        j: {i: (joints[j][i] / ref[j][i] if ref[j][i] != 0 else math.nan) for i in INDICES}
+                        for j in JOINTS
+                    },
+                )
+        return out
+
+    # ------------------------------------------------------------------ text formats
+    def to_csv(self, reference: IndexTable | None = None) -> str:
+        """Long format: ``horizon,policy,joint,index,value,paper,ratio`` (empty where the paper has no value)."""
+        ref = IndexTable.paper() if reference is None else reference
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["horizon", "policy", "joint", "index", "value", "paper", "ratio"])
+        for h, p, j, i, v in self.cells():
+            pv = ref.values.get(h, {}).get(p, {}).get(j, {}).get(i)
+            ratio = v / pv if pv else None
+            w.writerow([h, p, j, i, repr(v), "" if pv is None else repr(pv), "" if ratio is None else repr(ratio)])
+        return buf.getvalue()
+
+    def to_markdown(self, reference: IndexTable | None = None, *, digits: int = 4) -> str:
+        """One Markdown table per horizon: each figure beside the paper's (Table 2 at 20 s, Table 3 at 100 s)
+        and the ratio ours/paper."""
+        ref = IndexTable.paper() if reference is None else reference
+        names = {"20": "Table 2", "100": "Table 3"}
+        parts: list[str] = []
+        for h in self.horizons:
+            title = f"### First {h} s"
+            if h in names and h in ref.values:
+                title += f" (paper: {names[h]})"
+            head = ["Policy", "Joint"]
+            for i in INDICES:
+                head += [i, f"{i} paper", "ratio"]
+            lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+            for p, joints in self.values[h].items():
+                label = p if p not in self.diverged else f"{p} (diverged at {self.diverged[p]:g} s)"
+                for j in JOINTS:
+                    row = [label, j]
+                    for i in INDICES:
+                        v = joints[j][i]
+                        pv = ref.values.get(h, {}).get(p, {}).get(j, {}).get(i)
+                        row.append(_fmt(v, digits))
+                        row.append("-" if pv is None else _fmt(pv, digits))
+                        row.append("-" if not pv else f"{v / pv:.2f}")
+                    lines.append("| " + " | ".join(row) + " |")
+            parts.append("\n".join(lines))
+        return "\n\n".join(parts) + "\n"
+
+    # ------------------------------------------------------------------ plotting
+    def plot(self, reference: IndexTable | None = None) -> Figure:
+        """Bar chart of the ratio ours/paper per cell (log scale); see :mod:`afsmc_gym.evaluation.plotting`."""
+        from afsmc_gym.evaluation.plotting import plot_ratios
+
+        return plot_ratios(self, IndexTable.paper() if reference is None else reference)
+
+
+def _fmt(v: float, digits: int) -> str:
+    if math.isnan(v):
+        return "NaN"
+    if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
+        return f"{v:.{digits}e}"
+    return f"{v:.{digits}f}"

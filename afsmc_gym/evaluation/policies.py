@@ -1,0 +1,186 @@
+"""What the harness can evaluate: the paper's controllers by name, SB3 agents by path, or any policy object.
+
+Specs are small picklable descriptions, so that runs can go to worker processes; :func:`build` turns one into a
+policy and the env to run it on. A controller's ``dt`` is always set to the env's control period (the
+adaptation laws are integrated over the control period).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig
+from afsmc_gym.evaluation.rollout import PolicyPredictor
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "AgentSpec",
+    "BuiltPolicy",
+    "ControllerSpec",
+    "PolicyObject",
+    "PolicySpec",
+    "build",
+    "discover_agents",
+    "resolve_specs",
+    "sb3_available",
+]
+
+#: The paper's controllers, in its table order.
+CONTROLLER_NAMES: tuple[str, ...] = ("CSW", "FSW", "VUFSW")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One of the paper's controllers: ``name`` ("CSW", "FSW", "VUFSW", case-insensitive), an optional config
+    (default: the paper's, section 5), field ``overrides`` and the ``label`` it is reported under (default: the
+    canonical name)."""
+
+    name: str
+    config: ControllerConfig | None = None
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    label: str | None = None
+
+    def __post_init__(self) -> None:
+        canonical = {n.lower(): n for n in CONTROLLER_NAMES}.get(str(self.name).lower())
+        if canonical is None:
+            raise ValueError(f"unknown policy {self.name!r}; valid names are {list(CONTROLLER_NAMES)}")
+        object.__setattr__(self, "name", canonical)
+        if "dt" in self.overrides:
+            raise ValueError(
+                "a controller's dt is set by the harness to the env's control period; "
+                "set control_period instead of overriding dt"
+            )
+        if self.config is not None and not isinstance(self.config, CONFIG_CLASSES[canonical]):
+            raise ValueError(
+                f"{canonical} needs a {CONFIG_CLASSES[canonical].__name__}, got {type(self.config).__name__}"
+            )
+
+    @property
+    def display(self) -> str:
+        return self.label or self.name
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """A trained SB3 agent, loaded by :func:`baselines.agents.load_agent` from ``path``; reported under the
+    agent's own name unless ``label`` is given. An ``optional`` agent (one found by :func:`discover_agents`)
+    that fails to load or run is skipped with a warning instead of failing the evaluation."""
+
+    path: str
+    label: str | None = None
+    optional: bool = False
+
+    @property
+    def display(self) -> str:
+        return self.label or Path(self.path).name
+
+
+@dataclass(frozen=True)
+class PolicyObject:
+    """Any object with SB3's ``predict``, acting on the raw observation and torque of ``TwoLinkTracking-v0``
+    (it must be picklable to run in a worker process)."""
+
+    name: str
+    policy: Any
+
+    @property
+    def display(self) -> str:
+        return self.name
+
+
+PolicySpec = ControllerSpec | AgentSpec | PolicyObject
+
+
+@dataclass
+class BuiltPolicy:
+    """A policy ready to run: the predictor, its env, and whether the env may be stepped unwrapped."""
+
+    name: str
+    policy: PolicyPredictor
+    env: gym.Env[Any, Any]
+    step_unwrapped: bool
+    lam: tuple[float, float] = (5.0, 5.0)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+def sb3_available() -> bool:
+    """True when stable-baselines3 can be imported (checked without importing it)."""
+    return importlib.util.find_spec("stable_baselines3") is not None
+
+
+def _load_agent(path: str) -> Any:
+    if not Path(path).exists():
+        raise FileNotFoundError(f"agent path {path!r} does not exist")
+    if not sb3_available():
+        raise ImportError(
+            f"scoring the agent at {path!r} needs stable-baselines3, which is not installed: "
+            "pip install -e '.[rl]' (or make install)"
+        )
+    try:
+        from baselines.agents import load_agent
+    except ImportError as exc:
+        raise ImportError(
+            f"scoring the agent at {path!r} needs the repository's baselines package "
+            f"(baselines.agents.load_agent): {exc}"
+        ) from exc
+    return load_agent(path)
+
+
+def build(
+    spec: PolicySpec, horizon: float, control_period: float = 1e-3, substeps: int = 1, **env_kwargs: Any
+) -> BuiltPolicy:
+    """The policy and env for ``spec``, with the env's horizon ``horizon`` seconds."""
+    if isinstance(spec, AgentSpec):
+        agent = _load_agent(spec.path)
+        env = agent.make_env(horizon)
+        base = env.unwrapped
+        meta = {"agent_path": spec.path, "agent_control_period": getattr(base, "control_period", None)}
+        return BuiltPolicy(spec.label or str(agent.name), agent, env, step_unwrapped=False, meta=meta)
+    env = gym.make(
+        "TwoLinkTracking-v0", control_period=control_period, substeps=substeps, horizon=horizon, **env_kwargs
+    )
+    if isinstance(spec, PolicyObject):
+        return BuiltPolicy(spec.name, spec.policy, env, step_unwrapped=True)
+    from afsmc_gym.controllers import make_controller
+
+    controller = make_controller(spec.name, spec.config, **dict(spec.overrides), dt=control_period)
+    lam = tuple(float(v) for v in controller.config.lam)
+    meta = {"config": controller.config.to_dict()}
+    return BuiltPolicy(spec.display, controller, env, True, lam=(lam[0], lam[1]), meta=meta)
+
+
+def discover_agents(folder: str | Path = "baselines/trained") -> list[AgentSpec]:
+    """One :class:`AgentSpec` per sub-folder of ``folder`` (none if it does not exist)."""
+    root = Path(folder)
+    if not root.is_dir():
+        return []
+    return [AgentSpec(str(p)) for p in sorted(root.iterdir()) if p.is_dir() and not p.name.startswith(".")]
+
+
+def resolve_specs(
+    names: Sequence[str] | None = None,
+    agents: Sequence[str] = (),
+    configs: Mapping[str, ControllerConfig] | None = None,
+) -> list[PolicySpec]:
+    """Specs for controller ``names`` (default: all three, in the paper's order) and agent paths.
+
+    Unknown names raise ``ValueError`` naming the valid ones; a missing agent path raises
+    ``FileNotFoundError`` (checked here, before any run starts). ``configs`` maps a controller name to its
+    config (e.g. from :func:`afsmc_gym.config.load_configs`).
+    """
+    configs = configs or {}
+    specs: list[PolicySpec] = []
+    for n in CONTROLLER_NAMES if names is None else names:
+        spec = ControllerSpec(n)
+        specs.append(ControllerSpec(spec.name, configs.get(spec.name)))
+    for path in agents:
+        if not Path(path).exists():
+            raise FileNotFoundError(f"agent path {path!r} does not exist")
+        specs.append(AgentSpec(str(path)))
+    return specs

@@ -1,0 +1,113 @@
+"""Writing an evaluation to disk: ``results.json``, ``results.csv``, ``results.md`` and Figures 1-4 (PNG).
+
+Every file is written atomically: into a temporary file in the same folder, then moved over the target with
+:func:`os.replace`, so a failure (or a reader) never sees a half-written file and the previous version stays
+intact until the new one is complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
+
+from afsmc_gym.evaluation.plotting import FIGURES
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from afsmc_gym.evaluation.harness import Evaluation
+
+__all__ = ["atomic_write", "write_figures", "write_json", "write_results"]
+
+
+def atomic_write(path: str | Path, write: Callable[[IO[Any]], None], *, binary: bool = False) -> Path:
+    """Call ``write(fh)`` on a temporary file beside ``path``, then move it onto ``path``.
+
+    If ``write`` raises, the temporary file is removed and ``path`` is left as it was.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        fh: IO[Any] = os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="")
+        with fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """``data`` as indented JSON, atomically. NaN (a run that diverged) is written as JSON's ``NaN`` token."""
+
+    def dump(fh: IO[Any]) -> None:
+        json.dump(data, fh, indent=2)
+        fh.write("\n")
+
+    return atomic_write(path, dump)
+
+
+def _write_text(path: Path, text: str) -> Path:
+    def put(fh: IO[Any]) -> None:
+        fh.write(text)
+
+    return atomic_write(path, put)
+
+
+def write_figures(evaluation: Evaluation, out: str | Path, *, t_max: float | None = None) -> list[Path]:
+    """Figures 1-4 (one PNG per quantity, all policies, joint 1 and joint 2) into ``out``; ``t_max`` limits
+    the time axis (default: the shortest horizon)."""
+    out = Path(out)
+    if t_max is None:
+        t_max = min(float(h) for h in evaluation.horizons)
+    paths = []
+    for quantity, stem in FIGURES.items():
+        fig = evaluation.plot(quantity, t_max=t_max)
+
+        def save(fh: IO[Any], fig: Figure = fig) -> None:
+            fig.savefig(fh, format="png")
+
+        paths.append(atomic_write(out / f"{stem}.png", save, binary=True))
+    return paths
+
+
+def write_results(
+    evaluation: Evaluation, out: str | Path, *, figures: bool = True, t_max: float | None = None
+) -> dict[str, Path]:
+    """Write ``results.json`` (the contract layout), ``results.csv``, ``results.md`` and, if ``figures``,
+    Figures 1-4 into the folder ``out``; returns the paths by name."""
+    out = Path(out)
+    table = evaluation.table
+    paths = {
+        "json": write_json(out / "results.json", table.to_dict()),
+        "csv": _write_text(out / "results.csv", table.to_csv()),
+        "md": _write_text(out / "results.md", markdown_report(evaluation)),
+    }
+    if figures:
+        for p in write_figures(evaluation, out, t_max=t_max):
+            paths[p.stem] = p
+    return paths
+
+
+def markdown_report(evaluation: Evaluation) -> str:
+    """``results.md``: the settings, then the tables beside the paper's."""
+    cp = evaluation.control_period
+    head = (
+        "# Performance indices (IAE, ITAE, ISV per joint)\n\n"
+        f"Control period {cp:g} s, {evaluation.substeps} plant step(s) per control period (RK4), "
+        "indices integrated on the plant grid. Each figure is shown beside the paper's (Tables 2 and 3) "
+        "with the ratio ours/paper.\n\n"
+    )
+    return head + evaluation.table.to_markdown()

@@ -1,0 +1,227 @@
+"""One closed-loop run of a policy on the tracking env, kept as a data object: :class:`Rollout`.
+
+:func:`simulate` steps a policy with SB3's predict protocol on a ``TwoLinkTracking`` env and records the plant
+state and the applied torque at every control step into preallocated arrays; the paper's indices are read from
+the env's running integrals (``info["IAE"]``, ``info["ITAE"]``, ``info["ISV"]``, integrated on the plant's fine
+grid) when the simulated time reaches each horizon, so one 100 s run gives both the 20 s and the 100 s figures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+from afsmc_gym.evaluation.indices import INDICES, JOINTS, Indices, horizon_key
+from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["PolicyPredictor", "Rollout", "horizon_steps", "simulate"]
+
+FloatArray = NDArray[np.float64]
+
+#: Steps between two progress callbacks.
+PROGRESS_CHUNK = 1024
+
+
+class PolicyPredictor(Protocol):
+    """SB3's ``PolicyPredictor`` protocol (``stable_baselines3.common.type_aliases``)."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]: ...
+
+
+@dataclass
+class Rollout:
+    """The record of one run: traces on the control grid and the indices at each horizon.
+
+    ``x[k]`` is the plant state ``[q1, dq1, q2, dq2]`` at ``t[k] = k * control_period`` and ``u[k]`` the
+    applied torque held over ``[t[k], t[k+1])``; ``yd``/``dyd`` are the reference and its rate at ``t``. Traces
+    are empty (length 0) when the run was made with ``record=False``.
+    """
+
+    name: str
+    control_period: float
+    substeps: int
+    t: FloatArray
+    x: FloatArray
+    u: FloatArray
+    yd: FloatArray
+    dyd: FloatArray
+    #: horizon key ("20", "100") -> joint -> index -> value (NaN for horizons after a divergence).
+    indices: dict[str, Indices]
+    #: Simulated time at which the run diverged (the env terminated), or None.
+    diverged_at: float | None = None
+    #: Slopes of the sliding surfaces drawn in Figure 3, ``s_i = de_i + lam_i e_i`` (section 5: 5).
+    lam: tuple[float, float] = (5.0, 5.0)
+    #: Free-form details of how the run was made (config, agent path, ...).
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def q(self) -> FloatArray:
+        """Joint angles ``y = [q1, q2]``, shape ``(T, 2)``."""
+        return self.x[:, 0::2]
+
+    @property
+    def e(self) -> FloatArray:
+        """Tracking errors ``e = y_d - y`` (2.4), shape ``(T, 2)``."""
+        return self.yd - self.x[:, 0::2]
+
+    @property
+    def de(self) -> FloatArray:
+        """Error rates ``de = dy_d - dy``, shape ``(T, 2)``."""
+        return self.dyd - self.x[:, 1::2]
+
+    @property
+    def s(self) -> FloatArray:
+        """Sliding surfaces ``s_i = de_i + lam_i e_i`` (2.5), shape ``(T, 2)``."""
+        return self.de + np.asarray(self.lam) * self.e
+
+    def to_dict(self) -> dict[str, Indices]:
+        """The indices as ``horizon -> joint -> index -> float`` (this policy's part of ``results.json``)."""
+        return {h: {j: dict(v[j]) for j in JOINTS} for h, v in self.indices.items()}
+
+    def plot(self, quantity: str = "tracking", t_max: float | None = None) -> Figure:
+        """One of the paper's Figures 1-4 for this run alone (:func:`~afsmc_gym.evaluation.plotting.plot_quantity`)."""
+        from afsmc_gym.evaluation.plotting import plot_quantity
+
+        return plot_quantity([self], quantity, t_max=t_max)
+
+
+def horizon_steps(horizons: Sequence[float], control_period: float) -> dict[int, str]:
+    """Control steps at which each horizon ends -> its key; a horizon must be a whole number of periods."""
+    out: dict[int, str] = {}
+    for h in horizons:
+        key = horizon_key(h)
+        n = float(h) / control_period
+        steps = round(n)
+        if steps < 1 or abs(n - steps) > 1e-9 * max(1.0, n):
+            raise ValueError(f"horizon {h!r} s must be a positive whole number of control periods ({control_period} s)")
+        out[steps] = key
+    return dict(sorted(out.items()))
+
+
+def _nan_indices() -> Indices:
+    return {j: dict.fromkeys(INDICES, math.nan) for j in JOINTS}
+
+
+def _indices_from(info: Mapping[str, Any]) -> Indices:
+    iae, itae, isv = info["IAE"], info["ITAE"], info["ISV"]
+    return {j: {"IAE": float(iae[n]), "ITAE": float(itae[n]), "ISV": float(isv[n])} for n, j in enumerate(JOINTS)}
+
+
+def simulate(
+    policy: PolicyPredictor,
+    env: gym.Env[Any, Any],
+    horizons: Sequence[float],
+    *,
+    name: str = "policy",
+    step_unwrapped: bool = False,
+    record: bool = True,
+    seed: int | None = None,
+    lam: tuple[float, float] = (5.0, 5.0),
+    progress: Callable[[int], None] | None = None,
+) -> Rollout:
+    """Run ``policy`` for one episode of ``max(horizons)`` seconds on ``env`` and return its :class:`Rollout`.
+
+    ``env`` must be (a wrapper of) :class:`~afsmc_gym.envs.TwoLinkTrackingEnv` whose horizon is at least the
+    longest one here. ``step_unwrapped=True`` steps ``env.unwrapped`` directly (for policies that act on the
+    raw observation and torque: it skips the wrappers' per-step checks); otherwise the env is stepped as given,
+    so that wrappers an agent was trained with (action rescaling, ...) apply. The policy is called as
+    ``policy.predict(obs, state=state, episode_start=start, deterministic=True)`` with unbatched observations,
+    ``start = [True]`` at the first step and ``None`` after. ``progress(n)`` is called every
+    :data:`PROGRESS_CHUNK` steps with the steps done since the last call.
+    """
+    base = env.unwrapped
+    if not isinstance(base, TwoLinkTrackingEnv):
+        raise TypeError(f"simulate needs a TwoLinkTracking env, got {type(base).__name__}")
+    dt = base.control_period
+    marks = horizon_steps(horizons, dt)
+    n = max(marks)
+    if base.max_steps is not None and base.max_steps < n:
+        raise ValueError(
+            f"the env's horizon ({base.spec_task.horizon} s) is shorter than the longest requested ({n * dt:g} s)"
+        )
+    target: gym.Env[Any, Any] = base if step_unwrapped else env
+    obs, info = target.reset(seed=seed)
+    # The raw observation [x, e, de, yd, dyd, ddyd] holds the whole trace: record it when the env is stepped
+    # unwrapped (cheapest), else the plant state (the reference is then evaluated afterwards).
+    raw = step_unwrapped
+    width = OBS_DIM if raw else 4
+    rec_n = n if record else 0
+    trace = np.empty((rec_n + 1 if record else 0, width))
+    u = np.empty((rec_n, 2))
+    if record:
+        trace[0] = obs if raw else base.state
+    indices: dict[str, Indices] = {}
+    mark_iter = iter(marks.items())
+    next_mark, next_key = next(mark_iter)
+    predict = policy.predict
+    step = target.step
+    state: Any = None
+    start: np.ndarray | None = np.ones(1, dtype=bool)
+    diverged_at: float | None = None
+    done = 0
+    k = 0
+    for k in range(n):
+        action, state = predict(obs, state=state, episode_start=start, deterministic=True)
+        start = None
+        obs, _, terminated, truncated, info = step(action)
+        if terminated:
+            diverged_at = base.time
+            break
+        if record:
+            u[k] = info["u"]
+            trace[k + 1] = obs if raw else base.state
+        if k + 1 == next_mark:
+            indices[next_key] = _indices_from(info)
+            next_mark, next_key = next(mark_iter, (-1, ""))
+        if progress is not None and k - done >= PROGRESS_CHUNK - 1:
+            progress(k + 1 - done)
+            done = k + 1
+        if truncated:
+            break
+    steps = k if diverged_at is not None else k + 1
+    if progress is not None and steps > done:
+        progress(steps - done)
+    for key in marks.values():
+        indices.setdefault(key, _nan_indices())
+    t = np.arange(steps + 1, dtype=np.float64) * dt if record else np.empty(0)
+    if not record:
+        x = np.empty((0, 4))
+        yd = dyd = np.empty((0, 2))
+    elif raw:
+        trace = trace[: steps + 1]
+        x, yd, dyd = trace[:, STATE], trace[:, YD], trace[:, DYD]
+    else:
+        x = trace[: steps + 1]
+        kk = np.arange(steps + 1, dtype=np.int64) * base.substeps
+        yd, dyd, _ = base.reference.evaluate(kk.astype(np.float64) * base.h)  # as the env's signal table does
+    if record:
+        u = u[:steps]
+    return Rollout(
+        name=name,
+        control_period=dt,
+        substeps=base.substeps,
+        t=t,
+        x=x,
+        u=u,
+        yd=np.asarray(yd, dtype=np.float64),
+        dyd=np.asarray(dyd, dtype=np.float64),
+        indices={key: indices[key] for key in marks.values()},
+        diverged_at=diverged_at,
+        lam=lam,
+    )
