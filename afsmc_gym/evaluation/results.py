@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["atomic_write", "write_figures", "write_json", "write_results"]
 
 
-def atomic_write(path: str | Path, write: Callable[[IO[Any]], None], *, binary: bool = False) -> Path:
+def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], *, binary: bool = False) -> Path:
     """Call ``write(fh)`` on a temporary file beside ``path``, then move it onto ``path``.
 
     If ``write`` raises, the temporary file is removed and ``path`` is left as it was.

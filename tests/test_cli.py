@@ -1,0 +1,80 @@
+"""Tests of the command line (afsmc_gym.cli): files written, errors reported clearly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from afsmc_gym.cli import main
+
+FIGURES = ("fig1_tracking", "fig2_tracking_error", "fig3_sliding_surface", "fig4_torque")
+
+
+def test_evaluate_writes_every_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "eval"
+    rc = main(["evaluate", "--out", str(out), "--horizons", "1", "2", "--no-progress", "--no-discover"])
+    assert rc == 0
+    data = json.loads((out / "results.json").read_text())
+    assert set(data) == {"1", "2"}
+    assert set(data["2"]) == {"CSW", "FSW", "VUFSW"}
+    assert set(data["2"]["FSW"]) == {"rod1", "rod2"}
+    assert set(data["2"]["FSW"]["rod2"]) == {"IAE", "ITAE", "ISV"}
+    assert (out / "results.csv").read_text().startswith("horizon,policy,joint,index,value,paper,ratio")
+    assert "| VUFSW | rod2 |" in (out / "results.md").read_text()
+    for stem in FIGURES:
+        png = out / f"{stem}.png"
+        assert png.is_file() and png.stat().st_size > 1000
+    printed = capsys.readouterr().out
+    assert "| CSW | rod1 |" in printed and "results.json" in printed
+
+
+def test_evaluate_some_policies_serially(tmp_path: Path) -> None:
+    args = ["evaluate", "--out", str(tmp_path), "--policy", "vufsw", "--horizons", "0.5", "--jobs", "1"]
+    rc = main([*args, "--no-figures", "--no-progress", "--agents-dir", str(tmp_path / "none")])
+    assert rc == 0
+    assert json.loads((tmp_path / "results.json").read_text()).keys() == {"0.5"}
+    assert list(json.loads((tmp_path / "results.json").read_text())["0.5"]) == ["VUFSW"]
+    assert not (tmp_path / "fig1_tracking.png").exists()
+
+
+def test_unknown_policy_names_the_valid_ones(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["evaluate", "--out", str(tmp_path), "--policy", "PID", "--no-progress"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "unknown policy 'PID'" in err and "CSW" in err and "FSW" in err and "VUFSW" in err
+    assert not (tmp_path / "results.json").exists()
+
+
+def test_missing_agent_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["evaluate", "--out", str(tmp_path), "--agent", str(tmp_path / "ghost"), "--no-progress"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "ghost" in err and "does not exist" in err
+    assert not (tmp_path / "results.json").exists()
+
+
+def test_bad_arguments_exit_with_usage(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", "--horizons", "-3"])
+    assert exc.value.code == 2
+    assert "expected a number > 0" in capsys.readouterr().err
+
+
+def test_module_entry_point_runs() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "afsmc_gym.cli", "evaluate", "--help"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0 and "--agent" in proc.stdout
+
+
+def test_quick_report(tmp_path: Path) -> None:
+    rc = main(["report", "--out", str(tmp_path), "--quick", "--no-progress"])
+    assert rc == 0
+    text = (tmp_path / "reproduction.md").read_text()
+    assert "Ablation" in text and "fsw_contracted_input" in text
+    for stem in FIGURES:
+        assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 1000
