@@ -229,9 +229,12 @@ def evaluate(
 
 
 def _make_bar(total: int) -> Any:
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
-    return tqdm(total=total, unit="step", unit_scale=True, desc="evaluating", file=sys.stderr, leave=False)
+    class Bar(tqdm):  # type: ignore[type-arg]
+        monitor_interval = 0  # no monitor thread: worker processes are forked while bars exist
+
+    return Bar(total=total, unit="step", unit_scale=True, desc="evaluating", file=sys.stderr, leave=False)
 
 
 def default_jobs(n_policies: int) -> int:

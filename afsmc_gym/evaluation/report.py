@@ -13,7 +13,7 @@ import datetime as _dt
 import math
 import platform
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,8 +49,8 @@ class Group:
     title: str
     question: str
     variants: tuple[Variant, ...]
-    #: Index of the variant the others are compared with.
-    baseline: int = 0
+    #: Key of the function in :data:`_SUMMARIES` that states what the group shows.
+    summary: str = ""
 
 
 def _defaults(name: str, label: str | None = None) -> Variant:
@@ -67,6 +67,7 @@ ABLATIONS: tuple[Group, ...] = (
             _defaults("FSW"),
             Variant("FSW, contracted input (fsw_contracted_input=True)", "FSW", {"fsw_contracted_input": True}),
         ),
+        "universe",
     ),
     Group(
         "VUFSW: the bound M of beta",
@@ -77,6 +78,7 @@ ABLATIONS: tuple[Group, ...] = (
             [_defaults("VUFSW", "VUFSW, M = (2, 2) (default)")]
             + [Variant(f"VUFSW, M = ({m}, {m})", "VUFSW", {"M": (float(m), float(m))}) for m in (5, 10, 20)]
         ),
+        "closest",
     ),
     Group(
         "CSW: the reading of ref. [21]'s law",
@@ -89,6 +91,7 @@ ABLATIONS: tuple[Group, ...] = (
             Variant("CSW, with omega_hat (csw_omega_hat=True)", "CSW", {"csw_omega_hat": True}),
             Variant("CSW, k0 = 5 and omega_hat", "CSW", {"k0": 5.0, "csw_omega_hat": True}),
         ),
+        "closest",
     ),
     Group(
         "Projection on or off (sensitivity only)",
@@ -100,6 +103,7 @@ ABLATIONS: tuple[Group, ...] = (
             for name in CONTROLLER_NAMES
             for v in (_defaults(name), Variant(f"{name}, projection=False", name, {"projection": False}))
         ),
+        "projection",
     ),
     Group(
         "Step size: 1 ms against 0.1 ms",
@@ -116,6 +120,7 @@ ABLATIONS: tuple[Group, ...] = (
                 Variant(f"{name}, control period 0.1 ms (plant and controller)", name, control_period=1e-4),
             )
         ),
+        "steps",
     ),
 )
 
@@ -140,7 +145,7 @@ def paper_distance(indices: dict[str, Indices], controller: str) -> float:
 def _f(v: float) -> str:
     if math.isnan(v):
         return "NaN"
-    return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.0f}"
+    return f"{v:.5g}" if abs(v) < 1e4 else f"{v:.0f}"
 
 
 def _pct(new: float, old: float) -> str:
@@ -195,6 +200,9 @@ def _group_markdown(group: Group, results: dict[tuple[Any, ...], dict[str, Indic
                 + " |"
             )
     lines += ["", _group_sentences(group, results, horizons[-1])]
+    summary = _SUMMARIES.get(group.summary)
+    if summary is not None:
+        lines += ["", "**What it shows.** " + summary(group, results)]
     return "\n".join(lines)
 
 
@@ -211,7 +219,10 @@ def _group_sentences(group: Group, results: dict[tuple[Any, ...], dict[str, Indi
         d_new = paper_distance(results[_variant_key(v)], v.controller)
         d_old = paper_distance(defaults[v.controller], v.controller)
         if math.isfinite(d_new) and math.isfinite(d_old):
-            closer = "closer to" if d_new < d_old else "further from"
+            if abs(d_new - d_old) < 0.005:
+                closer = "as far from"
+            else:
+                closer = "closer to" if d_new < d_old else "further from"
             verdict = f"; it is {closer} the paper (x{d_new:.2f} against x{d_old:.2f} for the default)"
         else:
             verdict = ""
@@ -226,6 +237,121 @@ def _group_sentences(group: Group, results: dict[tuple[Any, ...], dict[str, Indi
             )
         sentences.append(f"*{v.label}* {what}{verdict}.")
     return " ".join(sentences)
+
+
+Results = dict[tuple[Any, ...], dict[str, Indices]]
+
+
+def _max_change(new: dict[str, Indices], old: dict[str, Indices]) -> tuple[float, str]:
+    """The largest relative change over every cell of both runs, and where it is."""
+    best, where = 0.0, "no cell"
+    for h in old:
+        for j in JOINTS:
+            for i in INDICES:
+                a, b = new[h][j][i], old[h][j][i]
+                if b and math.isfinite(a) and abs(a / b - 1.0) >= abs(best):
+                    best, where = a / b - 1.0, f"{i} {j} at {h} s"
+    return best, where
+
+
+def _default_of(group: Group, controller: str) -> Variant:
+    return next(v for v in group.variants if v.controller == controller and v.is_default)
+
+
+def _summary_universe(group: Group, results: Results) -> str:
+    base, alt = (results[_variant_key(v)] for v in group.variants[:2])
+    d_base, d_alt = paper_distance(base, "FSW"), paper_distance(alt, "FSW")
+    if not (math.isfinite(d_base) and math.isfinite(d_alt)):
+        return "(No paper figures at these horizons.)"
+    h = max(base, key=float)
+    ratio = alt[h]["rod1"]["IAE"] / base[h]["rod1"]["IAE"]
+    paper_fsw = paper_table().get(h, {}).get("FSW", {}).get("rod1", {}).get("IAE", math.nan)
+    text = (
+        f"The contracted input turns FSW's switching term into a variable-universe one: rod1's IAE at {h} s becomes "
+        f"{ratio:.2f}x the fixed-universe figure ({_f(alt[h]['rod1']['IAE'])}; the paper's FSW has "
+        f"{_f(paper_fsw)}). "
+    )
+    if d_alt > d_base:
+        text += (
+            f"It takes FSW further from the paper's FSW figures (x{d_alt:.2f} against x{d_base:.2f}), so the paper's "
+            "FSW rows are better matched by the fixed universe: the default reading stands."
+        )
+    else:
+        text += (
+            f"It brings FSW closer to the paper's FSW figures (x{d_alt:.2f} against x{d_base:.2f}): the contracted "
+            "reading matches the paper's tables better than the default."
+        )
+    return text
+
+
+def _summary_closest(group: Group, results: Results) -> str:
+    name = group.variants[0].controller
+    dists = {v.label: paper_distance(results[_variant_key(v)], name) for v in group.variants}
+    if not all(math.isfinite(d) for d in dists.values()):
+        return "(No paper figures at these horizons.)"
+    best = min(dists, key=lambda k: dists[k])
+    default = _default_of(group, name).label
+    if best == default:
+        return (
+            f"Of these readings the default is the closest to the paper's {name} figures (x{dists[best]:.2f}); no "
+            "switch here explains the remaining gap."
+        )
+    return (
+        f"The closest to the paper's {name} figures is *{best}* (x{dists[best]:.2f} against x{dists[default]:.2f} "
+        f"for the default); even so it stays a factor {dists[best]:.2f} off on average, and it departs from the "
+        "published values, so the default is kept (no parameter is tuned to match a table)."
+    )
+
+
+def _summary_projection(group: Group, results: Results) -> str:
+    parts = []
+    for name in CONTROLLER_NAMES:
+        variants = [v for v in group.variants if v.controller == name]
+        if len(variants) < 2:
+            continue
+        change, where = _max_change(results[_variant_key(variants[1])], results[_variant_key(variants[0])])
+        if abs(change) < 1e-3:
+            parts.append(f"{name}'s figures do not move (the projection never acts in the run)")
+        else:
+            parts.append(f"{name} moves by up to {100 * change:+.0f} % ({where})")
+    return "Without the projection, " + "; ".join(parts) + "."
+
+
+def _summary_steps(group: Group, results: Results) -> str:
+    plant: list[tuple[str, float, str]] = []
+    control: list[tuple[str, float, str]] = []
+    for name in CONTROLLER_NAMES:
+        vs = [v for v in group.variants if v.controller == name]
+        base = results[_variant_key(vs[0])]
+        for v in vs[1:]:
+            change, where = _max_change(results[_variant_key(v)], base)
+            (plant if v.substeps > 1 else control).append((name, change, where))
+    text = ""
+    if plant:
+        worst = max(plant, key=lambda c: abs(c[1]))
+        text += (
+            f"With the controller at 1 ms, RK4 at 0.1 ms changes no index by more than {100 * abs(worst[1]):.1f} % "
+            f"(worst: {worst[0]}, {worst[2]}): the plant integration has converged at 1 ms. "
+        )
+    if control:
+        text += "Refining the control period to 0.1 ms (controller and plant) changes " + ", ".join(
+            f"{name} by up to {100 * abs(c):.1f} % ({where})" for name, c, where in control
+        )
+        text += (
+            ". Where this is large, the figure depends on how often the switching term is sampled (CSW's "
+            "`eta sign(s)` chatters at the control rate, and the errors inside its chattering band shrink with the "
+            "period); the paper does not state its step, so this is an uncertainty of the comparison, not a free "
+            "parameter."
+        )
+    return text
+
+
+_SUMMARIES: dict[str, Callable[[Group, Results], str]] = {
+    "universe": _summary_universe,
+    "closest": _summary_closest,
+    "projection": _summary_projection,
+    "steps": _summary_steps,
+}
 
 
 def _closeness(table: IndexTable) -> str:
@@ -282,7 +408,7 @@ def build_report(
         atomic_write(fig_dir / "ratios.png", lambda fh: ratio_fig.savefig(fh, format="png"), binary=True)
 
     groups = [
-        Group(g.title, g.question, tuple(v for v in g.variants if not (quick and v.control_period < 1e-3)))
+        Group(g.title, g.question, tuple(v for v in g.variants if not (quick and v.control_period < 1e-3)), g.summary)
         for g in ABLATIONS
     ]
     variants = [v for g in groups for v in g.variants]
