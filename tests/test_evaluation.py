@@ -94,14 +94,17 @@ def test_indices_of_a_constant_torque_equal_a_hand_computation(u: tuple[float, f
 def test_wrapped_and_unwrapped_stepping_agree() -> None:
     """The agent path (wrapped env, state recorded, reference evaluated afterwards) equals the fast path."""
     runs = []
-    for unwrapped in (True, False):
+    for unwrapped, raw in ((True, True), (False, True), (False, False)):
         env = gym.make("TwoLinkTracking-v0", horizon=0.3)
-        runs.append(simulate(ConstantTorque((2.0, 1.0)), env, (0.3,), step_unwrapped=unwrapped))
-    a, b = runs
-    assert a.indices == b.indices
-    np.testing.assert_array_equal(a.x, b.x)
-    np.testing.assert_allclose(a.yd, b.yd, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(a.dyd, b.dyd, rtol=0, atol=1e-15)
+        policy = ConstantTorque((2.0, 1.0))
+        runs.append(simulate(policy, env, (0.3,), step_unwrapped=unwrapped, raw_observation=raw))
+    a = runs[0]
+    for b in runs[1:]:
+        assert a.indices == b.indices
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.u, b.u)
+        np.testing.assert_allclose(a.yd, b.yd, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(a.dyd, b.dyd, rtol=0, atol=1e-15)
 
 
 def test_sliding_surface_of_the_trace() -> None:

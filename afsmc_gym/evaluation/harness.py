@@ -82,7 +82,7 @@ def run_spec(
             built.env,
             horizons,
             name=built.name,
-            step_unwrapped=built.step_unwrapped,
+            raw_observation=built.raw_observation,
             record=record,
             seed=seed,
             lam=built.lam,

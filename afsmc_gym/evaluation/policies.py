@@ -99,12 +99,12 @@ PolicySpec = ControllerSpec | AgentSpec | PolicyObject
 
 @dataclass
 class BuiltPolicy:
-    """A policy ready to run: the predictor, its env, and whether the env may be stepped unwrapped."""
+    """A policy ready to run: the predictor, its env, and whether the policy sees the env's own observation."""
 
     name: str
     policy: PolicyPredictor
     env: gym.Env[Any, Any]
-    step_unwrapped: bool
+    raw_observation: bool
     lam: tuple[float, float] = (5.0, 5.0)
     meta: dict[str, Any] = field(default_factory=dict)
 
@@ -141,12 +141,12 @@ def build(
         env = agent.make_env(horizon)
         base = env.unwrapped
         meta = {"agent_path": spec.path, "agent_control_period": getattr(base, "control_period", None)}
-        return BuiltPolicy(spec.label or str(agent.name), agent, env, step_unwrapped=False, meta=meta)
+        return BuiltPolicy(spec.label or str(agent.name), agent, env, raw_observation=False, meta=meta)
     env = gym.make(
         "TwoLinkTracking-v0", control_period=control_period, substeps=substeps, horizon=horizon, **env_kwargs
     )
     if isinstance(spec, PolicyObject):
-        return BuiltPolicy(spec.name, spec.policy, env, step_unwrapped=True)
+        return BuiltPolicy(spec.name, spec.policy, env, raw_observation=True)
     from afsmc_gym.controllers import make_controller
 
     controller = make_controller(spec.name, spec.config, **dict(spec.overrides), dt=control_period)

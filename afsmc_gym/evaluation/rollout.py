@@ -130,6 +130,7 @@ def simulate(
     *,
     name: str = "policy",
     step_unwrapped: bool = False,
+    raw_observation: bool = False,
     record: bool = True,
     seed: int | None = None,
     lam: tuple[float, float] = (5.0, 5.0),
@@ -138,11 +139,13 @@ def simulate(
     """Run ``policy`` for one episode of ``max(horizons)`` seconds on ``env`` and return its :class:`Rollout`.
 
     ``env`` must be (a wrapper of) :class:`~afsmc_gym.envs.TwoLinkTrackingEnv` whose horizon is at least the
-    longest one here. ``step_unwrapped=True`` steps ``env.unwrapped`` directly (for policies that act on the
-    raw observation and torque: it skips the wrappers' per-step checks); otherwise the env is stepped as given,
-    so that wrappers an agent was trained with (action rescaling, ...) apply. The policy is called as
-    ``policy.predict(obs, state=state, episode_start=start, deterministic=True)`` with unbatched observations,
-    ``start = [True]`` at the first step and ``None`` after. ``progress(n)`` is called every
+    longest one here. ``step_unwrapped=True`` steps ``env.unwrapped`` directly (skipping ``gym.make``'s
+    wrappers; ``benchmarks/bench_evaluation.py`` measures no gain, so the harness does not do it); otherwise the
+    env is stepped as given, so that wrappers an agent was trained with (action rescaling, ...) apply.
+    ``raw_observation=True`` says the observation the policy gets is the env's own (no observation wrapper), so
+    the trace is recorded from it; otherwise the plant state is recorded and the reference evaluated afterwards.
+    The policy is called as ``policy.predict(obs, state=state, episode_start=start, deterministic=True)`` with
+    unbatched observations, ``start = [True]`` at the first step and ``None`` after. ``progress(n)`` is called every
     :data:`PROGRESS_CHUNK` steps with the steps done since the last call.
     """
     base = env.unwrapped
@@ -159,7 +162,7 @@ def simulate(
     obs, info = target.reset(seed=seed)
     # The raw observation [x, e, de, yd, dyd, ddyd] holds the whole trace: record it when the env is stepped
     # unwrapped (cheapest), else the plant state (the reference is then evaluated afterwards).
-    raw = step_unwrapped
+    raw = step_unwrapped or raw_observation
     width = OBS_DIM if raw else 4
     rec_n = n if record else 0
     trace = np.empty((rec_n + 1 if record else 0, width))
