@@ -1,0 +1,244 @@
+"""``TwoLinkTrackingResidual-v0``: residual RL on top of VUFSW, ``u = u_VUFSW + scale * a``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.registration import register, registry
+from numpy.typing import NDArray
+
+from afsmc_gym.config import ControllerConfig
+from afsmc_gym.controllers import FuzzySMCController, make_controller
+from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
+
+__all__ = [
+    "RESIDUAL_ENV_ID",
+    "RESIDUAL_OBS_NAMES",
+    "TwoLinkTrackingResidualEnv",
+    "register_residual",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The registered id of :class:`TwoLinkTrackingResidualEnv`.
+RESIDUAL_ENV_ID = "TwoLinkTrackingResidual-v0"
+
+#: Names of the residual agent's observation, in order.
+RESIDUAL_OBS_NAMES: tuple[str, ...] = (
+    "e1", "e2", "de1", "de2", "s1", "s2", "u_base1", "u_base2", "yd1", "yd2", "dyd1", "dyd2",
+)  # fmt: skip
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number or a pair of numbers, got {value!r}") from None
+    if arr.size == 1:
+        arr = np.repeat(arr, 2)
+    if arr.size != 2 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"{name} must be one or two finite values >= 0, got {value!r}")
+    return float(arr[0]), float(arr[1])
+
+
+class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
+    r"""
+    ## Description
+
+    Residual reinforcement learning on the task of :class:`~afsmc_gym.envs.TwoLinkTrackingEnv` (section 5 of
+    the paper): the base controller, VUFSW by default (control law 4.24, adaptation laws 4.29), runs as the
+    inner loop at the plant's rate (``plant_step``, 1 ms), seeing only the plant env's observation, and the
+    agent's action ``a``, held over the agent's coarser period (``agent_period``, 10 ms), is added to its
+    torque:
+
+    $$u(t) = u_{\mathrm{VUFSW}}(t_j) + \mathrm{diag}(\mathrm{scale})\, a_k,\qquad
+    t_j \in [t_k, t_k + T_{\mathrm{agent}}),\ a_k \in [-1, 1]^2.$$
+
+    The plant, its RK4 integration and the indices are those of the inner ``TwoLinkTrackingEnv`` at
+    ``control_period = plant_step, substeps = 1``: an agent whose action is exactly zero makes this env
+    reproduce VUFSW's trajectory and indices bit for bit.
+
+    The class is a :class:`TwoLinkTrackingEnv` at ``control_period = agent_period`` and
+    ``substeps = agent_period / plant_step`` (so ``env.unwrapped`` is one, and tools that read
+    ``control_period``, ``substeps``, ``h``, ``max_steps``, ``time``, ``state``, ``reference`` see the task at
+    the agent's period on the 1 ms plant grid), whose plant steps are delegated to an inner
+    ``TwoLinkTrackingEnv`` at ``plant_step`` (attribute ``inner``) with the base controller (``controller``)
+    acting at every plant step.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: the normalised residual ``a``; the torque added is ``residual_scale * a``
+    (N*m per joint, default ``(5, 5)``, about a third of VUFSW's peak torque of 17 N*m). Values outside
+    [-1, 1] are clipped.
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (12,), float64)`` in physical units, at the end of the agent's period. The base
+    controller's adaptive state makes the plant state alone non-Markov for the agent; its last torque
+    summarises that state.
+
+    | Index  | Observation                                | Unit    | Min  | Max |
+    |--------|--------------------------------------------|---------|------|-----|
+    | 0, 1   | ``e = y_d - y`` (2.4)                      | rad     | -Inf | Inf |
+    | 2, 3   | ``de = dy_d - dy``                         | rad/s   | -Inf | Inf |
+    | 4, 5   | ``s = de + lambda e`` (2.5), base's lambda | rad/s   | -Inf | Inf |
+    | 6, 7   | ``u_base``: the base controller's torque at the last plant step | N*m | -Inf | Inf |
+    | 8, 9   | ``y_d``                                    | rad     | -Inf | Inf |
+    | 10, 11 | ``dy_d``                                   | rad/s   | -Inf | Inf |
+
+    ## Rewards
+
+    The inner env's reward averaged over the agent's period, i.e. minus the weighted rate of the indices
+    ``-(w_e dIAE + w_u dISV) / T_agent`` (see ``TwoLinkTrackingEnv``); the ISV counts the total torque,
+    base plus residual. ``reward_weights`` is passed to the inner env.
+
+    ## Starting State
+
+    That of the inner env; ``reset`` also resets the base controller's adaptive state to its initial value.
+
+    ## Episode End
+
+    That of the inner env (truncation at ``horizon``, which must be a whole number of agent periods;
+    termination on divergence).
+
+    ## Arguments
+
+    ``gym.make("TwoLinkTrackingResidual-v0", agent_period=0.01, plant_step=0.001, residual_scale=(5, 5),
+    base_controller="VUFSW", controller_config=None, render_mode=None, **task_kwargs)``;
+    ``controller_config`` is a mapping of the base controller's config fields (its ``dt`` is set to
+    ``plant_step``); ``task_kwargs`` are ``TwoLinkTrackingEnv``'s (``horizon``, ``reward_weights``,
+    ``max_torque``, ...) except ``control_period`` and ``substeps``.
+
+    ``info``: the inner env's info after the last plant step (``time``, ``e``, ``u`` = applied total torque,
+    the running ``IAE``, ``ITAE``, ``ISV`` per joint on the plant grid, ``saturated``, ``diverged``), plus
+    ``u_base`` (the base torque at the last plant step) and ``residual`` (the torque added, N*m).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        agent_period: float = 0.01,
+        plant_step: float = 0.001,
+        residual_scale: float | Sequence[float] = (5.0, 5.0),
+        base_controller: str = "VUFSW",
+        controller_config: ControllerConfig | Mapping[str, Any] | None = None,
+        render_mode: str | None = None,
+        **task_kwargs: Any,
+    ) -> None:
+        for key in ("control_period", "substeps"):
+            if key in task_kwargs:
+                raise ValueError(
+                    f"{key} is fixed by the residual env (the plant steps at plant_step); got {key}="
+                    f"{task_kwargs[key]!r}"
+                )
+        self.plant_step = float(plant_step)
+        self.agent_period = float(agent_period)
+        if not (math.isfinite(self.plant_step) and self.plant_step > 0):
+            raise ValueError(f"plant_step must be finite and > 0, got {plant_step!r}")
+        if not (math.isfinite(self.agent_period) and self.agent_period > 0):
+            raise ValueError(f"agent_period must be finite and > 0, got {agent_period!r}")
+        n = self.agent_period / self.plant_step
+        if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+            raise ValueError(f"agent_period ({agent_period} s) must be a whole number of plant steps ({plant_step} s)")
+        self.inner_steps = round(n)
+        # The outer task (agent period, plant step as substep) validates the horizon against the agent period.
+        super().__init__(render_mode=None, control_period=self.agent_period, substeps=self.inner_steps, **task_kwargs)
+        self.inner = TwoLinkTrackingEnv(
+            render_mode=render_mode, control_period=self.plant_step, substeps=1, **task_kwargs
+        )
+        self.residual_scale = np.array(_pair("residual_scale", residual_scale), dtype=np.float64)
+        overrides: dict[str, Any] = {"dt": self.plant_step}
+        self.controller: FuzzySMCController = make_controller(base_controller, controller_config, **overrides)
+        self.base_controller = self.controller.name
+        lam = self.controller.config.lam
+        self._lam = np.array(lam, dtype=np.float64)
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)  # type: ignore[assignment]
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(RESIDUAL_OBS_NAMES),), dtype=np.float64)
+        self._inner_obs: FloatArray = np.zeros(OBS_DIM)
+        self._u_base: FloatArray = np.zeros(2)
+        self._needs_reset = True
+
+    # ------------------------------------------------------------------ contracts
+    @property
+    def state(self) -> FloatArray:
+        """The plant state ``[q1, dq1, q2, dq2]`` (float64, shape (4,))."""
+        return self.inner.state
+
+    @property
+    def time(self) -> float:
+        """The simulated time in seconds."""
+        return self.inner.time
+
+    def _agent_obs(self) -> FloatArray:
+        o = self._inner_obs
+        e, de = o[E], o[DE]
+        s = de + self._lam * e
+        return np.concatenate((e, de, s, self._u_base, o[YD], o[DYD]))
+
+    def reset(
+        self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        gym.Env.reset(self, seed=seed)
+        # The inner env draws from its own generator, seeded from ours so that one seed fixes both.
+        inner_seed = int(self.np_random.integers(2**31 - 1)) if seed is not None else None
+        obs, info = self.inner.reset(seed=inner_seed, options=options)
+        self.params, self.reference, self.disturbance = (
+            self.inner.params,
+            self.inner.reference,
+            self.inner.disturbance,
+        )
+        self.controller.reset(num_envs=1)
+        self._inner_obs = obs
+        self._u_base = np.zeros(2)
+        self._needs_reset = False
+        info = dict(info, u_base=self._u_base.copy(), residual=np.zeros(2))
+        return self._agent_obs(), info
+
+    def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step(), and again after an episode ends")
+        try:
+            a = np.asarray(action, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise TypeError(f"action must be an array of 2 values in [-1, 1], got {action!r}") from None
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
+        residual = self.residual_scale * np.clip(a, -1.0, 1.0)
+        total = 0.0
+        terminated = truncated = False
+        info: dict[str, Any] = {}
+        obs = self._inner_obs
+        u_base = self._u_base
+        for _ in range(self.inner_steps):
+            u_base = self.controller.act(obs)
+            obs, r, terminated, truncated, info = self.inner.step(u_base + residual)
+            total += r
+            if terminated or truncated:
+                break
+        self._inner_obs, self._u_base = obs, u_base
+        if terminated or truncated:
+            self._needs_reset = True
+        info = dict(info, u_base=np.array(u_base, dtype=np.float64), residual=residual)
+        return self._agent_obs(), total / self.inner_steps, terminated, truncated, info
+
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        return self.inner.render()
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def register_residual() -> None:
+    """Register ``TwoLinkTrackingResidual-v0`` (idempotent); ``import afsmc_gym`` should call it."""
+    if RESIDUAL_ENV_ID not in registry:
+        register(id=RESIDUAL_ENV_ID, entry_point="afsmc_gym.envs.residual:TwoLinkTrackingResidualEnv")

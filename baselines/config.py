@@ -1,0 +1,233 @@
+"""Training configs: YAML files in ``configs/`` loaded into a typed dataclass that rejects unknown keys.
+
+A config names the algorithm, the env (id and keyword arguments), the residual settings (or none), the fixed
+observation scaling and the algorithm's hyperparameters, in the spirit of rl-zoo3's ``hyperparams/*.yml``::
+
+    algo: sac
+    env_id: TwoLinkTrackingResidual-v0
+    env_kwargs: {reward_weights: [1.0, 1.0e-3]}
+    residual: {base_controller: VUFSW, residual_scale: [10.0, 5.0], agent_period: 0.01}
+    obs_scale: [0.1, 0.1, 1.0, ...]       # observation / obs_scale, element-wise, fixed
+    n_timesteps: 2.0e+4
+    eval_freq: 1000
+    checkpoint_freq: 5000
+    train_horizon: 20.0
+    hyperparams: {learning_rate: 1.0e-3, policy_kwargs: {net_arch: [64, 64]}, ...}
+
+PyYAML reads ``1e4`` as a string: numbers are converted explicitly and a bad one raises ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = [
+    "ALGO_NAMES",
+    "CONFIG_DIR",
+    "ResidualSettings",
+    "TrainConfig",
+    "default_config_path",
+    "load_train_config",
+]
+
+#: Algorithms that ``baselines`` trains (lower-case names, as on the command line).
+ALGO_NAMES: tuple[str, ...] = ("ppo", "sac", "td3")
+#: The repository's ``configs/`` folder.
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+PLAIN_ENV_ID = "TwoLinkTracking-v0"
+RESIDUAL_ENV_ID = "TwoLinkTrackingResidual-v0"
+
+
+def _number(where: str, value: Any, *, integer: bool = False, positive: bool = True) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{where} must be a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise ValueError(f"{where} must be finite{' and > 0' if positive else ''}, got {value!r}")
+    if integer and v != int(v):
+        raise ValueError(f"{where} must be a whole number, got {value!r}")
+    return v
+
+
+def _check_keys(where: str, values: Mapping[str, Any], cls: type) -> None:
+    valid = [f.name for f in fields(cls)]
+    unknown = [k for k in values if k not in valid]
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {unknown}; valid keys are {valid}")
+
+
+@dataclass(frozen=True)
+class ResidualSettings:
+    """How the residual env wraps the base controller (see ``TwoLinkTrackingResidualEnv``)."""
+
+    #: The inner-loop controller ("VUFSW"; "CSW" and "FSW" also work).
+    base_controller: str = "VUFSW"
+    #: Torque added per unit of action, N*m per joint: ``u = u_base + residual_scale * a``.
+    residual_scale: tuple[float, float] = (10.0, 5.0)
+    #: The agent's control period in s (the action is held over it; the plant and VUFSW step at 1 ms).
+    agent_period: float = 0.01
+    #: Zero the last layer of the actor at initialisation, so that the untrained residual is exactly 0.
+    zero_init: bool = True
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any], where: str = "residual") -> ResidualSettings:
+        """Validated settings from a mapping; unknown keys raise ``ValueError``."""
+        if not isinstance(values, Mapping):
+            raise ValueError(f"{where} must be a mapping, got {values!r}")
+        _check_keys(where, values, cls)
+        d = dict(values)
+        scale = d.get("residual_scale", cls.residual_scale)
+        if isinstance(scale, (int, float)):
+            scale = (scale, scale)
+        if not isinstance(scale, (list, tuple)) or len(scale) != 2:
+            raise ValueError(f"{where}.residual_scale must be two numbers, got {scale!r}")
+        return cls(
+            base_controller=str(d.get("base_controller", cls.base_controller)),
+            residual_scale=(
+                _number(f"{where}.residual_scale", scale[0], positive=False),
+                _number(f"{where}.residual_scale", scale[1], positive=False),
+            ),
+            agent_period=_number(f"{where}.agent_period", d.get("agent_period", cls.agent_period)),
+            zero_init=bool(d.get("zero_init", cls.zero_init)),
+        )
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """The residual env's keyword arguments that these settings fix."""
+        return {
+            "base_controller": self.base_controller,
+            "residual_scale": list(self.residual_scale),
+            "agent_period": self.agent_period,
+        }
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training configuration (one YAML file of ``configs/``)."""
+
+    #: "ppo", "sac" or "td3".
+    algo: str
+    #: "TwoLinkTracking-v0" (plain agent) or "TwoLinkTrackingResidual-v0" (residual agent).
+    env_id: str = PLAIN_ENV_ID
+    #: Keyword arguments of the env (the horizon is set per use: training, evaluation, scoring).
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    #: Residual settings; None for a plain agent.
+    residual: ResidualSettings | None = None
+    #: Fixed observation scaling: the agent sees ``observation / obs_scale`` (element-wise, float32).
+    obs_scale: tuple[float, ...] | None = None
+    #: Default training budget in agent steps (``--timesteps`` overrides it).
+    n_timesteps: int = 20_000
+    #: Evaluate (one deterministic 20 s episode on the paper's scenario) every this many agent steps.
+    eval_freq: int = 1_000
+    #: Save a checkpoint (without replay buffer) every this many agent steps.
+    checkpoint_freq: int = 5_000
+    #: Episode length in s during training and periodic evaluation.
+    train_horizon: float = 20.0
+    #: Keyword arguments of the SB3 algorithm (``policy_kwargs``, ``action_noise: {sigma: ...}``, ...).
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGO_NAMES:
+            raise ValueError(f"algo must be one of {list(ALGO_NAMES)}, got {self.algo!r}")
+        if self.env_id not in (PLAIN_ENV_ID, RESIDUAL_ENV_ID):
+            raise ValueError(f"env_id must be {PLAIN_ENV_ID!r} or {RESIDUAL_ENV_ID!r}, got {self.env_id!r}")
+        if (self.env_id == RESIDUAL_ENV_ID) != (self.residual is not None):
+            raise ValueError(
+                f"a residual section goes with env_id {RESIDUAL_ENV_ID!r} and only with it "
+                f"(env_id={self.env_id!r}, residual={self.residual!r})"
+            )
+        if "horizon" in self.env_kwargs:
+            raise ValueError("env_kwargs must not set horizon: it is set by train_horizon and by the scorer")
+
+    @property
+    def is_residual(self) -> bool:
+        """Whether the agent is a residual on top of a base controller."""
+        return self.residual is not None
+
+    def label(self) -> str:
+        """``SAC`` or ``SAC-residual``: the algorithm, and whether it is a residual agent."""
+        return self.algo.upper() + ("-residual" if self.is_residual else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain YAML-ready values."""
+        d = asdict(self)
+        d["obs_scale"] = None if self.obs_scale is None else list(self.obs_scale)
+        if self.residual is not None:
+            d["residual"] = {**asdict(self.residual), "residual_scale": list(self.residual.residual_scale)}
+        return d
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any], where: str = "config") -> TrainConfig:
+        """Validated config from a mapping; unknown keys and bad values raise ``ValueError`` naming them."""
+        if not isinstance(values, Mapping):
+            raise ValueError(f"{where}: the top level must be a mapping, got {type(values).__name__}")
+        _check_keys(where, values, cls)
+        d = dict(values)
+        if "algo" not in d:
+            raise ValueError(f"{where}: missing key 'algo' (one of {list(ALGO_NAMES)})")
+        residual = d.get("residual")
+        env_kwargs = d.get("env_kwargs") or {}
+        hyper = d.get("hyperparams") or {}
+        for key, val in (("env_kwargs", env_kwargs), ("hyperparams", hyper)):
+            if not isinstance(val, Mapping):
+                raise ValueError(f"{where}.{key} must be a mapping, got {val!r}")
+        scale = d.get("obs_scale")
+        if scale is not None:
+            if not isinstance(scale, (list, tuple)) or not scale:
+                raise ValueError(f"{where}.obs_scale must be a list of positive numbers, got {scale!r}")
+            scale = tuple(_number(f"{where}.obs_scale", v) for v in scale)
+        try:
+            return cls(
+                algo=str(d["algo"]).lower(),
+                env_id=str(d.get("env_id", PLAIN_ENV_ID)),
+                env_kwargs=dict(env_kwargs),
+                residual=None if residual is None else ResidualSettings.from_dict(residual, where=f"{where}.residual"),
+                obs_scale=scale,
+                n_timesteps=int(_number(f"{where}.n_timesteps", d.get("n_timesteps", 20_000), integer=True)),
+                eval_freq=int(_number(f"{where}.eval_freq", d.get("eval_freq", 1_000), integer=True)),
+                checkpoint_freq=int(_number(f"{where}.checkpoint_freq", d.get("checkpoint_freq", 5_000), integer=True)),
+                train_horizon=_number(f"{where}.train_horizon", d.get("train_horizon", 20.0)),
+                hyperparams=dict(hyper),
+            )
+        except ValueError as exc:
+            msg = str(exc)
+            raise ValueError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        """A validated copy with some fields changed."""
+        d = self.to_dict()
+        d.update(changes)
+        return TrainConfig.from_dict(d)
+
+
+def load_train_config(path: str | Path) -> TrainConfig:
+    """Read a training config (YAML). A missing file raises ``FileNotFoundError``, a bad one ``ValueError``.
+
+    Extra keys written by the training command beside the config proper (``run``: seed, command line,
+    versions, ...) are ignored here; everything else must be a :class:`TrainConfig` field.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"training config not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
+    data = {k: v for k, v in data.items() if k != "run"}
+    return TrainConfig.from_dict(data, where=str(path))
+
+
+def default_config_path(algo: str, residual: str | None = None) -> Path:
+    """``configs/<algo>.yaml`` or, for a residual agent, ``configs/<algo>_residual.yaml``."""
+    name = f"{algo.lower()}_residual.yaml" if residual else f"{algo.lower()}.yaml"
+    return CONFIG_DIR / name

@@ -1,0 +1,63 @@
+"""The agents' envs: the registered env plus the wrappers a config names, built the same way everywhere.
+
+Plain agents act on ``TwoLinkTracking-v0`` at a 10 ms control period (``control_period=0.01, substeps=10``: the
+plant still steps by RK4 at 1 ms and the indices stay on the 1 ms grid), their action rescaled from [-1, 1] to
+the torque bound with :class:`gymnasium.wrappers.RescaleAction`. Residual agents act on
+``TwoLinkTrackingResidual-v0``, whose action space is already [-1, 1]. Both see ``observation / obs_scale``
+(:class:`ScaleObservation`, a fixed element-wise scaling saved in the config, so a trained agent is rebuilt
+exactly; running statistics such as ``VecNormalize`` would have to be saved and frozen separately).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.wrappers import RescaleAction
+from numpy.typing import NDArray
+
+import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
+from afsmc_gym.envs.residual import register_residual
+from baselines.config import TrainConfig
+
+__all__ = ["ScaleObservation", "make_agent_env"]
+
+register_residual()
+
+
+class ScaleObservation(gym.ObservationWrapper[NDArray[np.float32], Any, NDArray[np.float64]]):
+    """``observation / scale`` element-wise, as float32 (a fixed, documented normalisation)."""
+
+    def __init__(self, env: gym.Env[Any, Any], scale: Sequence[float]) -> None:
+        super().__init__(env)
+        shape = env.observation_space.shape
+        arr = np.asarray(scale, dtype=np.float64)
+        if shape is None or arr.shape != shape:
+            raise ValueError(f"obs_scale must have one value per observation entry, shape {shape}, got {arr.shape}")
+        if not np.all(np.isfinite(arr) & (arr > 0)):
+            raise ValueError(f"obs_scale must be finite and > 0, got {arr.tolist()}")
+        self.scale = arr
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
+
+    def observation(self, observation: NDArray[np.float64]) -> NDArray[np.float32]:
+        return (np.asarray(observation, dtype=np.float64) / self.scale).astype(np.float32)
+
+
+def make_agent_env(config: TrainConfig, horizon: float | None = None) -> gym.Env[Any, Any]:
+    """The env ``config`` describes, wrappers included, on the paper's scenario with the given horizon (s).
+
+    ``horizon=None`` takes the config's ``train_horizon``.
+    """
+    kwargs: dict[str, Any] = dict(config.env_kwargs)
+    if config.residual is not None:
+        kwargs.update(config.residual.env_kwargs())
+    kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
+    env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
+    if config.residual is None:
+        env = RescaleAction(env, -1.0, 1.0)  # type: ignore[arg-type]
+    if config.obs_scale is not None:
+        env = ScaleObservation(env, config.obs_scale)
+    return env

@@ -1,0 +1,260 @@
+"""Train an SB3 agent (PPO, SAC, TD3) on ``TwoLinkTracking-v0``, or a residual agent on top of VUFSW.
+
+Usage::
+
+    python -m baselines.train --algo sac [--residual vufsw] [--timesteps N] [--seed S] [--config FILE]
+                              [--out runs] [--name NAME] [--eval-freq N] [--no-progress]
+
+The config is ``configs/<algo>.yaml`` (``configs/<algo>_residual.yaml`` with ``--residual``) unless
+``--config`` names another. A run writes, in ``<out>/<run name>/`` (run name
+``{env id}__{algo}__s{seed}__{YYYYmmdd-HHMMSS}``):
+
+- ``config.yaml``: the config, plus a ``run`` section (name, seed, timesteps, command line, SB3 / torch /
+  gymnasium versions, wall time);
+- ``best_model.zip``: the model with the best return of the periodic evaluation (one deterministic
+  ``train_horizon`` episode on the paper's scenario every ``eval_freq`` steps, the first before training;
+  for a residual agent that first one is VUFSW itself), without replay buffer; ``final_model.zip``;
+- ``evaluations.csv``: per evaluation, the steps, the return and each joint's IAE, ITAE, ISV;
+- ``checkpoints/``: a model every ``checkpoint_freq`` steps; ``tb/``: TensorBoard logs (``eval/*`` holds
+  the indices).
+
+Seeding: ``--seed`` seeds Python's ``random``, numpy and torch (``set_random_seed``), the algorithm and the
+env; torch uses one thread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+import stable_baselines3
+import torch
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import set_random_seed
+
+from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
+from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
+from baselines.envs import make_agent_env
+from baselines.scoring import INDEX_NAMES, JOINTS, rollout_indices
+
+__all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
+
+EVAL_COLUMNS = ["timesteps", "return"] + [f"{i}_{j}" for j in JOINTS for i in INDEX_NAMES]
+
+
+@dataclass
+class Args:
+    """Command-line arguments of the training command."""
+
+    #: Algorithm: "ppo", "sac" or "td3".
+    algo: str
+    #: Base controller of a residual agent ("vufsw"), or None for a plain agent.
+    residual: str | None = None
+    #: Training budget in agent steps (None: the config's n_timesteps).
+    timesteps: int | None = None
+    #: Seed of numpy, torch, Python's random, the algorithm and the env.
+    seed: int = 0
+    #: Config file (None: configs/<algo>[_residual].yaml).
+    config: str | None = None
+    #: Folder that receives the run folder.
+    out: str = "runs"
+    #: Run folder name (None: {env}__{algo}__s{seed}__{time}).
+    name: str | None = None
+    #: Periodic evaluation interval in agent steps (None: the config's).
+    eval_freq: int | None = None
+    #: Show a progress bar.
+    progress: bool = True
+
+
+def run_name(config: TrainConfig, seed: int, stamp: str | None = None) -> str:
+    """``{env id}__{algo}[-residual-{base}]__s{seed}__{YYYYmmdd-HHMMSS}``."""
+    algo = config.algo
+    if config.residual is not None:
+        algo += f"-residual-{config.residual.base_controller.lower()}"
+    return f"{config.env_id}__{algo}__s{seed}__{stamp or time.strftime('%Y%m%d-%H%M%S')}"
+
+
+class IndexEvalCallback(BaseCallback):
+    """Every ``eval_freq`` steps (and once before training): one deterministic episode on ``eval_env``.
+
+    Logs the return and the indices to TensorBoard (``eval/*``) and to ``evaluations.csv``; saves the model
+    with the best return as ``best_model.zip`` (SB3 saves no replay buffer with a model).
+    """
+
+    def __init__(self, eval_env: Any, eval_freq: int, run_dir: Path, horizon: float, seed: int) -> None:
+        super().__init__(verbose=0)
+        self.eval_env = eval_env
+        self.eval_freq = int(eval_freq)
+        self.run_dir = run_dir
+        self.horizon = float(horizon)
+        self.seed = seed
+        self.best_return = -np.inf
+        self.rows: list[dict[str, float]] = []
+        self._last = -1
+
+    def _on_training_start(self) -> None:
+        self._evaluate()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last >= self.eval_freq:
+            self._evaluate()
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.num_timesteps != self._last:
+            self._evaluate()
+
+    def _evaluate(self) -> None:
+        self._last = self.num_timesteps
+        indices, ret = rollout_indices(self.model, self.eval_env, (self.horizon,), seed=self.seed, strict=False)
+        row: dict[str, float] = {"timesteps": float(self.num_timesteps), "return": ret}
+        for joint, vals in indices[f"{self.horizon:g}"].items():
+            for name, v in vals.items():
+                row[f"{name}_{joint}"] = v
+                self.logger.record(f"eval/{name}_{joint}", v)
+        self.logger.record("eval/return", ret)
+        self.logger.dump(self.num_timesteps)
+        self.rows.append(row)
+        with open(self.run_dir / "evaluations.csv", "w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=EVAL_COLUMNS)
+            writer.writeheader()
+            writer.writerows(self.rows)
+        if np.isfinite(ret) and ret > self.best_return:
+            self.best_return = ret
+            self.model.save(self.run_dir / MODEL_FILE)
+
+
+def _versions() -> dict[str, str]:
+    return {
+        "stable_baselines3": str(stable_baselines3.__version__),
+        "torch": str(torch.__version__),
+        "gymnasium": str(gymnasium.__version__),
+        "numpy": str(np.__version__),
+        "python": sys.version.split()[0],
+    }
+
+
+def resolve_config(args: Args) -> TrainConfig:
+    """The config the arguments select, with the command line's overrides applied."""
+    algo = args.algo.lower()
+    if algo not in ALGO_NAMES:
+        raise ValueError(f"--algo must be one of {list(ALGO_NAMES)}, got {args.algo!r}")
+    path = Path(args.config) if args.config else default_config_path(algo, args.residual)
+    config = load_train_config(path)
+    if config.algo != algo:
+        raise ValueError(f"{path} is a config for {config.algo!r}, not for --algo {algo!r}")
+    if args.residual is not None:
+        if config.residual is None:
+            raise ValueError(f"--residual {args.residual} needs a residual config; {path} is a plain one")
+        if config.residual.base_controller.lower() != args.residual.lower():
+            res = {**config.to_dict()["residual"], "base_controller": args.residual.upper()}
+            config = config.replace(residual=res)
+    elif config.residual is not None:
+        raise ValueError(f"{path} is a residual config: pass --residual {config.residual.base_controller}")
+    changes: dict[str, Any] = {}
+    if args.timesteps is not None:
+        changes["n_timesteps"] = args.timesteps
+    if args.eval_freq is not None:
+        changes["eval_freq"] = args.eval_freq
+    return config.replace(**changes) if changes else config
+
+
+def train(args: Args, argv: list[str] | None = None) -> Path:
+    """Train as ``args`` says; returns the run folder."""
+    config = resolve_config(args)
+    torch.set_num_threads(1)
+    set_random_seed(args.seed)
+    name = args.name or run_name(config, args.seed)
+    run_dir = Path(args.out) / name
+    run_dir.mkdir(parents=True, exist_ok=False)
+    agent_name = f"{config.label()}-s{args.seed}"
+    command = "python -m baselines.train " + " ".join(shlex.quote(a) for a in (argv or []))
+    meta: dict[str, Any] = {
+        "name": agent_name,
+        "run_name": name,
+        "seed": args.seed,
+        "timesteps": config.n_timesteps,
+        "command": command,
+        "versions": _versions(),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+    def write_config(extra: dict[str, Any] | None = None) -> None:
+        doc = {**config.to_dict(), "run": {**meta, **(extra or {})}}
+        (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+
+    write_config()
+    env = Monitor(make_agent_env(config, config.train_horizon))
+    env.reset(seed=args.seed)
+    env.action_space.seed(args.seed)
+    eval_env = make_agent_env(config, config.train_horizon)
+    model: BaseAlgorithm = build_model(config, env, args.seed, tensorboard_log=str(run_dir / "tb"))
+    callbacks = CallbackList(
+        [
+            IndexEvalCallback(eval_env, config.eval_freq, run_dir, config.train_horizon, args.seed),
+            CheckpointCallback(
+                save_freq=config.checkpoint_freq, save_path=str(run_dir / "checkpoints"), name_prefix="model"
+            ),
+        ]
+    )
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=config.n_timesteps, callback=callbacks, progress_bar=args.progress, tb_log_name="tb")
+    wall = time.perf_counter() - t0
+    model.save(run_dir / "final_model.zip")
+    write_config({"wall_time_s": round(wall, 1), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+    env.close()
+    eval_env.close()
+    print(f"{agent_name}: {config.n_timesteps} steps in {wall:.0f} s -> {run_dir}")
+    return run_dir
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    """Parse the command line into :class:`Args`."""
+    p = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--algo", required=True, choices=list(ALGO_NAMES))
+    p.add_argument("--residual", default=None, help="base controller of a residual agent (vufsw)")
+    p.add_argument("--timesteps", type=int, default=None, help="agent steps (default: the config's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", default=None, help="config YAML (default: configs/<algo>[_residual].yaml)")
+    p.add_argument("--out", default="runs", help="folder that receives the run folder")
+    p.add_argument("--name", default=None, help="run folder name (default: env__algo__seed__time)")
+    p.add_argument("--eval-freq", type=int, default=None, help="evaluation interval in agent steps")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ns = p.parse_args(argv)
+    return Args(
+        algo=ns.algo,
+        residual=ns.residual,
+        timesteps=ns.timesteps,
+        seed=ns.seed,
+        config=ns.config,
+        out=ns.out,
+        name=ns.name,
+        eval_freq=ns.eval_freq,
+        progress=not ns.no_progress,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m baselines.train``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        train(parse_args(argv), argv)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,258 @@
+"""Tests of the SB3 agents (baselines/): configs, training, saving, loading, scoring by the harness.
+
+Training budgets are a few hundred steps: these tests check the plumbing, not the learning.
+"""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from numpy.testing import assert_array_equal
+
+from baselines.agents import build_model, load_agent
+from baselines.config import CONFIG_DIR, TrainConfig, default_config_path, load_train_config
+from baselines.envs import ScaleObservation, make_agent_env
+from baselines.scoring import rollout_indices
+from baselines.train import Args, run_name, train
+
+REPO = Path(__file__).resolve().parents[1]
+TRAINED = REPO / "baselines" / "trained"
+CASES = [("ppo", None), ("sac", None), ("td3", None), ("sac", "vufsw"), ("td3", "vufsw"), ("ppo", "vufsw")]
+
+
+def tiny_config(algo: str, residual: str | None, tmp_path: Path) -> Path:
+    """The shipped config with a budget of a few hundred steps and 1 s episodes, written to tmp_path."""
+    cfg = load_train_config(default_config_path(algo, residual))
+    hp = dict(cfg.hyperparams)
+    if algo == "ppo":
+        hp.update(n_steps=64, batch_size=32, n_epochs=1)
+    else:
+        hp.update(learning_starts=50, buffer_size=1000, batch_size=32)
+    tiny = cfg.replace(n_timesteps=200, eval_freq=100, checkpoint_freq=100, train_horizon=1.0, hyperparams=hp)
+    path = tmp_path / f"{algo}{'_residual' if residual else ''}.yaml"
+    path.write_text(yaml.safe_dump(tiny.to_dict(), sort_keys=False), encoding="utf-8")
+    return path
+
+
+def train_tiny(algo: str, residual: str | None, tmp_path: Path, seed: int = 0, name: str | None = None) -> Path:
+    config = tiny_config(algo, residual, tmp_path)
+    args = Args(algo=algo, residual=residual, seed=seed, config=str(config), out=str(tmp_path / "runs"), progress=False)
+    args.name = name
+    return train(args, ["--algo", algo])
+
+
+# ---------------------------------------------------------------------- configs
+TRAINING_CONFIGS = [CONFIG_DIR / f"{a}{r}.yaml" for a in ("ppo", "sac", "td3") for r in ("", "_residual")]
+
+
+@pytest.mark.parametrize("path", TRAINING_CONFIGS, ids=lambda p: p.name)
+def test_shipped_configs_load(path: Path) -> None:
+    cfg = load_train_config(path)
+    assert cfg.is_residual == path.stem.endswith("_residual")
+    env = make_agent_env(cfg, 1.0)
+    assert env.action_space.shape == (2,)
+    assert float(env.action_space.low.min()) == -1.0 and float(env.action_space.high.max()) == 1.0
+    assert cfg.hyperparams["policy_kwargs"]["net_arch"] == [64, 64]
+
+
+def test_config_rejects_unknown_and_bad_values(tmp_path: Path) -> None:
+    base = load_train_config(default_config_path("sac")).to_dict()
+    for change, match in [
+        ({"learning_rate": 1.0}, "unknown key"),
+        ({"algo": "dqn"}, "algo"),
+        ({"n_timesteps": "lots"}, "n_timesteps"),
+        ({"obs_scale": [0.0] * 14}, "obs_scale"),
+        ({"env_id": "TwoLinkTrackingResidual-v0"}, "residual"),
+        ({"env_kwargs": {"horizon": 5.0}}, "horizon"),
+    ]:
+        path = tmp_path / "bad.yaml"
+        path.write_text(yaml.safe_dump({**base, **change}), encoding="utf-8")
+        with pytest.raises(ValueError, match=match):
+            load_train_config(path)
+    with pytest.raises(FileNotFoundError, match=r"nowhere\.yaml"):
+        load_train_config(tmp_path / "nowhere.yaml")
+
+
+def test_yaml_exponent_strings_are_numbers(tmp_path: Path) -> None:
+    base = load_train_config(default_config_path("sac")).to_dict()
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(base).replace("n_timesteps: 20000", "n_timesteps: 2e4"), encoding="utf-8")
+    assert load_train_config(path).n_timesteps == 20_000
+
+
+def test_observation_scaling() -> None:
+    cfg = load_train_config(default_config_path("sac", "vufsw"))
+    env = make_agent_env(cfg, 1.0)
+    assert isinstance(env, ScaleObservation)
+    obs, _ = env.reset(seed=0)
+    raw = env.unwrapped._agent_obs()
+    assert obs.dtype == np.float32
+    assert_array_equal(obs, (raw / np.asarray(cfg.obs_scale)).astype(np.float32))
+
+
+def test_run_name_says_env_algo_seed_time() -> None:
+    cfg = load_train_config(default_config_path("td3", "vufsw"))
+    assert run_name(cfg, 3, "20260101-120000") == "TwoLinkTrackingResidual-v0__td3-residual-vufsw__s3__20260101-120000"
+
+
+# ---------------------------------------------------------------------- zero residual
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_untrained_residual_agent_is_exactly_vufsw(algo: str) -> None:
+    cfg = load_train_config(default_config_path(algo, "vufsw"))
+    env = make_agent_env(cfg, 2.0)
+    model = build_model(cfg, env, seed=0)
+    plain = make_agent_env(cfg, 2.0)
+    got, _ = rollout_indices(model, env, (1.0, 2.0))
+    ref, _ = rollout_indices(_Zero(), plain, (1.0, 2.0))
+    assert got == ref  # exact equality of every float
+
+
+class _Zero:
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.zeros(2, dtype=np.float32), None
+
+
+# ---------------------------------------------------------------------- train, save, load, score
+@pytest.mark.slow
+@pytest.mark.parametrize(("algo", "residual"), CASES)
+def test_train_save_load_and_score_by_the_harness(algo: str, residual: str | None, tmp_path: Path) -> None:
+    from afsmc_gym.evaluation import evaluate
+    from afsmc_gym.evaluation.policies import AgentSpec
+
+    run_dir = train_tiny(algo, residual, tmp_path)
+    for name in ("best_model.zip", "final_model.zip", "config.yaml", "evaluations.csv"):
+        assert (run_dir / name).is_file(), name
+    assert any((run_dir / "tb").rglob("events.out.tfevents.*"))
+    assert any((run_dir / "checkpoints").glob("*.zip"))
+    with zipfile.ZipFile(run_dir / "best_model.zip") as zf:
+        assert not any("replay_buffer" in n for n in zf.namelist())
+    meta = yaml.safe_load((run_dir / "config.yaml").read_text())["run"]
+    assert meta["seed"] == 0 and meta["timesteps"] == 200 and "torch" in meta["versions"]
+    with open(run_dir / "evaluations.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert float(rows[0]["timesteps"]) == 0.0 and len(rows) >= 3
+
+    agent = load_agent(run_dir)
+    label = algo.upper() + ("-residual" if residual else "")
+    assert agent.name == f"{label}-s0"
+    ev = evaluate([AgentSpec(str(run_dir))], horizons=(0.5, 1.0), record=False)
+    table = ev.to_dict()
+    assert set(table) == {"0.5", "1"}
+    vals = table["1"][agent.name]
+    assert set(vals) == {"rod1", "rod2"} and set(vals["rod1"]) == {"IAE", "ITAE", "ISV"}
+    # The harness and this package's scorer agree (same env, same protocol).
+    mine, _ = rollout_indices(agent, agent.make_env(1.0), (0.5, 1.0), strict=False)
+    if np.isfinite(mine["1"]["rod1"]["IAE"]):
+        assert mine["1"] == vals
+
+
+@pytest.mark.slow
+def test_training_is_deterministic_given_the_seed(tmp_path: Path) -> None:
+    a = train_tiny("td3", "vufsw", tmp_path, seed=1, name="a")
+    b = train_tiny("td3", "vufsw", tmp_path, seed=1, name="b")
+    assert (a / "evaluations.csv").read_text() == (b / "evaluations.csv").read_text()
+
+
+@pytest.mark.slow
+def test_training_command_in_a_subprocess(tmp_path: Path) -> None:
+    config = tiny_config("sac", "vufsw", tmp_path)
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "baselines.train", "--algo", "sac", "--residual", "vufsw", "--timesteps", "150"]
+    cmd += ["--seed", "2", "--config", str(config), "--out", str(out), "--eval-freq", "100"]
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    (run_dir,) = out.iterdir()
+    assert run_dir.name.startswith("TwoLinkTrackingResidual-v0__sac-residual-vufsw__s2__")
+    assert (run_dir / "best_model.zip").is_file() and (run_dir / "config.yaml").is_file()
+    meta = yaml.safe_load((run_dir / "config.yaml").read_text())["run"]
+    assert "--timesteps 150" in meta["command"] and meta["timesteps"] == 150
+    bad = subprocess.run(
+        [sys.executable, "-m", "baselines.train", "--algo", "sac", "--config", str(tmp_path / "none.yaml")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert bad.returncode == 2 and "none.yaml" in bad.stderr
+
+
+# ---------------------------------------------------------------------- loading errors
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("agent")
+    cfg = load_train_config(default_config_path("sac", "vufsw"))
+    run = tmp / "run"
+    run.mkdir()
+    model = build_model(cfg, make_agent_env(cfg, 1.0), seed=0)
+    model.save(run / "best_model.zip")
+    doc = {**cfg.to_dict(), "run": {"name": "SAC-residual-s0", "seed": 0}}
+    (run / "config.yaml").write_text(yaml.safe_dump(doc), encoding="utf-8")
+    return run
+
+
+def test_load_agent_by_folder_or_zip(trained_run: Path) -> None:
+    for path in (trained_run, trained_run / "best_model.zip"):
+        agent = load_agent(path)
+        assert agent.name == "SAC-residual-s0"
+        env = agent.make_env(0.5)
+        obs, _ = env.reset(seed=0)
+        action, _ = agent.predict(obs)
+        assert_array_equal(action, [0.0, 0.0])  # zero-initialised residual
+
+
+def test_load_agent_missing(tmp_path: Path, trained_run: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="nothing-here"):
+        load_agent(tmp_path / "nothing-here")
+    lonely = tmp_path / "lonely"
+    lonely.mkdir()
+    (lonely / "best_model.zip").write_bytes((trained_run / "best_model.zip").read_bytes())
+    with pytest.raises(FileNotFoundError, match=r"config\.yaml"):
+        load_agent(lonely)
+
+
+def test_load_agent_corrupt_zip(tmp_path: Path, trained_run: Path) -> None:
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "config.yaml").write_bytes((trained_run / "config.yaml").read_bytes())
+    (bad / "best_model.zip").write_bytes(b"this is not a zip file")
+    with pytest.raises(ValueError, match=r"best_model\.zip.*SAC"):
+        load_agent(bad)
+
+
+def test_load_agent_mismatched_algo_or_space(tmp_path: Path, trained_run: Path) -> None:
+    doc = yaml.safe_load((trained_run / "config.yaml").read_text())
+    model = (trained_run / "best_model.zip").read_bytes()
+    wrong_algo = tmp_path / "algo"
+    wrong_algo.mkdir()
+    (wrong_algo / "best_model.zip").write_bytes(model)
+    td3 = TrainConfig.from_dict({k: v for k, v in doc.items() if k != "run"} | {"algo": "td3", "hyperparams": {}})
+    (wrong_algo / "config.yaml").write_text(yaml.safe_dump(td3.to_dict()), encoding="utf-8")
+    with pytest.raises(ValueError, match=r"td3|TD3"):
+        load_agent(wrong_algo)
+    wrong_space = tmp_path / "space"
+    wrong_space.mkdir()
+    (wrong_space / "best_model.zip").write_bytes(model)
+    plain = load_train_config(default_config_path("sac"))
+    (wrong_space / "config.yaml").write_text(yaml.safe_dump(plain.to_dict()), encoding="utf-8")
+    with pytest.raises(ValueError, match=r"observation space of shape \(12,\).*\(14,\)"):
+        load_agent(wrong_space)
+
+
+# ---------------------------------------------------------------------- committed models
+COMMITTED = sorted(p for p in TRAINED.iterdir() if p.is_dir()) if TRAINED.is_dir() else []
+
+
+@pytest.mark.parametrize("run", COMMITTED, ids=lambda p: p.name)
+def test_committed_models_are_small_and_load(run: Path) -> None:
+    for f in run.iterdir():
+        assert f.stat().st_size < 2_000_000, f
+    agent = load_agent(run)
+    assert agent.name.lower() == run.name
+    assert "command" in agent.run and "python -m baselines.train" in agent.run["command"]
