@@ -78,3 +78,21 @@ def test_quick_report(tmp_path: Path) -> None:
     assert "Ablation" in text and "fsw_contracted_input" in text
     for stem in FIGURES:
         assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 1000
+
+
+def test_scores_a_trained_agent(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """End to end with a real SB3 agent: train a tiny PPO with baselines.train, then score it with --agent."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("baselines.agents")
+    train = ["--algo", "ppo", "--timesteps", "64", "--eval-freq", "64", "--out", str(tmp_path / "runs")]
+    cmd = [sys.executable, "-m", "baselines.train", *train, "--no-progress"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    (run,) = (tmp_path / "runs").iterdir()
+    out = tmp_path / "eval"
+    args = ["evaluate", "--out", str(out), "--policy", "CSW", "--agent", str(run), "--horizons", "0.5"]
+    rc = main([*args, "--no-progress", "--no-figures", "--no-discover"])
+    assert rc == 0, capsys.readouterr().err
+    data = json.loads((out / "results.json").read_text())
+    (agent,) = set(data["0.5"]) - {"CSW"}
+    assert set(data["0.5"][agent]["rod1"]) == {"IAE", "ITAE", "ISV"}

@@ -182,7 +182,8 @@ class IndexTable:
                 head += [i, f"{i} paper", "ratio"]
             lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
             for p, joints in self.values[h].items():
-                label = p if p not in self.diverged else f"{p} (diverged at {self.diverged[p]:g} s)"
+                late = p in self.diverged and self.diverged[p] < float(h)
+                label = f"{p} (diverged at {self.diverged[p]:g} s)" if late else p
                 for j in JOINTS:
                     row = [label, j]
                     for i in INDICES:
