@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--quick",
         action="store_true",
-        help="short horizons (2 s and 4 s) and no 0.1 ms runs: to check the machinery, not for the docs",
+        help="short horizons (1 s and 2 s) and no 0.1 ms runs: to check the machinery, not for the docs",
     )
     rp.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser

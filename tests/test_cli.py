@@ -96,3 +96,27 @@ def test_scores_a_trained_agent(tmp_path: Path, capsys: pytest.CaptureFixture[st
     data = json.loads((out / "results.json").read_text())
     (agent,) = set(data["0.5"]) - {"CSW"}
     assert set(data["0.5"][agent]["rod1"]) == {"IAE", "ITAE", "ISV"}
+
+
+def test_missing_stable_baselines3_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import afsmc_gym.evaluation as evaluation
+    from afsmc_gym.evaluation import policies
+
+    monkeypatch.setattr(evaluation, "sb3_available", lambda: False)
+    monkeypatch.setattr(policies, "sb3_available", lambda: False)
+    agent = tmp_path / "agent"
+    agent.mkdir()
+    rc = main(["evaluate", "--out", str(tmp_path / "out"), "--agent", str(agent), "--no-progress"])
+    assert rc == 2
+    assert "needs stable-baselines3" in capsys.readouterr().err
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[rl\]'"):
+        evaluation.evaluate([evaluation.AgentSpec(str(agent))], horizons=(0.1,))
+    # Agents found by discovery are skipped with a note instead.
+    trained = tmp_path / "trained"
+    (trained / "some-run").mkdir(parents=True)
+    args = ["evaluate", "--out", str(tmp_path / "out"), "--agents-dir", str(trained), "--horizons", "0.1"]
+    rc = main([*args, "--no-progress", "--no-figures"])
+    assert rc == 0
+    assert "not scored: stable-baselines3 is not installed" in capsys.readouterr().err
