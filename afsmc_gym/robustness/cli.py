@@ -1,0 +1,166 @@
+"""``afsmc-gym robustness`` (or ``python -m afsmc_gym.robustness``): every policy over seeded perturbed scenarios.
+
+    python -m afsmc_gym.robustness --config configs/robustness.yaml --out outputs/robustness
+
+Reads the scenario description (a YAML file, :mod:`afsmc_gym.robustness.config`; default: the built-in
+defaults, which ``configs/robustness.yaml`` writes out), runs the controllers batched on the native vector env
+(and any trained agent, one env at a time), prints the Monte-Carlo summary table and writes ``scenarios.csv``,
+``runs.csv``, ``results.json``, ``summary.md`` and two figures into ``--out``, each file atomically.
+Command-line options override the file's top-level settings. Bad input prints
+``afsmc-gym robustness: error: ...`` (naming the bad value) and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_subparser", "build_parser", "main", "run"]
+
+PROG = "afsmc-gym robustness"
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return v
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return v
+
+
+def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    p.add_argument("--config", help="scenario YAML (default: the built-in defaults = configs/robustness.yaml)")
+    p.add_argument("--out", default="outputs/robustness", help="output folder (default: %(default)s)")
+    p.add_argument(
+        "--policy",
+        action="append",
+        metavar="NAME",
+        help="a controller to run: CSW, FSW or VUFSW (repeatable; default: the config's)",
+    )
+    p.add_argument(
+        "--agent", action="append", default=[], metavar="PATH", help="a trained agent run folder or zip (repeatable)"
+    )
+    p.add_argument("--n", type=_nonnegative_int, help="Monte-Carlo scenarios (0: none; default: the config's)")
+    p.add_argument("--horizon", type=_positive_float, help="seconds per run (default: the config's)")
+    p.add_argument("--seed", type=_nonnegative_int, help="master seed (default: the config's)")
+    p.add_argument(
+        "--parts",
+        nargs="+",
+        choices=("sweep", "monte_carlo"),
+        default=["sweep", "monte_carlo"],
+        help="which scenario sets to run besides the nominal one (default: both)",
+    )
+    p.add_argument("--jobs", type=_positive_int, help="worker processes (default: the CPUs)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--docs",
+        metavar="FOLDER",
+        help="also write FOLDER/robustness.md and FOLDER/figures/robustness_*.png (the committed docs: --docs docs)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``robustness`` command to an ``argparse`` sub-parser set (``parser.add_subparsers()``)."""
+    p = subparsers.add_parser(
+        "robustness",
+        help="every policy over seeded perturbed scenarios: sweeps, Monte Carlo, summary table and plots",
+        description=__doc__.split("\n\n")[0],
+    )
+    return _configure(p)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The standalone parser of ``python -m afsmc_gym.robustness``."""
+    return _configure(argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0]))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark described by parsed ``args``; returns the exit status (errors propagate)."""
+    from afsmc_gym.robustness.config import RobustnessConfig, load_config
+    from afsmc_gym.robustness.runner import run_benchmark
+    from afsmc_gym.robustness.scenarios import generate_scenarios
+    from afsmc_gym.robustness.summary import monte_carlo_markdown, summarize, write_docs, write_results
+
+    config = load_config(args.config) if args.config else RobustnessConfig()
+    changes: dict[str, Any] = {}
+    if args.policy:
+        changes["policies"] = list(args.policy)
+    if args.agent:
+        for path in args.agent:
+            if not Path(path).exists():
+                raise FileNotFoundError(f"agent path {path!r} does not exist")
+        changes["agents"] = [*config.agents, *args.agent]
+    if args.horizon is not None:
+        changes["horizon"] = args.horizon
+    if args.seed is not None:
+        changes["seed"] = args.seed
+    if args.n is not None:
+        if args.n == 0:
+            changes["monte_carlo"] = None
+        else:
+            mc = config.to_dict()["monte_carlo"] or {}
+            changes["monte_carlo"] = {**mc, "n": args.n}
+    if changes:
+        config = config.replace(**changes)
+    for path in config.agents:
+        if not Path(path).exists():
+            raise FileNotFoundError(f"agent path {path!r} does not exist")
+    scenarios = generate_scenarios(config, parts=args.parts)
+    jobs = args.jobs or max(1, min(os.cpu_count() or 1, len(config.policies) * 2))
+    result = run_benchmark(config, scenarios, jobs=jobs, progress=not args.no_progress)
+    paths = write_results(result, args.out, figures=not args.no_figures)
+    if args.docs:
+        argv = sys.argv[1:]
+        argv = argv[1:] if argv[:1] == ["robustness"] else argv
+        command = " ".join(["python -m afsmc_gym.robustness", *argv])
+        paths.update({f"docs_{k}": v for k, v in write_docs(result, args.docs, command=command).items()})
+    if any(s.group == "monte_carlo" for s in scenarios):
+        print(monte_carlo_markdown(summarize(result)))
+    print(
+        f"{len(result.policies)} policies over {len(scenarios)} scenarios of {config.horizon:g} s in "
+        f"{result.elapsed:.1f} s ({jobs} process(es)); wrote {', '.join(p.name for p in paths.values())} to {args.out}"
+    )
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m afsmc_gym.robustness``; bad input prints an error and returns 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,424 @@
+"""Running policies over a set of scenarios: batched on the native vector env, or one env at a time for agents.
+
+- :func:`run_batch` steps one batched policy (SB3's predict protocol on ``(N, 14)`` observations; the paper's
+  controllers keep one adaptive state per env) on a :class:`~afsmc_gym.envs.TwoLinkTrackingVectorEnv` holding
+  one scenario per env, for the whole horizon. The policy sees the observation with that scenario's
+  measurement noise (:class:`~afsmc_gym.robustness.noise.MeasurementNoise`); the plant and the indices do not.
+- :func:`run_controller` builds a fresh controller and runs it with :func:`run_batch`, splitting the
+  scenarios into batches of at most ``batch_size``.
+- :func:`run_agent` runs a trained agent (``baselines.agents.load_agent``) on its own env, wrappers included,
+  one scenario after another, the scenario set through ``reset(options=...)``.
+- :func:`run_benchmark` runs every policy of a config, controllers in worker processes.
+
+A run that diverges (the env terminates it: an angle or a rate out of bounds, or a non-finite state) or whose
+policy returns a non-finite torque ends alone: it is flagged (``diverged``, ``diverged_at``), its indices are
+NaN, its later actions are replaced by zeros, and the other envs of the batch go on unaffected.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from afsmc_gym.config import ControllerConfig, load_configs
+from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
+from afsmc_gym.evaluation.indices import INDICES
+from afsmc_gym.evaluation.rollout import PolicyPredictor
+from afsmc_gym.robustness.config import RobustnessConfig
+from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
+from afsmc_gym.robustness.scenarios import Scenario, batch_signals
+
+__all__ = [
+    "BenchmarkResult",
+    "PolicyRuns",
+    "run_agent",
+    "run_batch",
+    "run_benchmark",
+    "run_controller",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Status of a run.
+OK, DIVERGED, SKIPPED = "ok", "diverged", "skipped"
+
+
+@dataclass
+class PolicyRuns:
+    """One policy's results over a list of scenarios (row ``i`` is scenario ``scenario_ids[i]``).
+
+    ``indices[index]`` has shape ``(n, 2)`` (joints rod1, rod2) over the whole horizon, NaN for runs that
+    diverged or were skipped; ``peak_torque`` ``(n, 2)`` is the largest applied ``|u_i|`` before the run
+    ended; ``status`` is "ok", "diverged" or "skipped" (a scenario the policy cannot take, with the reason in
+    ``notes``).
+    """
+
+    policy: str
+    scenario_ids: NDArray[np.int64]
+    indices: dict[str, FloatArray]
+    peak_torque: FloatArray
+    diverged_at: FloatArray
+    status: list[str]
+    notes: dict[int, str] = field(default_factory=dict)
+    #: Wall-clock seconds spent in the runs.
+    elapsed: float = 0.0
+    #: CPU seconds of the process(es) that made the runs (independent of the machine's load).
+    cpu: float = 0.0
+
+    @property
+    def diverged(self) -> NDArray[np.bool_]:
+        return np.array([s == DIVERGED for s in self.status], dtype=bool)
+
+    def __len__(self) -> int:
+        return int(self.scenario_ids.size)
+
+    @classmethod
+    def empty(cls, policy: str, ids: Sequence[int]) -> PolicyRuns:
+        n = len(ids)
+        return cls(
+            policy=policy,
+            scenario_ids=np.asarray(ids, dtype=np.int64),
+            indices={i: np.full((n, 2), math.nan) for i in INDICES},
+            peak_torque=np.zeros((n, 2)),
+            diverged_at=np.full(n, math.nan),
+            status=[OK] * n,
+        )
+
+    @classmethod
+    def concat(cls, parts: Sequence[PolicyRuns]) -> PolicyRuns:
+        """Join parts of one policy's runs, ordered by scenario id."""
+        if not parts:
+            raise ValueError("nothing to concatenate")
+        ids = np.concatenate([p.scenario_ids for p in parts])
+        order = np.argsort(ids, kind="stable")
+        status = [s for p in parts for s in p.status]
+        notes: dict[int, str] = {}
+        for p in parts:
+            notes.update(p.notes)
+        return cls(
+            policy=parts[0].policy,
+            scenario_ids=ids[order],
+            indices={i: np.concatenate([p.indices[i] for p in parts])[order] for i in INDICES},
+            peak_torque=np.concatenate([p.peak_torque for p in parts])[order],
+            diverged_at=np.concatenate([p.diverged_at for p in parts])[order],
+            status=[status[j] for j in order.tolist()],
+            notes=notes,
+            elapsed=sum(p.elapsed for p in parts),
+            cpu=sum(p.cpu for p in parts),
+        )
+
+
+class _ScenarioVectorEnv(TwoLinkTrackingVectorEnv):
+    """The native vector env, working around its autoreset with per-env signals.
+
+    ``TwoLinkTrackingVectorEnv._reset_envs(idx)`` asks the signals for the times of the reset envs only
+    (``k[idx]``), which signals with parameters of shape ``(N, 2)`` cannot pair with their rows, so the
+    NEXT_STEP autoreset of some envs of a batch raises. Here such a query evaluates every env (the reset ones
+    are at ``k = 0``) and keeps the columns of the reset envs. The runner discards a run once it has ended, so
+    only the crash matters; without it, this class is the plain env.
+    """
+
+    def _signals(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        if self._table is None and k.shape[0] != self.num_envs:
+            idx = np.flatnonzero(self._k == 0)
+            if idx.size == k.shape[0]:
+                ref, dist = super()._signals(self._k)
+                return ref[:, idx], dist[:, idx]
+        return super()._signals(k)
+
+
+def _steps(config: RobustnessConfig) -> int:
+    return round(config.horizon / config.control_period)
+
+
+def run_batch(
+    policy: PolicyPredictor,
+    scenarios: Sequence[Scenario],
+    config: RobustnessConfig,
+    *,
+    name: str = "policy",
+    progress: Callable[[int], None] | None = None,
+) -> PolicyRuns:
+    """Run a batched ``policy`` on one vector env holding ``scenarios`` (one per env) for ``config.horizon``.
+
+    ``policy.predict`` gets ``(N, 14)`` observations,
+    ``episode_start`` all true at the first step and None after. ``progress(k)`` is called every 1000 steps.
+    """
+    t0, c0 = time.perf_counter(), time.process_time()
+    n = len(scenarios)
+    runs = PolicyRuns.empty(name, [s.id for s in scenarios])
+    ref, dist = batch_signals(scenarios)
+    env = _ScenarioVectorEnv(
+        num_envs=n,
+        params=[s.params for s in scenarios],
+        reference=ref,
+        disturbance=dist,
+        horizon=config.horizon,
+        control_period=config.control_period,
+        substeps=config.substeps,
+    )
+    obs, info = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
+    noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
+    alive = np.ones(n, dtype=bool)
+    all_alive = True
+    peak = np.zeros((n, 2))
+    start: NDArray[np.bool_] | None = np.ones(n, dtype=bool)
+    dt = config.control_period
+    steps = _steps(config)
+    for k in range(steps):
+        seen = noisy_observation(obs, noise.sample(k)) if noise.active else obs
+        u, _ = policy.predict(seen, state=None, episode_start=start, deterministic=True)
+        start = None
+        u = np.asarray(u, dtype=np.float64)
+        finite = np.isfinite(u).all(axis=1)
+        if not (all_alive and finite.all()):
+            bad = alive & ~finite
+            if bad.any():  # a non-finite torque ends that env's run here
+                runs.diverged_at[bad] = k * dt
+                alive &= ~bad
+                all_alive = False
+            u = np.where(alive[:, None], u, 0.0)
+        obs, _, terminated, _, info = env.step(u)
+        if all_alive:
+            np.maximum(peak, np.abs(info["u"]), out=peak)
+        else:
+            np.maximum(peak, np.where(alive[:, None], np.abs(info["u"]), 0.0), out=peak)
+        if terminated.any():
+            newly = terminated & alive
+            runs.diverged_at[newly] = info["time"][newly]
+            alive &= ~terminated
+            all_alive = bool(alive.all())
+        if progress is not None and (k + 1) % 1000 == 0:
+            progress(1000 * n)
+    if progress is not None and steps % 1000:
+        progress((steps % 1000) * n)
+    for i in INDICES:
+        vals = np.array(info[i], dtype=np.float64)
+        vals[~alive] = math.nan
+        runs.indices[i] = vals
+    runs.peak_torque = peak
+    runs.status = [OK if a else DIVERGED for a in alive.tolist()]
+    env.close()
+    runs.elapsed = time.perf_counter() - t0
+    runs.cpu = time.process_time() - c0
+    return runs
+
+
+def _controller_configs(config: RobustnessConfig) -> dict[str, ControllerConfig]:
+    if config.controller_config is None:
+        return {}
+    return load_configs(config.controller_config)
+
+
+def _batches(scenarios: Sequence[Scenario], batch_size: int | None) -> list[list[Scenario]]:
+    """Scenarios in batches of at most ``batch_size`` (None: one batch)."""
+    size = len(scenarios) if batch_size is None else batch_size
+    return [list(scenarios[lo : lo + size]) for lo in range(0, len(scenarios), max(size, 1))]
+
+
+def run_controller(
+    name: str,
+    scenarios: Sequence[Scenario],
+    config: RobustnessConfig,
+    *,
+    controller_config: ControllerConfig | None = None,
+    batch_size: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> PolicyRuns:
+    """Run the controller ``name`` (fresh, the paper's parameters unless ``controller_config``) on every
+    scenario, batched (see :func:`run_batch`)."""
+    from afsmc_gym.controllers import make_controller
+
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
+        raise ValueError(f"batch_size must be an integer >= 1 or None, got {batch_size!r}")
+    parts = []
+    for batch in _batches(scenarios, batch_size):
+        ctrl = make_controller(name, controller_config, num_envs=len(batch), dt=config.control_period)
+        parts.append(run_batch(ctrl, batch, config, name=ctrl.name, progress=progress))
+    if not parts:
+        raise ValueError("run_controller needs at least one scenario")
+    return PolicyRuns.concat(parts)
+
+
+def _obs_scale(env: Any) -> FloatArray | None:
+    """The element-wise observation scale of a ``ScaleObservation`` wrapper in ``env``'s chain, if any."""
+    e = env
+    while e is not None and hasattr(e, "env"):
+        if type(e).__name__ == "ScaleObservation" and hasattr(e, "scale"):
+            return np.asarray(e.scale, dtype=np.float64)
+        e = e.env
+    return None
+
+
+def run_agent(
+    agent: Any,
+    scenarios: Sequence[Scenario],
+    config: RobustnessConfig,
+    *,
+    name: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> PolicyRuns:
+    """Run a trained agent (a path for ``baselines.agents.load_agent``, or a loaded agent with ``predict`` and
+    ``make_env(horizon)``) on each scenario in turn, on its own env with its wrappers.
+
+    The scenario's plant, disturbance, reference and initial state go in through ``reset(options=...)``.
+    Measurement noise is added to the agent's observation when its env is the plain ``TwoLinkTracking`` env
+    (noise in physical units, divided by the ``ScaleObservation`` scale if the agent has one); for other envs
+    (residual RL: the inner controller sees the plant's observation) noisy scenarios are skipped and noted.
+    """
+    t0, c0 = time.perf_counter(), time.process_time()
+    if isinstance(agent, (str, Path)):
+        from afsmc_gym.evaluation.policies import _load_agent
+
+        agent = _load_agent(str(agent))
+    label = name or str(getattr(agent, "name", "agent"))
+    env = agent.make_env(config.horizon)
+    plain = isinstance(env.unwrapped, TwoLinkTrackingEnv)
+    scale = _obs_scale(env)
+    runs = PolicyRuns.empty(label, [s.id for s in scenarios])
+    status = runs.status
+    for row, s in enumerate(scenarios):
+        noisy = s.noise_q > 0 or s.noise_dq > 0
+        if noisy and not plain:
+            status[row] = SKIPPED
+            runs.notes[s.id] = f"measurement noise is not supported on {type(env.unwrapped).__name__}"
+            continue
+        obs, info = env.reset(seed=config.seed, options=s.reset_options())
+        noise = MeasurementNoise(np.array(s.measurement_std), [s.noise_seed])
+        state: Any = None
+        start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
+        peak = np.zeros(2)
+        k = 0
+        while True:
+            seen = obs
+            if noisy:
+                full = noisy_observation(np.zeros((1, 14)), noise.sample(k))[0]
+                seen = (np.asarray(obs, dtype=np.float64) + (full if scale is None else full / scale)).astype(obs.dtype)
+            action, state = agent.predict(seen, state=state, episode_start=start, deterministic=True)
+            start = None
+            obs, _, terminated, truncated, info = env.step(action)
+            k += 1
+            peak = np.maximum(peak, np.abs(np.asarray(info["u"], dtype=np.float64)))
+            if terminated:
+                status[row] = DIVERGED
+                runs.diverged_at[row] = float(info.get("time", math.nan))
+                break
+            if truncated:
+                break
+        runs.peak_torque[row] = peak
+        if status[row] == OK:
+            for i in INDICES:
+                runs.indices[i][row] = np.asarray(info[i], dtype=np.float64)
+        if progress is not None:
+            progress(_steps(config))
+    env.close()
+    runs.elapsed = time.perf_counter() - t0
+    runs.cpu = time.process_time() - c0
+    return runs
+
+
+@dataclass
+class BenchmarkResult:
+    """Every policy's runs over the scenario set of a config."""
+
+    config: RobustnessConfig
+    scenarios: list[Scenario]
+    runs: dict[str, PolicyRuns]
+    #: Wall-clock seconds of the whole benchmark (all policies, workers included).
+    elapsed: float = 0.0
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def policies(self) -> list[str]:
+        return list(self.runs)
+
+
+# ---------------------------------------------------------------------- worker processes
+def _task(args: tuple[str, list[Scenario], RobustnessConfig, ControllerConfig | None]) -> PolicyRuns:
+    name, scenarios, config, ccfg = args
+    return run_controller(name, scenarios, config, controller_config=ccfg)
+
+
+def _mp_context() -> Any:
+    methods = mp.get_all_start_methods()
+    return mp.get_context("fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn")
+
+
+def _chunks(items: Sequence[Scenario], parts: int) -> list[list[Scenario]]:
+    size = math.ceil(len(items) / parts)
+    return [list(items[i : i + size]) for i in range(0, len(items), size)]
+
+
+def run_benchmark(
+    config: RobustnessConfig,
+    scenarios: Sequence[Scenario],
+    *,
+    jobs: int = 1,
+    agents: Sequence[Any] = (),
+    progress: bool = False,
+) -> BenchmarkResult:
+    """Run every controller of ``config`` (and its agents, plus ``agents``) on ``scenarios``.
+
+    ``jobs > 1`` spreads the controllers over worker processes, each scenario set cut into ``jobs`` chunks per
+    controller (each chunk one batch); the numbers do not depend on ``jobs``, since every
+    env of a batch is computed independently of the others. Agents run in this process, one scenario at a time.
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    if not scenarios:
+        raise ValueError("run_benchmark needs at least one scenario")
+    configs = _controller_configs(config)
+    t0 = time.perf_counter()
+    runs: dict[str, PolicyRuns] = {}
+    names = list(config.policies)
+    total = (len(names) + len(config.agents) + len(agents)) * len(scenarios) * _steps(config)
+    bar = _make_bar(total) if progress else None
+    tick = bar.update if bar is not None else None
+    if jobs == 1 or not names:
+        for name in names:
+            runs[name] = run_controller(name, scenarios, config, controller_config=configs.get(name), progress=tick)
+    else:
+        chunks = _chunks(list(scenarios), jobs)
+        tasks = [(name, c, config, configs.get(name)) for name in names for c in chunks]
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as ex:
+            results = list(ex.map(_task, tasks))
+        for name in names:
+            parts = [r for (n, *_), r in zip(tasks, results, strict=True) if n == name]
+            runs[name] = PolicyRuns.concat(parts)
+            if bar is not None:
+                bar.update(len(scenarios) * _steps(config))
+    for agent in [*config.agents, *agents]:
+        r = run_agent(agent, scenarios, config, progress=tick)
+        label = r.policy
+        c = 2
+        while label in runs:
+            label, c = f"{r.policy}-{c}", c + 1
+        r.policy = label
+        runs[label] = r
+    if bar is not None:
+        bar.close()
+    return BenchmarkResult(
+        config=config,
+        scenarios=list(scenarios),
+        runs=runs,
+        elapsed=time.perf_counter() - t0,
+        settings={"jobs": jobs, "cpu_count": os.cpu_count()},
+    )
+
+
+def _make_bar(total: int) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="env-step", unit_scale=True, desc="robustness", file=sys.stderr, leave=False)
