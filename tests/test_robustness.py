@@ -555,3 +555,68 @@ def test_summary_handles_no_finite_runs() -> None:
     e = summarize(result)["CSW"]
     assert e["diverged"] == 1.0 and math.isnan(e["indices"]["IAE"]["rod1"]["median"])
     assert "diverged" in summary_markdown(result)
+
+
+# ---------------------------------------------------------------------- agents
+class ControllerAgent:
+    """A stand-in for a trained agent (``predict`` + ``make_env``): a controller on the plain single env."""
+
+    name = "fake-CSW"
+
+    def __init__(self) -> None:
+        self.ctrl = make_controller("CSW", num_envs=1)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return self.ctrl.predict(obs, state, episode_start, deterministic)
+
+    def make_env(self, horizon: float) -> Any:
+        import gymnasium as gym
+
+        return gym.make("TwoLinkTracking-v0", horizon=horizon)
+
+
+def test_agent_path_equals_the_batched_path() -> None:
+    """An agent runs one scenario at a time on its own env, the scenario set by reset options and the
+    measurement noise added to its observation: for CSW (whose single-env and batch paths agree bit for bit)
+    this gives the batched numbers, noise disturbances and measurement noise included: IAE and ISV exactly,
+    ITAE within rtol 1e-12 (the single env and the vector env accumulate t |e| in a different order)."""
+    from afsmc_gym.robustness import run_agent
+
+    cfg = small_config()
+    scen = generate_scenarios(cfg)
+    assert any(s.noise_q > 0 for s in scen) and {"noise", "sine", "step"} <= {s.disturbance_shape for s in scen}
+    agent = run_agent(ControllerAgent(), scen, cfg)
+    batched = run_controller("CSW", scen, cfg)
+    assert agent.policy == "fake-CSW" and agent.status == batched.status
+    assert same(agent.indices["IAE"], batched.indices["IAE"]) and same(agent.indices["ISV"], batched.indices["ISV"])
+    np.testing.assert_allclose(agent.indices["ITAE"], batched.indices["ITAE"], rtol=1e-12, atol=0)
+
+
+class ResidualZeroAgent:
+    name = "zero-residual"
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return np.zeros(2, dtype=np.float32), None
+
+    def make_env(self, horizon: float) -> Any:
+        import gymnasium as gym
+
+        from afsmc_gym.envs.residual import RESIDUAL_ENV_ID, register_residual
+
+        register_residual()
+        return gym.make(RESIDUAL_ENV_ID, horizon=horizon)
+
+
+def test_residual_agent_skips_measurement_noise_and_matches_vufsw() -> None:
+    from afsmc_gym.robustness import run_agent
+
+    cfg = small_config(monte_carlo={"n": 2})
+    scen = generate_scenarios(cfg)
+    runs = run_agent(ResidualZeroAgent(), scen, cfg)
+    noisy = [s.noise_q > 0 or s.noise_dq > 0 for s in scen]
+    assert [st == "skipped" for st in runs.status] == noisy
+    assert all("measurement noise" in runs.notes[s.id] for s, n in zip(scen, noisy, strict=True) if n)
+    # a zero residual is VUFSW on its own: the nominal scenario against the harness's (single-env) VUFSW
+    ev = evaluate(["VUFSW"], horizons=(cfg.horizon,), record=False)
+    ref = np.array([ev.table.value("0.5", "VUFSW", j, "IAE") for j in ("rod1", "rod2")])
+    np.testing.assert_allclose(runs.indices["IAE"][0], ref, rtol=1e-12)

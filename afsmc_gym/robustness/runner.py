@@ -36,6 +36,7 @@ from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
 from afsmc_gym.evaluation.indices import INDICES
 from afsmc_gym.evaluation.rollout import PolicyPredictor
+from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
@@ -274,9 +275,10 @@ def run_agent(
     ``make_env(horizon)``) on each scenario in turn, on its own env with its wrappers.
 
     The scenario's plant, disturbance, reference and initial state go in through ``reset(options=...)``.
-    Measurement noise is added to the agent's observation when its env is the plain ``TwoLinkTracking`` env
-    (noise in physical units, divided by the ``ScaleObservation`` scale if the agent has one); for other envs
-    (residual RL: the inner controller sees the plant's observation) noisy scenarios are skipped and noted.
+    Measurement noise is added to the agent's observation when it is the plain 14-entry ``TwoLinkTracking``
+    observation (noise in physical units, divided by the ``ScaleObservation`` scale if the agent has one); for
+    other envs (residual RL: its inner controller reads the plant's observation, out of reach here) noisy
+    scenarios are skipped and noted.
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if isinstance(agent, (str, Path)):
@@ -285,7 +287,13 @@ def run_agent(
         agent = _load_agent(str(agent))
     label = name or str(getattr(agent, "name", "agent"))
     env = agent.make_env(config.horizon)
-    plain = isinstance(env.unwrapped, TwoLinkTrackingEnv)
+    # Noise goes on the state the policy measures: only where the agent sees the plain 14-entry observation
+    # (possibly scaled); a residual agent's inner controller reads the plant's observation itself.
+    plain = (
+        isinstance(env.unwrapped, TwoLinkTrackingEnv)
+        and env.unwrapped.observation_space.shape == (OBS_DIM,)
+        and env.observation_space.shape == (OBS_DIM,)
+    )
     scale = _obs_scale(env)
     runs = PolicyRuns.empty(label, [s.id for s in scenarios])
     status = runs.status
@@ -304,7 +312,7 @@ def run_agent(
         while True:
             seen = obs
             if noisy:
-                full = noisy_observation(np.zeros((1, 14)), noise.sample(k))[0]
+                full = noisy_observation(np.zeros((1, OBS_DIM)), noise.sample(k))[0]
                 seen = (np.asarray(obs, dtype=np.float64) + (full if scale is None else full / scale)).astype(obs.dtype)
             action, state = agent.predict(seen, state=state, episode_start=start, deterministic=True)
             start = None
