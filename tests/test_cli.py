@@ -81,10 +81,10 @@ def test_quick_report(tmp_path: Path) -> None:
 
 
 def test_scores_a_trained_agent(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """End to end with a real SB3 agent: train a tiny PPO with baselines.train, then score it with --agent."""
+    """End to end with a real SB3 agent: train a tiny TD3 (64 steps) with baselines.train, score it with --agent."""
     pytest.importorskip("stable_baselines3")
     pytest.importorskip("baselines.agents")
-    train = ["--algo", "ppo", "--timesteps", "64", "--eval-freq", "64", "--out", str(tmp_path / "runs")]
+    train = ["--algo", "td3", "--timesteps", "64", "--eval-freq", "64", "--out", str(tmp_path / "runs")]
     cmd = [sys.executable, "-m", "baselines.train", *train, "--no-progress"]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
