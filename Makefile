@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 
-.PHONY: install run test pytest lint format check-codestyle type bench clean
+.PHONY: install run report test pytest lint format check-codestyle type bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,10 @@ install: $(STAMP)
 ## The main job: evaluate the paper's controllers (and the committed agents) and reproduce Tables 2-3, Figures 1-4.
 run: $(STAMP)
 	$(PY) -m afsmc_gym.cli evaluate --out outputs/evaluation
+
+## Regenerate docs/reproduction.md and docs/figures (about 5 min on 2 cores).
+report: $(STAMP)
+	$(PY) -m afsmc_gym.cli report --out docs
 
 ## The whole test suite (what CI runs).
 test: $(STAMP)
@@ -40,6 +44,8 @@ type: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_env.py
+	$(PY) benchmarks/bench_controllers.py
+	$(PY) benchmarks/bench_evaluation.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache

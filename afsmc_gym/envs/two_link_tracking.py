@@ -178,13 +178,16 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
     # ------------------------------------------------------------------ stepping
     def _check_action(self, action: Any) -> tuple[float, float, bool]:
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"action must be an array of 2 torques (N*m), got {action!r}") from None
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,) [u1, u2] in N*m, got shape {a.shape}: {action!r}")
-        u1, u2 = float(a[0]), float(a[1])
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+            u1, u2 = action.tolist()  # the common case, without a conversion
+        else:
+            try:
+                a = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError(f"action must be an array of 2 torques (N*m), got {action!r}") from None
+            if a.shape != (2,):
+                raise ValueError(f"action must have shape (2,) [u1, u2] in N*m, got shape {a.shape}: {action!r}")
+            u1, u2 = float(a[0]), float(a[1])
         if not (math.isfinite(u1) and math.isfinite(u2)):
             raise ValueError(f"action must be finite, got {[u1, u2]}")
         lim = self.spec_task.max_torque
