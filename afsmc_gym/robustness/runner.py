@@ -160,7 +160,7 @@ def run_batch(
     t0, c0 = time.perf_counter(), time.process_time()
     n = len(scenarios)
     runs = PolicyRuns.empty(name, [s.id for s in scenarios])
-    ref, dist = batch_signals(scenarios)
+    ref, dist = batch_signals(scenarios, config.plant_step)
     env = _ScenarioVectorEnv(
         num_envs=n,
         params=[s.params for s in scenarios],

@@ -287,14 +287,48 @@ class _TimeCache:
         return hit
 
 
-class BatchSinusoid(Sinusoid):
-    """:class:`~afsmc_gym.signals.Sinusoid` with parameters of shape ``(N, 2)`` that remembers its last few
-    values at lockstep times: the same numbers as the plain one, computed once per time instead of twice."""
+class _GridCache:
+    """Values at the plant-grid times ``(k + offset) h``, computed for a block of steps in one call, for lockstep
+    queries. The block's times are computed as the env computes its own (``k.astype(float64) * h`` and
+    ``(k + 0.5) * h``); a query whose time is not exactly one of them gets None (the caller then evaluates it
+    directly), so the cache can only save time, never change a number."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, compute: Callable[[FloatArray], Any], h: float, offset: float, block: int = 256) -> None:
+        self.compute, self.h, self.offset, self.block = compute, float(h), float(offset), int(block)
+        self._b = -1
+        self._times = np.empty(0)
+        self._vals: Any = None
+
+    def get(self, t0: float) -> Any:
+        k = round(t0 / self.h - self.offset)
+        if k < 0:
+            return None
+        b, i = divmod(k, self.block)
+        if b != self._b:
+            kf = np.arange(b * self.block, (b + 1) * self.block, dtype=np.int64).astype(np.float64)
+            times = kf * self.h if self.offset == 0.0 else (kf + self.offset) * self.h
+            vals = self.compute(times)
+            for a in vals if isinstance(vals, tuple) else (vals,):
+                a.flags.writeable = False
+            self._b, self._times, self._vals = b, times, vals
+        if self._times[i] != t0:
+            return None
+        v = self._vals
+        return tuple(a[i] for a in v) if isinstance(v, tuple) else v[i]
+
+
+class BatchSinusoid(Sinusoid):
+    """:class:`~afsmc_gym.signals.Sinusoid` with parameters of shape ``(N, 2)`` for a batch in lockstep: the
+    same numbers as the plain one (each element is the same expression), computed for blocks of plant steps
+    ``h`` at once when ``h`` is given, else remembered for the last few times (the env asks for each twice)."""
+
+    def __init__(self, *args: Any, h: float | None = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._values = _TimeCache()
         self._evals = _TimeCache()
+        self._grid = (
+            None if h is None else _GridCache(lambda times: super(BatchSinusoid, self).evaluate(times[:, None]), h, 0.0)
+        )
 
     def value(self, t: ArrayLike) -> FloatArray:
         tt = np.asarray(t, dtype=np.float64)
@@ -302,7 +336,12 @@ class BatchSinusoid(Sinusoid):
 
     def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         tt = np.asarray(t, dtype=np.float64)
-        return self._evals.get(_lockstep_time(tt), lambda: super(BatchSinusoid, self).evaluate(tt))  # type: ignore[no-any-return]
+        t0 = _lockstep_time(tt)
+        if self._grid is not None and t0 is not None and tt.ndim == 1 and tt.size == self.amplitude.shape[0]:
+            hit = self._grid.get(t0)
+            if hit is not None:
+                return hit  # type: ignore[no-any-return]
+        return self._evals.get(t0, lambda: super(BatchSinusoid, self).evaluate(tt))  # type: ignore[no-any-return]
 
 
 class HeldSine(Signal):
@@ -341,6 +380,7 @@ class MixedDisturbance(Signal):
         period: ArrayLike,
         step_time: ArrayLike,
         seeds: ArrayLike,
+        h: float | None = None,
     ) -> None:
         bad = sorted(set(shapes) - PIECEWISE_SHAPES)
         if bad:
@@ -370,10 +410,27 @@ class MixedDisturbance(Signal):
             self._parts.append((idx, sig))
         self._all = len(self._parts) == 1 and self._parts[0][0].size == n
         self._cache = _TimeCache()
+        # the env samples a piecewise-constant disturbance at plant-step midpoints (k + 1/2) h
+        self._grid = None if h is None else _GridCache(self._block_value, h, 0.5)
 
     def value(self, t: ArrayLike) -> FloatArray:
         tt = np.asarray(t, dtype=np.float64)
-        return self._cache.get(_lockstep_time(tt), lambda: self._value(tt))  # type: ignore[no-any-return]
+        t0 = _lockstep_time(tt)
+        if self._grid is not None and t0 is not None and tt.shape == (self.num_envs,):
+            hit = self._grid.get(t0)
+            if hit is not None:
+                return hit  # type: ignore[no-any-return]
+        return self._cache.get(t0, lambda: self._value(tt))  # type: ignore[no-any-return]
+
+    def _block_value(self, times: FloatArray) -> FloatArray:
+        """Every env at each of ``times`` (one time for the whole batch each): shape ``(B, N, 2)``."""
+        out = np.zeros((times.size, self.num_envs, 2))
+        for idx, sig in self._parts:
+            if isinstance(sig, NoiseSignal):
+                out[:, idx] = np.stack([sig.value(np.full(idx.size, t)) for t in times.tolist()])
+            else:
+                out[:, idx] = sig.value(times[:, None])
+        return out
 
     def _value(self, tt: FloatArray) -> FloatArray:
         if self._all:
@@ -394,8 +451,9 @@ class MixedDisturbance(Signal):
         return f"MixedDisturbance({self.num_envs} envs: {counts})"
 
 
-def batch_signals(scenarios: Sequence[Scenario]) -> tuple[BatchSinusoid, MixedDisturbance]:
-    """Reference and disturbance of a batch (parameters of shape ``(N, 2)``) for the native vector env."""
+def batch_signals(scenarios: Sequence[Scenario], h: float | None = None) -> tuple[BatchSinusoid, MixedDisturbance]:
+    """Reference and disturbance of a batch (parameters of shape ``(N, 2)``) for the native vector env; with
+    the env's plant step ``h`` they are computed for blocks of steps at once (the same numbers, faster)."""
     if not scenarios:
         raise ValueError("batch_signals needs at least one scenario")
     n = len(scenarios)
@@ -403,6 +461,7 @@ def batch_signals(scenarios: Sequence[Scenario]) -> tuple[BatchSinusoid, MixedDi
     ref = BatchSinusoid(
         amplitude=col * np.array([[s.reference_amplitude] for s in scenarios]),
         frequency=col * np.array([[s.reference_frequency] for s in scenarios]),
+        h=h,
     )
     dist = MixedDisturbance(
         [s.disturbance_shape for s in scenarios],
@@ -410,5 +469,6 @@ def batch_signals(scenarios: Sequence[Scenario]) -> tuple[BatchSinusoid, MixedDi
         col * np.array([[s.disturbance_period] for s in scenarios]),
         col * np.array([[s.step_time] for s in scenarios]),
         [s.disturbance_seed for s in scenarios],
+        h=h,
     )
     return ref, dist
