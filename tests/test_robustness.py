@@ -620,3 +620,25 @@ def test_residual_agent_skips_measurement_noise_and_matches_vufsw() -> None:
     ev = evaluate(["VUFSW"], horizons=(cfg.horizon,), record=False)
     ref = np.array([ev.table.value("0.5", "VUFSW", j, "IAE") for j in ("rod1", "rod2")])
     np.testing.assert_allclose(runs.indices["IAE"][0], ref, rtol=1e-12)
+
+
+def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    cfg_path = tmp_path / "r.yaml"
+    cfg_path.write_text(yaml.safe_dump({**SMALL, "policies": ["VUFSW"]}))
+    argv = [
+        "--config",
+        str(cfg_path),
+        "--out",
+        str(tmp_path / "out"),
+        "--docs",
+        str(tmp_path / "docs"),
+        "--no-progress",
+    ]
+    monkeypatch.setattr("sys.argv", ["afsmc-gym", "robustness", *argv])
+    assert rcli.main(argv) == 0
+    page = (tmp_path / "docs" / "robustness.md").read_text()
+    assert f"`python -m afsmc_gym.robustness {' '.join(argv)}`" in page
+    assert "## Findings" in page and "figures/robustness_sweeps.png" in page
+    for stem in ("robustness_sweeps", "robustness_monte_carlo"):
+        png = tmp_path / "docs" / "figures" / f"{stem}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size < 200_000
