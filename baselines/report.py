@@ -9,7 +9,8 @@ to ``<trained>/<agent name>/``. Then every agent under ``--trained`` is scored b
 :func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW and VUFSW, and
 ``<trained>/results.json`` (harness layout), ``<trained>/RESULTS.md`` (tables: mean +- sample standard
 deviation over seeds, the change against VUFSW, the paper's Tables 2-3) and ``<trained>/learning_curves.png``
-(the indices of the periodic 20 s evaluation against training steps) are written.
+(residual agents) and ``<trained>/learning_curves_plain.png`` (plain agents): the indices of the periodic 20 s
+evaluation against training steps.
 """
 
 from __future__ import annotations
@@ -88,12 +89,19 @@ def _stats(table: Table, horizon: str) -> dict[str, tuple[dict[tuple[str, str], 
         for j in JOINTS:
             for i in INDICES:
                 groups[g][(j, i)].append(float(joints[j][i]))
-    return {g: (vals, counts[g]) for g, vals in groups.items()}
+    order = [*CONTROLLERS, "SAC-residual", "TD3-residual", "PPO-residual", "PPO", "SAC", "TD3"]
+    keys = sorted(groups, key=lambda g: (order.index(g) if g in order else len(order), g))
+    return {g: (groups[g], counts[g]) for g in keys}
 
 
 def markdown(table: Table, paper: Table, meta: dict[str, dict[str, Any]]) -> str:
     """The report's Markdown: per horizon, a table of every group (mean +- sd over seeds) and the paper."""
-    lines: list[str] = []
+    lines: list[str] = [
+        "Indices on the paper's scenario (section 5), integrated on the 1 ms plant grid by the evaluation harness; "
+        "IAE in rad*s, ITAE in rad*s^2, ISV in N^2*m^2*s. Agents: mean ± sample standard deviation over n seeds "
+        "(one deterministic episode each). 'diverged': the episode ended early (|q| > 100 rad or |dq| > 1000 rad/s).",
+        "",
+    ]
     header = "| policy | n | " + " | ".join(f"{j} {i}" for j in JOINTS for i in INDICES) + " |"
     rule = "|---|---|" + "---|" * (len(JOINTS) * len(INDICES))
     for h in HORIZONS:
@@ -145,14 +153,17 @@ def markdown(table: Table, paper: Table, meta: dict[str, dict[str, Any]]) -> str
 
 
 def target_check(table: Table, group: str, gain: float = 0.30) -> dict[str, bool]:
-    """Per horizon: does ``group``'s mean improve VUFSW's IAE and ITAE on both joints by ``gain`` with ISV no
-    higher?"""
+    """Per horizon: does ``group``'s mean (or one agent's value, given its name with the seed) improve VUFSW's IAE
+    and ITAE on both joints by ``gain`` with ISV no higher?"""
     out = {}
     for h in HORIZONS:
         stats = _stats(table, h)
-        if group not in stats:
+        if group in table[h] and group_of(group) != group:  # one seed
+            vals = {(j, i): [table[h][group][j][i]] for j in JOINTS for i in INDICES}
+        elif group in stats:
+            vals = stats[group][0]
+        else:
             continue
-        vals, _ = stats[group]
         ref = table[h]["VUFSW"]
         ok = True
         for j in JOINTS:
@@ -163,8 +174,11 @@ def target_check(table: Table, group: str, gain: float = 0.30) -> dict[str, bool
     return out
 
 
-def learning_curves(trained: Path, table: Table, path: Path) -> Path:
-    """Plot each group's periodic-evaluation indices (20 s) against training steps: mean over seeds, min-max."""
+def learning_curves(trained: Path, table: Table, path: Path, residual: bool | None = None) -> Path:
+    """Plot each group's periodic-evaluation indices (20 s) against training steps: mean over seeds, min-max.
+
+    ``residual``: only residual agents (True), only plain ones (False), or all (None).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -176,6 +190,8 @@ def learning_curves(trained: Path, table: Table, path: Path) -> Path:
         if not f.is_file():
             continue
         name = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]["name"]
+        if residual is not None and ("-residual" in name) != residual:
+            continue
         with open(f, newline="", encoding="utf-8") as fh:
             rows = list(csv.DictReader(fh))
         curves[group_of(name)].append({k: np.array([float(r[k]) for r in rows]) for k in rows[0]})
@@ -241,12 +257,18 @@ def main(argv: list[str] | None = None) -> int:
             meta[m["name"]] = m
     text = markdown(table, paper_table(), meta)
     checks = {g: target_check(table, g) for g in sorted({group_of(n) for n in meta})}
-    text += "\nTarget (IAE and ITAE -30 % on both joints, ISV no higher than VUFSW, on the seed mean):\n\n"
+    text += "\nTarget (IAE and ITAE -30 % on both joints, ISV no higher than VUFSW), on the seed mean:\n\n"
     text += "\n".join(
         f"- {g}: " + ", ".join(f"{h} s {'met' if ok else 'not met'}" for h, ok in c.items()) for g, c in checks.items()
     )
+    text += "\n\nand per seed:\n\n"
+    text += "\n".join(
+        f"- {n}: " + ", ".join(f"{h} s {'met' if ok else 'not met'}" for h, ok in target_check(table, n).items())
+        for n in meta
+    )
     (trained / "RESULTS.md").write_text(text + "\n", encoding="utf-8")
-    learning_curves(trained, table, trained / "learning_curves.png")
+    learning_curves(trained, table, trained / "learning_curves.png", residual=True)
+    learning_curves(trained, table, trained / "learning_curves_plain.png", residual=False)
     print(text)
     return 0
 
