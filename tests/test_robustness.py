@@ -310,9 +310,10 @@ def test_same_seed_same_numbers_whatever_the_batching() -> None:
 def test_benchmark_in_worker_processes_equals_in_process() -> None:
     cfg = small_config(policies=["CSW", "FSW"])
     scen = generate_scenarios(cfg)
-    one = run_benchmark(cfg, scen, jobs=1)
-    two = run_benchmark(cfg, scen, jobs=2)
-    for name in ("CSW", "FSW"):
+    one = run_benchmark(cfg, scen, jobs=1, agents=[ControllerAgent()])
+    two = run_benchmark(cfg, scen, jobs=2, agents=[ControllerAgent()])
+    assert one.policies == two.policies == ["CSW", "FSW", "fake-CSW"]
+    for name in ("CSW", "FSW", "fake-CSW"):
         for i in INDICES:
             assert same(one.runs[name].indices[i], two.runs[name].indices[i])
 
@@ -564,9 +565,13 @@ class ControllerAgent:
     name = "fake-CSW"
 
     def __init__(self) -> None:
-        self.ctrl = make_controller("CSW", num_envs=1)
+        # built on first use, in the process that runs it (a pickled single-env controller loses the views of
+        # its fast path: see test_hardening.test_pickled_single_env_controller_resets)
+        self.ctrl: Any = None
 
     def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        if self.ctrl is None:
+            self.ctrl = make_controller("CSW", num_envs=1)
         return self.ctrl.predict(obs, state, episode_start, deterministic)
 
     def make_env(self, horizon: float) -> Any:
@@ -607,19 +612,59 @@ class ResidualZeroAgent:
         return gym.make(RESIDUAL_ENV_ID, horizon=horizon)
 
 
-def test_residual_agent_skips_measurement_noise_and_matches_vufsw() -> None:
+def test_residual_agent_sees_measurement_noise_through_its_inner_env() -> None:
+    """A zero residual is VUFSW alone; with measurement noise on the inner env's observation (which feeds both
+    VUFSW and the agent) it matches the batched VUFSW run with the same noise. Tolerance rtol 1e-9: the
+    residual env's VUFSW takes the single-env path, the batched one the numpy path (last-bit differences,
+    see test_batched_controller_equals_single_controllers, grown a little by 0.5 s of closed loop)."""
     from afsmc_gym.robustness import run_agent
 
-    cfg = small_config(monte_carlo={"n": 2})
+    cfg = small_config(monte_carlo={"n": 3})
     scen = generate_scenarios(cfg)
+    assert sum(s.noise_q > 0 for s in scen) == 3
     runs = run_agent(ResidualZeroAgent(), scen, cfg)
+    batched = run_controller("VUFSW", scen, cfg)
+    assert runs.status == batched.status == ["ok"] * len(scen)
+    np.testing.assert_allclose(runs.indices["IAE"], batched.indices["IAE"], rtol=1e-9)
+
+
+class TruncatedObservationAgent(ControllerAgent):
+    """An agent whose env shows it only part of the observation: measurement noise cannot be placed."""
+
+    def make_env(self, horizon: float) -> Any:
+        import gymnasium as gym
+
+        env = super().make_env(horizon)
+        space = gym.spaces.Box(-np.inf, np.inf, shape=(12,), dtype=np.float64)
+        return gym.wrappers.TransformObservation(env, lambda o: o[:12], observation_space=space)
+
+
+def test_agent_skips_what_it_cannot_take_and_the_monte_carlo_limit() -> None:
+    from afsmc_gym.robustness import run_agent
+
+    cfg = small_config(monte_carlo={"n": 4})
+    scen = generate_scenarios(cfg)
     noisy = [s.noise_q > 0 or s.noise_dq > 0 for s in scen]
+
+    class Half(TruncatedObservationAgent):
+        def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+            return np.zeros(2), None
+
+    runs = run_agent(Half(), scen, cfg)
     assert [st == "skipped" for st in runs.status] == noisy
     assert all("measurement noise" in runs.notes[s.id] for s, n in zip(scen, noisy, strict=True) if n)
-    # a zero residual is VUFSW on its own: the nominal scenario against the harness's (single-env) VUFSW
-    ev = evaluate(["VUFSW"], horizons=(cfg.horizon,), record=False)
-    ref = np.array([ev.table.value("0.5", "VUFSW", j, "IAE") for j in ("rod1", "rod2")])
-    np.testing.assert_allclose(runs.indices["IAE"][0], ref, rtol=1e-12)
+    limited = run_benchmark(
+        cfg.replace(policies=["CSW"], agent_monte_carlo=1), scen, jobs=1, agents=[ControllerAgent()]
+    )
+    r = limited.runs["fake-CSW"]
+    mc = [s.id for s in scen if s.group == "monte_carlo"]
+    assert [r.status[int(np.flatnonzero(r.scenario_ids == i)[0])] for i in mc] == [
+        "ok",
+        "skipped",
+        "skipped",
+        "skipped",
+    ]
+    assert summarize(limited)["fake-CSW"]["n"] == 1 and summarize(limited)["CSW"]["n"] == 4
 
 
 def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -67,6 +67,12 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--agent", action="append", default=[], metavar="PATH", help="a trained agent run folder or zip (repeatable)"
     )
     p.add_argument("--n", type=_nonnegative_int, help="Monte-Carlo scenarios (0: none; default: the config's)")
+    p.add_argument(
+        "--agent-monte-carlo",
+        type=_nonnegative_int,
+        metavar="N",
+        help="Monte-Carlo scenarios each agent runs, the first N (agents run one scenario at a time; default: all)",
+    )
     p.add_argument("--horizon", type=_positive_float, help="seconds per run (default: the config's)")
     p.add_argument("--seed", type=_nonnegative_int, help="master seed (default: the config's)")
     p.add_argument(
@@ -121,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
         changes["agents"] = [*config.agents, *args.agent]
     if args.horizon is not None:
         changes["horizon"] = args.horizon
+    if args.agent_monte_carlo is not None:
+        changes["agent_monte_carlo"] = args.agent_monte_carlo
     if args.seed is not None:
         changes["seed"] = args.seed
     if args.n is not None:
@@ -135,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
         if not Path(path).exists():
             raise FileNotFoundError(f"agent path {path!r} does not exist")
     scenarios = generate_scenarios(config, parts=args.parts)
-    jobs = args.jobs or max(1, min(os.cpu_count() or 1, len(config.policies) * 2))
+    jobs = args.jobs or max(1, min(os.cpu_count() or 1, len(config.policies) * 2 + len(config.agents)))
     result = run_benchmark(config, scenarios, jobs=jobs, progress=not args.no_progress)
     paths = write_results(result, args.out, figures=not args.no_figures)
     if args.docs:

@@ -228,6 +228,9 @@ class RobustnessConfig:
     policies: tuple[str, ...] = CONTROLLER_NAMES
     #: Trained agents to evaluate (paths for baselines.agents.load_agent).
     agents: tuple[str, ...] = ()
+    #: Monte-Carlo scenarios an agent runs (the first ones; the rest are skipped): agents step one scenario at a
+    #: time, about 0.5-1 s each for 20 s. None: all.
+    agent_monte_carlo: int | None = None
     #: A controller config YAML (afsmc_gym.config.load_configs layout); None: the paper's parameters.
     controller_config: str | None = None
     #: All factors at once; None: no Monte-Carlo part.
@@ -272,6 +275,8 @@ class RobustnessConfig:
                 if isinstance(v, str) or not isinstance(v, Sequence) or not all(isinstance(p, str) for p in v):
                     raise ValueError(f"agents must be a list of paths, got {v!r}")
                 kw[key] = tuple(v)
+            elif key == "agent_monte_carlo":
+                kw[key] = None if v is None else _integer(key, v, 0)
             elif key == "controller_config":
                 if v is not None and not isinstance(v, str):
                     raise ValueError(f"controller_config must be a path or null, got {v!r}")

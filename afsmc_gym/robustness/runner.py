@@ -17,12 +17,13 @@ NaN, its later actions are replaced by zeros, and the other envs of the batch go
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing as mp
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -263,22 +264,55 @@ def _obs_scale(env: Any) -> FloatArray | None:
     return None
 
 
+class _NoisyInner:
+    """Measurement noise on an inner ``TwoLinkTracking`` env (residual RL): its ``reset`` and ``step`` return
+    the observation of the noisy state measurement, so the inner controller and the agent's observation, both
+    computed from it, see the noise; the plant and the indices do not. Installed on the instance only."""
+
+    def __init__(self, inner: Any, noise: MeasurementNoise) -> None:
+        self.inner, self.noise, self.k = inner, noise, 0
+        self._reset, self._step = inner.reset, inner.step
+
+    def __enter__(self) -> _NoisyInner:
+        self.inner.reset, self.inner.step = self.reset, self.step
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        del self.inner.reset, self.inner.step  # back to the class's methods
+
+    def _noisy(self, obs: Any) -> Any:
+        out = noisy_observation(np.asarray(obs, dtype=np.float64)[None], self.noise.sample(self.k))[0]
+        self.k += 1
+        return out
+
+    def reset(self, **kwargs: Any) -> Any:
+        obs, info = self._reset(**kwargs)
+        self.k = 0
+        return self._noisy(obs), info
+
+    def step(self, action: Any) -> Any:
+        obs, r, terminated, truncated, info = self._step(action)
+        return self._noisy(obs), r, terminated, truncated, info
+
+
 def run_agent(
     agent: Any,
     scenarios: Sequence[Scenario],
     config: RobustnessConfig,
     *,
     name: str | None = None,
+    skip: Collection[int] = (),
     progress: Callable[[int], None] | None = None,
 ) -> PolicyRuns:
     """Run a trained agent (a path for ``baselines.agents.load_agent``, or a loaded agent with ``predict`` and
     ``make_env(horizon)``) on each scenario in turn, on its own env with its wrappers.
 
     The scenario's plant, disturbance, reference and initial state go in through ``reset(options=...)``.
-    Measurement noise is added to the agent's observation when it is the plain 14-entry ``TwoLinkTracking``
-    observation (noise in physical units, divided by the ``ScaleObservation`` scale if the agent has one); for
-    other envs (residual RL: its inner controller reads the plant's observation, out of reach here) noisy
-    scenarios are skipped and noted.
+    Measurement noise: for an agent that sees the plain 14-entry ``TwoLinkTracking`` observation it is added
+    to that observation (in physical units, divided by the ``ScaleObservation`` scale if the agent has one);
+    for a residual agent (an env with an ``inner`` ``TwoLinkTracking`` env whose observation feeds both the
+    base controller and the agent) it is added to the inner env's observation; otherwise noisy scenarios are
+    skipped and noted. Scenarios whose id is in ``skip`` are skipped too (noted "not run").
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if isinstance(agent, (str, Path)):
@@ -287,44 +321,54 @@ def run_agent(
         agent = _load_agent(str(agent))
     label = name or str(getattr(agent, "name", "agent"))
     env = agent.make_env(config.horizon)
-    # Noise goes on the state the policy measures: only where the agent sees the plain 14-entry observation
-    # (possibly scaled); a residual agent's inner controller reads the plant's observation itself.
+    base = env.unwrapped
     plain = (
-        isinstance(env.unwrapped, TwoLinkTrackingEnv)
-        and env.unwrapped.observation_space.shape == (OBS_DIM,)
+        isinstance(base, TwoLinkTrackingEnv)
+        and base.observation_space.shape == (OBS_DIM,)
         and env.observation_space.shape == (OBS_DIM,)
     )
-    scale = _obs_scale(env)
+    inner = getattr(base, "inner", None)
+    nested = not plain and isinstance(inner, TwoLinkTrackingEnv)
+    scale = _obs_scale(env) if plain else None
     runs = PolicyRuns.empty(label, [s.id for s in scenarios])
     status = runs.status
+    skip = set(skip)
     for row, s in enumerate(scenarios):
-        noisy = s.noise_q > 0 or s.noise_dq > 0
-        if noisy and not plain:
+        if s.id in skip:
             status[row] = SKIPPED
-            runs.notes[s.id] = f"measurement noise is not supported on {type(env.unwrapped).__name__}"
+            runs.notes[s.id] = "not run (agent_monte_carlo limit)"
             continue
-        obs, info = env.reset(seed=config.seed, options=s.reset_options())
+        noisy = s.noise_q > 0 or s.noise_dq > 0
+        if noisy and not (plain or nested):
+            status[row] = SKIPPED
+            runs.notes[s.id] = f"measurement noise is not supported on {type(base).__name__}"
+            continue
         noise = MeasurementNoise(np.array(s.measurement_std), [s.noise_seed])
-        state: Any = None
-        start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
-        peak = np.zeros(2)
-        k = 0
-        while True:
-            seen = obs
-            if noisy:
-                full = noisy_observation(np.zeros((1, OBS_DIM)), noise.sample(k))[0]
-                seen = (np.asarray(obs, dtype=np.float64) + (full if scale is None else full / scale)).astype(obs.dtype)
-            action, state = agent.predict(seen, state=state, episode_start=start, deterministic=True)
-            start = None
-            obs, _, terminated, truncated, info = env.step(action)
-            k += 1
-            peak = np.maximum(peak, np.abs(np.asarray(info["u"], dtype=np.float64)))
-            if terminated:
-                status[row] = DIVERGED
-                runs.diverged_at[row] = float(info.get("time", math.nan))
-                break
-            if truncated:
-                break
+        hook = _NoisyInner(inner, noise) if noisy and nested else contextlib.nullcontext()
+        with hook:
+            obs, info = env.reset(seed=config.seed, options=s.reset_options())
+            state: Any = None
+            start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
+            peak = np.zeros(2)
+            k = 0
+            while True:
+                seen = obs
+                if noisy and plain:
+                    full = noisy_observation(np.zeros((1, OBS_DIM)), noise.sample(k))[0]
+                    seen = (np.asarray(obs, dtype=np.float64) + (full if scale is None else full / scale)).astype(
+                        obs.dtype
+                    )
+                action, state = agent.predict(seen, state=state, episode_start=start, deterministic=True)
+                start = None
+                obs, _, terminated, truncated, info = env.step(action)
+                k += 1
+                peak = np.maximum(peak, np.abs(np.asarray(info["u"], dtype=np.float64)))
+                if terminated:
+                    status[row] = DIVERGED
+                    runs.diverged_at[row] = float(info.get("time", math.nan))
+                    break
+                if truncated:
+                    break
         runs.peak_torque[row] = peak
         if status[row] == OK:
             for i in INDICES:
@@ -359,6 +403,20 @@ def _task(args: tuple[str, list[Scenario], RobustnessConfig, ControllerConfig | 
     return run_controller(name, scenarios, config, controller_config=ccfg)
 
 
+def _agent_task(args: tuple[Any, list[Scenario], RobustnessConfig, set[int]]) -> PolicyRuns:
+    agent, scenarios, config, skip = args
+    return run_agent(agent, scenarios, config, skip=skip)
+
+
+def _agent_skips(config: RobustnessConfig, scenarios: Sequence[Scenario]) -> set[int]:
+    """Monte-Carlo scenario ids beyond ``config.agent_monte_carlo`` (agents run one scenario at a time)."""
+    limit = config.agent_monte_carlo
+    if limit is None:
+        return set()
+    mc = [s.id for s in scenarios if s.group == "monte_carlo"]
+    return set(mc[limit:])
+
+
 def _mp_context() -> Any:
     methods = mp.get_all_start_methods()
     return mp.get_context("fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn")
@@ -379,9 +437,10 @@ def run_benchmark(
 ) -> BenchmarkResult:
     """Run every controller of ``config`` (and its agents, plus ``agents``) on ``scenarios``.
 
-    ``jobs > 1`` spreads the controllers over worker processes, each scenario set cut into ``jobs`` chunks per
-    controller (each chunk one batch); the numbers do not depend on ``jobs``, since every
-    env of a batch is computed independently of the others. Agents run in this process, one scenario at a time.
+    ``jobs > 1`` spreads the work over worker processes: each controller's scenario set cut into ``jobs``
+    chunks (each chunk one batch), each agent one task (one scenario at a time, at most
+    ``config.agent_monte_carlo`` of the Monte-Carlo scenarios). The numbers do not depend on ``jobs``: every
+    env of a batch is computed independently of the others.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
@@ -394,21 +453,27 @@ def run_benchmark(
     total = (len(names) + len(config.agents) + len(agents)) * len(scenarios) * _steps(config)
     bar = _make_bar(total) if progress else None
     tick = bar.update if bar is not None else None
-    if jobs == 1 or not names:
+    all_agents = [*config.agents, *agents]
+    skip = _agent_skips(config, scenarios)
+    agent_runs: list[PolicyRuns]
+    if jobs == 1 or not (names or all_agents):
         for name in names:
             runs[name] = run_controller(name, scenarios, config, controller_config=configs.get(name), progress=tick)
+        agent_runs = [run_agent(a, scenarios, config, skip=skip, progress=tick) for a in all_agents]
     else:
         chunks = _chunks(list(scenarios), jobs)
         tasks = [(name, c, config, configs.get(name)) for name in names for c in chunks]
+        atasks = [(a, list(scenarios), config, skip) for a in all_agents]
         with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as ex:
+            afut = [ex.submit(_agent_task, t) for t in atasks]  # the longest tasks first
             results = list(ex.map(_task, tasks))
+            agent_runs = [f.result() for f in afut]
         for name in names:
             parts = [r for (n, *_), r in zip(tasks, results, strict=True) if n == name]
             runs[name] = PolicyRuns.concat(parts)
             if bar is not None:
                 bar.update(len(scenarios) * _steps(config))
-    for agent in [*config.agents, *agents]:
-        r = run_agent(agent, scenarios, config, progress=tick)
+    for r in agent_runs:
         label = r.policy
         c = 2
         while label in runs:
