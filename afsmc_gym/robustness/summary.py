@@ -312,7 +312,10 @@ def plot_sweeps(result: BenchmarkResult) -> Figure:
     cols = min(5, n)
     rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.5 * rows), squeeze=False)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    names = list(result.runs)
+    cmap = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")
+    colors = [cmap(i % cmap.N) for i in range(len(names))]
+    controllers = set(result.config.policies)
     for ax in axes.ravel()[len(table) :]:
         ax.set_visible(False)
     for ax, (factor, per_policy) in zip(axes.ravel(), table.items(), strict=False):
@@ -324,7 +327,9 @@ def plot_sweeps(result: BenchmarkResult) -> Figure:
             x = np.arange(len(levels)) if categorical else np.array(levels, dtype=float)
             y = np.array([v if st != DIVERGED else np.nan for _, v, st in pts])
             color = colors[c % len(colors)]
-            ax.plot(x, y, marker="o", ms=3, lw=1.2, color=color, label=name)
+            style = "-" if name in controllers else "--"
+            lw = 1.6 if name in controllers else 0.9
+            ax.plot(x, y, style, marker="o", ms=3, lw=lw, color=color, label=name)
             dv = np.array([st == DIVERGED for _, _, st in pts])
             if dv.any():
                 ax.plot(x[dv], np.full(dv.sum(), top), "x", color=color, ms=6)
@@ -334,9 +339,9 @@ def plot_sweeps(result: BenchmarkResult) -> Figure:
         ax.set_title(factor, fontsize=9)
     axes.ravel()[0].set_ylabel("IAE rod1 + rod2", fontsize=8)
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8, frameon=False)
     fig.suptitle("One factor at a time: IAE rod1 + rod2 against the level (x: diverged)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    fig.tight_layout(rect=(0, 0.03 * math.ceil(len(labels) / 6) + 0.01, 1, 1))
     return fig
 
 
@@ -351,23 +356,34 @@ def plot_monte_carlo(result: BenchmarkResult) -> Figure:
     ids = [s.id for s in result.scenarios if s.group == "monte_carlo"]
     nominal_ids = [s.id for s in result.scenarios if s.group == "nominal"]
     panels = [(i, j) for i in ("IAE", "ISV") for j in range(2)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.2), squeeze=False)
     names = list(result.runs)
-    for ax, (i, j) in zip(axes[0], panels, strict=True):
+    wide = len(names) > 4
+    rows, cols = (2, 2) if wide else (1, 4)
+    width = max(3.2, 0.5 * len(names))
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, 3.4 * rows), squeeze=False)
+    for ax, (i, j) in zip(axes.ravel(), panels, strict=True):
         data, nominal, labels = [], [], []
         for name in names:
             idx, _, status = _select(result.runs[name], ids)
             v = idx[i][:, j]
             data.append(v[np.isfinite(v)])
             nominal.append(_select(result.runs[name], nominal_ids)[0][i][0, j] if nominal_ids else np.nan)
-            share = sum(s == DIVERGED for s in status) / max(len(status), 1)
-            labels.append(f"{name}\n{100 * share:.0f}% div." if share else name)
+            share = sum(s == DIVERGED for s in status) / max(sum(s != SKIPPED for s in status), 1)
+            n_run = sum(s != SKIPPED for s in status)
+            sep = " " if wide else "\n"
+            labels.append(f"{name}{sep}({n_run}, {100 * share:.0f}% div.)" if share or n_run != len(status) else name)
         ax.boxplot(data, whis=(0, 100), widths=0.6)
         ax.plot(np.arange(1, len(names) + 1), nominal, "*", color="tab:red", ms=9, label="nominal")
-        ax.set_xticks(np.arange(1, len(names) + 1), labels, fontsize=8)
+        ax.set_xticks(
+            np.arange(1, len(names) + 1),
+            labels,
+            fontsize=7,
+            rotation=45 if wide else 0,
+            ha="right" if wide else "center",
+        )
         _log_axis(ax)
         ax.set_title(f"{i} {JOINTS[j]}", fontsize=9)
-    axes[0][0].legend(fontsize=7, loc="upper left")
+    axes.ravel()[0].legend(fontsize=7, loc="upper left")
     fig.suptitle(f"Monte Carlo: {len(ids)} perturbed scenarios (box: IQR, whiskers: min-max)", fontsize=10)
     fig.tight_layout()
     return fig
