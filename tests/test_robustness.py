@@ -497,6 +497,8 @@ def test_cli_subparser_wiring(tmp_path: Path) -> None:
         ({"sweeps": {"disturbance_shape": ["saw"]}}, "saw"),
         ({"sweeps": {"reference_frequency": [0.0]}}, "reference_frequency"),
         ({"horizon": 0.0015}, "whole number"),
+        ({"agent_monte_carlo": -1}, "agent_monte_carlo"),
+        ({"controller_config": 3}, "controller_config"),
     ],
 )
 def test_config_rejects_bad_values(data: dict[str, Any], needle: str) -> None:
