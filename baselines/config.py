@@ -131,6 +131,9 @@ class TrainConfig:
     checkpoint_freq: int = 5_000
     #: Episode length in s during training and periodic evaluation.
     train_horizon: float = 20.0
+    #: Agent steps during which the actor is frozen while the critics learn ("critic burn-in" of residual RL,
+    #: Silver et al. 2018); a residual actor then stays exactly zero, i.e. VUFSW plus the exploration noise.
+    actor_warmup: int = 0
     #: Keyword arguments of the SB3 algorithm (``policy_kwargs``, ``action_noise: {sigma: ...}``, ...).
     hyperparams: dict[str, Any] = field(default_factory=dict)
 
@@ -195,6 +198,9 @@ class TrainConfig:
                 eval_freq=int(_number(f"{where}.eval_freq", d.get("eval_freq", 1_000), integer=True)),
                 checkpoint_freq=int(_number(f"{where}.checkpoint_freq", d.get("checkpoint_freq", 5_000), integer=True)),
                 train_horizon=_number(f"{where}.train_horizon", d.get("train_horizon", 20.0)),
+                actor_warmup=int(
+                    _number(f"{where}.actor_warmup", d.get("actor_warmup", 0), integer=True, positive=False)
+                ),
                 hyperparams=dict(hyper),
             )
         except ValueError as exc:

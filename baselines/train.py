@@ -135,6 +135,29 @@ class IndexEvalCallback(BaseCallback):
             self.model.save(self.run_dir / MODEL_FILE)
 
 
+class ActorWarmup(BaseCallback):
+    """Freeze the actor's parameters for the first ``steps`` agent steps (the critics keep learning)."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__(verbose=0)
+        self.steps = int(steps)
+        self.frozen = False
+
+    def _set(self, trainable: bool) -> None:
+        for p in self.model.policy.actor.parameters():  # type: ignore[attr-defined,union-attr]
+            p.requires_grad_(trainable)
+        self.frozen = not trainable
+
+    def _on_training_start(self) -> None:
+        if self.steps > 0:
+            self._set(False)
+
+    def _on_step(self) -> bool:
+        if self.frozen and self.num_timesteps >= self.steps:
+            self._set(True)
+        return True
+
+
 def _versions() -> dict[str, str]:
     return {
         "stable_baselines3": str(stable_baselines3.__version__),
@@ -206,6 +229,7 @@ def train(args: Args, argv: list[str] | None = None) -> Path:
             CheckpointCallback(
                 save_freq=config.checkpoint_freq, save_path=str(run_dir / "checkpoints"), name_prefix="model"
             ),
+            *([ActorWarmup(config.actor_warmup)] if config.actor_warmup > 0 else []),
         ]
     )
     t0 = time.perf_counter()

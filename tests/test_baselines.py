@@ -256,3 +256,16 @@ def test_committed_models_are_small_and_load(run: Path) -> None:
     agent = load_agent(run)
     assert agent.name.lower() == run.name
     assert "command" in agent.run and "python -m baselines.train" in agent.run["command"]
+
+
+@pytest.mark.slow
+def test_actor_warmup_keeps_the_residual_at_zero(tmp_path: Path) -> None:
+    config = tiny_config("td3", "vufsw", tmp_path)
+    cfg = load_train_config(config).replace(actor_warmup=10_000)
+    config.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False), encoding="utf-8")
+    args = Args(algo="td3", residual="vufsw", config=str(config), out=str(tmp_path / "runs"), progress=False)
+    run_dir = train(args, [])
+    agent = load_agent(run_dir / "final_model.zip")
+    env = agent.make_env(0.5)
+    obs, _ = env.reset(seed=0)
+    assert_array_equal(agent.predict(obs)[0], [0.0, 0.0])  # the critics learnt, the actor did not move
