@@ -1,6 +1,7 @@
 """afsmc-gym: the two-link tracking benchmark of the DAFSMC paper as a Gymnasium environment.
 
-Importing the package registers ``TwoLinkTracking-v0`` (single env and native vector env).
+Importing the package registers ``TwoLinkTracking-v0`` (single env and native vector env) and
+``TwoLinkTrackingResidual-v0`` (VUFSW as the inner loop, an agent's correction added to its torque).
 """
 
 from gymnasium.envs.registration import register, registry
@@ -9,7 +10,13 @@ from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 
 __version__ = "0.1.0"
-__all__ = ["PlantParams", "TwoLinkTrackingEnv", "TwoLinkTrackingVectorEnv", "__version__"]
+__all__ = [
+    "PlantParams",
+    "TwoLinkTrackingEnv",
+    "TwoLinkTrackingResidualEnv",
+    "TwoLinkTrackingVectorEnv",
+    "__version__",
+]
 
 if "TwoLinkTracking-v0" not in registry:
     # No max_episode_steps: the env truncates itself at `horizon` seconds, which stays right when the control
@@ -19,3 +26,8 @@ if "TwoLinkTracking-v0" not in registry:
         entry_point="afsmc_gym.envs.two_link_tracking:TwoLinkTrackingEnv",
         vector_entry_point="afsmc_gym.envs.two_link_tracking_vector:TwoLinkTrackingVectorEnv",
     )
+
+# Residual RL on top of VUFSW: TwoLinkTrackingResidual-v0 (imports the controllers, so it comes last).
+from afsmc_gym.envs.residual import TwoLinkTrackingResidualEnv, register_residual
+
+register_residual()
