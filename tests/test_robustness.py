@@ -689,3 +689,28 @@ def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     for stem in ("robustness_sweeps", "robustness_monte_carlo"):
         png = tmp_path / "docs" / "figures" / f"{stem}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size < 200_000
+
+
+def test_results_round_trip_and_replot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """results.json holds everything: loading it back gives the same summary and the same pages."""
+    from afsmc_gym.robustness.summary import load_results, write_docs
+
+    cfg = small_config(policies=["CSW", "VUFSW"])
+    scen = generate_scenarios(cfg)
+    result = run_benchmark(cfg, [*scen, _diverging(scen[0], len(scen))], jobs=1, agents=[ControllerAgent()])
+    write_results(result, tmp_path / "out", figures=False)
+    back = load_results(tmp_path / "out")
+    assert back.config == cfg and [s.to_row() for s in back.scenarios] == [s.to_row() for s in result.scenarios]
+    assert json.dumps(summarize(back)) == json.dumps(summarize(result))
+    assert summary_markdown(back) == summary_markdown(result)
+    for name in result.policies:
+        assert same(back.runs[name].peak_torque, result.runs[name].peak_torque)
+        assert back.runs[name].status == result.runs[name].status
+    write_docs(back, tmp_path / "docs", command="x")
+    assert rcli.main(["--from-results", str(tmp_path / "out"), "--docs", str(tmp_path / "docs2")]) == 0
+    assert "| VUFSW |" in capsys.readouterr().out
+    with pytest.raises(FileNotFoundError, match=r"results\.json"):
+        load_results(tmp_path / "nothing")
+    (tmp_path / "bad.json").write_text('{"meta": {}}')
+    with pytest.raises(ValueError, match=r"bad\.json"):
+        load_results(tmp_path / "bad.json")

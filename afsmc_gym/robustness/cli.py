@@ -83,6 +83,11 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="which scenario sets to run besides the nominal one (default: both)",
     )
     p.add_argument("--jobs", type=_positive_int, help="worker processes (default: the CPUs)")
+    p.add_argument(
+        "--from-results",
+        metavar="FOLDER",
+        help="run nothing: summarise and plot again the results.json in FOLDER (with --docs: rewrite the docs page)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument(
         "--docs",
@@ -116,6 +121,20 @@ def run(args: argparse.Namespace) -> int:
     from afsmc_gym.robustness.scenarios import generate_scenarios
     from afsmc_gym.robustness.summary import monte_carlo_markdown, summarize, write_docs, write_results
 
+    argv = sys.argv[1:]
+    argv = argv[1:] if argv[:1] == ["robustness"] else argv
+    command = " ".join(["python -m afsmc_gym.robustness", *argv])
+    if args.from_results:
+        from afsmc_gym.robustness.summary import load_results
+
+        result = load_results(args.from_results)
+        if args.docs:
+            written = write_docs(result, args.docs, command=command)
+        else:
+            written = write_results(result, args.out, figures=not args.no_figures)
+        print(monte_carlo_markdown(summarize(result)))
+        print(f"wrote {', '.join(str(p) for p in written.values())}")
+        return 0
     config = load_config(args.config) if args.config else RobustnessConfig()
     changes: dict[str, Any] = {}
     if args.policy:
@@ -145,11 +164,9 @@ def run(args: argparse.Namespace) -> int:
     scenarios = generate_scenarios(config, parts=args.parts)
     jobs = args.jobs or max(1, min(os.cpu_count() or 1, len(config.policies) * 2 + len(config.agents)))
     result = run_benchmark(config, scenarios, jobs=jobs, progress=not args.no_progress)
+    result.settings["command"] = command
     paths = write_results(result, args.out, figures=not args.no_figures)
     if args.docs:
-        argv = sys.argv[1:]
-        argv = argv[1:] if argv[:1] == ["robustness"] else argv
-        command = " ".join(["python -m afsmc_gym.robustness", *argv])
         paths.update({f"docs_{k}": v for k, v in write_docs(result, args.docs, command=command).items()})
     if any(s.group == "monte_carlo" for s in scenarios):
         print(monte_carlo_markdown(summarize(result)))

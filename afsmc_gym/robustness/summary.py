@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURES",
+    "load_results",
     "monte_carlo_markdown",
     "plot_monte_carlo",
     "plot_sweeps",
@@ -204,12 +206,15 @@ def findings(result: BenchmarkResult) -> list[str]:
         if e is not None and e["n"]:
             iae = e["indices"]["IAE"]
             ratios = [iae[j]["median"] / iae[j]["nominal"] for j in JOINTS if iae[j]["nominal"]]
-            parts.append(
-                f"diverges in {100 * e['diverged']:.1f} % of the {e['n']} Monte-Carlo runs, exceeds "
-                f"{e['torque_bound']:g} N*m in {100 * e['torque_exceeded']:.1f} %, and its median IAE is "
-                + " and ".join(f"{r:.2g}x" for r in ratios)
-                + " the nominal one (rod1, rod2)"
+            text = (
+                f"diverges in {100 * e['diverged']:.1f} % of the {e['n']} Monte-Carlo runs and exceeds "
+                f"{e['torque_bound']:g} N*m in {100 * e['torque_exceeded']:.1f} %"
             )
+            if len(ratios) == 2 and all(math.isfinite(r) for r in ratios):
+                text += "; its median IAE is " + " and ".join(f"{r:.2g}x" for r in ratios) + " the nominal one"
+            elif not all(math.isfinite(iae[j]["nominal"]) for j in JOINTS):
+                text += "; it diverges in the nominal scenario"
+            parts.append(text)
         nominal_total = None
         nominal = [s.id for s in result.scenarios if s.group == "nominal"]
         if nominal:
@@ -225,7 +230,8 @@ def findings(result: BenchmarkResult) -> list[str]:
                 if st != DIVERGED and math.isfinite(v) and (worst is None or v > worst[0]):
                     worst = (v, factor, lv)
         if div_factors:
-            parts.append("in the sweeps it diverges at " + "; ".join(div_factors))
+            shown = div_factors if len(div_factors) <= 4 else [*div_factors[:4], f"{len(div_factors) - 4} more factors"]
+            parts.append("in the sweeps it diverges at " + "; ".join(shown))
         if worst is not None and nominal_total:
             parts.append(
                 f"its largest finished sweep IAE (rod1 + rod2) is {worst[0] / nominal_total:.2g}x the nominal one, "
@@ -443,6 +449,7 @@ def write_results(result: BenchmarkResult, out: str | Path, *, figures: bool = T
     meta = {
         "config": result.config.to_dict(),
         "elapsed_s": result.elapsed,
+        "cpu_s": {name: r.cpu for name, r in result.runs.items()},
         "settings": result.settings,
         "policies": result.policies,
     }
@@ -475,6 +482,62 @@ def write_results(result: BenchmarkResult, out: str | Path, *, figures: bool = T
     return paths
 
 
+def load_results(path: str | Path) -> BenchmarkResult:
+    """A :class:`BenchmarkResult` back from a ``results.json`` (or the folder holding it) written by
+    :func:`write_results`: to summarise or plot again without running anything."""
+    from afsmc_gym.dynamics import PlantParams
+    from afsmc_gym.robustness.config import RobustnessConfig
+    from afsmc_gym.robustness.scenarios import Scenario
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.json"
+    if not p.is_file():
+        raise FileNotFoundError(f"robustness results not found: {p} (a results.json, or the folder holding it)")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+        meta = data["meta"]
+        config = RobustnessConfig.from_dict(meta["config"])
+        scenarios = [
+            Scenario(
+                id=int(r["id"]),
+                group=r["group"],
+                factor=r["factor"],
+                level=r["level"],
+                params=PlantParams.from_dict({k[6:]: v for k, v in r.items() if k.startswith("plant_")}),
+                disturbance_shape=r["disturbance_shape"],
+                disturbance_amplitude=float(r["disturbance_amplitude"]),
+                disturbance_period=float(r["disturbance_period"]),
+                step_time=float(r["step_time"]),
+                disturbance_seed=int(r["disturbance_seed"]),
+                reference_amplitude=float(r["reference_amplitude"]),
+                reference_frequency=float(r["reference_frequency"]),
+                initial_state=(float(r["q1_0"]), float(r["dq1_0"]), float(r["q2_0"]), float(r["dq2_0"])),
+                noise_q=float(r["noise_q"]),
+                noise_dq=float(r["noise_dq"]),
+                noise_seed=int(r["noise_seed"]),
+            )
+            for r in data["scenarios"]
+        ]
+        rows: dict[str, list[dict[str, Any]]] = {name: [] for name in meta["policies"]}
+        for r in data["runs"]:
+            rows[r["policy"]].append(r)
+        runs: dict[str, PolicyRuns] = {}
+        for name, rs in rows.items():
+            pr = PolicyRuns.empty(name, [int(r["scenario"]) for r in rs])
+            for i in INDICES:
+                pr.indices[i] = np.array([[r[f"{i}_{j}"] for j in JOINTS] for r in rs], dtype=np.float64).reshape(-1, 2)
+            pr.peak_torque = np.array([[r["peak_u1"], r["peak_u2"]] for r in rs], dtype=np.float64).reshape(-1, 2)
+            pr.diverged_at = np.array([r["diverged_at"] for r in rs], dtype=np.float64)
+            pr.status = [str(r["status"]) for r in rs]
+            pr.notes = {int(r["scenario"]): r["note"] for r in rs if "note" in r}
+            pr.cpu = float(meta.get("cpu_s", {}).get(name, 0.0))
+            runs[name] = pr
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{p}: not a robustness results file ({type(exc).__name__}: {exc})") from None
+    return BenchmarkResult(config, scenarios, runs, float(meta.get("elapsed_s", 0.0)), dict(meta.get("settings", {})))
+
+
 def write_docs(result: BenchmarkResult, folder: str | Path, *, command: str, notes: str = "") -> dict[str, Path]:
     """``robustness.md`` in ``folder`` (the summary, the command that made it, ``notes`` and the figures) and
     the figures in ``folder/figures/robustness_*.png``; every file atomically."""
@@ -490,19 +553,26 @@ def write_docs(result: BenchmarkResult, folder: str | Path, *, command: str, not
         fig = make(result)
 
         def save(fh: IO[Any], fig: Figure = fig) -> None:
-            fig.savefig(fh, format="png", dpi=72)
+            fig.savefig(fh, format="png", dpi=64)
 
         paths[stem] = atomic_write(folder / "figures" / f"{stem}.png", save, binary=True)
         plt.close(fig)
         links.append(f"![{stem}](figures/{stem}.png)")
     cpu = sum(r.cpu for r in result.runs.values())
+    run_command = result.settings.get("command")
+    made = (
+        f"Numbers from the run `{run_command}` ({result.elapsed:.0f} s wall-clock, {cpu:.0f} s CPU in the runs, "
+        f"{result.settings.get('jobs', 1)} worker process(es)); this page and its figures written by `{command}`."
+        if run_command and run_command != command
+        else f"Generated by `{command}` ({result.elapsed:.0f} s wall-clock, {cpu:.0f} s CPU in the runs, "
+        f"{result.settings.get('jobs', 1)} worker process(es))."
+    )
     text = "\n".join(
         [
             summary_markdown(result),
             "## How this page was made",
             "",
-            f"Generated by `{command}` ({result.elapsed:.0f} s wall-clock, {cpu:.0f} s CPU in the runs, "
-            f"{result.settings.get('jobs', 1)} worker process(es)).",
+            made,
             "",
             notes,
             "",
