@@ -13,27 +13,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from afsmc_gym.argtypes import positive_float, positive_int
+
 __all__ = ["build_parser", "main"]
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return v
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,35 +44,38 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--horizons",
         nargs="+",
-        type=_positive_float,
+        type=positive_float,
         default=[20.0, 100.0],
         metavar="SECONDS",
         help="horizons in s (default: 20 100, the paper's Tables 2 and 3; one run of the longest gives all)",
     )
     ev.add_argument(
         "--control-period",
-        type=_positive_float,
+        type=positive_float,
         default=1e-3,
         help="control period in s; the controllers' dt follows it (default: %(default)s)",
     )
-    ev.add_argument("--substeps", type=_positive_int, default=1, help="RK4 plant steps per control period")
+    ev.add_argument("--substeps", type=positive_int, default=1, help="RK4 plant steps per control period")
     ev.add_argument("--config", help="YAML file of controller sections (see afsmc_gym.config); default: the paper's")
-    ev.add_argument("--jobs", type=_positive_int, help="worker processes (default: one per policy, at most the CPUs)")
+    ev.add_argument("--jobs", type=positive_int, help="worker processes (default: one per policy, at most the CPUs)")
     ev.add_argument(
-        "--plot-horizon", type=_positive_float, help="time axis of the figures in s (default: shortest horizon)"
+        "--plot-horizon", type=positive_float, help="time axis of the figures in s (default: shortest horizon)"
     )
     ev.add_argument("--no-figures", action="store_true", help="skip Figures 1-4")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     rp = sub.add_parser("report", help="regenerate docs/reproduction.md with its figures and the ablation")
     rp.add_argument("--out", default="docs", help="output folder (default: %(default)s)")
-    rp.add_argument("--jobs", type=_positive_int, help="worker processes (default: the CPUs)")
+    rp.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs)")
     rp.add_argument(
         "--quick",
         action="store_true",
         help="short horizons (1 s and 2 s) and no 0.1 ms runs: to check the machinery, not for the docs",
     )
     rp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from afsmc_gym.robustness.cli import add_subparser as add_robustness
+
+    add_robustness(sub)
     return parser
 
 
@@ -162,8 +147,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "evaluate":
             return _evaluate(args)
+        if args.command == "robustness":
+            from afsmc_gym.robustness.cli import run as run_robustness
+
+            return run_robustness(args)
         return _report(args)
-    except (ValueError, FileNotFoundError, ImportError) as exc:
+    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
         print(f"afsmc-gym: error: {exc}", file=sys.stderr)
         return 2
 

@@ -61,7 +61,7 @@ def test_bad_arguments_exit_with_usage(capsys: pytest.CaptureFixture[str]) -> No
     with pytest.raises(SystemExit) as exc:
         main(["evaluate", "--horizons", "-3"])
     assert exc.value.code == 2
-    assert "expected a number > 0" in capsys.readouterr().err
+    assert "expected a finite number > 0" in capsys.readouterr().err
 
 
 def test_module_entry_point_runs() -> None:
@@ -120,3 +120,14 @@ def test_missing_stable_baselines3_is_a_clear_error(
     rc = main([*args, "--no-progress", "--no-figures"])
     assert rc == 0
     assert "not scored: stable-baselines3 is not installed" in capsys.readouterr().err
+
+
+def test_robustness_is_a_subcommand_of_the_main_cli(capsys: pytest.CaptureFixture[str]) -> None:
+    from afsmc_gym.cli import build_parser
+
+    args = build_parser().parse_args(["robustness", "--n", "3", "--horizon", "2", "--policy", "CSW"])
+    assert args.command == "robustness" and args.n == 3 and args.horizon == 2.0
+    with pytest.raises(SystemExit) as exc:
+        main(["robustness", "--horizon", "-1"])
+    assert exc.value.code == 2
+    assert "--horizon" in capsys.readouterr().err

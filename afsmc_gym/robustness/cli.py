@@ -19,39 +19,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from afsmc_gym.argtypes import nonnegative_int, positive_float, positive_int
+
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
 PROG = "afsmc-gym robustness"
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return v
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return v
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -66,15 +38,15 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument(
         "--agent", action="append", default=[], metavar="PATH", help="a trained agent run folder or zip (repeatable)"
     )
-    p.add_argument("--n", type=_nonnegative_int, help="Monte-Carlo scenarios (0: none; default: the config's)")
+    p.add_argument("--n", type=nonnegative_int, help="Monte-Carlo scenarios (0: none; default: the config's)")
     p.add_argument(
         "--agent-monte-carlo",
-        type=_nonnegative_int,
+        type=nonnegative_int,
         metavar="N",
         help="Monte-Carlo scenarios each agent runs, the first N (agents run one scenario at a time; default: all)",
     )
-    p.add_argument("--horizon", type=_positive_float, help="seconds per run (default: the config's)")
-    p.add_argument("--seed", type=_nonnegative_int, help="master seed (default: the config's)")
+    p.add_argument("--horizon", type=positive_float, help="seconds per run (default: the config's)")
+    p.add_argument("--seed", type=nonnegative_int, help="master seed (default: the config's)")
     p.add_argument(
         "--parts",
         nargs="+",
@@ -82,7 +54,7 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=["sweep", "monte_carlo"],
         help="which scenario sets to run besides the nominal one (default: both)",
     )
-    p.add_argument("--jobs", type=_positive_int, help="worker processes (default: the CPUs)")
+    p.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs)")
     p.add_argument(
         "--from-results",
         metavar="FOLDER",
