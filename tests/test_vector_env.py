@@ -121,3 +121,25 @@ def test_reset_state_option_per_env() -> None:
     assert_allclose(venv.state, states)
     with pytest.raises(ValueError, match="shape"):
         venv.reset(options={"state": np.zeros((3, 4))})
+
+
+def test_partial_autoreset_with_per_env_signals() -> None:
+    """One env of a batch with per-env signal parameters ends (diverges) and restarts alone."""
+    dist = SquareWave(amplitude=np.array([[1.0, 1.0], [0.5, 0.5], [2.0, 2.0]]))
+    venv = TwoLinkTrackingVectorEnv(num_envs=3, max_velocity=50.0, disturbance=dist)
+    single = TwoLinkTrackingEnv(max_velocity=50.0, disturbance=SquareWave(amplitude=2.0))
+    venv.reset(seed=0)
+    single.reset(seed=0)
+    u = np.zeros((3, 2))
+    u[1] = [100.0, -100.0]
+    for _ in range(3000):
+        _, _, term, _, _ = venv.step(u)
+        single.step(u[2])
+        if term[1]:
+            break
+    assert term[1] and not term[0] and not term[2]
+    obs, reward, term, trunc, info = venv.step(u)  # env 1 restarts, envs 0 and 2 go on
+    o2, *_ = single.step(u[2])
+    assert_allclose(obs[1, :4], [1.0, 0.0, 1.0, 0.0])
+    assert_allclose(obs[1, 8:], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0])  # the reference at t = 0
+    assert_allclose(obs[2], o2, rtol=1e-10, atol=1e-12)

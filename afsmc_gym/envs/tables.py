@@ -92,18 +92,16 @@ class SignalTable:
 
     def gather(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
         """Columns for steps ``k``: reference ``(6, N)`` at ``k h`` and disturbance stages ``(6, N)`` of step ``k``."""
+        return self.gather_part(k, 0), self.gather_part(k, 1)
+
+    def gather_part(self, k: NDArray[np.int64], part: int) -> FloatArray:
+        """Columns ``(6, N)`` of the reference (``part=0``) or of the disturbance stages (``part=1``) for ``k``."""
         b = k // self.block
         b0 = int(b[0])
         if np.all(b == b0):
-            ref, dist = self._block(b0)
-            i = k - b0 * self.block
-            return ref[:, i], dist[:, i]
-        ref_out = np.empty((6, k.size))
-        dist_out = np.empty((6, k.size))
+            return self._block(b0)[part][:, k - b0 * self.block]
+        out = np.empty((6, k.size))
         for bb in np.unique(b).tolist():
             sel = b == bb
-            ref, dist = self._block(bb)
-            i = k[sel] - bb * self.block
-            ref_out[:, sel] = ref[:, i]
-            dist_out[:, sel] = dist[:, i]
-        return ref_out, dist_out
+            out[:, sel] = self._block(bb)[part][:, k[sel] - bb * self.block]
+        return out

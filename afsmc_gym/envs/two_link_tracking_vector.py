@@ -92,16 +92,18 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         else:
             self._table = None
 
-    def _signals(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        """Reference rows ``(6, N)`` at ``k h`` and disturbance stage rows ``(6, N)`` of plant step ``k``."""
+    def _columns(self, k: NDArray[np.int64], part: int) -> FloatArray:
+        """Reference rows (``part=0``, at ``k h``) or disturbance stage rows (``part=1``, of plant step ``k``), each
+        ``(6, N)`` for the ``N = num_envs`` step counts ``k``, or ``(6, 1)`` when all envs are in lockstep."""
         if self._table is not None:
-            k0 = int(k[0])
-            if k0 == k.min() == k.max():  # envs in lockstep: one column, broadcast over the batch
-                return self._table.gather(k[:1])
-            return self._table.gather(k)
-        yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
-        d0, dm, d1 = disturbance_stages(self.disturbance, k, self.h)
-        return np.concatenate([yd, dyd, ddyd], axis=-1).T, np.concatenate([d0, dm, d1], axis=-1).T
+            if int(k[0]) == k.min() == k.max():  # lockstep: one column, broadcast over the batch
+                return self._table.gather_part(k[:1], part)
+            return self._table.gather_part(k, part)
+        # Signals with one parameter row per env: evaluate every env, each at its own time.
+        if part == 0:
+            yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
+            return np.concatenate([yd, dyd, ddyd], axis=-1).T
+        return np.concatenate(disturbance_stages(self.disturbance, k, self.h), axis=-1).T
 
     def _coefficients(self) -> tuple[Any, Any, Any, Any]:
         a = self._a
@@ -135,9 +137,9 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             arr = np.array(getattr(self, name))
             arr[:, idx] = 0.0
             setattr(self, name, arr)
-        ref, _ = self._signals(self._k[idx])
+        ref = np.broadcast_to(self._columns(self._k, 0), (6, self.num_envs))[:, idx]
         obs = self._obs_t.copy()
-        obs[:, idx] = self._observation(xs[:, idx], np.broadcast_to(ref, (6, idx.size)))
+        obs[:, idx] = self._observation(xs[:, idx], ref)
         self._obs_t = obs
 
     def reset(
@@ -221,7 +223,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         d_mid = self._d
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for _ in range(self.substeps):
-                _, dist = self._signals(k)
+                dist = self._columns(k, 1)
                 x_new = np.stack(
                     rk4_components(
                         (xs[0], xs[1], xs[2], xs[3]),
@@ -247,7 +249,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                 t0 = k * h
                 k = k + 1 if all_active else k + active
                 t1 = k * h
-                ref, _ = self._signals(k)
+                ref = self._columns(k, 0)
                 e_new = ref[0:2] - x_new[0::2]
                 a0 = np.abs(e_t)
                 if not all_active:

@@ -122,25 +122,6 @@ class PolicyRuns:
         )
 
 
-class _ScenarioVectorEnv(TwoLinkTrackingVectorEnv):
-    """The native vector env, working around its autoreset with per-env signals.
-
-    ``TwoLinkTrackingVectorEnv._reset_envs(idx)`` asks the signals for the times of the reset envs only
-    (``k[idx]``), which signals with parameters of shape ``(N, 2)`` cannot pair with their rows, so the
-    NEXT_STEP autoreset of some envs of a batch raises. Here such a query evaluates every env (the reset ones
-    are at ``k = 0``) and keeps the columns of the reset envs. The runner discards a run once it has ended, so
-    only the crash matters; without it, this class is the plain env.
-    """
-
-    def _signals(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        if self._table is None and k.shape[0] != self.num_envs:
-            idx = np.flatnonzero(self._k == 0)
-            if idx.size == k.shape[0]:
-                ref, dist = super()._signals(self._k)
-                return ref[:, idx], dist[:, idx]
-        return super()._signals(k)
-
-
 def _steps(config: RobustnessConfig) -> int:
     return round(config.horizon / config.control_period)
 
@@ -162,7 +143,7 @@ def run_batch(
     n = len(scenarios)
     runs = PolicyRuns.empty(name, [s.id for s in scenarios])
     ref, dist = batch_signals(scenarios, config.plant_step)
-    env = _ScenarioVectorEnv(
+    env = TwoLinkTrackingVectorEnv(
         num_envs=n,
         params=[s.params for s in scenarios],
         reference=ref,
