@@ -203,19 +203,19 @@ class ProductBasis:
         z = self._split(z)
         if not self._shoulders:
             raise ValueError("ProductBasis.sparse needs shoulders=True on every partition")
-        ks = []
-        fs = []
+        lead = z.shape[:-1]
+        base = np.zeros(lead, dtype=np.intp)
+        w = np.ones((*lead, 1))
+        # weight of a corner: prod_i (f_i if corner_i else 1 - f_i), built input by input as an outer product
+        # (corners in itertools.product order: the first input slowest)
         for i, p in enumerate(self.partitions):
             k, f = p.active(z[..., i])
-            ks.append(k)
-            fs.append(f)
-        kk = np.stack(ks, axis=-1)  # (..., m)
-        ff = np.stack(fs, axis=-1)
-        base = kk @ self.strides  # (...,)
-        indices = base[..., None] + self._corner_offsets
-        # weight of a corner: prod_i (f_i if corner_i else 1 - f_i)
-        w = np.where(self._corners.astype(bool), ff[..., None, :], 1.0 - ff[..., None, :])
-        return indices, np.prod(w, axis=-1)
+            base += k * int(self.strides[i])
+            pair = np.empty((*lead, 2))
+            pair[..., 1] = f
+            np.subtract(1.0, f, out=pair[..., 0])
+            w = (w[..., :, None] * pair[..., None, :]).reshape(*lead, -1)
+        return base[..., None] + self._corner_offsets, w
 
     def evaluate(self, z: ArrayLike, theta: ArrayLike) -> FloatArray:
         """The fuzzy system output ``xi(z)' theta`` (3.2); ``theta`` has shape ``(..., n_rules)``."""

@@ -200,6 +200,7 @@ class FuzzySMCController(ABC):
         self._eq_width = part.width
         self._eq_kmax = part.n - 2
         self._strides = [int(v) for v in self.basis.strides]
+        self._strides_f = np.array(self._strides, dtype=np.float64)
         offsets = self.basis._corner_offsets
         self._offsets2 = np.concatenate((offsets, offsets + self._n_rules))
         self._num_envs: int | None = None
@@ -251,6 +252,8 @@ class FuzzySMCController(ABC):
         self._num_envs = n
         c = self.config
         self._theta_e = np.full((n, 2, self._n_rules), float(c.theta_e0))
+        self._flat_all = self._theta_e.reshape(-1)  # view for the batched path
+        self._env_base = np.arange(n, dtype=np.intp) * (2 * self._n_rules)
         if n == 1:  # views for the single-env fast path
             self._flat = self._theta_e.reshape(-1)
             self._row0 = self._theta_e[0, 0]
@@ -359,10 +362,28 @@ class FuzzySMCController(ABC):
 
     # ------------------------------------------------------------------ batched path
     def _step_batch(self, obs: FloatArray) -> FloatArray:
+        n = obs.shape[0]
         s = obs[:, 6:8] + self._lam * obs[:, 4:6]
-        idx, w = self.basis.sparse(obs[:, 0:4])  # (N, 16) each
-        idx3 = np.broadcast_to(idx[:, None, :], (idx.shape[0], 2, idx.shape[1]))
-        gathered = np.take_along_axis(self._theta_e, idx3, axis=2)  # (N, 2, 16)
+        # Sparse basis (as ProductBasis.sparse, weights in the single-env path's order): per input the active
+        # set k and fraction f, the 16 weights the outer product of (1 - f, f) over the four inputs, computed
+        # with the env index last (numpy loops over N, not over 2) and then transposed to (N, 16).
+        t = np.array(obs[:, 0:4].T)  # (4, N)
+        np.clip(t, self._eq_lo, self._eq_hi, out=t)
+        t -= self._eq_lo
+        t /= self._eq_width
+        k = np.floor(t)
+        np.minimum(k, self._eq_kmax, out=k)
+        af = np.empty((4, 2, n))
+        np.subtract(t, k, out=af[:, 1])
+        np.subtract(1.0, af[:, 1], out=af[:, 0])
+        w01 = (af[0, :, None] * af[1, None, :]).reshape(4, 1, n)
+        w23 = (af[2, :, None] * af[3, None, :]).reshape(1, 4, n)
+        w = np.ascontiguousarray((w01 * w23).reshape(16, n).T)  # (N, 16)
+        base = (self._strides_f @ k).astype(np.intp)
+        base += self._env_base
+        fidx = base[:, None] + self._offsets2  # (N, 32): both joints' active rules in the flat state
+        flat = self._flat_all
+        gathered = flat.take(fidx).reshape(n, 2, 16)
         u_eq = np.einsum("nij,nj->ni", gathered, w)
         u_sw, pending = self._switching_batch(s)
         u_c = self._omega_hat.copy() if self.uses_omega_hat else np.zeros_like(s)
@@ -384,13 +405,24 @@ class FuzzySMCController(ABC):
         gs = self._gamma1 * s
         if self._projection:
             tg = gs * u_eq
-            nrm2 = np.einsum("nij,nij->ni", self._theta_e, self._theta_e)
-            active = (np.sqrt(nrm2) >= self._me) & (tg > 0) & (nrm2 > 0)
-            if active.any():
-                factor = 1.0 - dt * np.where(active, tg / np.where(nrm2 > 0, nrm2, 1.0), 0.0)
-                self._theta_e *= factor[:, :, None]
-                gathered = gathered * factor[:, :, None]
-        np.put_along_axis(self._theta_e, idx3, gathered + dt * gs[:, :, None] * w[:, None, :], axis=2)
+            # The projection needs theta' g > 0: the norms of those rows (env, joint) only, taken out first
+            # when they are few.
+            rows = np.flatnonzero(tg > 0)
+            if rows.size:
+                th = self._theta_e.reshape(-1, self._n_rules)
+                if 2 * rows.size < th.shape[0]:
+                    sub = th.take(rows, axis=0)
+                    nrm2 = np.einsum("ij,ij->i", sub, sub)
+                else:
+                    nrm2 = np.einsum("ij,ij->i", th, th).take(rows)
+                act = (np.sqrt(nrm2) >= self._me.take(rows & 1)) & (nrm2 > 0)
+                if act.any():
+                    r = rows[act]
+                    fac = 1.0 - dt * (tg.reshape(-1)[r] / nrm2[act])
+                    th[r] *= fac[:, None]
+                    g2 = gathered.reshape(-1, 16)
+                    g2[r] *= fac[:, None]
+        flat[fidx] = (gathered + (dt * gs)[:, :, None] * w[:, None, :]).reshape(n, 32)
         self._adapt_switching_batch(s, pending)
         if self.uses_omega_hat:
             self._omega_hat += (dt * self._gamma) * s

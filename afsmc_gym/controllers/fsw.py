@@ -23,7 +23,7 @@ import numpy as np
 
 from afsmc_gym.config import FSWConfig
 from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
-from afsmc_gym.fuzzy import contracted_input, switching_partition
+from afsmc_gym.fuzzy import switching_partition
 
 __all__ = ["FSWController"]
 
@@ -71,6 +71,8 @@ class FSWController(FuzzySMCController):
 
     def _allocate_switching(self, n: int) -> None:
         self._theta_s = np.tile(np.array(self.config.theta_s0), (n, 2, 1))
+        # flat offset of row (env, joint) in the (N * 2 * 7,) state
+        self._sw_base = np.arange(2 * n, dtype=np.intp).reshape(n, 2) * len(self.config.theta_s0)
 
     def _reset_switching(self, idx: np.ndarray) -> None:
         self._theta_s[idx] = np.array(self.config.theta_s0)
@@ -79,30 +81,51 @@ class FSWController(FuzzySMCController):
         return {"theta_s": self._theta_s}
 
     def _switch_input(self, s: FloatArray) -> FloatArray:
-        return contracted_input(s, self._vu_lambda, self._vu_k) if self._contracted else s
+        if self._contracted:  # contracted_input, inline (the config checks lambda and k)
+            return s / (1.0 - self._vu_lambda * np.exp(-self._vu_k * s * s))
+        return s
 
     def _switching_batch(self, s: FloatArray) -> tuple[FloatArray, Any]:
-        k, f = self.partition.active(self._switch_input(s))  # (N, 2)
-        kk = np.stack([k, k + 1], axis=-1)  # (N, 2, 2)
-        ww = np.stack([1.0 - f, f], axis=-1)
-        vals = np.take_along_axis(self._theta_s, kk, axis=2)
-        u_sw = np.einsum("nij,nij->ni", vals, ww)
-        return u_sw, (kk, ww, u_sw)
+        p = self.partition  # partition.active, inline, on the flat (N * 2 * 7,) state
+        t = np.clip(self._switch_input(s), p.lo, p.hi)
+        t -= p.lo
+        t /= p.width
+        k = np.floor(t)
+        np.minimum(k, p.n - 2, out=k)
+        f = t - k
+        a = 1.0 - f
+        fidx = k.astype(np.intp)
+        fidx += self._sw_base
+        flat = self._theta_s.reshape(-1)
+        fidx1 = fidx + 1
+        v0 = flat.take(fidx)
+        v1 = flat.take(fidx1)
+        u_sw = v0 * a + v1 * f
+        return u_sw, (fidx, fidx1, a, f, v0, v1, u_sw)
 
     def _adapt_switching_batch(self, s: FloatArray, pending: Any) -> None:
-        kk, ww, u_sw = pending
+        fidx, fidx1, a, f, v0, v1, u_sw = pending
         dt = self.dt
         gs = self._gamma2 * s
-        ts = self._theta_s
+        flat = self._theta_s.reshape(-1)
         if self.config.projection:
             tg = gs * u_sw  # theta_s' g with g = gamma2 s xi_s
-            nrm2 = np.einsum("nij,nij->ni", ts, ts)
-            active = (np.sqrt(nrm2) >= self._ms) & (tg > 0) & (nrm2 > 0)
-            if active.any():
-                factor = 1.0 - dt * np.where(active, tg / np.where(nrm2 > 0, nrm2, 1.0), 0.0)
-                ts *= factor[:, :, None]
-        vals = np.take_along_axis(ts, kk, axis=2)
-        np.put_along_axis(ts, kk, vals + dt * gs[:, :, None] * ww, axis=2)
+            rows = np.flatnonzero(tg > 0)  # the projection needs theta_s' g > 0: norms of those rows only
+            if rows.size:
+                n_sets = self._theta_s.shape[2]
+                th = flat.reshape(-1, n_sets)
+                sub = th[rows]
+                nrm2 = np.einsum("ij,ij->i", sub, sub)
+                act = (np.sqrt(nrm2) >= self._ms.take(rows & 1)) & (nrm2 > 0)
+                if act.any():
+                    r = rows[act]
+                    fac = 1.0 - dt * (tg.reshape(-1)[r] / nrm2[act])
+                    th[r] = sub[act] * fac[:, None]
+                    v0 = flat.take(fidx)
+                    v1 = flat.take(fidx1)
+        dg = dt * gs
+        flat[fidx] = v0 + dg * a
+        flat[fidx1] = v1 + dg * f
 
     def _active1(self, s: float) -> tuple[int, float]:
         if self._contracted:

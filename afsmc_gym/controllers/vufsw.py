@@ -23,7 +23,7 @@ import numpy as np
 
 from afsmc_gym.config import VUFSWConfig
 from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
-from afsmc_gym.fuzzy import contracted_input, switching_partition
+from afsmc_gym.fuzzy import switching_partition
 
 __all__ = ["VUFSWController"]
 
@@ -87,16 +87,28 @@ class VUFSWController(FuzzySMCController):
         return {"beta": self._beta}
 
     def _switching_batch(self, s: FloatArray) -> tuple[FloatArray, Any]:
-        k, f = self.partition.active(contracted_input(s, self._vu_lambda, self._vu_k))
-        phi = self._ts[k] * (1.0 - f) + self._ts[k + 1] * f  # zeta_s(s)' theta_s, (N, 2)
+        # partition.active(contracted_input(s)), inline (the config checks lambda and k)
+        p = self.partition
+        t = np.clip(s / (1.0 - self._vu_lambda * np.exp(-self._vu_k * s * s)), p.lo, p.hi)
+        t -= p.lo
+        t /= p.width
+        k = np.floor(t)
+        np.minimum(k, p.n - 2, out=k)
+        f = t - k
+        ki = k.astype(np.intp)
+        ts = self._ts
+        phi = ts.take(ki) * (1.0 - f) + ts.take(ki + 1) * f  # zeta_s(s)' theta_s, (N, 2)
         return self._beta * phi, phi
 
     def _adapt_switching_batch(self, s: FloatArray, pending: Any) -> None:
         raw = self._gamma3 * s * pending
         if self.config.projection:
-            outward = (np.abs(self._beta) >= self._m) & (np.sign(self._beta) * raw > 0)
-            raw = np.where(outward, 0.0, raw)
-        self._beta += self.dt * raw
+            b = self._beta
+            outward = (np.abs(b) >= self._m) & (np.sign(b) * raw > 0)
+            if outward.any():
+                raw[outward] = 0.0
+        raw *= self.dt
+        self._beta += raw
 
     def _phi1(self, s: float) -> float:
         z = s / (1.0 - self._vu_lambda * math.exp(-self._vu_k * s * s))
