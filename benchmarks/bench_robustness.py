@@ -24,9 +24,9 @@ import time
 import numpy as np
 
 from afsmc_gym.controllers import make_controller
+from afsmc_gym.envs import TwoLinkTrackingVectorEnv
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.robustness import RobustnessConfig, batch_signals, generate_scenarios, run_benchmark
-from afsmc_gym.robustness.runner import _ScenarioVectorEnv
 
 
 def best_of(fn, repeats: int) -> float:
@@ -37,7 +37,9 @@ def step_costs(n: int, steps: int, repeats: int) -> None:
     cfg = RobustnessConfig.from_dict({"monte_carlo": {"n": n}, "sweeps": None})
     scen = generate_scenarios(cfg, parts=("monte_carlo",))[1:]
     ref, dist = batch_signals(scen, cfg.plant_step)
-    env = _ScenarioVectorEnv(num_envs=n, params=[s.params for s in scen], reference=ref, disturbance=dist, horizon=None)
+    env = TwoLinkTrackingVectorEnv(
+        num_envs=n, params=[s.params for s in scen], reference=ref, disturbance=dist, horizon=None
+    )
     obs, _ = env.reset(seed=0, options={"state": np.array([s.initial_state for s in scen])})
     ctrl = make_controller("VUFSW", num_envs=n)
     record = []

@@ -84,21 +84,19 @@ def test_vector_env_long_batched_run_is_finite() -> None:
             assert np.all(np.isfinite(v))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="FuzzySMCController keeps views (_flat, _row0, _row1) of theta_e for its N = 1 fast path; pickling "
-    "copies them apart, so reset_envs() after unpickling resets theta_e but not the state the fast path uses",
-)
+@pytest.mark.parametrize("n", [1, 3])
 @pytest.mark.parametrize("name", CONTROLLERS)
-def test_pickled_single_env_controller_resets(name: str) -> None:
+def test_pickled_controller_resets(name: str, n: int) -> None:
+    """Both paths keep views of theta_e; pickling must rebuild them, not copy them apart."""
     import pickle
 
-    obs = np.array([0.5, 0.1, 0.4, 0.0, 0.3, 0.2, 0.1, 0.1, 0.8, 0.6, 0.5, 0.8, -0.8, -0.6])
-    ctrl = pickle.loads(pickle.dumps(make_controller(name, num_envs=1)))
+    one = np.array([0.5, 0.1, 0.4, 0.0, 0.3, 0.2, 0.1, 0.1, 0.8, 0.6, 0.5, 0.8, -0.8, -0.6])
+    obs = one if n == 1 else np.tile(one, (n, 1))
+    ctrl = pickle.loads(pickle.dumps(make_controller(name, num_envs=n)))
     for _ in range(5):
         ctrl.act(obs)
-    ctrl.reset_envs([0])
-    np.testing.assert_array_equal(ctrl.act(obs), make_controller(name, num_envs=1).act(obs))
+    ctrl.reset_envs(list(range(n)))
+    np.testing.assert_array_equal(ctrl.act(obs), make_controller(name, num_envs=n).act(obs))
 
 
 # ---------------------------------------------------------------------- env kwargs

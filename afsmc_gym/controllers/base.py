@@ -252,14 +252,29 @@ class FuzzySMCController(ABC):
         self._num_envs = n
         c = self.config
         self._theta_e = np.full((n, 2, self._n_rules), float(c.theta_e0))
-        self._flat_all = self._theta_e.reshape(-1)  # view for the batched path
+        self._make_views()
         self._env_base = np.arange(n, dtype=np.intp) * (2 * self._n_rules)
-        if n == 1:  # views for the single-env fast path
+        self._omega_hat = np.tile(np.array(c.omega_hat0), (n, 1))
+        self._allocate_switching(n)
+
+    _VIEWS: ClassVar[tuple[str, ...]] = ("_flat_all", "_flat", "_row0", "_row1")
+
+    def _make_views(self) -> None:
+        """Views of theta_e: flat for the batched path, and flat and per-joint rows for the single-env path."""
+        self._flat_all = self._theta_e.reshape(-1)
+        if self._theta_e.shape[0] == 1:
             self._flat = self._theta_e.reshape(-1)
             self._row0 = self._theta_e[0, 0]
             self._row1 = self._theta_e[0, 1]
-        self._omega_hat = np.tile(np.array(c.omega_hat0), (n, 1))
-        self._allocate_switching(n)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Pickling would copy the views apart from theta_e; they are rebuilt on unpickling instead.
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if "_theta_e" in state:
+            self._make_views()
 
     def reset_envs(self, envs: ArrayLike) -> None:
         """Reset the estimates of some environments: a boolean mask of shape ``(N,)`` or integer indices."""
