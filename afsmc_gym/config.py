@@ -49,26 +49,35 @@ __all__ = [
     "default_config",
     "load_configs",
     "paper_yaml",
+    "real_number",
 ]
 
 Pair = tuple[float, float]
 
 
-def _to_float(cls_name: str, key: str, value: Any) -> float:
+def real_number(where: str, value: Any) -> float:
+    """A finite real number from a config value; ``where`` names it in the error (e.g. ``"VUFSWConfig.M"``).
+
+    Strings are converted explicitly: PyYAML reads ``1e6`` (no dot, no sign in the exponent) as a string.
+    """
     if isinstance(value, bool):
-        raise ValueError(f"{cls_name}.{key} must be a real number, got {value!r}")
+        raise ValueError(f"{where} must be a real number, got {value!r}")
     if isinstance(value, str):
         try:
-            value = float(value)  # PyYAML reads '1e6' (no dot, no sign in the exponent) as a string
+            value = float(value)
         except ValueError:
-            raise ValueError(f"{cls_name}.{key} must be a real number, got the string {value!r}") from None
+            raise ValueError(f"{where} must be a real number, got the string {value!r}") from None
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{cls_name}.{key} must be a real number, got {value!r}") from None
+        raise ValueError(f"{where} must be a real number, got {value!r}") from None
     if not math.isfinite(out):
-        raise ValueError(f"{cls_name}.{key} must be finite, got {value!r}")
+        raise ValueError(f"{where} must be finite, got {value!r}")
     return out
+
+
+def _to_float(cls_name: str, key: str, value: Any) -> float:
+    return real_number(f"{cls_name}.{key}", value)
 
 
 def _to_vector(cls_name: str, key: str, value: Any, length: int) -> tuple[float, ...]:

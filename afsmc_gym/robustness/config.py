@@ -18,7 +18,6 @@ converted explicitly. Ranges ``[lo, hi]`` are drawn uniformly.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 
 import yaml
 
+from afsmc_gym.config import real_number as _number
 from afsmc_gym.evaluation.policies import CONTROLLER_NAMES
 
 __all__ = [
@@ -60,23 +60,6 @@ SWEEP_FACTORS: dict[str, tuple[str, Any]] = {
 }
 
 Range = tuple[float, float]
-
-
-def _number(where: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{where} must be a real number, got {value!r}")
-    if isinstance(value, str):
-        try:
-            value = float(value)  # PyYAML reads '1e-3' as a string
-        except ValueError:
-            raise ValueError(f"{where} must be a real number, got the string {value!r}") from None
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where} must be a real number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{where} must be finite, got {value!r}")
-    return out
 
 
 def _integer(where: str, value: Any, minimum: int) -> int:
