@@ -9,10 +9,12 @@ The evaluation harness (``afsmc_gym.evaluation``) is the reference scorer; this 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from afsmc_gym.evaluation.rollout import PolicyPredictor
 
 __all__ = ["INDEX_NAMES", "JOINTS", "PredictFn", "rollout_indices"]
 
@@ -20,16 +22,8 @@ INDEX_NAMES = ("IAE", "ITAE", "ISV")
 JOINTS = ("rod1", "rod2")
 
 
-class PredictFn(Protocol):
-    """SB3's ``PolicyPredictor`` protocol."""
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]: ...
+#: SB3's ``PolicyPredictor`` protocol, as the evaluation harness defines it.
+PredictFn = PolicyPredictor
 
 
 def rollout_indices(
