@@ -58,6 +58,12 @@ def _times(t: ArrayLike) -> FloatArray:
     return np.asarray(t, dtype=np.float64)[..., None]
 
 
+def _grid(values: ArrayLike, b: int) -> FloatArray:
+    """Values at ``b`` times queried as shape ``(b, 1)``, as ``(b, R, 2)``."""
+    arr = np.asarray(values, dtype=np.float64)
+    return arr.reshape(b, -1, 2)
+
+
 def _is_multiple(x: float, h: float) -> bool:
     n = x / h
     return abs(n - round(n)) <= 1e-9 * max(1.0, abs(n))
@@ -77,6 +83,11 @@ class Signal(ABC):
         """Whether every discontinuity falls on a multiple of the plant step ``h`` (always true if smooth)."""
         return True
 
+    def grid_value(self, times: FloatArray) -> FloatArray:
+        """Every parameter row at each of the 1-D ``times``: shape ``(B, R, 2)`` (``R = 1`` for a shared signal,
+        ``N`` for one per env). Element for element the numbers of :meth:`value`; the envs' tables use it."""
+        return _grid(self.value(np.asarray(times, dtype=np.float64)[:, None]), len(times))
+
     def __call__(self, t: ArrayLike) -> FloatArray:
         return self.value(t)
 
@@ -87,6 +98,13 @@ class Reference(ABC):
     @abstractmethod
     def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(y_d, dy_d, ddy_d)`` at time(s) ``t``, each of shape ``t.shape + (2,)``."""
+
+    def grid_evaluate(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`evaluate` for every parameter row at each of the 1-D ``times``, each ``(B, R, 2)`` (see
+        :meth:`Signal.grid_value`)."""
+        b = len(times)
+        yd, dyd, ddyd = self.evaluate(np.asarray(times, dtype=np.float64)[:, None])
+        return _grid(yd, b), _grid(dyd, b), _grid(ddyd, b)
 
 
 class Sinusoid(Signal, Reference):

@@ -36,7 +36,7 @@ def best_of(fn, repeats: int) -> float:
 def step_costs(n: int, steps: int, repeats: int) -> None:
     cfg = RobustnessConfig.from_dict({"monte_carlo": {"n": n}, "sweeps": None})
     scen = generate_scenarios(cfg, parts=("monte_carlo",))[1:]
-    ref, dist = batch_signals(scen, cfg.plant_step)
+    ref, dist = batch_signals(scen)
     env = TwoLinkTrackingVectorEnv(
         num_envs=n, params=[s.params for s in scen], reference=ref, disturbance=dist, horizon=None
     )

@@ -714,3 +714,22 @@ def test_results_round_trip_and_replot(tmp_path: Path, capsys: pytest.CaptureFix
     (tmp_path / "bad.json").write_text('{"meta": {}}')
     with pytest.raises(ValueError, match=r"bad\.json"):
         load_results(tmp_path / "bad.json")
+
+
+def test_noise_and_mixed_grid_values_equal_lockstep_values() -> None:
+    """The block evaluation of the noise and of a mixed batch (what the vector env's table uses) gives the
+    values of lockstep queries one time at a time, across a generator block's edge too."""
+    seeds = np.array([3, 17, 99])
+    amp = np.array([[0.5, 1.0], [2.0, 2.0], [1.0, 0.1]])
+    interval = np.array([[0.001, 0.002], [0.5, 0.5], [0.001, 0.003]])
+    noise = NoiseSignal(amplitude=amp, interval=interval, seed=seeds)
+    times = (np.arange(4000, 4300) + 0.5) * 1e-3  # interval 1 ms: draw 4096 starts the next generator block
+    grid = noise.grid_value(times)
+    fresh = NoiseSignal(amplitude=amp, interval=interval, seed=seeds)
+    assert same(grid, np.stack([fresh.value(np.full(3, t)) for t in times]))
+    cfg = small_config(monte_carlo={"n": 12})
+    scen = generate_scenarios(cfg, parts=("monte_carlo",))[1:]
+    _, dist = batch_signals(scen)
+    grid = dist.grid_value(times)
+    assert grid.shape == (times.size, len(scen), 2)
+    assert same(grid, np.stack([dist.value(np.full(len(scen), t)) for t in times]))

@@ -105,3 +105,72 @@ def test_configs_build_signals() -> None:
     assert isinstance(reference_from_config({"kind": "sine", "frequency": 2.0}), Sinusoid)
     with pytest.raises(ValueError, match="reference kind"):
         reference_from_config({"kind": "square"})
+
+
+def _per_env_signals(n: int) -> tuple[Sinusoid, SquareWave]:
+    rng = np.random.default_rng(4)
+    ref = Sinusoid(amplitude=rng.uniform(0.5, 1.5, (n, 2)), frequency=rng.uniform(0.5, 1.5, (n, 2)))
+    dist = SquareWave(amplitude=rng.uniform(0.5, 2.0, (n, 2)), period=np.round(rng.uniform(0.5, 2.0, (n, 2)), 3))
+    return ref, dist
+
+
+def test_per_env_table_equals_direct_evaluation() -> None:
+    """A table with one row per env: lockstep columns and gathers at each env's own step (across blocks, and
+    past the number of blocks held at once) are bit for bit the signals evaluated at that env's time."""
+    n, h = 5, 1e-3
+    ref, dist = _per_env_signals(n)
+    table = SignalTable(ref, dist, h, block=64)
+    assert table.rows == (n, n)
+    rng = np.random.default_rng(0)
+    cases = [
+        np.full(n, 7),  # lockstep
+        np.array([0, 1, 2, 63, 64]),  # two blocks
+        rng.integers(0, 64 * table.max_blocks * 3, n),  # more blocks than are held: direct evaluation
+        rng.integers(0, 100_000, n),
+    ]
+    for k in cases:
+        yd, dyd, ddyd = ref.evaluate(k * h)
+        d0, dm, d1 = disturbance_stages(dist, k, h)
+        assert np.array_equal(table.gather_part(k, 0), np.concatenate([yd, dyd, ddyd], axis=-1).T)
+        assert np.array_equal(table.gather_part(k, 1), np.concatenate([d0, dm, d1], axis=-1).T)
+    col = table.column(7, 0)
+    assert col.shape == (6, n) and not col.flags.writeable
+    assert np.array_equal(col, table.gather_part(np.full(n, 7), 0))
+    with pytest.raises(ValueError, match="5 parameter rows but 3 step indices"):
+        table.gather_part(np.zeros(3, dtype=np.int64), 0)
+
+
+def test_table_holds_the_blocks_in_use() -> None:
+    """Envs in two far-apart blocks (envs reset at different times): both blocks stay, nothing is recomputed;
+    the table never holds more than max_blocks blocks."""
+    ref, dist = _per_env_signals(4)
+    table = SignalTable(ref, dist, 1e-3, block=32)
+    calls = []
+    compute = table._compute
+    table._compute = lambda b: calls.append(b) or compute(b)  # type: ignore[method-assign]
+    k = np.array([0, 0, 3200, 3200])
+    for _ in range(30):
+        table.gather_part(k, 0)
+        table.gather_part(k, 1)
+        k = k + 1
+    assert sorted(set(calls)) == [0, 100] and len(calls) == 2
+    for b in range(3 * table.max_blocks):
+        table.column(b * 32, 0)
+        assert len(table._blocks) <= table.max_blocks
+    assert 0 in table._blocks  # every episode starts there
+
+
+def test_grid_value_equals_value() -> None:
+    """Signal.grid_value / Reference.grid_evaluate (the tables' block evaluation) give value/evaluate's numbers."""
+    times = np.arange(0, 300) * 1e-3 + 0.0005
+    ref, dist = _per_env_signals(3)
+    for sig in (dist, paper_disturbance(), Step(amplitude=[1.0, 2.0], time=0.1), Zero()):
+        grid = sig.grid_value(times)
+        rows = 3 if sig is dist else 1
+        assert grid.shape == (times.size, rows, 2)
+        for j, t in enumerate(times[::37]):
+            assert np.array_equal(grid[j * 37], np.reshape(sig.value(np.full(rows, t) if rows > 1 else t), (rows, 2)))
+    parts = ref.grid_evaluate(times)
+    direct = ref.evaluate(times[:, None])
+    for p, d in zip(parts, direct, strict=True):
+        assert np.array_equal(p, d)

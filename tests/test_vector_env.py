@@ -143,3 +143,100 @@ def test_partial_autoreset_with_per_env_signals() -> None:
     assert_allclose(obs[1, :4], [1.0, 0.0, 1.0, 0.0])
     assert_allclose(obs[1, 8:], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0])  # the reference at t = 0
     assert_allclose(obs[2], o2, rtol=1e-10, atol=1e-12)
+
+
+def _diverge_env1(venv: TwoLinkTrackingVectorEnv, steps: int = 3000) -> np.ndarray:
+    """Drive env 1 of a 3-env batch out of bounds (max_velocity=50); return the torques used."""
+    u = np.zeros((3, 2))
+    u[1] = [100.0, -100.0]
+    for _ in range(steps):
+        _, _, term, _, _ = venv.step(u)
+        if term[1]:
+            assert not term[0] and not term[2]
+            return u
+    raise AssertionError("env 1 did not diverge")
+
+
+def test_disabled_autoreset_holds_an_ended_env() -> None:
+    """AutoresetMode.DISABLED: an env that ended stays as it ended (state, time, indices, flags, observation,
+    reward 0) while the others go on exactly as in a NEXT_STEP batch; reset_mask restarts it alone."""
+    dist = SquareWave(amplitude=np.array([[1.0, 1.0], [0.5, 0.5], [2.0, 2.0]]))
+    kwargs = {"num_envs": 3, "max_velocity": 50.0, "disturbance": dist}
+    held = TwoLinkTrackingVectorEnv(autoreset_mode=gym.vector.AutoresetMode.DISABLED, **kwargs)
+    nxt = TwoLinkTrackingVectorEnv(**kwargs)
+    assert held.metadata["autoreset_mode"] is gym.vector.AutoresetMode.DISABLED
+    assert nxt.metadata["autoreset_mode"] is gym.vector.AutoresetMode.NEXT_STEP
+    held.reset(seed=0)
+    nxt.reset(seed=0)
+    u = _diverge_env1(held)
+    _diverge_env1(nxt)
+    state1, time1 = held.state[1], held.time[1]
+    obs_end, _, _, _, info_end = held.step(np.zeros((3, 2)))  # first step after the end
+    nxt.step(np.zeros((3, 2)))
+    for _ in range(200):
+        obs, reward, term, trunc, info = held.step(u)
+        obs_n, _, term_n, _, info_n = nxt.step(u)
+        assert term[1] and not trunc[1] and reward[1] == 0.0 and not info["diverged"][1]
+        assert_allclose(held.state[1], state1, rtol=0, atol=0)
+        assert held.time[1] == time1
+        assert_allclose(obs[1], obs_end[1], rtol=0, atol=0)
+        for key in ("IAE", "ITAE", "ISV"):
+            assert_allclose(info[key][1], info_end[key][1], rtol=0, atol=0)
+        # the envs that go on are those of the NEXT_STEP batch, bit for bit
+        assert_allclose(obs[[0, 2]], obs_n[[0, 2]], rtol=0, atol=0)
+        assert not term[[0, 2]].any() and not term_n[[0, 2]].any()
+    obs, _ = held.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
+    assert_allclose(obs[1, :4], [1.0, 0.0, 1.0, 0.0])
+    assert_allclose(obs[1, 8:], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0])  # the reference at t = 0
+    assert held.time[1] == 0.0 and held.time[0] > 0.0
+    assert_allclose(obs[[0, 2]], obs_n[[0, 2]], rtol=0, atol=0)  # untouched
+    obs, reward, term, _, _ = held.step(np.zeros((3, 2)))
+    obs_n, *_ = nxt.step(np.zeros((3, 2)))
+    assert not term.any() and reward[1] != 0.0
+    assert_allclose(obs[[0, 2]], obs_n[[0, 2]], rtol=0, atol=0)
+
+
+def test_reset_mask_options_and_errors() -> None:
+    venv = TwoLinkTrackingVectorEnv(num_envs=3, autoreset_mode="disabled")
+    mask = np.array([True, False, True])
+    with pytest.raises(RuntimeError, match="without a reset_mask"):
+        venv.reset(options={"reset_mask": mask})
+    venv.reset(seed=0)
+    for _ in range(10):
+        venv.step(np.ones((3, 2)))
+    before = venv.state
+    states = np.arange(12, dtype=np.float64).reshape(3, 4) / 10
+    obs, _ = venv.reset(options={"reset_mask": mask, "state": states, "params": [PlantParams(me=3.0)] * 3})
+    assert_allclose(obs[[0, 2], :4], states[[0, 2]])
+    assert_allclose(venv.state[1], before[1])
+    assert venv._episode_params[0].me == 3.0 and venv._episode_params[1].me == 2.0
+    with pytest.raises(TypeError, match="numpy array"):
+        venv.reset(options={"reset_mask": [True, False, True]})
+    with pytest.raises(ValueError, match="shape \\(3,\\)"):
+        venv.reset(options={"reset_mask": np.array([True, False])})
+    with pytest.raises(ValueError, match="dtype int64"):
+        venv.reset(options={"reset_mask": np.array([1, 0, 1])})
+    with pytest.raises(ValueError, match="at least one env"):
+        venv.reset(options={"reset_mask": np.zeros(3, dtype=bool)})
+    with pytest.raises(ValueError, match="whole batch"):
+        venv.reset(options={"reset_mask": mask, "disturbance": None})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        venv.reset(options={"reset_mask": mask, "bogus": 1})
+
+
+@pytest.mark.parametrize("mode", ["same_step", gym.vector.AutoresetMode.SAME_STEP, "sometimes", 3])
+def test_bad_autoreset_mode(mode: object) -> None:
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        TwoLinkTrackingVectorEnv(num_envs=2, autoreset_mode=mode)  # type: ignore[arg-type]
+
+
+def test_disabled_mode_through_make_vec() -> None:
+    venv = make_vec(2, horizon=0.01, autoreset_mode=gym.vector.AutoresetMode.DISABLED)
+    venv.reset(seed=0)
+    for _ in range(10):
+        *_, trunc, _ = venv.step(np.zeros((2, 2)))
+    assert trunc.all()
+    t_end = venv.unwrapped.time.copy()
+    *_, trunc, _ = venv.step(np.zeros((2, 2)))
+    assert trunc.all()  # held, not reset
+    assert_allclose(venv.unwrapped.time, t_end)

@@ -2,7 +2,9 @@
 
 The samples are computed in blocks from the integer step index (``t_k = k h``, midpoint ``(k + 1/2) h``), so a
 square wave never takes the wrong side of an edge by round-off in an accumulated time, and both envs see
-bit-identical signals. The single env reads rows as Python floats; the vector env gathers columns with numpy.
+bit-identical signals. A signal either is shared by every env (parameters of shape ``(2,)``: one table row) or
+has one parameter row per env (shape ``(N, 2)``: ``N`` table rows). The single env reads rows as Python floats;
+the vector env takes a column view for envs in lockstep and gathers columns with numpy otherwise.
 """
 
 from __future__ import annotations
@@ -14,10 +16,15 @@ from numpy.typing import NDArray
 
 from afsmc_gym.signals import Reference, Signal
 
-__all__ = ["SignalTable", "disturbance_stages"]
+__all__ = ["SignalTable", "disturbance_stages", "signal_rows"]
 
 FloatArray = NDArray[np.float64]
 Stage = tuple[float, float]
+
+#: Table entries (floats) per block and part; a block holds ``block * 6 * rows`` of them.
+BLOCK_ENTRIES = 1 << 18
+#: Memory the blocks of one table may hold at once before the least recently used are dropped.
+TABLE_BYTES = 64 << 20
 
 
 def disturbance_stages(
@@ -35,38 +42,72 @@ def disturbance_stages(
     return disturbance.value(kf * h), mid, disturbance.value((kf + 1.0) * h)
 
 
+def signal_rows(reference: Reference, disturbance: Signal) -> tuple[int, int]:
+    """Parameter rows of the reference and of the disturbance: 1 for a shared signal, ``N`` for one per env."""
+    r = np.shape(reference.evaluate(0.0)[0])
+    d = np.shape(disturbance.value(0.0))
+    return (r[0] if len(r) == 2 else 1), (d[0] if len(d) == 2 else 1)
+
+
 def is_shared(reference: Reference, disturbance: Signal) -> bool:
     """True when both signals are the same for every env (parameters of shape (2,), not (N, 2))."""
-    return reference.evaluate(0.0)[0].shape == (2,) and disturbance.value(0.0).shape == (2,)
+    return signal_rows(reference, disturbance) == (1, 1)
 
 
 class SignalTable:
-    """Blocks of samples: rows ``[yd1, yd2, dyd1, dyd2, ddyd1, ddyd2]`` at ``k h`` and the disturbance stages
-    ``[d0_1, d0_2, dm_1, dm_2, de_1, de_2]`` of plant step ``k``."""
+    """Blocks of samples, each ``(block, 6, rows)`` per part: the reference rows ``[yd1, yd2, dyd1, dyd2, ddyd1,
+    ddyd2]`` at ``k h`` (part 0) and the disturbance stages ``[d0_1, d0_2, dm_1, dm_2, de_1, de_2]`` of plant step
+    ``k`` (part 1), with one row per parameter row of the signal (1 if shared).
 
-    def __init__(self, reference: Reference, disturbance: Signal, h: float, block: int = 8192) -> None:
+    Blocks are computed on demand with :meth:`Signal.grid_value` and :meth:`Reference.grid_evaluate`; block 0
+    (where every episode starts) is kept, the others are dropped least recently used first once the table holds
+    more than :data:`TABLE_BYTES`. A gather that would need more blocks at once than fit evaluates the signals
+    directly at each env's time instead (the same numbers).
+    """
+
+    def __init__(self, reference: Reference, disturbance: Signal, h: float, block: int | None = None) -> None:
         self.reference = reference
         self.disturbance = disturbance
         self.h = h
-        self.block = block
-        self._blocks: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self.rows = signal_rows(reference, disturbance)
+        width = max(self.rows)
+        self.block = int(block) if block is not None else int(min(8192, max(16, BLOCK_ENTRIES // (6 * width))))
+        self.max_blocks = max(3, TABLE_BYTES // (self.block * 6 * sum(self.rows) * 8))
+        self._blocks: dict[int, tuple[FloatArray, FloatArray]] = {}  # insertion order = least recently used first
         self._rows: dict[int, tuple[list[Any], list[Any]]] = {}
 
+    def _compute(self, b: int) -> tuple[FloatArray, FloatArray]:
+        k = np.arange(b * self.block, (b + 1) * self.block, dtype=np.int64)
+        kf = k.astype(np.float64)
+        dis = self.disturbance
+        mid = dis.grid_value((kf + 0.5) * self.h)
+        stages = (
+            (mid, mid, mid)
+            if dis.piecewise_constant
+            else (dis.grid_value(kf * self.h), mid, dis.grid_value((kf + 1.0) * self.h))
+        )
+        out = []
+        for part, parts in ((0, self.reference.grid_evaluate(kf * self.h)), (1, stages)):
+            # (block, rows, 2) each -> one (block, 6, rows) array: a step's column of every env is one slab.
+            arr = np.empty((self.block, 6, self.rows[part]))
+            for j, values in enumerate(parts):
+                arr[:, 2 * j : 2 * j + 2, :] = values.transpose(0, 2, 1)
+            arr.flags.writeable = False
+            out.append(arr)
+        return out[0], out[1]
+
     def _block(self, b: int) -> tuple[FloatArray, FloatArray]:
-        blk = self._blocks.get(b)
+        blocks = self._blocks
+        blk = blocks.pop(b, None)
         if blk is None:
-            # Keep the first block (every episode starts there) and the last few: memory stays bounded.
-            for old in [key for key in self._blocks if key != 0 and abs(key - b) > 2]:
-                del self._blocks[old]
+            blk = self._compute(b)
+            while len(blocks) >= self.max_blocks:
+                old = next((key for key in blocks if key != 0), None)
+                if old is None:
+                    break
+                del blocks[old]
                 self._rows.pop(old, None)
-            k = np.arange(b * self.block, (b + 1) * self.block, dtype=np.int64)
-            yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
-            d0, dm, d1 = disturbance_stages(self.disturbance, k, self.h)
-            blk = (
-                np.ascontiguousarray(np.concatenate([yd, dyd, ddyd], axis=-1).T),
-                np.ascontiguousarray(np.concatenate([d0, dm, d1], axis=-1).T),
-            )
-            self._blocks[b] = blk
+        blocks[b] = blk  # now the most recently used
         return blk
 
     def _row_block(self, b: int) -> tuple[list[Any], list[Any]]:
@@ -74,34 +115,55 @@ class SignalTable:
         if rows is None:
             ref, dist = self._block(b)
             rows = (
-                [tuple(r) for r in ref.T.tolist()],
-                [((r[0], r[1]), (r[2], r[3]), (r[4], r[5])) for r in dist.T.tolist()],
+                [tuple(r) for r in ref[:, :, 0].tolist()],
+                [((r[0], r[1]), (r[2], r[3]), (r[4], r[5])) for r in dist[:, :, 0].tolist()],
             )
             self._rows[b] = rows
         return rows
 
     def reference_at(self, k: int) -> tuple[float, float, float, float, float, float]:
-        """``(yd1, yd2, dyd1, dyd2, ddyd1, ddyd2)`` at ``t = k h``."""
+        """``(yd1, yd2, dyd1, dyd2, ddyd1, ddyd2)`` at ``t = k h`` (of the first row)."""
         b, i = divmod(k, self.block)
         return self._row_block(b)[0][i]  # type: ignore[no-any-return]
 
     def disturbance_at(self, k: int) -> tuple[Stage, Stage, Stage]:
-        """Disturbance at the start, midpoint and end of plant step ``k``."""
+        """Disturbance at the start, midpoint and end of plant step ``k`` (of the first row)."""
         b, i = divmod(k, self.block)
         return self._row_block(b)[1][i]  # type: ignore[no-any-return]
+
+    def column(self, k: int, part: int) -> FloatArray:
+        """The ``(6, rows)`` column of step ``k`` for every env at once (a read-only view)."""
+        b, i = divmod(int(k), self.block)
+        return self._block(b)[part][i]
 
     def gather(self, k: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
         """Columns for steps ``k``: reference ``(6, N)`` at ``k h`` and disturbance stages ``(6, N)`` of step ``k``."""
         return self.gather_part(k, 0), self.gather_part(k, 1)
 
     def gather_part(self, k: NDArray[np.int64], part: int) -> FloatArray:
-        """Columns ``(6, N)`` of the reference (``part=0``) or of the disturbance stages (``part=1``) for ``k``."""
+        """Columns ``(6, N)`` of the reference (``part=0``) or of the disturbance stages (``part=1``): env ``i`` at
+        its own step ``k[i]`` (``N = k.size``; a table with one row per env needs ``N == rows``)."""
+        rows = self.rows[part]
+        n = k.size
+        if rows != 1 and n != rows:
+            raise ValueError(f"the signal has {rows} parameter rows but {n} step indices were given")
         b = k // self.block
+        i = k - b * self.block
+        cols: Any = 0 if rows == 1 else np.arange(n)
         b0 = int(b[0])
-        if np.all(b == b0):
-            return self._block(b0)[part][:, k - b0 * self.block]
-        out = np.empty((6, k.size))
-        for bb in np.unique(b).tolist():
-            sel = b == bb
-            out[:, sel] = self._block(bb)[part][:, k[sel] - bb * self.block]
+        if b0 == b.min() == b.max():
+            return self._block(b0)[part][i, :, cols].T
+        blocks = np.unique(b).tolist()
+        if len(blocks) > self.max_blocks:  # too many blocks at once: evaluate each env at its own time
+            return self._direct(k, part)
+        out = np.empty((6, n))
+        for bb in blocks:
+            sel = np.flatnonzero(b == bb)
+            out[:, sel] = self._block(bb)[part][i[sel], :, cols if rows == 1 else sel].T
         return out
+
+    def _direct(self, k: NDArray[np.int64], part: int) -> FloatArray:
+        if part == 0:
+            yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
+            return np.concatenate([yd, dyd, ddyd], axis=-1).T
+        return np.concatenate(disturbance_stages(self.disturbance, k, self.h), axis=-1).T

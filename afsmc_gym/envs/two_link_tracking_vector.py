@@ -12,7 +12,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import PlantParams, rk4_components
-from afsmc_gym.envs.tables import SignalTable, disturbance_stages, is_shared
+from afsmc_gym.envs.tables import SignalTable, signal_rows
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
@@ -22,12 +22,32 @@ __all__ = ["TwoLinkTrackingVectorEnv"]
 FloatArray = NDArray[np.float64]
 
 
+def _autoreset_mode(mode: Any) -> AutoresetMode:
+    """``AutoresetMode.NEXT_STEP`` or ``DISABLED`` (also by value or name: "NextStep", "next_step", "disabled")."""
+    if isinstance(mode, AutoresetMode):
+        found: AutoresetMode | None = mode
+    elif isinstance(mode, str):
+        key = mode.replace("_", "").replace("-", "").lower()
+        found = next((m for m in AutoresetMode if m.value.lower() == key), None)
+    else:
+        found = None
+    if found not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
+        raise ValueError(
+            f"autoreset_mode must be AutoresetMode.NEXT_STEP or AutoresetMode.DISABLED (or 'next_step', 'disabled'), "
+            f"got {mode!r}"
+        )
+    return found  # type: ignore[return-value]
+
+
 class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     """``num_envs`` copies of :class:`~afsmc_gym.envs.TwoLinkTrackingEnv` stepped together.
 
     Same keyword arguments, spaces, rewards and ``info`` keys (batched, one row per env) as the single env, and the
     same trajectories: env ``i`` reset with ``seed`` behaves as a single env reset with ``seed + i``. Autoreset
-    follows Gymnasium's ``NEXT_STEP`` mode: the step after an env ends returns its reset observation with reward 0.
+    follows Gymnasium's ``NEXT_STEP`` mode by default: the step after an env ends returns its reset observation with
+    reward 0. With ``autoreset_mode=AutoresetMode.DISABLED`` an env that ends stays as it ended (not integrated; its
+    state, time, indices, observation and ``terminated``/``truncated`` flags held, reward 0) until
+    ``reset(options={"reset_mask": mask})`` resets it, as evaluations that run a batch to a fixed horizon want.
 
     ``params`` may also be a sequence of ``num_envs`` :class:`~afsmc_gym.dynamics.PlantParams` (one plant per env),
     and the reference and disturbance may carry parameters of shape ``(num_envs, 2)``. ``reset(options=...)``
@@ -37,9 +57,18 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, params: Any = None, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        params: Any = None,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs: Any,
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         if render_mode is not None:
             raise ValueError(f"the native vector env does not render; got render_mode={render_mode!r}")
         self.num_envs = int(num_envs)
@@ -70,6 +99,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._d = np.zeros((2, n))
         self._obs_t = np.zeros((OBS_DIM, n))
         self._prev_done = np.zeros(n, dtype=bool)
+        self._ended = np.zeros((2, n), dtype=bool)  # DISABLED autoreset: how each held env ended (term., trunc.)
         self._fixed_params: list[PlantParams] | None = None
         self._fixed_state: FloatArray | None = None
         self._reset_called = False
@@ -78,32 +108,30 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._a_uniform = True
         self.reference: Reference = task.reference
         self.disturbance: Signal = task.disturbance
-        self._table: SignalTable | None = None
+        self._table: SignalTable
         self._set_signals(task.reference, task.disturbance)
 
     def _set_signals(self, reference: Reference, disturbance: Signal) -> None:
-        self.reference, self.disturbance = reference, disturbance
-        if is_shared(reference, disturbance):
-            if self._table is None or (self._table.reference, self._table.disturbance) != (
-                reference,
-                disturbance,
-            ):
-                self._table = SignalTable(reference, disturbance, self.h)
-        else:
-            self._table = None
+        table = getattr(self, "_table", None)
+        if table is None or table.reference is not reference or table.disturbance is not disturbance:
+            rows = signal_rows(reference, disturbance)
+            if any(r not in (1, self.num_envs) for r in rows):
+                raise ValueError(
+                    f"the reference and the disturbance must be shared or have one parameter row per env "
+                    f"({self.num_envs}); got {rows[0]} and {rows[1]} rows"
+                )
+            table = SignalTable(reference, disturbance, self.h)
+        self.reference, self.disturbance, self._table = reference, disturbance, table
 
-    def _columns(self, k: NDArray[np.int64], part: int) -> FloatArray:
+    def _columns(self, k: NDArray[np.int64], part: int, active: NDArray[np.bool_] | None = None) -> FloatArray:
         """Reference rows (``part=0``, at ``k h``) or disturbance stage rows (``part=1``, of plant step ``k``), each
-        ``(6, N)`` for the ``N = num_envs`` step counts ``k``, or ``(6, 1)`` when all envs are in lockstep."""
-        if self._table is not None:
-            if int(k[0]) == k.min() == k.max():  # lockstep: one column, broadcast over the batch
-                return self._table.gather_part(k[:1], part)
-            return self._table.gather_part(k, part)
-        # Signals with one parameter row per env: evaluate every env, each at its own time.
-        if part == 0:
-            yd, dyd, ddyd = self.reference.evaluate(k.astype(np.float64) * self.h)
-            return np.concatenate([yd, dyd, ddyd], axis=-1).T
-        return np.concatenate(disturbance_stages(self.disturbance, k, self.h), axis=-1).T
+        ``(6, N)`` for the ``N = num_envs`` step counts ``k``, or ``(6, 1)`` for shared signals with every env in
+        lockstep. With ``active``, the columns of the other envs are not used: only the active envs' steps count
+        for lockstep (the others get the same column)."""
+        kk = k if active is None else k[active]
+        if kk.size and int(kk[0]) == kk.min() == kk.max():  # lockstep: one view of the table
+            return self._table.column(int(kk[0]), part)
+        return self._table.gather_part(k, part)
 
     def _coefficients(self) -> tuple[Any, Any, Any, Any]:
         a = self._a
@@ -119,15 +147,26 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         return [as_params(params)] * self.num_envs
 
     # ------------------------------------------------------------------ reset
-    def _reset_envs(self, idx: NDArray[np.int64]) -> None:
-        """Draw initial states (and parameters, if randomised) for envs ``idx`` from their own generators."""
+    def _reset_envs(
+        self,
+        idx: NDArray[np.int64],
+        params: Sequence[PlantParams] | None = None,
+        state: FloatArray | None = None,
+    ) -> None:
+        """Reset envs ``idx``: initial states (and parameters, if randomised) drawn from their own generators,
+        unless fixed by the last full reset's options or given here (one entry per env)."""
         task = self.spec_task
         x0 = np.asarray(task.initial_state)
         xs = self._xs.copy()
         for i in idx.tolist():
-            if self._fixed_params is None:
+            if params is not None:
+                self._episode_params[i] = params[i]
+            elif self._fixed_params is None:
                 self._episode_params[i] = task.draw_params(self._base_params[i], self._rngs[i])
-            xs[:, i] = task.draw_state(x0, self._rngs[i]) if self._fixed_state is None else self._fixed_state[i]
+            if state is not None:
+                xs[:, i] = state[i]
+            else:
+                xs[:, i] = task.draw_state(x0, self._rngs[i]) if self._fixed_state is None else self._fixed_state[i]
         self._xs = xs
         self._a[:, idx] = np.stack([self._episode_params[i].coefficients() for i in idx.tolist()], axis=1)
         self._a_uniform = bool(np.all(self._a == self._a[:, :1]))
@@ -137,41 +176,86 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             arr = np.array(getattr(self, name))
             arr[:, idx] = 0.0
             setattr(self, name, arr)
-        ref = np.broadcast_to(self._columns(self._k, 0), (6, self.num_envs))[:, idx]
+        self._prev_done[idx] = False
+        self._ended[:, idx] = False
+        which = np.zeros(self.num_envs, dtype=bool)
+        which[idx] = True
+        ref = np.broadcast_to(self._columns(self._k, 0, which), (6, self.num_envs))[:, idx]
         obs = self._obs_t.copy()
         obs[:, idx] = self._observation(xs[:, idx], ref)
         self._obs_t = obs
 
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None] | None:
+        if seed is None:
+            return None
+        seeds: list[int | None] = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed must be an int or a sequence of {self.num_envs} seeds, got {seed!r}")
+        return seeds
+
+    def _state_option(self, opts: Mapping[str, Any]) -> FloatArray | None:
+        if "state" not in opts:
+            return None
+        st = np.asarray(opts["state"], dtype=np.float64)
+        if st.shape == (4,):
+            st = np.broadcast_to(as_state(st, "options['state']"), (self.num_envs, 4))
+        elif st.shape != (self.num_envs, 4) or not np.all(np.isfinite(st)):
+            raise ValueError(f"options['state'] must be finite with shape (4,) or ({self.num_envs}, 4), got {st.shape}")
+        return np.array(st)
+
+    def _reset_mask(self, mask: Any) -> NDArray[np.bool_]:
+        """Validate ``options["reset_mask"]`` as Gymnasium's vector envs do."""
+        if not isinstance(mask, np.ndarray):
+            raise TypeError(f"options['reset_mask'] must be a numpy array, got {type(mask).__name__}")
+        if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
+            raise ValueError(
+                f"options['reset_mask'] must be a bool array of shape ({self.num_envs},), "
+                f"got dtype {mask.dtype} and shape {mask.shape}"
+            )
+        if not mask.any():
+            raise ValueError("options['reset_mask'] must select at least one env, got all False")
+        if not self._reset_called:
+            raise RuntimeError("call reset() without a reset_mask before resetting some envs")
+        return mask
+
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
-        if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed must be an int or a sequence of {self.num_envs} seeds, got {seed!r}")
+        """Reset every env, or with ``options["reset_mask"]`` (a bool array, one entry per env) only the selected
+        ones: the others go on where they are. ``seed`` (an int: ``seed + i`` for env ``i``, or one per env) reseeds
+        the envs it resets; ``"state"`` and ``"params"`` apply to them; the signals (``"reference"``,
+        ``"disturbance"``) belong to the whole batch and change only in a full reset."""
+        mask = None
+        if isinstance(options, Mapping) and "reset_mask" in options:
+            mask = self._reset_mask(options["reset_mask"])
+            options = {key: v for key, v in options.items() if key != "reset_mask"}
+        opts = check_options(options)
+        seeds = self._seeds(seed)
+        state = self._state_option(opts)
+        params = self._params_list(opts["params"]) if "params" in opts else None
+        zeros = np.zeros(self.num_envs, dtype=bool)
+        if mask is not None:
+            shared = sorted({"reference", "disturbance"} & set(opts))
+            if shared:
+                raise ValueError(
+                    f"options {shared} cannot be combined with reset_mask: the signals belong to the whole batch"
+                )
+            idx = np.flatnonzero(mask)
+            if seeds is not None:
+                for i in idx.tolist():
+                    self._rngs[i] = seeding.np_random(seeds[i])[0]
+            self._reset_envs(idx, params=params, state=state)
+            return self._obs_t.T, self._info(zeros, zeros)
+        if seeds is not None:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        opts = check_options(options)
-        task = self.spec_task
-        self._fixed_params = None
-        if "params" in opts:
-            self._fixed_params = self._params_list(opts["params"])
-            self._episode_params = list(self._fixed_params)
-        self._fixed_state = None
-        if "state" in opts:
-            st = np.asarray(opts["state"], dtype=np.float64)
-            if st.shape == (4,):
-                st = np.broadcast_to(as_state(st, "options['state']"), (self.num_envs, 4))
-            elif st.shape != (self.num_envs, 4) or not np.all(np.isfinite(st)):
-                raise ValueError(
-                    f"options['state'] must be finite with shape (4,) or ({self.num_envs}, 4), got {st.shape}"
-                )
-            self._fixed_state = np.array(st)
-        self._set_signals(*task.episode_signals(opts))
+        self._fixed_params = params
+        if params is not None:
+            self._episode_params = list(params)
+        self._fixed_state = state
+        self._set_signals(*self.spec_task.episode_signals(opts))
         self._reset_envs(np.arange(self.num_envs))
-        self._prev_done[:] = False
         self._reset_called = True
-        zeros = np.zeros(self.num_envs, dtype=bool)
         return self._obs_t.T, self._info(zeros, zeros)
 
     # ------------------------------------------------------------------ step
@@ -223,7 +307,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         d_mid = self._d
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for _ in range(self.substeps):
-                dist = self._columns(k, 1)
+                dist = self._columns(k, 1, None if all_active else active)
                 x_new = np.stack(
                     rk4_components(
                         (xs[0], xs[1], xs[2], xs[3]),
@@ -249,7 +333,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                 t0 = k * h
                 k = k + 1 if all_active else k + active
                 t1 = k * h
-                ref = self._columns(k, 0)
+                ref = self._columns(k, 0, None if all_active else active)
                 e_new = ref[0:2] - x_new[0::2]
                 a0 = np.abs(e_t)
                 if not all_active:
@@ -271,7 +355,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._steps += 1
         reward = -(task.error_weight * (iae[0] + iae[1]) + task.torque_weight * (isv[0] + isv[1])) / self.control_period
         reward = np.broadcast_to(reward, (self.num_envs,)).copy()
-        terminated = diverged
+        terminated = diverged.copy()  # info["diverged"] stays as it is when held envs get their flags below
         if self.max_steps is not None:
             truncated = (self._steps >= self.max_steps) & ~terminated
             left = self.max_steps - self._steps + 1
@@ -288,11 +372,17 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         info = self._info(saturated & ~done_before, diverged)
         if any_done_before:
             idx = np.flatnonzero(done_before)
-            self._reset_envs(idx)
             reward[idx] = 0.0
-            terminated[idx] = False
-            truncated[idx] = False
+            if self.autoreset_mode is AutoresetMode.NEXT_STEP:
+                self._reset_envs(idx)
+                terminated[idx] = False
+                truncated[idx] = False
+            else:  # DISABLED: an ended env stays as it ended until reset(options={"reset_mask": ...})
+                terminated[idx] = self._ended[0, idx]
+                truncated[idx] = self._ended[1, idx]
         self._prev_done = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.DISABLED:
+            self._ended = np.stack([terminated, truncated])
         return self._obs_t.T, reward, terminated, truncated, info
 
     def _info(self, saturated: NDArray[np.bool_], diverged: NDArray[np.bool_]) -> dict[str, Any]:

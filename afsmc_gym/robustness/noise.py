@@ -126,6 +126,21 @@ class NoiseSignal(Signal):
             u = self._uniform_any(j, np.broadcast_to(rows, j.shape), cols)
         return np.asarray(self.amplitude * (2.0 * u - 1.0), dtype=np.float64)
 
+    def grid_value(self, times: FloatArray) -> FloatArray:
+        """Every env (or the shared signal) at each of the 1-D ``times``, shape ``(B, R, 2)``: one gather when the
+        times stay in the generator blocks held for each (env, joint), else one time after another."""
+        tt = np.asarray(times, dtype=np.float64)
+        j = np.maximum(np.floor(tt[:, None, None] / self.interval), 0.0).astype(np.int64)
+        n = max(self.rows, 1)
+        j = np.broadcast_to(j, (tt.size, n, 2))
+        blk = j // BLOCK
+        if tt.size and np.array_equal(blk[0], blk[-1]):  # j is monotonic in t: one block per (env, joint)
+            self._uniform_grid(j[0])  # make the held blocks those of j
+            u = self._vals[np.arange(n)[:, None], np.arange(2)[None, :], j - blk * BLOCK]
+        else:
+            u = np.stack([self._uniform_grid(row) for row in j]) if tt.size else np.zeros((0, n, 2))
+        return np.asarray(self.amplitude * (2.0 * u - 1.0), dtype=np.float64).reshape(tt.size, n, 2)
+
     def edges_aligned(self, h: float) -> bool:
         return all(_is_multiple(float(p), h) for p in self.interval.ravel())
 
@@ -170,19 +185,18 @@ class MeasurementNoise:
         return bool(self._noisy.size)
 
     def sample(self, k: int) -> FloatArray:
-        """The noise ``(N, 4)`` on the state measured at control step ``k`` (a read-only array)."""
+        """The noise ``(N, 4)`` on the state measured at control step ``k`` (a new array)."""
         if not self._noisy.size:
             return np.zeros((self.num_envs, 4))
         b, i = divmod(int(k), BLOCK)
         if b != self._block:
-            fresh = np.zeros((self.num_envs, BLOCK, 4))
+            if self._table.shape[0] != BLOCK:
+                self._table = np.zeros((BLOCK, self.num_envs, 4))
+            table = self._table  # refilled in place (the samples handed out are copies)
             for env in self._noisy.tolist():
-                fresh[env] = _block_normal(int(self.seeds[env]), b, BLOCK, 4) * self.std[env]
-            self._table = np.ascontiguousarray(fresh.transpose(1, 0, 2))
+                table[:, env] = _block_normal(int(self.seeds[env]), b, BLOCK, 4) * self.std[env]
             self._block = b
-        out = self._table[i]
-        out.flags.writeable = False
-        return out
+        return self._table[i].copy()
 
 
 def noisy_observation(obs: FloatArray, noise: FloatArray) -> FloatArray:

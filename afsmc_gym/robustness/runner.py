@@ -142,7 +142,7 @@ def run_batch(
     t0, c0 = time.perf_counter(), time.process_time()
     n = len(scenarios)
     runs = PolicyRuns.empty(name, [s.id for s in scenarios])
-    ref, dist = batch_signals(scenarios, config.plant_step)
+    ref, dist = batch_signals(scenarios)
     env = TwoLinkTrackingVectorEnv(
         num_envs=n,
         params=[s.params for s in scenarios],
@@ -151,6 +151,7 @@ def run_batch(
         horizon=config.horizon,
         control_period=config.control_period,
         substeps=config.substeps,
+        autoreset_mode="disabled",  # a run that ends stays ended: the others keep one time (lockstep)
     )
     obs, info = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])

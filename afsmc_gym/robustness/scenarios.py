@@ -21,7 +21,7 @@ parameters of shape ``(N, 2)``, for the native vector env.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,7 +36,6 @@ from afsmc_gym.signals import Signal, Sinusoid, SquareWave, Step, Zero
 
 __all__ = [
     "PIECEWISE_SHAPES",
-    "BatchSinusoid",
     "HeldSine",
     "MixedDisturbance",
     "Scenario",
@@ -258,92 +257,6 @@ def generate_scenarios(config: RobustnessConfig, *, parts: Sequence[str] = ("swe
     return out
 
 
-def _lockstep_time(t: FloatArray) -> float | None:
-    """The common time of a batch query (shape () or (N,) with all entries equal), else None."""
-    if t.ndim == 0:
-        return float(t)
-    if t.ndim == 1 and t.size and t[0] == t[-1] and bool((t == t[0]).all()):
-        return float(t[0])
-    return None
-
-
-class _TimeCache:
-    """The last few results of a signal at lockstep times (the vector env asks for each time twice)."""
-
-    def __init__(self) -> None:
-        self._store: dict[float, Any] = {}
-
-    def get(self, key: float | None, compute: Callable[[], Any]) -> Any:
-        if key is None:
-            return compute()
-        hit = self._store.get(key)
-        if hit is None:
-            if len(self._store) >= 8:
-                self._store.clear()
-            hit = compute()
-            for a in hit if isinstance(hit, tuple) else (hit,):
-                a.flags.writeable = False
-            self._store[key] = hit
-        return hit
-
-
-class _GridCache:
-    """Values at the plant-grid times ``(k + offset) h``, computed for a block of steps in one call, for lockstep
-    queries. The block's times are computed as the env computes its own (``k.astype(float64) * h`` and
-    ``(k + 0.5) * h``); a query whose time is not exactly one of them gets None (the caller then evaluates it
-    directly), so the cache can only save time, never change a number."""
-
-    def __init__(self, compute: Callable[[FloatArray], Any], h: float, offset: float, block: int = 256) -> None:
-        self.compute, self.h, self.offset, self.block = compute, float(h), float(offset), int(block)
-        self._b = -1
-        self._times = np.empty(0)
-        self._vals: Any = None
-
-    def get(self, t0: float) -> Any:
-        k = round(t0 / self.h - self.offset)
-        if k < 0:
-            return None
-        b, i = divmod(k, self.block)
-        if b != self._b:
-            kf = np.arange(b * self.block, (b + 1) * self.block, dtype=np.int64).astype(np.float64)
-            times = kf * self.h if self.offset == 0.0 else (kf + self.offset) * self.h
-            vals = self.compute(times)
-            for a in vals if isinstance(vals, tuple) else (vals,):
-                a.flags.writeable = False
-            self._b, self._times, self._vals = b, times, vals
-        if self._times[i] != t0:
-            return None
-        v = self._vals
-        return tuple(a[i] for a in v) if isinstance(v, tuple) else v[i]
-
-
-class BatchSinusoid(Sinusoid):
-    """:class:`~afsmc_gym.signals.Sinusoid` with parameters of shape ``(N, 2)`` for a batch in lockstep: the
-    same numbers as the plain one (each element is the same expression), computed for blocks of plant steps
-    ``h`` at once when ``h`` is given, else remembered for the last few times (the env asks for each twice)."""
-
-    def __init__(self, *args: Any, h: float | None = None, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self._values = _TimeCache()
-        self._evals = _TimeCache()
-        self._grid = (
-            None if h is None else _GridCache(lambda times: super(BatchSinusoid, self).evaluate(times[:, None]), h, 0.0)
-        )
-
-    def value(self, t: ArrayLike) -> FloatArray:
-        tt = np.asarray(t, dtype=np.float64)
-        return self._values.get(_lockstep_time(tt), lambda: super(BatchSinusoid, self).value(tt))  # type: ignore[no-any-return]
-
-    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        tt = np.asarray(t, dtype=np.float64)
-        t0 = _lockstep_time(tt)
-        if self._grid is not None and t0 is not None and tt.ndim == 1 and tt.size == self.amplitude.shape[0]:
-            hit = self._grid.get(t0)
-            if hit is not None:
-                return hit  # type: ignore[no-any-return]
-        return self._evals.get(t0, lambda: super(BatchSinusoid, self).evaluate(tt))  # type: ignore[no-any-return]
-
-
 class HeldSine(Signal):
     """``A sin(2 pi t / P)`` per joint, marked piecewise constant: the env samples it at the midpoint of each
     plant step and holds it over the step (the midpoint rule, within O(h^2) of the continuous sinusoid), like
@@ -380,7 +293,6 @@ class MixedDisturbance(Signal):
         period: ArrayLike,
         step_time: ArrayLike,
         seeds: ArrayLike,
-        h: float | None = None,
     ) -> None:
         bad = sorted(set(shapes) - PIECEWISE_SHAPES)
         if bad:
@@ -409,30 +321,17 @@ class MixedDisturbance(Signal):
                 sig = Step(amplitude=a[idx], time=ts[idx])
             self._parts.append((idx, sig))
         self._all = len(self._parts) == 1 and self._parts[0][0].size == n
-        self._cache = _TimeCache()
-        # the env samples a piecewise-constant disturbance at plant-step midpoints (k + 1/2) h
-        self._grid = None if h is None else _GridCache(self._block_value, h, 0.5)
+
+    def grid_value(self, times: FloatArray) -> FloatArray:
+        """Every env at each of the 1-D ``times`` (one time for the whole batch each): shape ``(B, N, 2)``."""
+        tt = np.asarray(times, dtype=np.float64)
+        out = np.zeros((tt.size, self.num_envs, 2))
+        for idx, sig in self._parts:
+            out[:, idx] = sig.grid_value(tt)
+        return out
 
     def value(self, t: ArrayLike) -> FloatArray:
         tt = np.asarray(t, dtype=np.float64)
-        t0 = _lockstep_time(tt)
-        if self._grid is not None and t0 is not None and tt.shape == (self.num_envs,):
-            hit = self._grid.get(t0)
-            if hit is not None:
-                return hit  # type: ignore[no-any-return]
-        return self._cache.get(t0, lambda: self._value(tt))  # type: ignore[no-any-return]
-
-    def _block_value(self, times: FloatArray) -> FloatArray:
-        """Every env at each of ``times`` (one time for the whole batch each): shape ``(B, N, 2)``."""
-        out = np.zeros((times.size, self.num_envs, 2))
-        for idx, sig in self._parts:
-            if isinstance(sig, NoiseSignal):
-                out[:, idx] = np.stack([sig.value(np.full(idx.size, t)) for t in times.tolist()])
-            else:
-                out[:, idx] = sig.value(times[:, None])
-        return out
-
-    def _value(self, tt: FloatArray) -> FloatArray:
         if self._all:
             return np.asarray(self._parts[0][1].value(np.broadcast_to(tt, (self.num_envs,))))
         if tt.shape not in ((), (self.num_envs,)):
@@ -451,17 +350,16 @@ class MixedDisturbance(Signal):
         return f"MixedDisturbance({self.num_envs} envs: {counts})"
 
 
-def batch_signals(scenarios: Sequence[Scenario], h: float | None = None) -> tuple[BatchSinusoid, MixedDisturbance]:
-    """Reference and disturbance of a batch (parameters of shape ``(N, 2)``) for the native vector env; with
-    the env's plant step ``h`` they are computed for blocks of steps at once (the same numbers, faster)."""
+def batch_signals(scenarios: Sequence[Scenario]) -> tuple[Sinusoid, MixedDisturbance]:
+    """Reference and disturbance of a batch (parameters of shape ``(N, 2)``, one row per scenario) for the native
+    vector env, which samples them for blocks of plant steps at once (:class:`~afsmc_gym.envs.tables.SignalTable`)."""
     if not scenarios:
         raise ValueError("batch_signals needs at least one scenario")
     n = len(scenarios)
     col = np.ones((n, 2))
-    ref = BatchSinusoid(
+    ref = Sinusoid(
         amplitude=col * np.array([[s.reference_amplitude] for s in scenarios]),
         frequency=col * np.array([[s.reference_frequency] for s in scenarios]),
-        h=h,
     )
     dist = MixedDisturbance(
         [s.disturbance_shape for s in scenarios],
@@ -469,6 +367,5 @@ def batch_signals(scenarios: Sequence[Scenario], h: float | None = None) -> tupl
         col * np.array([[s.disturbance_period] for s in scenarios]),
         col * np.array([[s.step_time] for s in scenarios]),
         [s.disturbance_seed for s in scenarios],
-        h=h,
     )
     return ref, dist
