@@ -31,8 +31,10 @@ from afsmc_gym.robustness import (
     load_config,
     nominal_scenario,
     run_batch,
+    run_batches,
     run_benchmark,
     run_controller,
+    run_controllers,
     summarize,
     write_results,
 )
@@ -305,6 +307,42 @@ def test_same_seed_same_numbers_whatever_the_batching() -> None:
         # batches of 4 envs instead of one of 17: every env is computed independently of the others
         assert same(a.indices[i], c.indices[i])
     assert same(a.peak_torque, b.peak_torque) and a.status == b.status
+
+
+def test_controllers_side_by_side_equal_each_alone() -> None:
+    """run_controllers puts the controllers on one vector env (one copy of the scenarios each), a diverging
+    scenario included: every number is that of the controller run alone, bit for bit."""
+    cfg = small_config()
+    scen = [s for s in generate_scenarios(cfg) if s.group != "sweep"][:6]
+    scen = [*scen[:3], _diverging(scen[0], 99), *scen[3:]]
+    together = run_controllers(CONTROLLERS, scen, cfg, batch_size=4)
+    assert list(together) == list(CONTROLLERS)
+    for name in CONTROLLERS:
+        alone = run_controller(name, scen, cfg)
+        r = together[name]
+        assert r.policy == alone.policy == name and r.status == alone.status
+        assert r.status.count("diverged") >= 1
+        assert same(r.scenario_ids, alone.scenario_ids)
+        for i in INDICES:
+            assert same(r.indices[i], alone.indices[i])
+        assert same(r.peak_torque, alone.peak_torque) and same(r.diverged_at, alone.diverged_at)
+        assert r.cpu > 0 and r.elapsed > 0
+
+
+class WrongShape:
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return np.zeros((len(obs), 3)), None
+
+
+def test_run_batches_rejects_bad_actions_and_empty_input() -> None:
+    cfg = small_config()
+    scen = generate_scenarios(cfg, parts=("monte_carlo",))[1:3]
+    with pytest.raises(ValueError, match="policy 'bad' returned actions of shape \\(2, 3\\); expected \\(2, 2\\)"):
+        run_batches([("bad", WrongShape())], scen, cfg)
+    with pytest.raises(ValueError, match="at least one scenario and one policy"):
+        run_batches([], scen, cfg)
+    with pytest.raises(ValueError, match="at least one controller"):
+        run_controllers([], scen, cfg)
 
 
 def test_benchmark_in_worker_processes_equals_in_process() -> None:

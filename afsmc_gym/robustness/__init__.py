@@ -10,8 +10,8 @@
   at a time, Monte Carlo), all from the config's seed.
 - :mod:`~afsmc_gym.robustness.noise`: :class:`NoiseSignal` (a seeded, held noise disturbance) and
   :class:`MeasurementNoise` (seeded noise on the observation the policy sees).
-- :mod:`~afsmc_gym.robustness.runner`: :func:`run_benchmark`, :func:`run_controller`, :func:`run_batch`,
-  :func:`run_agent`.
+- :mod:`~afsmc_gym.robustness.runner`: :func:`run_benchmark`, :func:`run_controllers` (side by side on one
+  vector env, :func:`run_batches`), :func:`run_controller`, :func:`run_batch`, :func:`run_agent`.
 - :mod:`~afsmc_gym.robustness.summary`: :func:`summarize`, Markdown tables, plots, :func:`write_results`.
 - :mod:`~afsmc_gym.robustness.cli`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
 """
@@ -30,8 +30,10 @@ from afsmc_gym.robustness.runner import (
     PolicyRuns,
     run_agent,
     run_batch,
+    run_batches,
     run_benchmark,
     run_controller,
+    run_controllers,
 )
 from afsmc_gym.robustness.scenarios import (
     MixedDisturbance,
@@ -61,8 +63,10 @@ __all__ = [
     "nominal_scenario",
     "run_agent",
     "run_batch",
+    "run_batches",
     "run_benchmark",
     "run_controller",
+    "run_controllers",
     "summarize",
     "summary_markdown",
     "write_results",

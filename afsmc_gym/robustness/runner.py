@@ -4,8 +4,10 @@
   controllers keep one adaptive state per env) on a :class:`~afsmc_gym.envs.TwoLinkTrackingVectorEnv` holding
   one scenario per env, for the whole horizon. The policy sees the observation with that scenario's
   measurement noise (:class:`~afsmc_gym.robustness.noise.MeasurementNoise`); the plant and the indices do not.
-- :func:`run_controller` builds a fresh controller and runs it with :func:`run_batch`, splitting the
-  scenarios into batches of at most ``batch_size``.
+- :func:`run_batches` runs several batched policies side by side on one vector env (each on its own copy of
+  the scenarios): the same numbers as each alone, at a lower cost per plant.
+- :func:`run_controllers` builds fresh controllers and runs them with :func:`run_batches`, splitting the
+  scenarios into batches of at most ``batch_size``; :func:`run_controller` does it for one.
 - :func:`run_agent` runs a trained agent (``baselines.agents.load_agent``) on its own env, wrappers included,
   one scenario after another, the scenario set through ``reset(options=...)``.
 - :func:`run_benchmark` runs every policy of a config, controllers in worker processes.
@@ -23,7 +25,7 @@ import multiprocessing as mp
 import os
 import sys
 import time
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,14 +49,21 @@ __all__ = [
     "PolicyRuns",
     "run_agent",
     "run_batch",
+    "run_batches",
     "run_benchmark",
     "run_controller",
+    "run_controllers",
 ]
 
 FloatArray = NDArray[np.float64]
 
 #: Status of a run.
 OK, DIVERGED, SKIPPED = "ok", "diverged", "skipped"
+
+#: Scenarios per vector env when the controllers run side by side (``len(policies) x`` as many plants): large
+#: enough to spread numpy's per-call cost, small enough for the measurement-noise table (4096 steps x 4 floats
+#: per scenario) and the signal tables to stay in tens of MB.
+BATCH_SCENARIOS = 500
 
 
 @dataclass
@@ -139,13 +148,35 @@ def run_batch(
     ``policy.predict`` gets ``(N, 14)`` observations,
     ``episode_start`` all true at the first step and None after. ``progress(k)`` is called every 1000 steps.
     """
+    return run_batches([(name, policy)], scenarios, config, progress=progress)[0]
+
+
+def run_batches(
+    policies: Sequence[tuple[str, PolicyPredictor]],
+    scenarios: Sequence[Scenario],
+    config: RobustnessConfig,
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> list[PolicyRuns]:
+    """Run several batched policies side by side on one vector env: policy ``p`` of the ``M`` drives envs
+    ``p N`` to ``(p + 1) N - 1``, one per scenario (the ``N`` scenarios repeated for each policy).
+
+    Every env is computed independently of the others (and an env that ends is held, so the others stay in
+    lockstep), so each policy's numbers are those of :func:`run_batch` with that policy alone, bit for bit;
+    one env of ``M N`` plants spreads numpy's per-call cost over more plants and samples each scenario's
+    measurement noise once. Each policy's ``cpu`` and ``elapsed`` are its own ``predict`` calls plus an equal
+    share of the rest (the env, the noise).
+    """
     t0, c0 = time.perf_counter(), time.process_time()
-    n = len(scenarios)
-    runs = PolicyRuns.empty(name, [s.id for s in scenarios])
-    ref, dist = batch_signals(scenarios)
+    n, m = len(scenarios), len(policies)
+    if not n or not m:
+        raise ValueError(f"run_batches needs at least one scenario and one policy, got {n} and {m}")
+    total = n * m
+    tiled = list(scenarios) * m
+    ref, dist = batch_signals(tiled)
     env = TwoLinkTrackingVectorEnv(
-        num_envs=n,
-        params=[s.params for s in scenarios],
+        num_envs=total,
+        params=[s.params for s in tiled],
         reference=ref,
         disturbance=dist,
         horizon=config.horizon,
@@ -153,51 +184,74 @@ def run_batch(
         substeps=config.substeps,
         autoreset_mode="disabled",  # a run that ends stays ended: the others keep one time (lockstep)
     )
-    obs, info = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
+    obs, info = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in tiled])})
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
-    alive = np.ones(n, dtype=bool)
+    alive = np.ones(total, dtype=bool)
     all_alive = True
-    peak = np.zeros((n, 2))
+    peak = np.zeros((total, 2))
+    diverged_at = np.full(total, math.nan)
     start: NDArray[np.bool_] | None = np.ones(n, dtype=bool)
     dt = config.control_period
     steps = _steps(config)
+    own = np.zeros((m, 2))  # each policy's own (cpu, wall) seconds in predict
+    u = np.empty((total, 2))
+    slices = [slice(p * n, (p + 1) * n) for p in range(m)]
     for k in range(steps):
-        seen = noisy_observation(obs, noise.sample(k)) if noise.active else obs
-        u, _ = policy.predict(seen, state=None, episode_start=start, deterministic=True)
+        if noise.active:
+            sample = noise.sample(k)
+            seen = noisy_observation(obs, sample if m == 1 else np.tile(sample, (m, 1)))
+        else:
+            seen = obs
+        for p, (name, policy) in enumerate(policies):
+            c, w = time.process_time(), time.perf_counter()
+            a, _ = policy.predict(seen[slices[p]], state=None, episode_start=start, deterministic=True)
+            own[p] += (time.process_time() - c, time.perf_counter() - w)
+            a = np.asarray(a, dtype=np.float64)
+            if a.shape != (n, 2):
+                raise ValueError(f"policy {name!r} returned actions of shape {a.shape}; expected ({n}, 2)")
+            u[slices[p]] = a
         start = None
-        u = np.asarray(u, dtype=np.float64)
         finite = np.isfinite(u).all(axis=1)
+        act = u
         if not (all_alive and finite.all()):
             bad = alive & ~finite
             if bad.any():  # a non-finite torque ends that env's run here
-                runs.diverged_at[bad] = k * dt
+                diverged_at[bad] = k * dt
                 alive &= ~bad
                 all_alive = False
-            u = np.where(alive[:, None], u, 0.0)
-        obs, _, terminated, _, info = env.step(u)
+            act = np.where(alive[:, None], u, 0.0)
+        obs, _, terminated, _, info = env.step(act)
         if all_alive:
             np.maximum(peak, np.abs(info["u"]), out=peak)
         else:
             np.maximum(peak, np.where(alive[:, None], np.abs(info["u"]), 0.0), out=peak)
         if terminated.any():
             newly = terminated & alive
-            runs.diverged_at[newly] = info["time"][newly]
+            diverged_at[newly] = info["time"][newly]
             alive &= ~terminated
             all_alive = bool(alive.all())
         if progress is not None and (k + 1) % 1000 == 0:
-            progress(1000 * n)
+            progress(1000 * total)
     if progress is not None and steps % 1000:
-        progress((steps % 1000) * n)
-    for i in INDICES:
-        vals = np.array(info[i], dtype=np.float64)
-        vals[~alive] = math.nan
-        runs.indices[i] = vals
-    runs.peak_torque = peak
-    runs.status = [OK if a else DIVERGED for a in alive.tolist()]
+        progress((steps % 1000) * total)
     env.close()
-    runs.elapsed = time.perf_counter() - t0
-    runs.cpu = time.process_time() - c0
-    return runs
+    shared = (time.process_time() - c0 - own[:, 0].sum(), time.perf_counter() - t0 - own[:, 1].sum())
+    out = []
+    for p, (name, _) in enumerate(policies):
+        sl = slices[p]
+        runs = PolicyRuns.empty(name, [s.id for s in scenarios])
+        ok = alive[sl]
+        for i in INDICES:
+            vals = np.array(info[i][sl], dtype=np.float64)
+            vals[~ok] = math.nan
+            runs.indices[i] = vals
+        runs.peak_torque = peak[sl].copy()
+        runs.diverged_at = diverged_at[sl].copy()
+        runs.status = [OK if a else DIVERGED for a in ok.tolist()]
+        runs.cpu = float(own[p, 0] + shared[0] / m)
+        runs.elapsed = float(own[p, 1] + shared[1] / m)
+        out.append(runs)
+    return out
 
 
 def _controller_configs(config: RobustnessConfig) -> dict[str, ControllerConfig]:
@@ -212,6 +266,38 @@ def _batches(scenarios: Sequence[Scenario], batch_size: int | None) -> list[list
     return [list(scenarios[lo : lo + size]) for lo in range(0, len(scenarios), max(size, 1))]
 
 
+def run_controllers(
+    names: Sequence[str],
+    scenarios: Sequence[Scenario],
+    config: RobustnessConfig,
+    *,
+    controller_configs: Mapping[str, ControllerConfig] | None = None,
+    batch_size: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, PolicyRuns]:
+    """Run the controllers ``names`` (fresh, the paper's parameters unless ``controller_configs[name]``) on every
+    scenario, side by side in one vector env per batch of at most ``batch_size`` scenarios (see
+    :func:`run_batches`)."""
+    from afsmc_gym.controllers import make_controller
+
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
+        raise ValueError(f"batch_size must be an integer >= 1 or None, got {batch_size!r}")
+    if not scenarios:
+        raise ValueError("run_controllers needs at least one scenario")
+    if not names:
+        raise ValueError("run_controllers needs at least one controller name")
+    configs = dict(controller_configs or {})
+    parts: dict[str, list[PolicyRuns]] = {name: [] for name in names}
+    for batch in _batches(scenarios, batch_size):
+        ctrls = [
+            make_controller(name, configs.get(name), num_envs=len(batch), dt=config.control_period) for name in names
+        ]
+        runs = run_batches([(c.name, c) for c in ctrls], batch, config, progress=progress)
+        for name, r in zip(names, runs, strict=True):
+            parts[name].append(r)
+    return {name: PolicyRuns.concat(p) for name, p in parts.items()}
+
+
 def run_controller(
     name: str,
     scenarios: Sequence[Scenario],
@@ -223,17 +309,12 @@ def run_controller(
 ) -> PolicyRuns:
     """Run the controller ``name`` (fresh, the paper's parameters unless ``controller_config``) on every
     scenario, batched (see :func:`run_batch`)."""
-    from afsmc_gym.controllers import make_controller
-
-    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
-        raise ValueError(f"batch_size must be an integer >= 1 or None, got {batch_size!r}")
-    parts = []
-    for batch in _batches(scenarios, batch_size):
-        ctrl = make_controller(name, controller_config, num_envs=len(batch), dt=config.control_period)
-        parts.append(run_batch(ctrl, batch, config, name=ctrl.name, progress=progress))
-    if not parts:
+    configs = {} if controller_config is None else {name: controller_config}
+    if not scenarios:
         raise ValueError("run_controller needs at least one scenario")
-    return PolicyRuns.concat(parts)
+    return run_controllers(
+        [name], scenarios, config, controller_configs=configs, batch_size=batch_size, progress=progress
+    )[name]
 
 
 def _obs_scale(env: Any) -> FloatArray | None:
@@ -380,9 +461,11 @@ class BenchmarkResult:
 
 
 # ---------------------------------------------------------------------- worker processes
-def _task(args: tuple[str, list[Scenario], RobustnessConfig, ControllerConfig | None]) -> PolicyRuns:
-    name, scenarios, config, ccfg = args
-    return run_controller(name, scenarios, config, controller_config=ccfg)
+def _task(
+    args: tuple[list[str], list[Scenario], RobustnessConfig, dict[str, ControllerConfig]],
+) -> dict[str, PolicyRuns]:
+    names, scenarios, config, configs = args
+    return run_controllers(names, scenarios, config, controller_configs=configs, batch_size=BATCH_SCENARIOS)
 
 
 def _agent_task(args: tuple[Any, list[Scenario], RobustnessConfig, set[int]]) -> PolicyRuns:
@@ -419,8 +502,9 @@ def run_benchmark(
 ) -> BenchmarkResult:
     """Run every controller of ``config`` (and its agents, plus ``agents``) on ``scenarios``.
 
-    ``jobs > 1`` spreads the work over worker processes: each controller's scenario set cut into ``jobs``
-    chunks (each chunk one batch), each agent one task (one scenario at a time, at most
+    The controllers run side by side (:func:`run_controllers`, batches of at most :data:`BATCH_SCENARIOS`
+    scenarios). ``jobs > 1`` spreads the work over worker processes: the scenario set cut into ``jobs`` chunks,
+    each chunk one task for every controller, and each agent one task (one scenario at a time, at most
     ``config.agent_monte_carlo`` of the Monte-Carlo scenarios). The numbers do not depend on ``jobs``: every
     env of a batch is computed independently of the others.
     """
@@ -439,20 +523,22 @@ def run_benchmark(
     skip = _agent_skips(config, scenarios)
     agent_runs: list[PolicyRuns]
     if jobs == 1 or not (names or all_agents):
-        for name in names:
-            runs[name] = run_controller(name, scenarios, config, controller_config=configs.get(name), progress=tick)
+        if names:
+            runs.update(
+                run_controllers(
+                    names, scenarios, config, controller_configs=configs, batch_size=BATCH_SCENARIOS, progress=tick
+                )
+            )
         agent_runs = [run_agent(a, scenarios, config, skip=skip, progress=tick) for a in all_agents]
     else:
-        chunks = _chunks(list(scenarios), jobs)
-        tasks = [(name, c, config, configs.get(name)) for name in names for c in chunks]
+        tasks = [(names, c, config, configs) for c in _chunks(list(scenarios), jobs)] if names else []
         atasks = [(a, list(scenarios), config, skip) for a in all_agents]
         with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as ex:
             afut = [ex.submit(_agent_task, t) for t in atasks]  # the longest tasks first
             results = list(ex.map(_task, tasks))
             agent_runs = [f.result() for f in afut]
         for name in names:
-            parts = [r for (n, *_), r in zip(tasks, results, strict=True) if n == name]
-            runs[name] = PolicyRuns.concat(parts)
+            runs[name] = PolicyRuns.concat([r[name] for r in results])
             if bar is not None:
                 bar.update(len(scenarios) * _steps(config))
     for r in agent_runs:
