@@ -434,9 +434,15 @@ class FuzzySMCController(ABC):
                 if act.any():
                     r = rows[act]
                     fac = 1.0 - dt * (tg.reshape(-1)[r] / nrm2[act])
-                    th[r] *= fac[:, None]
                     g2 = gathered.reshape(-1, 16)
-                    g2[r] *= fac[:, None]
+                    if 2 * r.size < th.shape[0]:
+                        th[r] *= fac[:, None]
+                        g2[r] *= fac[:, None]
+                    else:  # most rows: one dense product (x * 1.0 == x leaves the other rows as they are)
+                        full = np.ones(th.shape[0])
+                        full[r] = fac
+                        th *= full[:, None]
+                        g2 *= full[:, None]
         flat[fidx] = (gathered + (dt * gs)[:, :, None] * w[:, None, :]).reshape(n, 32)
         self._adapt_switching_batch(s, pending)
         if self.uses_omega_hat:

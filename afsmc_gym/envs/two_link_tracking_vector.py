@@ -262,7 +262,12 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     @staticmethod
     def _observation(xs: FloatArray, ref: FloatArray) -> FloatArray:
         """Observation rows ``(14, n)`` from state rows ``xs`` (4, n) and reference rows ``ref`` (6 or broadcast)."""
-        return np.concatenate([xs, ref[0:2] - xs[0::2], ref[2:4] - xs[1::2], np.broadcast_to(ref, (6, xs.shape[1]))])
+        out = np.empty((OBS_DIM, xs.shape[1]))
+        out[0:4] = xs
+        np.subtract(ref[0:2], xs[0::2], out=out[4:6])
+        np.subtract(ref[2:4], xs[1::2], out=out[6:8])
+        out[8:14] = ref
+        return out
 
     def _check_action(self, actions: Any) -> FloatArray:
         try:
@@ -308,7 +313,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for _ in range(self.substeps):
                 dist = self._columns(k, 1, None if all_active else active)
-                x_new = np.stack(
+                x_new = np.array(
                     rk4_components(
                         (xs[0], xs[1], xs[2], xs[3]),
                         (ut[0], ut[1]),
@@ -329,7 +334,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                     diverged |= active & ~ok
                     active = active & ok
                     all_active = bool(active.all())
-                    x_new[:, ~active] = xs[:, ~active]
+                    x_new = np.where(active, x_new, xs)
                 t0 = k * h
                 k = k + 1 if all_active else k + active
                 t1 = k * h
@@ -337,7 +342,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                 e_new = ref[0:2] - x_new[0::2]
                 a0 = np.abs(e_t)
                 if not all_active:
-                    e_new[:, ~active] = e_t[:, ~active]
+                    e_new = np.where(active, e_new, e_t)
                 a1 = np.abs(e_new)
                 w = 0.5 * h if all_active else (0.5 * h) * active
                 iae = iae + w * (a0 + a1)
@@ -350,11 +355,13 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._iae = self._iae + iae
         self._itae = self._itae + itae
         self._isv = self._isv + isv
-        self._d = np.broadcast_to(d_mid, (2, self.num_envs))  # read-only view; never written in place
+        n = self.num_envs
+        self._d = d_mid if d_mid.shape == (2, n) else np.broadcast_to(d_mid, (2, n))  # never written in place
         self._u = ut if not any_done_before else np.where(done_before, self._u, ut)
         self._steps += 1
         reward = -(task.error_weight * (iae[0] + iae[1]) + task.torque_weight * (isv[0] + isv[1])) / self.control_period
-        reward = np.broadcast_to(reward, (self.num_envs,)).copy()
+        if reward.shape != (n,):
+            reward = np.broadcast_to(reward, (n,)).copy()
         terminated = diverged.copy()  # info["diverged"] stays as it is when held envs get their flags below
         if self.max_steps is not None:
             truncated = (self._steps >= self.max_steps) & ~terminated
