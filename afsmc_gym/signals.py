@@ -7,7 +7,11 @@ Every signal has two joints. Parameters broadcast: a scalar applies to both join
 value per joint, and an array of shape ``(N, 2)`` gives one signal per environment of a batch. ``value(t)`` takes
 a time (or an array of times) and returns shape ``t.shape + (2,)`` (or ``(N, 2)`` for batched parameters).
 
-Piecewise-constant signals (square wave, step) are evaluated by the env at the midpoint of each plant step,
+Disturbances: :class:`SquareWave`, :class:`Sinusoid`, :class:`Step`, :class:`NoiseSignal` (seeded uniform noise held
+over intervals), :class:`Zero`, :class:`CallableSignal`; by config with :func:`signal_from_config` (kinds "square",
+"sine", "step", "noise", "zero").
+
+Piecewise-constant signals (square wave, step, noise) are evaluated by the env at the midpoint of each plant step,
 computed from the integer step index, so a step never straddles an edge by round-off: see
 :meth:`Signal.edges_aligned`.
 """
@@ -22,14 +26,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "BLOCK",
     "CallableReference",
     "CallableSignal",
+    "NoiseSignal",
     "Reference",
     "Signal",
     "Sinusoid",
     "SquareWave",
     "Step",
     "Zero",
+    "as_seeds",
+    "block_uniform",
     "paper_disturbance",
     "paper_reference",
     "reference_from_config",
@@ -37,6 +45,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 
 def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> FloatArray:
@@ -194,6 +203,129 @@ class Step(Signal):
         return f"Step(amplitude={self.amplitude.tolist()}, time={self.time.tolist()})"
 
 
+#: Intervals (or control steps) per generator block.
+BLOCK = 4096
+
+
+def as_seeds(name: str, seed: Any) -> IntArray:
+    """``seed`` as int64: an integer >= 0 or one per env (shape ``(N,)``); errors name ``name``."""
+    arr = np.asarray(seed)
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.integer):
+        raise TypeError(f"{name} must be an integer or an array of integers, got {seed!r}")
+    if arr.ndim > 1:
+        raise ValueError(f"{name} must be a scalar or have shape (N,), got shape {arr.shape}")
+    if np.any(arr < 0):
+        raise ValueError(f"{name} must be >= 0, got {arr.tolist()}")
+    return arr.astype(np.int64)
+
+
+def block_uniform(seed: int, stream: int, block: int, size: int = BLOCK) -> FloatArray:
+    """``size`` uniform draws on [0, 1) of block ``block`` of stream ``stream`` of ``seed`` (deterministic)."""
+    return np.random.default_rng([int(seed), int(stream), int(block)]).random(size)
+
+
+class NoiseSignal(Signal):
+    """Piecewise-constant noise: on ``[j T, (j + 1) T)`` joint ``c`` holds ``A_c (2 U_j - 1)``, ``U_j ~ U[0, 1)``.
+
+    ``amplitude`` A and ``interval`` T broadcast like every signal's parameters (a scalar, one per joint, or
+    shape ``(N, 2)`` for one signal per env); ``seed`` is an integer or one per env (shape ``(N,)``). ``U_j`` is
+    the ``j mod BLOCK``-th draw of :func:`block_uniform` ``(seed, joint, j // BLOCK)``, so the value at a time
+    depends only on the seed, the joint and the interval index. Times before 0 take the first interval's value.
+    """
+
+    piecewise_constant = True
+
+    def __init__(self, amplitude: ArrayLike = 1.0, interval: ArrayLike = 0.5, seed: Any = 0) -> None:
+        self.amplitude = _per_joint("amplitude", amplitude)
+        self.interval = _per_joint("interval", interval, positive=True)
+        self.seed = as_seeds("seed", seed)
+        rows = {a.shape[0] for a in (self.amplitude, self.interval) if a.ndim == 2}
+        if self.seed.ndim == 1:
+            rows.add(self.seed.shape[0])
+        if len(rows) > 1:
+            raise ValueError(f"amplitude, interval and seed must agree on the number of envs, got {sorted(rows)}")
+        self.rows = rows.pop() if rows else 0  # 0: one shared signal
+        n = max(self.rows, 1)
+        self._seed_rows = np.broadcast_to(self.seed, (n,)) if self.seed.ndim else np.full(n, int(self.seed))
+        # Hot path (the vector env: one time per env): the current block of every (env, joint).
+        self._blk = np.full((n, 2), -1, dtype=np.int64)
+        self._vals = np.zeros((n, 2, BLOCK))
+        self._cache: dict[tuple[int, int, int], FloatArray] = {}
+
+    def _uniform_grid(self, j: IntArray) -> FloatArray:
+        """Draws for ``j`` of shape ``(n, 2)``: row r is env r (or the shared signal), column c is joint c."""
+        blk = j // BLOCK
+        stale = blk != self._blk
+        if stale.any():
+            for r, c in np.argwhere(stale).tolist():
+                self._vals[r, c] = block_uniform(self._seed_rows[r], c, blk[r, c])
+                self._blk[r, c] = blk[r, c]
+        n = j.shape[0]
+        return self._vals[np.arange(n)[:, None], np.arange(2)[None, :], j - blk * BLOCK]
+
+    def _uniform_any(self, j: IntArray, rows: IntArray, cols: IntArray) -> FloatArray:
+        blk = j // BLOCK
+        out = np.empty(j.shape)
+        keys = np.stack([rows.ravel(), cols.ravel(), blk.ravel()], axis=1)
+        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        flat_off = (j - blk * BLOCK).ravel()
+        flat = out.reshape(-1)
+        for u, (r, c, b) in enumerate(uniq.tolist()):
+            key = (int(self._seed_rows[r]), c, b)
+            vals = self._cache.get(key)
+            if vals is None:
+                if len(self._cache) > 64:
+                    self._cache.clear()
+                vals = self._cache[key] = block_uniform(*key)
+            sel = inverse == u
+            flat[sel] = vals[flat_off[sel]]
+        return out
+
+    def value(self, t: ArrayLike) -> FloatArray:
+        tt = np.asarray(t, dtype=np.float64)[..., None]
+        j = np.maximum(np.floor(tt / self.interval), 0.0).astype(np.int64)
+        if self.rows:
+            j = np.broadcast_to(j, np.broadcast_shapes(j.shape, (self.rows, 2)))
+        else:
+            j = np.broadcast_to(j, np.broadcast_shapes(j.shape, (2,)))
+        if self.rows and j.shape == (self.rows, 2):
+            u = self._uniform_grid(j)
+        elif not self.rows and j.shape == (2,):
+            u = self._uniform_grid(j[None])[0]
+        else:
+            rows = np.broadcast_to(np.arange(max(self.rows, 1))[:, None], (max(self.rows, 1), 2))
+            if not self.rows:
+                rows = rows[0]
+            cols = np.broadcast_to(np.arange(2), j.shape)
+            u = self._uniform_any(j, np.broadcast_to(rows, j.shape), cols)
+        return np.asarray(self.amplitude * (2.0 * u - 1.0), dtype=np.float64)
+
+    def grid_value(self, times: FloatArray) -> FloatArray:
+        """Every env (or the shared signal) at each of the 1-D ``times``, shape ``(B, R, 2)``: one gather when the
+        times stay in the generator blocks held for each (env, joint), else one time after another."""
+        tt = np.asarray(times, dtype=np.float64)
+        j = np.maximum(np.floor(tt[:, None, None] / self.interval), 0.0).astype(np.int64)
+        n = max(self.rows, 1)
+        j = np.broadcast_to(j, (tt.size, n, 2))
+        blk = j // BLOCK
+        if tt.size and np.array_equal(blk[0], blk[-1]):  # j is monotonic in t: one block per (env, joint)
+            self._uniform_grid(j[0])  # make the held blocks those of j
+            u = self._vals[np.arange(n)[:, None], np.arange(2)[None, :], j - blk * BLOCK]
+        else:
+            u = np.stack([self._uniform_grid(row) for row in j]) if tt.size else np.zeros((0, n, 2))
+        return np.asarray(self.amplitude * (2.0 * u - 1.0), dtype=np.float64).reshape(tt.size, n, 2)
+
+    def edges_aligned(self, h: float) -> bool:
+        return all(_is_multiple(float(p), h) for p in self.interval.ravel())
+
+    def __repr__(self) -> str:
+        return (
+            f"NoiseSignal(amplitude={self.amplitude.tolist()}, interval={self.interval.tolist()}, "
+            f"seed={self.seed.tolist()})"
+        )
+
+
 class Zero(Signal, Reference):
     """Identically zero (no disturbance, or regulation to the origin)."""
 
@@ -259,11 +391,17 @@ class CallableReference(Reference):
         return out[0], out[1], out[2]
 
 
-_SIGNALS: dict[str, type[Signal]] = {"sine": Sinusoid, "square": SquareWave, "step": Step, "zero": Zero}
+_SIGNALS: dict[str, type[Signal]] = {
+    "noise": NoiseSignal,
+    "sine": Sinusoid,
+    "square": SquareWave,
+    "step": Step,
+    "zero": Zero,
+}
 
 
 def signal_from_config(config: Mapping[str, Any] | Signal | None) -> Signal:
-    """Build a disturbance from ``{"kind": "square" | "sine" | "step" | "zero", **parameters}``."""
+    """Build a disturbance from ``{"kind": "square" | "sine" | "step" | "noise" | "zero", **parameters}``."""
     if config is None:
         return Zero()
     if isinstance(config, Signal):

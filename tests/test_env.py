@@ -153,7 +153,8 @@ def test_reset_options_set_state_params_disturbance_exactly() -> None:
         ({"state": [0, 0, 0]}, "shape"),
         ({"state": [0, 0, np.nan, 0]}, "finite"),
         ({"params": {"mass": 1}}, "mass"),
-        ({"disturbance": {"kind": "noise"}}, "signal kind"),
+        ({"disturbance": {"kind": "whitenoise"}}, "signal kind"),
+        ({"disturbance": {"kind": "noise", "interval": 0.0}}, "interval"),
     ],
 )
 def test_bad_reset_options(options: dict[str, object], match: str) -> None:
@@ -189,6 +190,7 @@ def test_bad_actions_raise(action: object, exc: type[Exception], match: str) -> 
         ({"initial_state": (1.0, 0.0)}, "shape"),
         ({"param_noise": 1.5}, "param_noise"),
         ({"init_noise": -0.1}, "init_noise"),
+        ({"disturbance": SquareWave(amplitude=np.ones((3, 2)))}, "one parameter row .* got 1 and 3 rows"),
     ],
 )
 def test_bad_kwargs_raise(kwargs: dict[str, object], match: str) -> None:

@@ -155,7 +155,7 @@ def test_vector_env_kwargs_are_validated(kwargs: dict[str, Any], needle: str) ->
         ({"state": [1.0, 0.0, 1.0]}, "state"),
         ({"state": [1.0, math.inf, 1.0, 0.0]}, "state"),
         ({"params": {"l1": 0.0}}, "l1"),
-        ({"disturbance": {"kind": "noise"}}, "noise"),
+        ({"disturbance": {"kind": "brown-noise"}}, "brown-noise"),
         ({"reference": 3.0}, "reference"),
         ("state", "options"),
     ],

@@ -174,3 +174,18 @@ def test_grid_value_equals_value() -> None:
     direct = ref.evaluate(times[:, None])
     for p, d in zip(parts, direct, strict=True):
         assert np.array_equal(p, d)
+
+
+def test_noise_signal_from_config() -> None:
+    """Kind "noise": seeded uniform noise on [-A, A] held over intervals; the same seed gives the same values."""
+    sig = signal_from_config({"kind": "noise", "amplitude": [1.0, 0.5], "interval": 0.25, "seed": 3})
+    again = signal_from_config({"kind": "noise", "amplitude": [1.0, 0.5], "interval": 0.25, "seed": 3})
+    other = signal_from_config({"kind": "noise", "amplitude": [1.0, 0.5], "interval": 0.25, "seed": 4})
+    t = np.arange(0, 10, 0.01)
+    v = sig.value(t)
+    assert np.array_equal(v, again.value(t)) and not np.array_equal(v, other.value(t))
+    assert np.all(np.abs(v) <= [1.0, 0.5]) and sig.piecewise_constant
+    assert np.array_equal(v[:25], np.broadcast_to(v[0], (25, 2)))  # held over [0, 0.25)
+    assert len(np.unique(v[:, 0])) == 40  # one value per interval
+    with pytest.raises(ValueError, match="seed must be >= 0"):
+        signal_from_config({"kind": "noise", "seed": -1})

@@ -111,6 +111,8 @@ def test_bad_construction() -> None:
         TwoLinkTrackingVectorEnv(num_envs=3, params=[PlantParams()])
     with pytest.raises(RuntimeError, match="reset"):
         TwoLinkTrackingVectorEnv(num_envs=2).step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="one parameter row per env \\(2\\); got 1 and 3 rows"):
+        TwoLinkTrackingVectorEnv(num_envs=2, disturbance=SquareWave(amplitude=np.ones((3, 2))))
 
 
 def test_reset_state_option_per_env() -> None:

@@ -139,6 +139,11 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         table = self._table_cache.get(key)
         if table is None:
             table = SignalTable(reference, disturbance, self.h)
+            if table.rows != (1, 1):
+                raise ValueError(
+                    f"the single env takes a reference and a disturbance with one parameter row (shape (2,)), got "
+                    f"{table.rows[0]} and {table.rows[1]} rows; TwoLinkTrackingVectorEnv takes one row per env"
+                )
             if len(self._table_cache) > 4:
                 self._table_cache.clear()
             self._table_cache[key] = table

@@ -31,8 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.task import PAPER_INITIAL_STATE
 from afsmc_gym.robustness.config import PLANT_FIELDS, RobustnessConfig
-from afsmc_gym.robustness.noise import NoiseSignal
-from afsmc_gym.signals import Signal, Sinusoid, SquareWave, Step, Zero
+from afsmc_gym.signals import NoiseSignal, Signal, Sinusoid, SquareWave, Step, Zero
 
 __all__ = [
     "PIECEWISE_SHAPES",
