@@ -27,6 +27,7 @@ __all__ = [
     "PolicySpec",
     "build",
     "discover_agents",
+    "load_agent",
     "resolve_specs",
     "sb3_available",
 ]
@@ -114,7 +115,9 @@ def sb3_available() -> bool:
     return importlib.util.find_spec("stable_baselines3") is not None
 
 
-def _load_agent(path: str) -> Any:
+def load_agent(path: str) -> Any:
+    """A trained agent from a run folder or a model zip (``baselines.agents.load_agent``), with errors that say
+    what is missing: the path, stable-baselines3, or the repository's ``baselines`` package."""
     if not Path(path).exists():
         raise FileNotFoundError(f"agent path {path!r} does not exist")
     if not sb3_available():
@@ -137,7 +140,7 @@ def build(
 ) -> BuiltPolicy:
     """The policy and env for ``spec``, with the env's horizon ``horizon`` seconds."""
     if isinstance(spec, AgentSpec):
-        agent = _load_agent(spec.path)
+        agent = load_agent(spec.path)
         env = agent.make_env(horizon)
         base = env.unwrapped
         meta = {"agent_path": spec.path, "agent_control_period": getattr(base, "control_period", None)}

@@ -379,9 +379,9 @@ def run_agent(
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if isinstance(agent, (str, Path)):
-        from afsmc_gym.evaluation.policies import _load_agent
+        from afsmc_gym.evaluation.policies import load_agent
 
-        agent = _load_agent(str(agent))
+        agent = load_agent(str(agent))
     label = name or str(getattr(agent, "name", "agent"))
     env = agent.make_env(config.horizon)
     base = env.unwrapped
