@@ -8,7 +8,8 @@
   env; best of ``--repeats``.
 - ``--monte-carlo``: the Monte-Carlo evaluation of the three controllers on ``--num-envs`` perturbed plants
   over 20 s (the default config's ``monte_carlo`` section, no sweeps), wall-clock and CPU time, with ``--jobs``
-  worker processes.
+  worker processes, as ``afsmc-gym robustness`` runs it (``run_benchmark``: each worker takes a share of the
+  scenarios and runs the three controllers side by side on one vector env, ended runs held).
 - ``--hardening``: each controller for ``--long`` seconds (1000 s: 1e6 control steps) on the paper's scenario
   (single env, the controllers' single-env path) and, batched, on 4 perturbed plants for ``--long / 10`` s:
   checks that nothing becomes non-finite and prints the adaptive estimates' norms over time (drift).

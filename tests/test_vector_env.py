@@ -159,11 +159,18 @@ def _diverge_env1(venv: TwoLinkTrackingVectorEnv, steps: int = 3000) -> np.ndarr
     raise AssertionError("env 1 did not diverge")
 
 
-def test_disabled_autoreset_holds_an_ended_env() -> None:
+@pytest.mark.parametrize(("per_env", "substeps"), [(True, 1), (False, 1), (True, 10)])
+def test_disabled_autoreset_holds_an_ended_env(per_env: bool, substeps: int) -> None:
     """AutoresetMode.DISABLED: an env that ended stays as it ended (state, time, indices, flags, observation,
     reward 0) while the others go on exactly as in a NEXT_STEP batch; reset_mask restarts it alone."""
-    dist = SquareWave(amplitude=np.array([[1.0, 1.0], [0.5, 0.5], [2.0, 2.0]]))
-    kwargs = {"num_envs": 3, "max_velocity": 50.0, "disturbance": dist}
+    dist = SquareWave(amplitude=np.array([[1.0, 1.0], [0.5, 0.5], [2.0, 2.0]]) if per_env else 1.5)
+    kwargs = {
+        "num_envs": 3,
+        "max_velocity": 50.0,
+        "disturbance": dist,
+        "control_period": 1e-3 * substeps,
+        "substeps": substeps,
+    }
     held = TwoLinkTrackingVectorEnv(autoreset_mode=gym.vector.AutoresetMode.DISABLED, **kwargs)
     nxt = TwoLinkTrackingVectorEnv(**kwargs)
     assert held.metadata["autoreset_mode"] is gym.vector.AutoresetMode.DISABLED
