@@ -158,6 +158,15 @@ def test_table_holds_the_blocks_in_use() -> None:
         table.column(b * 32, 0)
         assert len(table._blocks) <= table.max_blocks
     assert 0 in table._blocks  # every episode starts there
+    # as many blocks as fit beside block 0: held, not recomputed at every step; one more: direct evaluation
+    table.max_blocks = 4
+    for blocks, computed in (([1000, 1007, 1014, 1007], 3), ([2000, 2001, 2002, 2003], 0)):
+        calls.clear()
+        k = 32 * np.array(blocks) + 5
+        for _ in range(10):
+            table.gather_part(k, 1)
+        assert len(calls) == computed
+        assert np.array_equal(table.gather_part(k, 1), table._direct(k, 1))
 
 
 def test_grid_value_equals_value() -> None:

@@ -154,7 +154,7 @@ class SignalTable:
         if b0 == b.min() == b.max():
             return self._block(b0)[part][i, :, cols].T
         blocks = np.unique(b).tolist()
-        if len(blocks) > self.max_blocks:  # too many blocks at once: evaluate each env at its own time
+        if len({0, *blocks}) > self.max_blocks:  # more than fit beside block 0: evaluate each env at its own time
             return self._direct(k, part)
         out = np.empty((6, n))
         for bb in blocks:
