@@ -343,6 +343,8 @@ def test_run_batches_rejects_bad_actions_and_empty_input() -> None:
         run_batches([], scen, cfg)
     with pytest.raises(ValueError, match="at least one controller"):
         run_controllers([], scen, cfg)
+    with pytest.raises(ValueError, match="controller twice: \\['CSW', 'CSW'\\]"):
+        run_controllers(["CSW", "CSW"], scen, cfg)
 
 
 def test_benchmark_in_worker_processes_equals_in_process() -> None:

@@ -49,11 +49,6 @@ def signal_rows(reference: Reference, disturbance: Signal) -> tuple[int, int]:
     return (r[0] if len(r) == 2 else 1), (d[0] if len(d) == 2 else 1)
 
 
-def is_shared(reference: Reference, disturbance: Signal) -> bool:
-    """True when both signals are the same for every env (parameters of shape (2,), not (N, 2))."""
-    return signal_rows(reference, disturbance) == (1, 1)
-
-
 class SignalTable:
     """Blocks of samples, each ``(block, 6, rows)`` per part: the reference rows ``[yd1, yd2, dyd1, dyd2, ddyd1,
     ddyd2]`` at ``k h`` (part 0) and the disturbance stages ``[d0_1, d0_2, dm_1, dm_2, de_1, de_2]`` of plant step

@@ -286,6 +286,8 @@ def run_controllers(
         raise ValueError("run_controllers needs at least one scenario")
     if not names:
         raise ValueError("run_controllers needs at least one controller name")
+    if len(set(names)) != len(names):
+        raise ValueError(f"run_controllers got a controller twice: {list(names)}")
     configs = dict(controller_configs or {})
     parts: dict[str, list[PolicyRuns]] = {name: [] for name in names}
     for batch in _batches(scenarios, batch_size):
