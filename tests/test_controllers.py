@@ -17,6 +17,7 @@ from afsmc_gym.controllers import (
     VUFSWController,
     make_controller,
     project_vector,
+    projected_euler_step,
 )
 from afsmc_gym.fuzzy import contracted_input, equivalent_control_basis, switching_partition
 
@@ -78,7 +79,7 @@ def hand_law(ctrl: FuzzySMCController, obs: np.ndarray) -> tuple[np.ndarray, dic
     xi = XI(obs[..., 0:4])  # (N, 81)
     th = st["theta_e"]
     u = np.einsum("nij,nj->ni", th, xi)
-    new = {"theta_e": th + dt * project_vector(th, c.gamma1 * s[..., None] * xi[:, None, :], np.array(c.Me))}
+    new = {"theta_e": projected_euler_step(th, c.gamma1 * s[..., None] * xi[:, None, :], np.array(c.Me), dt)}
     om = st["omega_hat"]
     if isinstance(ctrl, CSWController):
         u = u + np.array(c.eta) * np.sign(s) + c.k0 * s + (om if c.csw_omega_hat else 0.0)
@@ -88,7 +89,7 @@ def hand_law(ctrl: FuzzySMCController, obs: np.ndarray) -> tuple[np.ndarray, dic
         mu = SW.membership(z)  # (N, 2, 7)
         ts = st["theta_s"]
         u = u + np.einsum("nij,nij->ni", ts, mu) + om
-        new["theta_s"] = ts + dt * project_vector(ts, c.gamma2 * s[..., None] * mu, np.array(c.Ms))
+        new["theta_s"] = projected_euler_step(ts, c.gamma2 * s[..., None] * mu, np.array(c.Ms), dt)
         new["omega_hat"] = om + dt * c.gamma * s
     else:
         mu = SW.membership(contracted_input(s, c.vu_lambda, c.vu_k))
@@ -156,18 +157,62 @@ def test_project_vector_inside_bound_and_inward_is_untouched() -> None:
 
 # ---------------------------------------------------------------------------- closed loop
 def test_projections_keep_estimates_within_bounds(paper_runs: dict) -> None:
-    # Explicit Euler keeps a projected norm on its bound to first order only: ||theta||^2 grows by
-    # dt^2 ||dtheta/dt||^2 per step while projected, so allow a relative O(dt) excess of 1 %.
+    # A norm crosses its bound by at most one Euler step from inside (here < 1e-4 relative) and never grows
+    # once on or outside it (projected_euler_step).
     for name in NAMES:
         ctrl = paper_runs[name][0]
         h = ctrl.history.as_arrays()
-        assert np.all(h["theta_e_norm"] <= np.array(ctrl.config.Me) * 1.01), name
+        assert np.all(h["theta_e_norm"] <= np.array(ctrl.config.Me) * (1 + 1e-3)), name
     h = paper_runs["FSW"][0].history.as_arrays()
-    assert np.all(np.linalg.norm(h["theta_s"], axis=-1) <= np.array([50.0, 20.0]) * 1.01)
+    assert np.all(np.linalg.norm(h["theta_s"], axis=-1) <= np.array([50.0, 20.0]) * (1 + 1e-3))
     beta = paper_runs["VUFSW"][0].history.as_arrays()["beta"]
     assert np.all(beta[:, 0] <= 5.0)  # beta_1(0) = 5 > M_1 = 2: it can only shrink
     assert np.all(beta[:, 1] <= 2.0 + 8.0 * 0.001 * 20.0)  # one Euler step beyond M_2 at most
     assert np.all(beta[:, 1] >= 1.0 - 1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize(
+    ("name", "overrides"), [("CSW", {"Me": (0.05, 0.05)}), ("FSW", {"Me": (0.05, 0.05), "Ms": (1.0, 1.0)})]
+)
+def test_a_norm_on_its_bound_never_grows(name: str, overrides: dict, n: int) -> None:
+    """Large surfaces (observations of scale 5) drive the estimates hard against small bounds: a plain Euler step
+    of the projected law would add dt^2 ||d theta/dt||^2 to ||theta||^2 at every step (several times the bound
+    over a run). A row on or outside its bound never ends a step with a larger norm, so no norm ever exceeds the
+    largest of its initial value, its bound and the value of a single step that crossed the bound from inside."""
+    rng = np.random.default_rng(7)
+    ctrl = make_controller(name, num_envs=n, **overrides)
+    keys = ["theta_e"] + (["theta_s"] if name == "FSW" else [])
+    bounds = {"theta_e": np.array(ctrl.config.Me), "theta_s": np.array(getattr(ctrl.config, "Ms", (0.0, 0.0)))}
+    before = {k: np.linalg.norm(ctrl.internals()[k], axis=-1) for k in keys}
+    ceiling = {k: np.maximum(before[k], bounds[k]) for k in keys}  # the initial norm, or the bound
+    at_bound_steps = 0
+    for _ in range(3000):
+        obs = random_obs(rng, n, scale=5.0)
+        ctrl.act(obs if n > 1 else obs[0])
+        after = {k: np.linalg.norm(ctrl.internals()[k], axis=-1) for k in keys}
+        for k in keys:
+            on = before[k] >= bounds[k]
+            at_bound_steps += int(on.sum())
+            assert np.all(after[k][on] <= before[k][on] * (1 + 1e-12)), k
+            crossed = ~on & (after[k] > bounds[k])  # one Euler step from inside may cross the bound
+            ceiling[k] = np.where(crossed, np.maximum(ceiling[k], after[k]), ceiling[k])
+            assert np.all(after[k] <= ceiling[k] * (1 + 1e-12)), k
+        before = after
+    assert at_bound_steps > 1000  # the bounds were reached and held
+
+
+def test_projected_euler_step_reference() -> None:
+    theta = np.array([0.3, 0.4])  # norm 0.5, on the bound
+    g = np.array([1.0, 1.0])
+    dt = 0.1
+    plain = theta + dt * project_vector(theta, g, 0.5)
+    assert np.linalg.norm(plain) > 0.5  # the tangential Euler step alone grows the norm
+    step = projected_euler_step(theta, g, 0.5, dt)
+    assert_allclose(np.linalg.norm(step), 0.5, rtol=1e-15)
+    assert_allclose(step / np.linalg.norm(step), plain / np.linalg.norm(plain), rtol=1e-15)
+    assert_allclose(projected_euler_step(theta, g, 1.0, dt), theta + dt * g)  # inside: plain Euler
+    assert_allclose(projected_euler_step(theta, -g, 0.5, dt), theta - dt * g)  # inward: plain Euler
 
 
 def test_projection_off_switch_lets_estimates_leave_their_bound() -> None:

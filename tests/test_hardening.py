@@ -27,8 +27,8 @@ CONTROLLERS = ("CSW", "FSW", "VUFSW")
 # ---------------------------------------------------------------------- long runs
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_long_run_stays_finite_without_drift(name: str) -> None:
-    """100 s on the paper's scenario: every estimate finite, the projected ones on their bounds (up to the
-    O(dt) creep of explicit Euler, see afsmc_gym.controllers.base: 1 % here), and no drift: the compensation
+    """100 s on the paper's scenario: every estimate finite, the projected ones on their bounds (crossed by at
+    most one Euler step, see afsmc_gym.controllers.base: 1e-3 here), and no drift: the compensation
     omega_hat moves less over the last 25 s than over the 25 s before, and the tracking error over the last
     25 s is at most 1.5 times that of the 25 s before.
     """
@@ -47,11 +47,11 @@ def test_long_run_stays_finite_without_drift(name: str) -> None:
         assert np.all(np.isfinite(v))
     assert np.all(np.isfinite(obs))
     norms = np.linalg.norm(st["theta_e"][0], axis=-1)
-    assert np.all(norms <= np.array(cfg.Me) * 1.01), norms
+    assert np.all(norms <= np.array(cfg.Me) * (1 + 1e-3)), norms
     if "theta_s" in st:
         ts = np.linalg.norm(st["theta_s"][0], axis=-1)
         bound = np.maximum(np.array(cfg.Ms), np.linalg.norm(cfg.theta_s0))  # type: ignore[attr-defined]
-        assert np.all(ts <= bound * 1.01), ts
+        assert np.all(ts <= bound * (1 + 1e-3)), ts
     if "beta" in st:
         beta = np.abs(st["beta"][0])
         bound = np.maximum(np.array(cfg.M), np.abs(np.array(cfg.beta0)))  # type: ignore[attr-defined]

@@ -13,7 +13,13 @@ from collections.abc import Mapping
 from typing import Any
 
 from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, _canonical_name
-from afsmc_gym.controllers.base import ControllerHistory, FuzzySMCController, project_vector, sliding_surface
+from afsmc_gym.controllers.base import (
+    ControllerHistory,
+    FuzzySMCController,
+    project_vector,
+    projected_euler_step,
+    sliding_surface,
+)
 from afsmc_gym.controllers.csw import CSWController
 from afsmc_gym.controllers.fsw import FSWController
 from afsmc_gym.controllers.vufsw import VUFSWController
@@ -27,6 +33,7 @@ __all__ = [
     "VUFSWController",
     "make_controller",
     "project_vector",
+    "projected_euler_step",
     "sliding_surface",
 ]
 

@@ -22,10 +22,12 @@ Shared parts:
 
 Timing: a call with the observation at ``t_k`` computes ``u_k`` from the current estimates, then integrates
 the adaptation laws over the control period ``dt`` (config field) by explicit Euler, the derivatives evaluated
-at ``t_k``. Explicit Euler on a projected law keeps a norm on its bound only to first order: while the
-projection is active ``||theta||^2`` grows by ``dt^2 ||d theta/dt||^2`` per step, an O(dt) creep over a run
-that vanishes as dt shrinks (the projection, active on or outside the bound, stops any outward drift beyond
-that).
+at ``t_k`` (:func:`projected_euler_step`). On or outside its bound the continuous projected law never increases
+``||theta||``, but a plain Euler step would: the tangential step adds ``dt^2 ||d theta/dt||^2`` to
+``||theta||^2`` every step, which at large ``s`` carried ``||theta_e||`` to several times its bound. So a step
+that starts on or outside the bound and would end with a larger norm is scaled back to the norm it started with;
+every other step is plain Euler, bit for bit. A step from inside may still cross the bound by at most one Euler
+step (as ``beta``'s bound in VUFSW).
 
 Batch size: fixed by :meth:`FuzzySMCController.reset` (``num_envs=``) or, if not given, by the first call
 after the reset. A later call with another batch size raises ``ValueError``, except in
@@ -53,7 +55,10 @@ from afsmc_gym.observation import OBS_DIM
 __all__ = [
     "ControllerHistory",
     "FuzzySMCController",
+    "project_row",
+    "project_rows",
     "project_vector",
+    "projected_euler_step",
     "sliding_surface",
 ]
 
@@ -79,6 +84,71 @@ def project_vector(theta: ArrayLike, g: ArrayLike, bound: ArrayLike) -> FloatArr
     active = (np.sqrt(nrm2) >= bound) & (tg > 0) & (nrm2 > 0)
     c = np.where(active, tg / np.where(nrm2 > 0, nrm2, 1.0), 0.0)
     return g - c[..., None] * theta
+
+
+def projected_euler_step(theta: ArrayLike, g: ArrayLike, bound: ArrayLike, dt: float) -> FloatArray:
+    """One explicit-Euler step of the projected law (4.18)/(4.29): dense reference implementation.
+
+    ``theta + dt * project_vector(theta, g, bound)``, except that a row starting on or outside its bound
+    (``||theta|| >= bound``) never ends with a larger norm: it is then scaled back to ``||theta||``.
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    new = theta + dt * project_vector(theta, g, bound)
+    nrm2 = np.einsum("...j,...j->...", theta, theta)
+    new2 = np.einsum("...j,...j->...", new, new)
+    at = (np.sqrt(nrm2) >= bound) & (nrm2 > 0) & (new2 > nrm2)
+    scale = np.sqrt(np.where(at, nrm2, 1.0) / np.where(at, new2, 1.0))
+    return np.where(at[..., None], new * scale[..., None], new)
+
+
+def project_rows(
+    th: FloatArray, active: FloatArray, step: FloatArray, tg: FloatArray, bound: FloatArray, dt: float
+) -> None:
+    """The projection of one Euler step for the rows of ``th`` (R, m), in place (see :func:`projected_euler_step`).
+
+    Only ``a`` entries of each row move by plain Euler: ``active`` (R, a) holds their current values (a copy),
+    ``step`` (R, a) their raw Euler step ``dt g``; ``tg`` (R,) is ``theta' g`` and ``bound`` (R,) the bound. On
+    return ``th``'s rows are scaled as the projection wants, and ``active + step`` is the new value of the active
+    entries (``active`` and ``step`` are scaled accordingly): a row on or outside its bound with ``theta' g > 0``
+    has ``theta`` scaled by ``1 - dt theta' g / ||theta||^2`` before the step; such a row never ends with a larger
+    norm than it started with.
+    """
+    nrm2 = np.einsum("ij,ij->i", th, th)
+    rows = np.flatnonzero((np.sqrt(nrm2) >= bound) & (nrm2 > 0))
+    if not rows.size:
+        return
+    n2 = nrm2[rows]
+    a = active[rows]
+    t = tg[rows]
+    fac = np.where(t > 0, 1.0 - dt * (t / n2), 1.0)
+    new = fac[:, None] * a + step[rows]
+    new2 = fac * fac * (n2 - np.einsum("ij,ij->i", a, a)) + np.einsum("ij,ij->i", new, new)
+    c = np.ones_like(n2)
+    grow = new2 > n2
+    c[grow] = np.sqrt(n2[grow] / new2[grow])
+    full = fac * c
+    if 2 * rows.size < th.shape[0]:
+        th[rows] *= full[:, None]
+    else:  # most rows: one dense product (x * 1.0 == x leaves the other rows as they are)
+        dense = np.ones(th.shape[0])
+        dense[rows] = full
+        th *= dense[:, None]
+    active[rows] = a * full[:, None]
+    if grow.any():
+        step[rows[grow]] *= c[grow, None]
+
+
+def project_row(n2: float, active: Any, step: Any, tg: float, bound: float, dt: float) -> tuple[float, float]:
+    """:func:`project_rows` for one row of squared norm ``n2`` (``active`` and ``step``: sequences of floats):
+    the factors ``(F, c)`` by which the row and the step of its active entries are to be scaled (1.0 when
+    nothing changes)."""
+    if not (n2 > 0 and math.sqrt(n2) >= bound):
+        return 1.0, 1.0
+    fac = 1.0 - dt * (tg / n2) if tg > 0 else 1.0
+    a2 = sum(v * v for v in active)
+    new2 = fac * fac * (n2 - a2) + sum((fac * v + w) ** 2 for v, w in zip(active, step, strict=True))
+    c = math.sqrt(n2 / new2) if new2 > n2 else 1.0
+    return fac * c, c
 
 
 class ControllerHistory:
@@ -254,6 +324,7 @@ class FuzzySMCController(ABC):
         self._theta_e = np.full((n, 2, self._n_rules), float(c.theta_e0))
         self._make_views()
         self._env_base = np.arange(n, dtype=np.intp) * (2 * self._n_rules)
+        self._me_rows = np.tile(self._me, n)  # the bound of each (env, joint) row
         self._omega_hat = np.tile(np.array(c.omega_hat0), (n, 1))
         self._allocate_switching(n)
 
@@ -415,35 +486,18 @@ class FuzzySMCController(ABC):
                 "u": u,
             }
             self.history.append(rec)
-        # theta_e law (4.18)/(4.29): g = gamma1 s xi, theta' g = gamma1 s u_eq.
+        # theta_e law (4.18)/(4.29): g = gamma1 s xi, theta' g = gamma1 s u_eq; xi is w on the 16 active rules.
         dt = self.dt
         gs = self._gamma1 * s
+        # (N * 2, 16) arrays, rows (env, joint): project_rows changes them in place (s may be F-ordered, so a
+        # reshape of the broadcast product could be a copy: reshaped first, used as they are after)
+        active = gathered.reshape(-1, 16)
+        step = ((dt * gs)[:, :, None] * w[:, None, :]).reshape(-1, 16)
         if self._projection:
-            tg = gs * u_eq
-            # The projection needs theta' g > 0: the norms of those rows (env, joint) only, taken out first
-            # when they are few.
-            rows = np.flatnonzero(tg > 0)
-            if rows.size:
-                th = self._theta_e.reshape(-1, self._n_rules)
-                if 2 * rows.size < th.shape[0]:
-                    sub = th.take(rows, axis=0)
-                    nrm2 = np.einsum("ij,ij->i", sub, sub)
-                else:
-                    nrm2 = np.einsum("ij,ij->i", th, th).take(rows)
-                act = (np.sqrt(nrm2) >= self._me.take(rows & 1)) & (nrm2 > 0)
-                if act.any():
-                    r = rows[act]
-                    fac = 1.0 - dt * (tg.reshape(-1)[r] / nrm2[act])
-                    g2 = gathered.reshape(-1, 16)
-                    if 2 * r.size < th.shape[0]:
-                        th[r] *= fac[:, None]
-                        g2[r] *= fac[:, None]
-                    else:  # most rows: one dense product (x * 1.0 == x leaves the other rows as they are)
-                        full = np.ones(th.shape[0])
-                        full[r] = fac
-                        th *= full[:, None]
-                        g2 *= full[:, None]
-        flat[fidx] = (gathered + (dt * gs)[:, :, None] * w[:, None, :]).reshape(n, 32)
+            project_rows(
+                self._theta_e.reshape(-1, self._n_rules), active, step, (gs * u_eq).reshape(-1), self._me_rows, dt
+            )
+        flat[fidx] = (active + step).reshape(n, 32)
         self._adapt_switching_batch(s, pending)
         if self.uses_omega_hat:
             self._omega_hat += (dt * self._gamma) * s
@@ -476,7 +530,7 @@ class FuzzySMCController(ABC):
         w = np.array([p * q for p in w01 for q in w23])
         flat = self._flat
         idx = self._offsets2 + base  # the 16 active rules of both joints in the flat (2 * 81,) state
-        ue1, ue2 = (flat[idx].reshape(2, -1) @ w).tolist()
+        ue1, ue2 = np.einsum("ij,j->i", flat[idx].reshape(2, -1), w).tolist()  # the batched einsum, bit for bit
         usw1, usw2, pending = self._switching_scalar(s1, s2)
         if self.uses_omega_hat:
             om = self._omega_hat[0]
@@ -500,21 +554,36 @@ class FuzzySMCController(ABC):
         dt = self.dt
         g1 = self._gamma1 * s1
         g2 = self._gamma1 * s2
+        step1 = w * (dt * g1)
+        step2 = w * (dt * g2)
+        th0 = self._theta_e[0]
         if self._projection:
-            # theta_e' g = gamma1 s u_eq; project where ||theta_e|| >= Me and theta_e' g > 0.
-            tg1 = g1 * ue1
-            if tg1 > 0:
-                r = self._row0
-                n2 = float(np.dot(r, r))
-                if n2 > 0 and math.sqrt(n2) >= self._me1:
-                    r *= 1.0 - dt * (tg1 / n2)
-            tg2 = g2 * ue2
-            if tg2 > 0:
-                r = self._row1
-                n2 = float(np.dot(r, r))
-                if n2 > 0 and math.sqrt(n2) >= self._me2:
-                    r *= 1.0 - dt * (tg2 / n2)
-        flat[idx] = flat[idx] + np.concatenate((w * (dt * g1), w * (dt * g2)))
+            # project_rows for one env: its reductions by the same einsums, the rest in floats (bit for bit)
+            n2 = np.einsum("ij,ij->i", th0, th0).tolist()
+            at = [v > 0 and math.sqrt(v) >= m for v, m in zip(n2, (self._me1, self._me2), strict=True)]
+            if at[0] or at[1]:
+                act = flat[idx].reshape(2, 16)
+                step = np.stack((step1, step2))
+                tgs = (g1 * ue1, g2 * ue2)
+                fac = [1.0 - dt * (t / v) if a and t > 0 else 1.0 for a, t, v in zip(at, tgs, n2, strict=True)]
+                new = np.array(fac)[:, None] * act + step
+                a2 = np.einsum("ij,ij->i", act, act).tolist()
+                e2 = np.einsum("ij,ij->i", new, new).tolist()
+                for j in (0, 1):
+                    if not at[j]:
+                        continue
+                    grown = fac[j] * fac[j] * (n2[j] - a2[j]) + e2[j]
+                    c = math.sqrt(n2[j] / grown) if grown > n2[j] else 1.0
+                    full = fac[j] * c
+                    th0[j] *= full
+                    act[j] = act[j] * full
+                    if c != 1.0:
+                        step[j] *= c
+                flat[idx] = (act + step).reshape(32)
+            else:
+                flat[idx] = flat[idx] + np.concatenate((step1, step2))
+        else:
+            flat[idx] = flat[idx] + np.concatenate((step1, step2))
         self._adapt_switching_scalar(s1, s2, pending)
         if self.uses_omega_hat:
             kg = dt * self._gamma

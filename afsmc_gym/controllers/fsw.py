@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from afsmc_gym.config import FSWConfig
-from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController, project_row, project_rows
 from afsmc_gym.fuzzy import switching_partition
 
 __all__ = ["FSWController"]
@@ -73,6 +73,7 @@ class FSWController(FuzzySMCController):
         self._theta_s = np.tile(np.array(self.config.theta_s0), (n, 2, 1))
         # flat offset of row (env, joint) in the (N * 2 * 7,) state
         self._sw_base = np.arange(2 * n, dtype=np.intp).reshape(n, 2) * len(self.config.theta_s0)
+        self._ms_rows = np.tile(np.array(self.config.Ms), n)  # the bound of each (env, joint) row
 
     def _reset_switching(self, idx: np.ndarray) -> None:
         self._theta_s[idx] = np.array(self.config.theta_s0)
@@ -106,24 +107,17 @@ class FSWController(FuzzySMCController):
     def _adapt_switching_batch(self, s: FloatArray, pending: Any) -> None:
         fidx, fidx1, a, f, v0, v1, u_sw = pending
         dt = self.dt
-        gs = self._gamma2 * s
+        dg = dt * (self._gamma2 * s)
         flat = self._theta_s.reshape(-1)
-        if self.config.projection:
-            tg = gs * u_sw  # theta_s' g with g = gamma2 s xi_s
-            rows = np.flatnonzero(tg > 0)  # the projection needs theta_s' g > 0: norms of those rows only
-            if rows.size:
-                n_sets = self._theta_s.shape[2]
-                th = flat.reshape(-1, n_sets)
-                sub = th[rows]
-                nrm2 = np.einsum("ij,ij->i", sub, sub)
-                act = (np.sqrt(nrm2) >= self._ms.take(rows & 1)) & (nrm2 > 0)
-                if act.any():
-                    r = rows[act]
-                    fac = 1.0 - dt * (tg.reshape(-1)[r] / nrm2[act])
-                    th[r] = sub[act] * fac[:, None]
-                    v0 = flat.take(fidx)
-                    v1 = flat.take(fidx1)
-        dg = dt * gs
+        if self.config.projection:  # theta_s' g = gamma2 s u_sw, the two active sets of each row
+            active = np.stack([v0, v1], axis=-1).reshape(-1, 2)
+            step = np.stack([dg * a, dg * f], axis=-1).reshape(-1, 2)
+            tg = (self._gamma2 * s * u_sw).reshape(-1)
+            project_rows(flat.reshape(-1, self._theta_s.shape[2]), active, step, tg, self._ms_rows, dt)
+            new = (active + step).reshape(*v0.shape, 2)
+            flat[fidx] = new[..., 0]
+            flat[fidx1] = new[..., 1]
+            return
         flat[fidx] = v0 + dg * a
         flat[fidx1] = v1 + dg * f
 
@@ -152,15 +146,14 @@ class FSWController(FuzzySMCController):
         dt = self.dt
         g = self._gamma2 * s
         dg = dt * g
-        tg = g * u  # theta_s' g with g = gamma2 s xi_s
-        if tg > 0 and self._projection:
-            n2 = sum(map(operator.mul, row, row))
-            if n2 > 0 and math.sqrt(n2) >= ms:
-                fac = 1.0 - dt * (tg / n2)
-                row = [v * fac for v in row]
-                row[k] = row[k] + dg * (1.0 - f)
-                row[k + 1] = row[k + 1] + dg * f
+        st0, st1 = dg * (1.0 - f), dg * f
+        if self._projection:  # project_rows for one row; theta_s' g = g u
+            full, c = project_row(sum(map(operator.mul, row, row)), (row[k], row[k + 1]), (st0, st1), g * u, ms, dt)
+            if full != 1.0 or c != 1.0:
+                row = [v * full for v in row]
+                row[k] = row[k] + st0 * c
+                row[k + 1] = row[k + 1] + st1 * c
                 ts0[i] = row
                 return
-        ts0[i, k] = row[k] + dg * (1.0 - f)
-        ts0[i, k + 1] = row[k + 1] + dg * f
+        ts0[i, k] = row[k] + st0
+        ts0[i, k + 1] = row[k + 1] + st1
