@@ -114,8 +114,24 @@ def project_rows(
     norm than it started with.
     """
     nrm2 = np.einsum("ij,ij->i", th, th)
-    rows = np.flatnonzero((np.sqrt(nrm2) >= bound) & (nrm2 > 0))
+    at = (np.sqrt(nrm2) >= bound) & (nrm2 > 0)
+    rows = np.flatnonzero(at)
     if not rows.size:
+        return
+    if 2 * rows.size >= th.shape[0]:
+        # Most rows: the same arithmetic on every row, the other rows with factors of exactly 1.0 (x * 1.0 == x).
+        safe = np.where(at, nrm2, 1.0)
+        fac = np.where(at & (tg > 0), 1.0 - dt * (tg / safe), 1.0)
+        new = fac[:, None] * active + step
+        new2 = fac * fac * (safe - np.einsum("ij,ij->i", active, active)) + np.einsum("ij,ij->i", new, new)
+        grow = at & (new2 > safe)
+        c = np.ones_like(nrm2)
+        c[grow] = np.sqrt(safe[grow] / new2[grow])
+        full = fac * c
+        th *= full[:, None]
+        active *= full[:, None]
+        if grow.any():
+            step *= c[:, None]
         return
     n2 = nrm2[rows]
     a = active[rows]
@@ -127,12 +143,7 @@ def project_rows(
     grow = new2 > n2
     c[grow] = np.sqrt(n2[grow] / new2[grow])
     full = fac * c
-    if 2 * rows.size < th.shape[0]:
-        th[rows] *= full[:, None]
-    else:  # most rows: one dense product (x * 1.0 == x leaves the other rows as they are)
-        dense = np.ones(th.shape[0])
-        dense[rows] = full
-        th *= dense[:, None]
+    th[rows] *= full[:, None]
     active[rows] = a * full[:, None]
     if grow.any():
         step[rows[grow]] *= c[grow, None]
