@@ -568,31 +568,28 @@ class FuzzySMCController(ABC):
         step1 = w * (dt * g1)
         step2 = w * (dt * g2)
         th0 = self._theta_e[0]
-        if self._projection:
-            # project_rows for one env: its reductions by the same einsums, the rest in floats (bit for bit)
-            n2 = np.einsum("ij,ij->i", th0, th0).tolist()
-            at = [v > 0 and math.sqrt(v) >= m for v, m in zip(n2, (self._me1, self._me2), strict=True)]
-            if at[0] or at[1]:
-                act = flat[idx].reshape(2, 16)
-                step = np.stack((step1, step2))
-                tgs = (g1 * ue1, g2 * ue2)
-                fac = [1.0 - dt * (t / v) if a and t > 0 else 1.0 for a, t, v in zip(at, tgs, n2, strict=True)]
-                new = np.array(fac)[:, None] * act + step
-                a2 = np.einsum("ij,ij->i", act, act).tolist()
-                e2 = np.einsum("ij,ij->i", new, new).tolist()
-                for j in (0, 1):
-                    if not at[j]:
-                        continue
-                    grown = fac[j] * fac[j] * (n2[j] - a2[j]) + e2[j]
-                    c = math.sqrt(n2[j] / grown) if grown > n2[j] else 1.0
-                    full = fac[j] * c
-                    th0[j] *= full
-                    act[j] = act[j] * full
-                    if c != 1.0:
-                        step[j] *= c
-                flat[idx] = (act + step).reshape(32)
-            else:
-                flat[idx] = flat[idx] + np.concatenate((step1, step2))
+        # project_rows for one env: its reductions by the same einsums, the rest in floats (bit for bit)
+        n2 = np.einsum("ij,ij->i", th0, th0).tolist() if self._projection else [0.0, 0.0]
+        at = [v > 0 and math.sqrt(v) >= m for v, m in zip(n2, (self._me1, self._me2), strict=True)]
+        if at[0] or at[1]:
+            act = flat[idx].reshape(2, 16)
+            step = np.stack((step1, step2))
+            tgs = (g1 * ue1, g2 * ue2)
+            fac = [1.0 - dt * (t / v) if a and t > 0 else 1.0 for a, t, v in zip(at, tgs, n2, strict=True)]
+            new = np.array(fac)[:, None] * act + step
+            a2 = np.einsum("ij,ij->i", act, act).tolist()
+            e2 = np.einsum("ij,ij->i", new, new).tolist()
+            for j in (0, 1):
+                if not at[j]:
+                    continue
+                grown = fac[j] * fac[j] * (n2[j] - a2[j]) + e2[j]
+                c = math.sqrt(n2[j] / grown) if grown > n2[j] else 1.0
+                full = fac[j] * c
+                th0[j] *= full
+                act[j] = act[j] * full
+                if c != 1.0:
+                    step[j] *= c
+            flat[idx] = (act + step).reshape(32)
         else:
             flat[idx] = flat[idx] + np.concatenate((step1, step2))
         self._adapt_switching_scalar(s1, s2, pending)
