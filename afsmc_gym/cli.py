@@ -1,9 +1,10 @@
-"""Command line: ``afsmc-gym evaluate`` (Tables 2-3 and Figures 1-4) and ``afsmc-gym report`` (docs/reproduction.md).
+"""Command line: ``afsmc-gym evaluate`` (Tables 2-3 and Figures 1-4), ``afsmc-gym report`` (docs/reproduction.md),
+``afsmc-gym fit`` (the VUFSW-fit preset) and ``afsmc-gym robustness``.
 
-Also runnable as ``python -m afsmc_gym.cli``. ``evaluate`` runs the paper's controllers (all three unless
-``--policy`` picks some) and the SB3 agents given by ``--agent PATH`` or found under ``baselines/trained/*/``,
-prints the table beside the paper's, and writes ``results.json``, ``results.csv``, ``results.md`` and the PNG
-figures into ``--out``.
+Also runnable as ``python -m afsmc_gym.cli``. ``evaluate`` runs the controllers (CSW, FSW, VUFSW and the fitted
+VUFSW-fit unless ``--policy`` picks some) and the SB3 agents given by ``--agent PATH`` or found under
+``baselines/trained/*/``, prints the table beside the paper's, and writes ``results.json``, ``results.csv``,
+``results.md`` and the PNG figures into ``--out``.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         metavar="NAME",
-        help="a controller to run: CSW, FSW or VUFSW (repeatable; default: all three)",
+        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable; default: all four)",
     )
     ev.add_argument(
         "--agent", action="append", default=[], metavar="PATH", help="an SB3 agent run folder or zip (repeatable)"
@@ -73,6 +74,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="short horizons (1 s and 2 s) and no 0.1 ms runs: to check the machinery, not for the docs",
     )
     rp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rp.add_argument("--no-fit", action="store_true", help="leave out the bound fit (`afsmc-gym fit`, about 5 min)")
+    ft = sub.add_parser(
+        "fit",
+        help="fit VUFSW's per-joint bound M (and study FSW's Ms) to Tables 2-3 by a batched grid; write the preset",
+    )
+    ft.add_argument(
+        "--out", default="docs", help="output folder: fit.md, figures/fit_*.png, fit/ (default: %(default)s)"
+    )
+    ft.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs)")
+    ft.add_argument("--quick", action="store_true", help="3 x 3 grids over 2 s: to check the machinery only")
+    ft.add_argument("--no-progress", action="store_true", help="print nothing while the grids run")
     from afsmc_gym.robustness.cli import add_subparser as add_robustness
 
     add_robustness(sub)
@@ -131,8 +143,24 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from afsmc_gym.evaluation.report import build_report
 
-    path = build_report(args.out, jobs=args.jobs, quick=args.quick, progress=not args.no_progress)
+    path = build_report(args.out, jobs=args.jobs, quick=args.quick, progress=not args.no_progress, fit=not args.no_fit)
     print(f"wrote {path}")
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from afsmc_gym.evaluation.fit_report import write_fit
+    from afsmc_gym.evaluation.harness import default_jobs
+
+    jobs = args.jobs or default_jobs(2)
+    say = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    study, _, _ = write_fit(args.out, jobs=jobs, quick=args.quick, progress=say)
+    m1, m2, d = study.fitted
+    print(
+        f"VUFSW-fit: M = ({m1:g}, {m2:g}), distance to the paper x{d:.4f} "
+        f"(published M = (2, 2): x{float(study.vufsw_coarse.distance[0, 0]):.4f}); "
+        f"{study.elapsed:.0f} s of grids; wrote {Path(args.out) / 'fit.md'} and {Path(args.out) / 'fit'}/"
+    )
     return 0
 
 
@@ -147,6 +175,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "evaluate":
             return _evaluate(args)
+        if args.command == "fit":
+            return _fit(args)
         if args.command == "robustness":
             from afsmc_gym.robustness.cli import run as run_robustness
 

@@ -41,14 +41,22 @@ import yaml
 
 __all__ = [
     "CONFIG_CLASSES",
+    "POLICY_NAMES",
+    "PRESETS",
+    "VUFSW_FIT",
     "CSWConfig",
     "ControllerConfig",
     "FSWConfig",
+    "Preset",
     "VUFSWConfig",
+    "base_controller_name",
+    "canonical_name",
     "config_from_dict",
     "default_config",
     "load_configs",
+    "paper_row",
     "paper_yaml",
+    "preset_yaml",
     "real_number",
 ]
 
@@ -269,24 +277,89 @@ class VUFSWConfig(_SwitchingFuzzyConfig):
 CONFIG_CLASSES: dict[str, type[ControllerConfig]] = {"CSW": CSWConfig, "FSW": FSWConfig, "VUFSW": VUFSWConfig}
 
 
+@dataclass(frozen=True)
+class Preset:
+    """A named controller configuration that is not the paper's section 5: the controller it configures, the
+    fields it changes, and where the values come from (said wherever the preset is reported)."""
+
+    name: str
+    controller: str
+    values: Mapping[str, Any]
+    source: str
+
+    def config(self) -> ControllerConfig:
+        """The preset's full config: section 5 with :attr:`values` changed."""
+        return CONFIG_CLASSES[self.controller].from_dict(dict(self.values))
+
+
+#: VUFSW with the bound on beta fitted to Tables 2-3. Section 5 prints M_1 = M_2 = 2 and beta(0) = diag(5, 1):
+#: beta_1 starts outside its bound, so the published M cannot be what the paper ran. ``afsmc-gym fit`` runs
+#: every (M_1, M_2) of the grid M_1 = 2..30, M_2 = 2..20 (step 1) over 100 s on the paper's scenario (best cell
+#: (22, 7), x1.134), then a finer grid around it (M_1 16..28 step 0.5, M_2 6..8 step 0.1); the values below are
+#: the fine grid's best cell: distance to the paper's VUFSW rows x1.111, against x2.92 for the published bound
+#: (docs/reproduction.md, section "VUFSW-fit"). Everything else is section 5.
+VUFSW_FIT = Preset(
+    name="VUFSW-fit",
+    controller="VUFSW",
+    values={"M": (20.0, 7.3)},
+    source=(
+        "fitted: the best cell of `afsmc-gym fit` (the (M_1, M_2) grid 2..30 x 2..20 in steps of 1, then "
+        "16..28 x 6..8 in steps of 0.5 x 0.1) against Tables 2-3, distance x1.111; every other parameter is "
+        "section 5's"
+    ),
+)
+
+#: Presets by canonical name.
+PRESETS: dict[str, Preset] = {VUFSW_FIT.name: VUFSW_FIT}
+
+#: Every controller policy name, in table order: the paper's three, then the presets.
+POLICY_NAMES: tuple[str, ...] = (*CONFIG_CLASSES, *PRESETS)
+
+
 def _canonical_name(name: str) -> str:
     if not isinstance(name, str):
         raise ValueError(f"a controller name must be a string, got {name!r}")
-    for key in CONFIG_CLASSES:
+    for key in POLICY_NAMES:
         if key.lower() == name.lower():
             return key
-    raise ValueError(f"unknown controller {name!r}; valid names are {list(CONFIG_CLASSES)} (case-insensitive)")
+    raise ValueError(f"unknown controller {name!r}; valid names are {list(POLICY_NAMES)} (case-insensitive)")
+
+
+def canonical_name(name: str) -> str:
+    """The canonical spelling of a controller policy name ("vufsw-FIT" -> "VUFSW-fit"); unknown names raise
+    ``ValueError`` listing the valid ones."""
+    return _canonical_name(name)
+
+
+def base_controller_name(name: str) -> str:
+    """The controller class behind a policy name: "VUFSW-fit" -> "VUFSW"; "csw" -> "CSW"."""
+    key = _canonical_name(name)
+    return PRESETS[key].controller if key in PRESETS else key
+
+
+def paper_row(name: str) -> str:
+    """The paper's row a policy is compared with: its own for the paper's controllers, the controller it
+    configures for a preset ("VUFSW-fit" -> "VUFSW"); any other name (an agent) is returned as it is."""
+    try:
+        return base_controller_name(name)
+    except ValueError:
+        return name
 
 
 def default_config(name: str) -> ControllerConfig:
-    """The paper's configuration (section 5) of controller ``name`` ("CSW", "FSW", "VUFSW";
-    case-insensitive)."""
-    return CONFIG_CLASSES[_canonical_name(name)]()
+    """The configuration of controller ``name`` ("CSW", "FSW", "VUFSW": the paper's, section 5; "VUFSW-fit":
+    the fitted preset; case-insensitive)."""
+    key = _canonical_name(name)
+    return PRESETS[key].config() if key in PRESETS else CONFIG_CLASSES[key]()
 
 
 def config_from_dict(name: str, values: Mapping[str, Any] | None = None) -> ControllerConfig:
-    """The config of controller ``name`` from a mapping of overrides of the paper's defaults."""
-    return CONFIG_CLASSES[_canonical_name(name)].from_dict(values or {})
+    """The config of controller ``name`` from a mapping of overrides of its defaults (:func:`default_config`)."""
+    key = _canonical_name(name)
+    if key not in PRESETS:
+        return CONFIG_CLASSES[key].from_dict(values or {})
+    base = PRESETS[key].config()
+    return base.replace(**dict(values)) if values else base
 
 
 def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
@@ -323,3 +396,20 @@ def paper_yaml() -> str:
     )
     body = {name: cls().to_dict() for name, cls in CONFIG_CLASSES.items()}
     return header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None)
+
+
+def preset_yaml(name: str) -> str:
+    """The full config of a preset as YAML text, with where its values came from (the content of
+    ``configs/vufsw_fit.yaml`` for "VUFSW-fit")."""
+    key = _canonical_name(name)
+    if key not in PRESETS:
+        raise ValueError(f"{key} is not a preset; presets are {list(PRESETS)}")
+    preset = PRESETS[key]
+    changed = ", ".join(f"{k} = {list(v) if isinstance(v, tuple) else v}" for k, v in preset.values.items())
+    header = (
+        f"# {key}: {preset.controller} with {changed}; everything else is the paper's section 5.\n"
+        f"# Source: {preset.source}.\n"
+        "# Generated from afsmc_gym.config.preset_yaml(); the preset in afsmc_gym/config.py is the source of truth\n"
+        "# (tests/test_config.py checks that this file equals it). Load with afsmc_gym.config.load_configs.\n"
+    )
+    return header + yaml.safe_dump({key: preset.config().to_dict()}, sort_keys=False, default_flow_style=None)

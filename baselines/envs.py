@@ -10,40 +10,20 @@ exactly; running statistics such as ``VecNormalize`` would have to be saved and 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.wrappers import RescaleAction
-from numpy.typing import NDArray
 
 import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
 from afsmc_gym.envs.residual import register_residual
+from afsmc_gym.wrappers import ScaleObservation
 from baselines.config import TrainConfig
 
 __all__ = ["ScaleObservation", "make_agent_env"]
 
 register_residual()
-
-
-class ScaleObservation(gym.ObservationWrapper[NDArray[np.float32], Any, NDArray[np.float64]]):
-    """``observation / scale`` element-wise, as float32 (a fixed, documented normalisation)."""
-
-    def __init__(self, env: gym.Env[Any, Any], scale: Sequence[float]) -> None:
-        super().__init__(env)
-        shape = env.observation_space.shape
-        arr = np.asarray(scale, dtype=np.float64)
-        if shape is None or arr.shape != shape:
-            raise ValueError(f"obs_scale must have one value per observation entry, shape {shape}, got {arr.shape}")
-        if not np.all(np.isfinite(arr) & (arr > 0)):
-            raise ValueError(f"obs_scale must be finite and > 0, got {arr.tolist()}")
-        self.scale = arr
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
-
-    def observation(self, observation: NDArray[np.float64]) -> NDArray[np.float32]:
-        return (np.asarray(observation, dtype=np.float64) / self.scale).astype(np.float32)
 
 
 def make_agent_env(config: TrainConfig, horizon: float | None = None) -> gym.Env[Any, Any]:
@@ -57,7 +37,7 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None) -> gym.Env
     kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
     if config.residual is None:
-        env = RescaleAction(env, -1.0, 1.0)  # type: ignore[arg-type]
+        env = RescaleAction(env, np.float32(-1.0), np.float32(1.0))  # type: ignore[arg-type]
     if config.obs_scale is not None:
         env = ScaleObservation(env, config.obs_scale)
     return env

@@ -33,7 +33,7 @@ __all__ = ["collect", "group_of", "learning_curves", "main", "markdown", "score"
 JOINTS = ("rod1", "rod2")
 INDICES = ("IAE", "ITAE", "ISV")
 HORIZONS = ("20", "100")
-CONTROLLERS = ("CSW", "FSW", "VUFSW")
+CONTROLLERS = ("CSW", "FSW", "VUFSW", "VUFSW-fit")
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
 
 

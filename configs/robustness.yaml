@@ -6,7 +6,7 @@ horizon: 20.0            # s per run
 control_period: 0.001    # s; the controllers' dt follows it
 substeps: 1              # RK4 plant steps per control period
 torque_bound: 50.0       # N*m: share of runs whose applied |u_i| ever exceeds it (the env saturates at 100)
-policies: [CSW, FSW, VUFSW]
+policies: [CSW, FSW, VUFSW, VUFSW-fit]
 agents: []               # trained agents: run folders or model zips (baselines.agents.load_agent)
 agent_monte_carlo: null  # Monte-Carlo scenarios per agent, the first ones (agents run one at a time); null: all
 controller_config: null  # controller parameters (afsmc_gym.config layout); null: the paper's (section 5)

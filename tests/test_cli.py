@@ -20,7 +20,7 @@ def test_evaluate_writes_every_file(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert rc == 0
     data = json.loads((out / "results.json").read_text())
     assert set(data) == {"1", "2"}
-    assert set(data["2"]) == {"CSW", "FSW", "VUFSW"}
+    assert set(data["2"]) == {"CSW", "FSW", "VUFSW", "VUFSW-fit"}
     assert set(data["2"]["FSW"]) == {"rod1", "rod2"}
     assert set(data["2"]["FSW"]["rod2"]) == {"IAE", "ITAE", "ISV"}
     assert (out / "results.csv").read_text().startswith("horizon,policy,joint,index,value,paper,ratio")
@@ -72,7 +72,7 @@ def test_module_entry_point_runs() -> None:
 
 
 def test_quick_report(tmp_path: Path) -> None:
-    rc = main(["report", "--out", str(tmp_path), "--quick", "--no-progress"])
+    rc = main(["report", "--out", str(tmp_path), "--quick", "--no-progress", "--no-fit"])
     assert rc == 0
     text = (tmp_path / "reproduction.md").read_text()
     assert "Ablation" in text and "fsw_contracted_input" in text

@@ -60,7 +60,7 @@ def test_make_controller(name: str, cls: type) -> None:
 
 
 def test_make_controller_errors() -> None:
-    with pytest.raises(ValueError, match=r"unknown controller 'SMC'.*\['CSW', 'FSW', 'VUFSW'\]"):
+    with pytest.raises(ValueError, match=r"unknown controller 'SMC'.*\['CSW', 'FSW', 'VUFSW', 'VUFSW-fit'\]"):
         make_controller("SMC")
     with pytest.raises(ValueError, match="'gammma'"):
         make_controller("VUFSW", gammma=1.0)

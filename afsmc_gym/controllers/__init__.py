@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, _canonical_name
+from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, base_controller_name, config_from_dict, default_config
 from afsmc_gym.controllers.base import (
     ControllerHistory,
     FuzzySMCController,
@@ -54,23 +54,23 @@ def make_controller(
     num_envs: int | None = None,
     **overrides: Any,
 ) -> FuzzySMCController:
-    """Build the controller ``name`` ("CSW", "FSW" or "VUFSW", case-insensitive).
+    """Build the controller ``name`` ("CSW", "FSW", "VUFSW" or the preset "VUFSW-fit", case-insensitive).
 
-    ``config`` is that controller's config object, a mapping of fields, or None (the paper's defaults, section
-    5); ``overrides`` replace single fields (``make_controller("vufsw", M=(5.0, 5.0))``). Unknown names or
-    keys raise ``ValueError`` listing the valid ones. ``record=True`` (or a ``history``) records internals per
-    step.
+    ``config`` is that controller's config object, a mapping of fields (overrides of its defaults), or None (its
+    defaults: the paper's section 5, or the preset's values for "VUFSW-fit"); ``overrides`` replace single fields
+    (``make_controller("vufsw", M=(5.0, 5.0))``). Unknown names or keys raise ``ValueError`` listing the valid
+    ones. ``record=True`` (or a ``history``) records internals per step.
     """
-    key = _canonical_name(name)
+    key = base_controller_name(name)
     cls = CONFIG_CLASSES[key]
     if config is None:
-        cfg: ControllerConfig = cls()
+        cfg: ControllerConfig = default_config(name)
     elif isinstance(config, ControllerConfig):
         if not isinstance(config, cls):
-            raise ValueError(f"controller {key} needs a {cls.__name__}, got a {type(config).__name__}")
+            raise ValueError(f"controller {name} needs a {cls.__name__}, got a {type(config).__name__}")
         cfg = config
     elif isinstance(config, Mapping):
-        cfg = cls.from_dict(config)
+        cfg = config_from_dict(name, config)
     else:
         raise ValueError(f"config must be a {cls.__name__}, a mapping or None, got {config!r}")
     if overrides:

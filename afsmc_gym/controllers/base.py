@@ -336,8 +336,42 @@ class FuzzySMCController(ABC):
         self._make_views()
         self._env_base = np.arange(n, dtype=np.intp) * (2 * self._n_rules)
         self._me_rows = np.tile(self._me, n)  # the bound of each (env, joint) row
+        self._me1, self._me2 = c.Me
         self._omega_hat = np.tile(np.array(c.omega_hat0), (n, 1))
         self._allocate_switching(n)
+
+    #: The bound fields of the config that :meth:`set_env_bounds` can set env by env.
+    env_bound_fields: ClassVar[tuple[str, ...]] = ("Me",)
+
+    def set_env_bounds(self, field: str, values: ArrayLike) -> None:
+        """Give every env its own value of the per-joint bound ``field`` (``"Me"``; FSW also ``"Ms"``, VUFSW
+        ``"M"``), for batched parameter studies such as the bound fit of :mod:`afsmc_gym.evaluation.fit`.
+
+        ``values`` has shape ``(N, 2)`` (or ``(2,)``, the same for every env), finite and >= 0. The batch size
+        must be fixed first (``num_envs=`` or a first call); the bounds hold until the state is re-allocated
+        (:meth:`reset` or a call with another batch size), which returns to the config's values. The config
+        itself is not changed: its value no longer describes this controller, so use this for studies only.
+        """
+        if field not in self.env_bound_fields:
+            raise ValueError(
+                f"{self.name} has no per-env bound {field!r}; valid ones are {list(self.env_bound_fields)}"
+            )
+        if self._num_envs is None:
+            raise ValueError("set_env_bounds needs the batch size first: reset(num_envs=N) or build with num_envs")
+        n = self._num_envs
+        try:
+            arr = np.array(np.broadcast_to(np.asarray(values, dtype=np.float64), (n, 2)))
+        except (TypeError, ValueError):
+            raise ValueError(f"{field} bounds must broadcast to shape ({n}, 2), got {np.shape(values)}") from None
+        if not np.isfinite(arr).all() or (arr < 0).any():
+            raise ValueError(f"{field} bounds must be finite and >= 0, got {arr.tolist()}")
+        self._set_env_bounds(field, arr)
+
+    def _set_env_bounds(self, field: str, arr: FloatArray) -> None:
+        if field == "Me":
+            self._me_rows = arr.reshape(-1)
+            if arr.shape[0] == 1:  # the single-env path reads the two bounds as floats
+                self._me1, self._me2 = (float(v) for v in arr[0])
 
     _VIEWS: ClassVar[tuple[str, ...]] = ("_flat_all", "_flat", "_row0", "_row1")
 

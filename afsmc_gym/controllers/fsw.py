@@ -74,6 +74,17 @@ class FSWController(FuzzySMCController):
         # flat offset of row (env, joint) in the (N * 2 * 7,) state
         self._sw_base = np.arange(2 * n, dtype=np.intp).reshape(n, 2) * len(self.config.theta_s0)
         self._ms_rows = np.tile(np.array(self.config.Ms), n)  # the bound of each (env, joint) row
+        self._ms1, self._ms2 = self.config.Ms
+
+    env_bound_fields = ("Me", "Ms")
+
+    def _set_env_bounds(self, field: str, arr: FloatArray) -> None:
+        if field != "Ms":
+            super()._set_env_bounds(field, arr)
+            return
+        self._ms_rows = arr.reshape(-1)
+        if arr.shape[0] == 1:
+            self._ms1, self._ms2 = (float(v) for v in arr[0])
 
     def _reset_switching(self, idx: np.ndarray) -> None:
         self._theta_s[idx] = np.array(self.config.theta_s0)

@@ -79,6 +79,18 @@ class VUFSWController(FuzzySMCController):
 
     def _allocate_switching(self, n: int) -> None:
         self._beta = np.tile(np.array(self.config.beta0), (n, 1))
+        self._m = np.array(self.config.M)
+        self._m1, self._m2 = self.config.M
+
+    env_bound_fields = ("Me", "M")
+
+    def _set_env_bounds(self, field: str, arr: FloatArray) -> None:
+        if field != "M":
+            super()._set_env_bounds(field, arr)
+            return
+        self._m = arr
+        if arr.shape[0] == 1:
+            self._m1, self._m2 = (float(v) for v in arr[0])
 
     def _reset_switching(self, idx: np.ndarray) -> None:
         self._beta[idx] = np.array(self.config.beta0)

@@ -12,7 +12,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 from numpy.typing import NDArray
 
-from afsmc_gym.config import ControllerConfig
+from afsmc_gym.config import ControllerConfig, canonical_name
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
@@ -158,7 +158,7 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
         self.residual_scale = np.array(_pair("residual_scale", residual_scale), dtype=np.float64)
         overrides: dict[str, Any] = {"dt": self.plant_step}
         self.controller: FuzzySMCController = make_controller(base_controller, controller_config, **overrides)
-        self.base_controller = self.controller.name
+        self.base_controller = canonical_name(base_controller)
         lam = self.controller.config.lam
         self._lam = np.array(lam, dtype=np.float64)
         self.render_mode = render_mode

@@ -164,10 +164,11 @@ class TaskSpec:
         return round(self.horizon / self.control_period)
 
     def spaces(self) -> tuple[spaces.Box, spaces.Box]:
-        """``(action_space, observation_space)`` of one env: torques in N*m, and the 14 observations."""
-        high = np.full(2, self.max_torque)
+        """``(action_space, observation_space)`` of one env: torques in N*m (a float32 Box, the ecosystem's
+        convention; any float action is taken and the physics stays float64), and the 14 observations."""
+        high = np.full(2, self.max_torque, dtype=np.float32)
         return (
-            spaces.Box(-high, high, dtype=np.float64),
+            spaces.Box(-high, high, dtype=np.float32),
             spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64),
         )
 

@@ -38,7 +38,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
     ## Action Space
 
-    ``Box(-max_torque, max_torque, (2,), float64)``: the joint torques ``[u1, u2]`` in N*m. Actions beyond the bound
+    ``Box(-max_torque, max_torque, (2,), float32)``: the joint torques ``[u1, u2]`` in N*m. Actions beyond the bound
     are clipped (``info["saturated"]`` says so); the applied torque is what the indices and the reward see. The
     default bound, 100 N*m, is far above what the paper's controllers use (about 17 N*m at peak). RL agents should
     act in [-1, 1]: wrap the env in ``gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)``.

@@ -152,7 +152,7 @@ def evaluate(
 ) -> Evaluation:
     """Run every policy once for ``max(horizons)`` seconds and tabulate IAE, ITAE and ISV at each horizon.
 
-    ``policies`` are controller names ("CSW", "FSW", "VUFSW") or specs (:class:`ControllerSpec`,
+    ``policies`` are controller names ("CSW", "FSW", "VUFSW", "VUFSW-fit") or specs (:class:`ControllerSpec`,
     :class:`AgentSpec`, :class:`PolicyObject`). Controllers get ``dt = control_period``. ``jobs`` worker
     processes run the policies in parallel (1: in this process). ``progress`` shows a tqdm bar over all steps.
     ``record=False`` keeps only the indices (no traces: no figures). ``seed`` is passed to ``env.reset``.

@@ -141,7 +141,7 @@ class IndexTable:
         out = IndexTable()
         for h in self.horizons:
             for p, joints in self.values[h].items():
-                ref = reference.values.get(h, {}).get(p)
+                ref = _reference_row(reference, h, p)
                 if ref is None:
                     continue
                 out.set(
@@ -162,7 +162,7 @@ class IndexTable:
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(["horizon", "policy", "joint", "index", "value", "paper", "ratio"])
         for h, p, j, i, v in self.cells():
-            pv = ref.values.get(h, {}).get(p, {}).get(j, {}).get(i)
+            pv = (_reference_row(ref, h, p) or {}).get(j, {}).get(i)
             ratio = v / pv if pv else None
             w.writerow([h, p, j, i, repr(v), "" if pv is None else repr(pv), "" if ratio is None else repr(ratio)])
         return buf.getvalue()
@@ -188,7 +188,7 @@ class IndexTable:
                     row = [label, j]
                     for i in INDICES:
                         v = joints[j][i]
-                        pv = ref.values.get(h, {}).get(p, {}).get(j, {}).get(i)
+                        pv = (_reference_row(ref, h, p) or {}).get(j, {}).get(i)
                         row.append(_fmt(v, digits))
                         row.append("-" if pv is None else _fmt(pv, digits))
                         row.append("-" if not pv else f"{v / pv:.2f}")
@@ -202,6 +202,15 @@ class IndexTable:
         from afsmc_gym.evaluation.plotting import plot_ratios
 
         return plot_ratios(self, IndexTable.paper() if reference is None else reference)
+
+
+def _reference_row(reference: IndexTable, horizon: str, policy: str) -> Indices | None:
+    """The reference's row for ``policy``: its own, or for a preset the row of the controller it configures
+    ("VUFSW-fit" is compared with the paper's VUFSW)."""
+    from afsmc_gym.config import paper_row
+
+    rows = reference.values.get(horizon, {})
+    return rows.get(policy, rows.get(paper_row(policy)))
 
 
 def _fmt(v: float, digits: int) -> str:

@@ -43,6 +43,7 @@ _STYLES: dict[str, dict[str, Any]] = {
     "CSW": {"color": "tab:blue", "linestyle": "-", "alpha": 0.7},
     "FSW": {"color": "tab:green", "linestyle": "--"},
     "VUFSW": {"color": "tab:red", "linestyle": "-."},
+    "VUFSW-fit": {"color": "tab:purple", "linestyle": "-"},
 }
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig
+from afsmc_gym.config import CONFIG_CLASSES, POLICY_NAMES, ControllerConfig, base_controller_name
 from afsmc_gym.evaluation.rollout import PolicyPredictor
 
 __all__ = [
@@ -32,15 +32,16 @@ __all__ = [
     "sb3_available",
 ]
 
-#: The paper's controllers, in its table order.
-CONTROLLER_NAMES: tuple[str, ...] = ("CSW", "FSW", "VUFSW")
+#: The controllers the harness runs by default, in table order: the paper's three (section 5) and the fitted
+#: preset "VUFSW-fit" (:data:`afsmc_gym.config.VUFSW_FIT`).
+CONTROLLER_NAMES: tuple[str, ...] = POLICY_NAMES
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """One of the paper's controllers: ``name`` ("CSW", "FSW", "VUFSW", case-insensitive), an optional config
-    (default: the paper's, section 5), field ``overrides`` and the ``label`` it is reported under (default: the
-    canonical name)."""
+    """One of the controllers: ``name`` ("CSW", "FSW", "VUFSW", "VUFSW-fit", case-insensitive), an optional
+    config (default: the paper's, section 5, or the preset's), field ``overrides`` and the ``label`` it is
+    reported under (default: the canonical name)."""
 
     name: str
     config: ControllerConfig | None = None
@@ -57,10 +58,9 @@ class ControllerSpec:
                 "a controller's dt is set by the harness to the env's control period; "
                 "set control_period instead of overriding dt"
             )
-        if self.config is not None and not isinstance(self.config, CONFIG_CLASSES[canonical]):
-            raise ValueError(
-                f"{canonical} needs a {CONFIG_CLASSES[canonical].__name__}, got {type(self.config).__name__}"
-            )
+        cls = CONFIG_CLASSES[base_controller_name(canonical)]
+        if self.config is not None and not isinstance(self.config, cls):
+            raise ValueError(f"{canonical} needs a {cls.__name__}, got {type(self.config).__name__}")
 
     @property
     def display(self) -> str:
@@ -171,7 +171,7 @@ def resolve_specs(
     agents: Sequence[str] = (),
     configs: Mapping[str, ControllerConfig] | None = None,
 ) -> list[PolicySpec]:
-    """Specs for controller ``names`` (default: all three, in the paper's order) and agent paths.
+    """Specs for controller ``names`` (default: the four of :data:`CONTROLLER_NAMES`, in table order) and agent paths.
 
     Unknown names raise ``ValueError`` naming the valid ones; a missing agent path raises
     ``FileNotFoundError`` (checked here, before any run starts). ``configs`` maps a controller name to its

@@ -73,7 +73,8 @@ ABLATIONS: tuple[Group, ...] = (
         "VUFSW: the bound M of beta",
         "Section 5 gives `M_1 = M_2 = 2` while `beta(0) = diag(5, 1)`: beta_1 starts outside its bound and the "
         "projection (active on or outside the bound, for an outward update) lets it only shrink. The sweep sets "
-        "`M_1 = M_2 = M` (the bound of each joint's beta_i) over 2 to 20. Switch: `M`.",
+        "`M_1 = M_2 = M` (the bound of each joint's beta_i) over 2 to 20. Switch: `M`. The per-joint fit of "
+        "`(M_1, M_2)` is the section *VUFSW-fit* below.",
         tuple(
             [_defaults("VUFSW", "VUFSW, M = (2, 2) (default)")]
             + [Variant(f"VUFSW, M = ({m}, {m})", "VUFSW", {"M": (float(m), float(m))}) for m in (5, 10, 20)]
@@ -128,10 +129,12 @@ ABLATIONS: tuple[Group, ...] = (
 def paper_distance(indices: dict[str, Indices], controller: str) -> float:
     """How far a run is from the paper's figures of ``controller``: ``exp(mean |log(ours / paper)|)`` over the 12
     cells of both horizons it has (1 = identical; 2 = on average a factor 2 off)."""
+    from afsmc_gym.config import paper_row
+
     paper = paper_table()
     logs = []
     for h, joints in indices.items():
-        ref = paper.get(h, {}).get(controller)
+        ref = paper.get(h, {}).get(paper_row(controller))
         if ref is None:
             continue
         for j in JOINTS:
@@ -300,6 +303,12 @@ def _summary_closest(group: Group, results: Results) -> str:
         f"The closest to the paper's {name} figures is *{best}* (x{dists[best]:.2f} against x{dists[default]:.2f} "
         f"for the default); even so it stays a factor {dists[best]:.2f} off on average, and it departs from the "
         "published values, so the default is kept (no parameter is tuned to match a table)."
+        + (
+            " For VUFSW this sweep moves both bounds together; the per-joint fit below (section *VUFSW-fit*) "
+            "treats them apart and is reported as its own, labelled preset."
+            if name == "VUFSW"
+            else ""
+        )
     )
 
 
@@ -388,9 +397,10 @@ def _closeness(table: IndexTable) -> str:
 
 
 def build_report(
-    out: str | Path = "docs", *, jobs: int | None = None, quick: bool = False, progress: bool = True
+    out: str | Path = "docs", *, jobs: int | None = None, quick: bool = False, progress: bool = True, fit: bool = True
 ) -> Path:
-    """Run the evaluation and the ablation and write ``out/reproduction.md`` and ``out/figures/*.png``.
+    """Run the evaluation, the ablation and the bound fit (``fit``; :mod:`afsmc_gym.evaluation.fit_report`, which
+    also writes ``out/fit.md`` and ``out/fit/``) and write ``out/reproduction.md`` and ``out/figures/*.png``.
 
     ``quick=True`` uses 1 s and 2 s horizons and skips the 0.1 ms control period (to test the machinery; the
     figures then do not compare with the paper's).
@@ -447,7 +457,7 @@ def build_report(
         "",
         "## Figures 1-4",
         "",
-        f"First {min(horizons):g} s, all three controllers; joint 1 above, joint 2 below, as the paper draws them.",
+        f"First {min(horizons):g} s, all four controllers; joint 1 above, joint 2 below, as the paper draws them.",
         "",
     ]
     for p in figs:
@@ -462,6 +472,11 @@ def build_report(
     ]
     for g in groups:
         text += [_group_markdown(g, results, hkeys), ""]
+    if fit:
+        from afsmc_gym.evaluation.fit_report import write_fit
+
+        _, _, section = write_fit(out, jobs=n_jobs, quick=quick)
+        text += [section, ""]
     path = out / "reproduction.md"
     body = "\n".join(text)
     atomic_write(path, lambda fh: fh.write(body))

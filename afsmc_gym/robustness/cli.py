@@ -33,7 +33,7 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--policy",
         action="append",
         metavar="NAME",
-        help="a controller to run: CSW, FSW or VUFSW (repeatable; default: the config's)",
+        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable; default: the config's)",
     )
     p.add_argument(
         "--agent", action="append", default=[], metavar="PATH", help="a trained agent run folder or zip (repeatable)"

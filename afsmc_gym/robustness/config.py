@@ -207,7 +207,7 @@ class RobustnessConfig:
     substeps: int = 1
     #: Torque bound (N*m): a run whose applied |u_i| ever exceeds it counts as exceeding it.
     torque_bound: float = 50.0
-    #: Controllers to evaluate ("CSW", "FSW", "VUFSW").
+    #: Controllers to evaluate ("CSW", "FSW", "VUFSW", "VUFSW-fit").
     policies: tuple[str, ...] = CONTROLLER_NAMES
     #: Trained agents to evaluate (paths for baselines.agents.load_agent).
     agents: tuple[str, ...] = ()

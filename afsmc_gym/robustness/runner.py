@@ -294,7 +294,7 @@ def run_controllers(
         ctrls = [
             make_controller(name, configs.get(name), num_envs=len(batch), dt=config.control_period) for name in names
         ]
-        runs = run_batches([(c.name, c) for c in ctrls], batch, config, progress=progress)
+        runs = run_batches(list(zip(names, ctrls, strict=True)), batch, config, progress=progress)
         for name, r in zip(names, runs, strict=True):
             parts[name].append(r)
     return {name: PolicyRuns.concat(p) for name, p in parts.items()}
