@@ -90,8 +90,14 @@ class ResidualSettings:
             scale = (scale, scale)
         if not isinstance(scale, (list, tuple)) or len(scale) != 2:
             raise ValueError(f"{where}.residual_scale must be two numbers, got {scale!r}")
+        from afsmc_gym.config import canonical_name
+
+        try:
+            base = canonical_name(str(d.get("base_controller", cls.base_controller)))
+        except ValueError as exc:
+            raise ValueError(f"{where}.base_controller: {exc}") from None
         return cls(
-            base_controller=str(d.get("base_controller", cls.base_controller)),
+            base_controller=base,
             residual_scale=(
                 _number(f"{where}.residual_scale", scale[0], positive=False),
                 _number(f"{where}.residual_scale", scale[1], positive=False),
@@ -129,8 +135,20 @@ class TrainConfig:
     eval_freq: int = 1_000
     #: Save a checkpoint (without replay buffer) every this many agent steps.
     checkpoint_freq: int = 5_000
-    #: Episode length in s during training and periodic evaluation.
+    #: Episode length in s during training (and, without a ``training`` section, of the periodic evaluation).
     train_horizon: float = 20.0
+    #: Number of envs trained on in parallel (SB3's ``make_vec_env``, a ``DummyVecEnv``; rl-zoo3's ``n_envs``).
+    n_envs: int = 1
+    #: The training set-up of :class:`afsmc_gym.wrappers.TrackingTraining` (its keyword arguments: bounded reward,
+    #: error band, randomised starts) applied to the training envs only; None trains on the env's own index reward.
+    #: Scoring and the periodic paper-scenario evaluation never see it.
+    training: dict[str, Any] | None = None
+    #: Length in s of the periodic evaluation on the paper's scenario (the learning curves).
+    eval_horizon: float = 20.0
+    #: Validation episodes per evaluation on the training distribution (seeds ``10_000 + k``), whose mean return
+    #: picks ``best_model.zip`` when a ``training`` section is set (never the paper's scenario); 0, or no
+    #: ``training`` section: the paper-scenario evaluation's return picks it.
+    n_val_episodes: int = 3
     #: Agent steps during which the actor is frozen while the critics learn ("critic burn-in" of residual RL,
     #: Silver et al. 2018); a residual actor then stays exactly zero, i.e. VUFSW plus the exploration noise.
     actor_warmup: int = 0
@@ -149,6 +167,8 @@ class TrainConfig:
             )
         if "horizon" in self.env_kwargs:
             raise ValueError("env_kwargs must not set horizon: it is set by train_horizon and by the scorer")
+        if self.training is not None and self.residual is not None:
+            raise ValueError("a training section is for plain agents; a residual agent trains on the index reward")
 
     @property
     def is_residual(self) -> bool:
@@ -156,8 +176,13 @@ class TrainConfig:
         return self.residual is not None
 
     def label(self) -> str:
-        """``SAC`` or ``SAC-residual``: the algorithm, and whether it is a residual agent."""
-        return self.algo.upper() + ("-residual" if self.is_residual else "")
+        """``SAC``, ``SAC-residual`` (on the published VUFSW) or ``SAC-residual-fit`` (on VUFSW-fit); on another
+        base controller ``SAC-residual-<base>``."""
+        if self.residual is None:
+            return self.algo.upper()
+        base = self.residual.base_controller
+        suffix = {"VUFSW": "", "VUFSW-fit": "-fit"}.get(base, f"-{base.lower()}")
+        return f"{self.algo.upper()}-residual{suffix}"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML-ready values."""
@@ -182,6 +207,16 @@ class TrainConfig:
         for key, val in (("env_kwargs", env_kwargs), ("hyperparams", hyper)):
             if not isinstance(val, Mapping):
                 raise ValueError(f"{where}.{key} must be a mapping, got {val!r}")
+        training = d.get("training")
+        if training is not None:
+            if not isinstance(training, Mapping):
+                raise ValueError(f"{where}.training must be a mapping of TrackingTraining arguments, got {training!r}")
+            from afsmc_gym.wrappers import TrackingTraining
+
+            valid = [k for k in TrackingTraining.__init__.__kwdefaults__ or {}]
+            unknown = [k for k in training if k not in valid]
+            if unknown:
+                raise ValueError(f"{where}.training: unknown key(s) {unknown}; valid keys are {valid}")
         scale = d.get("obs_scale")
         if scale is not None:
             if not isinstance(scale, (list, tuple)) or not scale:
@@ -198,6 +233,12 @@ class TrainConfig:
                 eval_freq=int(_number(f"{where}.eval_freq", d.get("eval_freq", 1_000), integer=True)),
                 checkpoint_freq=int(_number(f"{where}.checkpoint_freq", d.get("checkpoint_freq", 5_000), integer=True)),
                 train_horizon=_number(f"{where}.train_horizon", d.get("train_horizon", 20.0)),
+                n_envs=int(_number(f"{where}.n_envs", d.get("n_envs", 1), integer=True)),
+                training=None if training is None else dict(training),
+                eval_horizon=_number(f"{where}.eval_horizon", d.get("eval_horizon", 20.0)),
+                n_val_episodes=int(
+                    _number(f"{where}.n_val_episodes", d.get("n_val_episodes", 3), integer=True, positive=False)
+                ),
                 actor_warmup=int(
                     _number(f"{where}.actor_warmup", d.get("actor_warmup", 0), integer=True, positive=False)
                 ),

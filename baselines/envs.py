@@ -18,7 +18,7 @@ from gymnasium.wrappers import RescaleAction
 
 import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
 from afsmc_gym.envs.residual import register_residual
-from afsmc_gym.wrappers import ScaleObservation
+from afsmc_gym.wrappers import ScaleObservation, TrackingTraining
 from baselines.config import TrainConfig
 
 __all__ = ["ScaleObservation", "make_agent_env"]
@@ -26,10 +26,12 @@ __all__ = ["ScaleObservation", "make_agent_env"]
 register_residual()
 
 
-def make_agent_env(config: TrainConfig, horizon: float | None = None) -> gym.Env[Any, Any]:
+def make_agent_env(config: TrainConfig, horizon: float | None = None, *, training: bool = False) -> gym.Env[Any, Any]:
     """The env ``config`` describes, wrappers included, on the paper's scenario with the given horizon (s).
 
-    ``horizon=None`` takes the config's ``train_horizon``.
+    ``horizon=None`` takes the config's ``train_horizon``. ``training=True`` adds the config's training set-up
+    (:class:`afsmc_gym.wrappers.TrackingTraining`, between the action rescaling and the observation scaling) when
+    it has one: the env the agent is trained on. Scoring always uses ``training=False``: the paper's scenario.
     """
     kwargs: dict[str, Any] = dict(config.env_kwargs)
     if config.residual is not None:
@@ -38,6 +40,8 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None) -> gym.Env
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
     if config.residual is None:
         env = RescaleAction(env, np.float32(-1.0), np.float32(1.0))  # type: ignore[arg-type]
+    if training and config.training is not None:
+        env = TrackingTraining(env, **config.training)
     if config.obs_scale is not None:
         env = ScaleObservation(env, config.obs_scale)
     return env

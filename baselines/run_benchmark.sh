@@ -1,26 +1,54 @@
 #!/usr/bin/env bash
-# The benchmark run whose models are committed under baselines/trained/ (see baselines/trained/RESULTS.md).
-# Two queues run side by side (2 CPU cores; torch uses one thread per training), each training in sequence.
-# Usage: bash baselines/run_benchmark.sh [out_dir]   (default runs/benchmark; logs in <out_dir>/logs/)
+# The benchmark run whose models are committed under baselines/trained/ (see baselines/trained/RESULTS.md):
+# plain PPO, SAC and TD3 x 3 seeds (the TrackingTraining set-up of configs/{ppo,sac,td3}.yaml), residual SAC x 3
+# seeds and residual PPO and TD3 x 1 seed on both VUFSW (published, folders <algo>-residual-s<seed>) and VUFSW-fit
+# (folders <algo>-residual-fit-s<seed>). Two trainings at a time (2 CPU cores; torch uses one thread per training),
+# in the order below (the most informative first), each training's log in <out>/logs/.
+# Usage: bash baselines/run_benchmark.sh [out_dir]      (default runs/benchmark)
+#        JOBS=2 PY=.venv/bin/python bash baselines/run_benchmark.sh runs/benchmark
+# Then: python -m baselines.report --collect runs/benchmark   (copies the small files to baselines/trained/)
 set -euo pipefail
 OUT=${1:-runs/benchmark}
 PY=${PY:-.venv/bin/python}
-STEPS=${STEPS:-25000}
+JOBS=${JOBS:-2}
 mkdir -p "$OUT/logs"
-train() {  # train <log name> <args...>
-  local log="$OUT/logs/$1.log"; shift
-  echo "[$(date +%T)] start: $PY -m baselines.train $* --out $OUT --no-progress" | tee -a "$OUT/logs/queue.log"
-  /usr/bin/time -f "wall %e s" "$PY" -m baselines.train "$@" --out "$OUT" --no-progress >"$log" 2>&1
-  echo "[$(date +%T)] done:  $* ($(tail -1 "$log"))" | tee -a "$OUT/logs/queue.log"
+# name | arguments of python -m baselines.train (budgets: the configs' n_timesteps)
+JOBLIST=$(cat <<'LIST'
+ppo-s0                --algo ppo --seed 0
+sac-residual-fit-s0   --algo sac --residual vufsw-fit --seed 0
+ppo-s1                --algo ppo --seed 1
+sac-residual-fit-s1   --algo sac --residual vufsw-fit --seed 1
+sac-s0                --algo sac --seed 0
+sac-residual-fit-s2   --algo sac --residual vufsw-fit --seed 2
+ppo-s2                --algo ppo --seed 2
+td3-s0                --algo td3 --seed 0
+sac-residual-s0       --algo sac --residual vufsw --seed 0
+sac-residual-s1       --algo sac --residual vufsw --seed 1
+sac-s1                --algo sac --seed 1
+td3-s1                --algo td3 --seed 1
+sac-residual-s2       --algo sac --residual vufsw --seed 2
+ppo-residual-fit-s0   --algo ppo --residual vufsw-fit --seed 0
+td3-residual-fit-s0   --algo td3 --residual vufsw-fit --seed 0
+ppo-residual-s0       --algo ppo --residual vufsw --seed 0
+td3-residual-s0       --algo td3 --residual vufsw --seed 0
+sac-s2                --algo sac --seed 2
+td3-s2                --algo td3 --seed 2
+LIST
+)
+run_one() {  # run_one <name> <args...>
+  local name=$1; shift
+  if [ -f "$OUT/$name/final_model.zip" ]; then echo "[$(date +%T)] skip (done): $name" >>"$OUT/logs/queue.log"; return 0; fi
+  rm -rf "${OUT:?}/$name"
+  echo "[$(date +%T)] start: $name: $PY -m baselines.train $* --name $name --out $OUT --no-progress" >>"$OUT/logs/queue.log"
+  if /usr/bin/time -f "wall %e s" "$PY" -m baselines.train "$@" --name "$name" --out "$OUT" --no-progress \
+      >"$OUT/logs/$name.log" 2>&1; then
+    echo "[$(date +%T)] done:  $name ($(tail -1 "$OUT/logs/$name.log"))" >>"$OUT/logs/queue.log"
+  else
+    echo "[$(date +%T)] FAILED: $name (see $OUT/logs/$name.log)" >>"$OUT/logs/queue.log"
+  fi
 }
-(
-  for s in 0 1 2; do train "sac-residual-s$s" --algo sac --residual vufsw --timesteps "$STEPS" --seed "$s"; done
-  train ppo-s0 --algo ppo --timesteps 200000 --seed 0
-) &
-(
-  for s in 0 1 2; do train "td3-residual-s$s" --algo td3 --residual vufsw --timesteps "$STEPS" --seed "$s"; done
-  train sac-s0 --algo sac --timesteps "$STEPS" --seed 0
-  train td3-s0 --algo td3 --timesteps "$STEPS" --seed 0
-) &
-wait
-echo "[$(date +%T)] all done" | tee -a "$OUT/logs/queue.log"
+export -f run_one
+export OUT PY
+T0=$(date +%s)
+echo "$JOBLIST" | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
+echo "[$(date +%T)] all done in $(( $(date +%s) - T0 )) s" | tee -a "$OUT/logs/queue.log"

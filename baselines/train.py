@@ -40,9 +40,10 @@ import torch
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.utils import set_random_seed
 
+from afsmc_gym.config import canonical_name
 from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
 from baselines.envs import make_agent_env
@@ -50,7 +51,7 @@ from baselines.scoring import INDEX_NAMES, JOINTS, rollout_indices
 
 __all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
 
-EVAL_COLUMNS = ["timesteps", "return"] + [f"{i}_{j}" for j in JOINTS for i in INDEX_NAMES]
+EVAL_COLUMNS = ["timesteps", "wall_s", "return", "val_return"] + [f"{i}_{j}" for j in JOINTS for i in INDEX_NAMES]
 
 
 @dataclass
@@ -86,25 +87,53 @@ def run_name(config: TrainConfig, seed: int, stamp: str | None = None) -> str:
 
 
 class IndexEvalCallback(BaseCallback):
-    """Every ``eval_freq`` steps (and once before training): one deterministic episode on ``eval_env``.
+    """Every ``eval_freq`` steps (and once before training): one deterministic episode on ``eval_env`` (the
+    paper's scenario: the learning curves) and, with a ``val_env``, ``n_val`` deterministic episodes on it (the
+    training distribution, seeds ``10_000 + k``).
 
-    Logs the return and the indices to TensorBoard (``eval/*``) and to ``evaluations.csv``; saves the model
-    with the best return as ``best_model.zip`` (SB3 saves no replay buffer with a model).
+    Logs the returns and the indices to TensorBoard (``eval/*``) and to ``evaluations.csv`` (with the wall time
+    since training started); saves the model with the best validation return (without ``val_env``: the best
+    ``eval_env`` return) as ``best_model.zip`` (SB3 saves no replay buffer with a model).
     """
 
-    def __init__(self, eval_env: Any, eval_freq: int, run_dir: Path, horizon: float, seed: int) -> None:
+    def __init__(
+        self,
+        eval_env: Any,
+        eval_freq: int,
+        run_dir: Path,
+        horizon: float,
+        seed: int,
+        val_env: Any = None,
+        n_val: int = 0,
+    ) -> None:
         super().__init__(verbose=0)
         self.eval_env = eval_env
         self.eval_freq = int(eval_freq)
         self.run_dir = run_dir
         self.horizon = float(horizon)
         self.seed = seed
+        self.val_env = val_env if n_val > 0 else None
+        self.n_val = int(n_val)
         self.best_return = -np.inf
         self.rows: list[dict[str, float]] = []
         self._last = -1
+        self._t0 = time.perf_counter()
 
     def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
         self._evaluate()
+
+    def _validation_return(self) -> float:
+        total = 0.0
+        for k in range(self.n_val):
+            obs, _ = self.val_env.reset(seed=10_000 + k)
+            while True:
+                action, _ = self.model.predict(obs, deterministic=True)
+                obs, reward, terminated, truncated, _ = self.val_env.step(action)
+                total += float(reward)
+                if terminated or truncated:
+                    break
+        return total / self.n_val
 
     def _on_step(self) -> bool:
         if self.num_timesteps - self._last >= self.eval_freq:
@@ -117,21 +146,29 @@ class IndexEvalCallback(BaseCallback):
 
     def _evaluate(self) -> None:
         self._last = self.num_timesteps
+        wall = time.perf_counter() - self._t0
         indices, ret = rollout_indices(self.model, self.eval_env, (self.horizon,), seed=self.seed, strict=False)
-        row: dict[str, float] = {"timesteps": float(self.num_timesteps), "return": ret}
+        val = self._validation_return() if self.val_env is not None else ret
+        row: dict[str, float] = {
+            "timesteps": float(self.num_timesteps),
+            "wall_s": wall,
+            "return": ret,
+            "val_return": val,
+        }
         for joint, vals in indices[f"{self.horizon:g}"].items():
             for name, v in vals.items():
                 row[f"{name}_{joint}"] = v
                 self.logger.record(f"eval/{name}_{joint}", v)
         self.logger.record("eval/return", ret)
+        self.logger.record("eval/val_return", val)
         self.logger.dump(self.num_timesteps)
         self.rows.append(row)
         with open(self.run_dir / "evaluations.csv", "w", newline="", encoding="utf-8") as fh:
             writer = csv.DictWriter(fh, fieldnames=EVAL_COLUMNS)
             writer.writeheader()
             writer.writerows(self.rows)
-        if np.isfinite(ret) and ret > self.best_return:
-            self.best_return = ret
+        if np.isfinite(val) and val > self.best_return:
+            self.best_return = val
             self.model.save(self.run_dir / MODEL_FILE)
 
 
@@ -181,7 +218,7 @@ def resolve_config(args: Args) -> TrainConfig:
         if config.residual is None:
             raise ValueError(f"--residual {args.residual} needs a residual config; {path} is a plain one")
         if config.residual.base_controller.lower() != args.residual.lower():
-            res = {**config.to_dict()["residual"], "base_controller": args.residual.upper()}
+            res = {**config.to_dict()["residual"], "base_controller": canonical_name(args.residual)}
             config = config.replace(residual=res)
     elif config.residual is not None:
         raise ValueError(f"{path} is a residual config: pass --residual {config.residual.base_controller}")
@@ -218,16 +255,27 @@ def train(args: Args, argv: list[str] | None = None) -> Path:
         (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
 
     write_config()
-    env = Monitor(make_agent_env(config, config.train_horizon))
-    env.reset(seed=args.seed)
-    env.action_space.seed(args.seed)
-    eval_env = make_agent_env(config, config.train_horizon)
+    env = make_vec_env(
+        lambda: make_agent_env(config, config.train_horizon, training=True), n_envs=config.n_envs, seed=args.seed
+    )
+    eval_env = make_agent_env(config, config.eval_horizon)  # the paper's scenario: the learning curves
+    val_env = make_agent_env(config, config.train_horizon, training=True) if config.training is not None else None
     model: BaseAlgorithm = build_model(config, env, args.seed, tensorboard_log=str(run_dir / "tb"))
     callbacks = CallbackList(
         [
-            IndexEvalCallback(eval_env, config.eval_freq, run_dir, config.train_horizon, args.seed),
-            CheckpointCallback(
-                save_freq=config.checkpoint_freq, save_path=str(run_dir / "checkpoints"), name_prefix="model"
+            IndexEvalCallback(
+                eval_env,
+                config.eval_freq,
+                run_dir,
+                config.eval_horizon,
+                args.seed,
+                val_env=val_env,
+                n_val=config.n_val_episodes,
+            ),
+            CheckpointCallback(  # save_freq counts vec-env steps: n_envs agent steps each
+                save_freq=max(config.checkpoint_freq // config.n_envs, 1),
+                save_path=str(run_dir / "checkpoints"),
+                name_prefix="model",
             ),
             *([ActorWarmup(config.actor_warmup)] if config.actor_warmup > 0 else []),
         ]
@@ -239,6 +287,8 @@ def train(args: Args, argv: list[str] | None = None) -> Path:
     write_config({"wall_time_s": round(wall, 1), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
     env.close()
     eval_env.close()
+    if val_env is not None:
+        val_env.close()
     print(f"{agent_name}: {config.n_timesteps} steps in {wall:.0f} s -> {run_dir}")
     return run_dir
 
@@ -247,7 +297,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
     """Parse the command line into :class:`Args`."""
     p = argparse.ArgumentParser(prog="python -m baselines.train", description=__doc__.split("\n\n")[0])
     p.add_argument("--algo", required=True, choices=list(ALGO_NAMES))
-    p.add_argument("--residual", default=None, help="base controller of a residual agent (vufsw)")
+    p.add_argument("--residual", default=None, help="base controller of a residual agent (vufsw, vufsw-fit)")
     p.add_argument("--timesteps", type=int, default=None, help="agent steps (default: the config's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--config", default=None, help="config YAML (default: configs/<algo>[_residual].yaml)")

@@ -9,13 +9,14 @@ residual:
   agent_period: 0.01
   zero_init: true
 obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
-n_timesteps: 1.0e+5
+n_envs: 8
+n_timesteps: 3.0e+5
 eval_freq: 10000
 checkpoint_freq: 50000
 train_horizon: 20.0
 hyperparams:
   learning_rate: 3.0e-4
-  n_steps: 2048
+  n_steps: 256
   batch_size: 128
   n_epochs: 10
   gamma: 0.98

@@ -13,7 +13,7 @@ residual:
   zero_init: true
 # observation / obs_scale: e1 e2 | de1 de2 | s1 s2 | u_base1 u_base2 | yd1 yd2 | dyd1 dyd2
 obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
-n_timesteps: 2.0e+4
+n_timesteps: 3.0e+4
 eval_freq: 1000
 checkpoint_freq: 5000
 train_horizon: 20.0

@@ -16,6 +16,7 @@ import pytest
 import yaml
 from numpy.testing import assert_array_equal
 
+from afsmc_gym.wrappers import TrackingTraining
 from baselines.agents import build_model, load_agent
 from baselines.config import CONFIG_DIR, TrainConfig, default_config_path, load_train_config
 from baselines.envs import ScaleObservation, make_agent_env
@@ -48,6 +49,14 @@ def train_tiny(algo: str, residual: str | None, tmp_path: Path, seed: int = 0, n
     return train(args, ["--algo", algo])
 
 
+def _chain(env: object) -> list[object]:
+    out = []
+    while env is not None:
+        out.append(env)
+        env = getattr(env, "env", None)
+    return out
+
+
 # ---------------------------------------------------------------------- configs
 TRAINING_CONFIGS = [CONFIG_DIR / f"{a}{r}.yaml" for a in ("ppo", "sac", "td3") for r in ("", "_residual")]
 
@@ -59,7 +68,14 @@ def test_shipped_configs_load(path: Path) -> None:
     env = make_agent_env(cfg, 1.0)
     assert env.action_space.shape == (2,)
     assert float(env.action_space.low.min()) == -1.0 and float(env.action_space.high.max()) == 1.0
-    assert cfg.hyperparams["policy_kwargs"]["net_arch"] == [64, 64]
+    arch = cfg.hyperparams["policy_kwargs"]["net_arch"]
+    assert arch == ([64, 64] if cfg.is_residual or cfg.algo == "ppo" else [256, 256])
+    # plain agents train with the TrackingTraining set-up, residual agents on the index reward
+    assert (cfg.training is not None) == (not cfg.is_residual)
+    if cfg.training is not None:
+        train_env = make_agent_env(cfg, 1.0, training=True)
+        assert isinstance(train_env.env, TrackingTraining)  # under the fixed observation scaling
+        assert not any(isinstance(e, TrackingTraining) for e in _chain(env))  # scoring never sees it
 
 
 def test_config_rejects_unknown_and_bad_values(tmp_path: Path) -> None:
@@ -81,7 +97,7 @@ def test_config_rejects_unknown_and_bad_values(tmp_path: Path) -> None:
 
 
 def test_yaml_exponent_strings_are_numbers(tmp_path: Path) -> None:
-    base = load_train_config(default_config_path("sac")).to_dict()
+    base = {**load_train_config(default_config_path("sac")).to_dict(), "n_timesteps": 20000}
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(base).replace("n_timesteps: 20000", "n_timesteps: 2e4"), encoding="utf-8")
     assert load_train_config(path).n_timesteps == 20_000
@@ -157,7 +173,12 @@ def test_train_save_load_and_score_by_the_harness(algo: str, residual: str | Non
 def test_training_is_deterministic_given_the_seed(tmp_path: Path) -> None:
     a = train_tiny("td3", "vufsw", tmp_path, seed=1, name="a")
     b = train_tiny("td3", "vufsw", tmp_path, seed=1, name="b")
-    assert (a / "evaluations.csv").read_text() == (b / "evaluations.csv").read_text()
+
+    def rows(run: Path) -> list[dict[str, str]]:  # every column but the wall time
+        with open(run / "evaluations.csv", newline="") as fh:
+            return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(fh)]
+
+    assert rows(a) == rows(b) and len(rows(a)) > 1
 
 
 @pytest.mark.slow
