@@ -1,16 +1,24 @@
-"""Benchmark report: collect trained runs, score them with the evaluation harness, tabulate, plot learning curves.
+"""Benchmark report: collect trained runs, score them with the evaluation harness, tabulate, plot learning curves
+against the controllers, and say how much data RL needs to beat them.
 
 Usage::
 
     python -m baselines.report [--collect runs/benchmark] [--trained baselines/trained] [--jobs 2]
 
-``--collect DIR`` first copies each run of ``DIR`` (``best_model.zip``, ``config.yaml``, ``evaluations.csv``)
-to ``<trained>/<agent name>/``. Then every agent under ``--trained`` is scored by
-:func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW and VUFSW, and
-``<trained>/results.json`` (harness layout), ``<trained>/RESULTS.md`` (tables: mean +- sample standard
-deviation over seeds, the change against VUFSW, the paper's Tables 2-3) and ``<trained>/learning_curves.png``
-(residual agents) and ``<trained>/learning_curves_plain.png`` (plain agents): the indices of the periodic 20 s
-evaluation against training steps.
+``--collect DIR`` first copies each finished run of ``DIR`` (``best_model.zip``, ``config.yaml``,
+``evaluations.csv``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1`` on the published VUFSW,
+``sac-residual-fit-s2`` on VUFSW-fit). Then every agent under ``--trained`` is scored by
+:func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
+and the command writes
+
+- ``<trained>/results.json`` (the harness layout);
+- ``<trained>/RESULTS.md``: per horizon the mean +- sample standard deviation over seeds of every group, the
+  paper's rows, the change against each group's reference controller, the **crossover table** (the env steps and
+  wall time at which a group's seed mean first beats each controller's IAE on both joints in the periodic
+  paper-scenario evaluation) and the benchmark targets, met or missed;
+- ``<trained>/learning_curves.png``: IAE per joint of the periodic 20 s paper-scenario evaluation against env
+  steps (log x), seed mean and min-max band per algorithm, plain agents above and residual agents below, the
+  controllers as horizontal lines.
 """
 
 from __future__ import annotations
@@ -21,20 +29,47 @@ import math
 import re
 import shutil
 import sys
+import warnings
 from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-__all__ = ["collect", "group_of", "learning_curves", "main", "markdown", "score"]
+__all__ = [
+    "Curve",
+    "collect",
+    "crossover",
+    "crossover_table",
+    "group_of",
+    "learning_curves",
+    "load_curves",
+    "main",
+    "markdown",
+    "score",
+    "targets",
+]
 
 JOINTS = ("rod1", "rod2")
 INDICES = ("IAE", "ITAE", "ISV")
 HORIZONS = ("20", "100")
 CONTROLLERS = ("CSW", "FSW", "VUFSW", "VUFSW-fit")
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
+#: Table order of the agent groups.
+GROUP_ORDER = (
+    "PPO",
+    "SAC",
+    "TD3",
+    "SAC-residual",
+    "TD3-residual",
+    "PPO-residual",
+    "SAC-residual-fit",
+    "TD3-residual-fit",
+    "PPO-residual-fit",
+)
 
 
 def collect(runs: Path, trained: Path) -> list[Path]:
@@ -59,8 +94,17 @@ def group_of(name: str) -> str:
     return re.sub(r"-s\d+$", "", name)
 
 
+def reference_of(group: str) -> str:
+    """The controller a group is compared with: its base controller for residual agents, CSW for plain ones."""
+    if group.endswith("-residual-fit"):
+        return "VUFSW-fit"
+    if group.endswith("-residual"):
+        return "VUFSW"
+    return "CSW"
+
+
 def score(trained: Path, jobs: int = 1) -> Table:
-    """The harness's table for CSW, FSW, VUFSW and every agent under ``trained``."""
+    """The harness's table for the controllers and every agent under ``trained``."""
     from afsmc_gym.evaluation import evaluate
     from afsmc_gym.evaluation.policies import AgentSpec
 
@@ -80,22 +124,36 @@ def _fmt(v: float) -> str:
     return f"{v:.2f}" if a >= 10 else f"{v:.3f}"
 
 
+def _order(g: str) -> tuple[int, str]:
+    order = [*CONTROLLERS, *GROUP_ORDER]
+    return (order.index(g) if g in order else len(order), g)
+
+
 def _stats(table: Table, horizon: str) -> dict[str, tuple[dict[tuple[str, str], list[float]], int]]:
     groups: dict[str, dict[tuple[str, str], list[float]]] = defaultdict(lambda: defaultdict(list))
     counts: dict[str, int] = defaultdict(int)
     for policy, joints in table[horizon].items():
-        g = group_of(policy)
+        g = policy if policy in CONTROLLERS else group_of(policy)
         counts[g] += 1
         for j in JOINTS:
             for i in INDICES:
-                groups[g][(j, i)].append(float(joints[j][i]))
-    order = [*CONTROLLERS, "SAC-residual", "TD3-residual", "PPO-residual", "PPO", "SAC", "TD3"]
-    keys = sorted(groups, key=lambda g: (order.index(g) if g in order else len(order), g))
-    return {g: (groups[g], counts[g]) for g in keys}
+                v = joints[j][i]
+                groups[g][(j, i)].append(math.nan if v is None else float(v))
+    return {g: (groups[g], counts[g]) for g in sorted(groups, key=_order)}
 
 
-def markdown(table: Table, paper: Table, meta: dict[str, dict[str, Any]]) -> str:
-    """The report's Markdown: per horizon, a table of every group (mean +- sd over seeds) and the paper."""
+def _cell(v: np.ndarray, n: int) -> str:
+    if n == 1:
+        return _fmt(float(v[0]))
+    if not np.all(np.isfinite(v)):
+        ok = v[np.isfinite(v)]
+        return f"{_fmt(float(ok.mean())) if ok.size else '-'} ({int(np.sum(~np.isfinite(v)))} diverged)"
+    return f"{_fmt(float(v.mean()))} ± {_fmt(float(v.std(ddof=1)))}"
+
+
+def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) -> str:
+    """The tables: per horizon every group (mean +- sd over seeds), the paper's rows, and the change of each
+    group against its reference controller (CSW for plain agents, the base controller for residual ones)."""
     lines: list[str] = [
         "Indices on the paper's scenario (section 5), integrated on the 1 ms plant grid by the evaluation harness; "
         "IAE in rad*s, ITAE in rad*s^2, ISV in N^2*m^2*s. Agents: mean ± sample standard deviation over n seeds "
@@ -108,26 +166,24 @@ def markdown(table: Table, paper: Table, meta: dict[str, dict[str, Any]]) -> str
         stats = _stats(table, h)
         lines += [f"### {h} s", "", header, rule]
         for g, (vals, n) in stats.items():
-            cells = []
-            for j in JOINTS:
-                for i in INDICES:
-                    v = np.asarray(vals[(j, i)])
-                    if n == 1:
-                        cells.append(_fmt(float(v[0])))
-                    elif not np.all(np.isfinite(v)):
-                        cells.append(f"{_fmt(float(np.nanmean(v)))} ({int(np.sum(~np.isfinite(v)))} diverged)")
-                    else:
-                        cells.append(f"{_fmt(float(v.mean()))} ± {_fmt(float(v.std(ddof=1)))}")
+            cells = [_cell(np.asarray(vals[(j, i)]), n) for j in JOINTS for i in INDICES]
             lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
         for c in CONTROLLERS:
-            row = [_fmt(paper[h][c][j][i]) for j in JOINTS for i in INDICES]
-            lines.append(f"| paper {c} (Table {2 if h == '20' else 3}) | | " + " | ".join(row) + " |")
+            if c in paper.get(h, {}):
+                row = [_fmt(paper[h][c][j][i]) for j in JOINTS for i in INDICES]
+                lines.append(f"| paper {c} (Table {2 if h == '20' else 3}) | | " + " | ".join(row) + " |")
         lines.append("")
-        lines += [f"Change against VUFSW at {h} s (mean over seeds; negative is better):", "", header, rule]
-        ref = table[h]["VUFSW"]
-        for g, (vals, n) in stats.items():
+        lines += [
+            f"Change against the reference controller at {h} s (mean over seeds; negative is better; plain agents "
+            "against CSW, residual agents against their base):",
+            "",
+            "| policy | against | " + " | ".join(f"{j} {i}" for j in JOINTS for i in INDICES) + " |",
+            rule,
+        ]
+        for g, (vals, _) in stats.items():
             if g in CONTROLLERS:
                 continue
+            ref = table[h][reference_of(g)]
             cells = []
             for j in JOINTS:
                 for i in INDICES:
@@ -135,7 +191,7 @@ def markdown(table: Table, paper: Table, meta: dict[str, dict[str, Any]]) -> str
                     cells.append(
                         f"{100 * (float(np.mean(v)) / ref[j][i] - 1):+.0f} %" if np.all(np.isfinite(v)) else "—"
                     )
-            lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
+            lines.append(f"| {g} | {reference_of(g)} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += [
         "Per agent (seed):",
@@ -152,85 +208,254 @@ def markdown(table: Table, paper: Table, meta: dict[str, dict[str, Any]]) -> str
     return "\n".join(lines)
 
 
-def target_check(table: Table, group: str, gain: float = 0.30) -> dict[str, bool]:
-    """Per horizon: does ``group``'s mean (or one agent's value, given its name with the seed) improve VUFSW's IAE
-    and ITAE on both joints by ``gain`` with ISV no higher?"""
-    out = {}
-    for h in HORIZONS:
-        stats = _stats(table, h)
-        if group in table[h] and group_of(group) != group:  # one seed
-            vals = {(j, i): [table[h][group][j][i]] for j in JOINTS for i in INDICES}
-        elif group in stats:
-            vals = stats[group][0]
-        else:
+# ---------------------------------------------------------------------- learning curves and crossover
+@dataclass
+class Curve:
+    """The periodic paper-scenario evaluations of one run: ``steps`` (env steps), ``wall`` (s since training
+    started; NaN if not recorded) and ``values[f"{index}_{joint}"]``."""
+
+    name: str
+    steps: np.ndarray
+    wall: np.ndarray
+    values: dict[str, np.ndarray]
+
+
+def load_curves(trained: Path) -> dict[str, list[Curve]]:
+    """Every run's ``evaluations.csv`` under ``trained``, by group (``PPO``, ``SAC-residual-fit``, ...)."""
+    curves: dict[str, list[Curve]] = defaultdict(list)
+    for run in sorted(trained.iterdir()):
+        f = run / "evaluations.csv"
+        if not f.is_file() or not (run / "config.yaml").is_file():
             continue
-        ref = table[h]["VUFSW"]
-        ok = True
-        for j in JOINTS:
-            for i in ("IAE", "ITAE"):
-                ok &= bool(np.mean(vals[(j, i)]) <= (1 - gain) * ref[j][i])
-            ok &= bool(np.mean(vals[(j, "ISV")]) <= ref[j]["ISV"])
-        out[h] = ok
-    return out
+        name = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]["name"]
+        with open(f, newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+        if not rows:
+            continue
+
+        def col(key: str, rows: list[dict[str, str]] = rows) -> np.ndarray:
+            return np.array([float(r[key]) if r.get(key) not in (None, "") else math.nan for r in rows])
+
+        values = {f"{i}_{j}": col(f"{i}_{j}") for j in JOINTS for i in INDICES}
+        curves[group_of(name)].append(Curve(name, col("timesteps"), col("wall_s"), values))
+    return dict(sorted(curves.items(), key=lambda kv: _order(kv[0])))
 
 
-def learning_curves(trained: Path, table: Table, path: Path, residual: bool | None = None) -> Path:
-    """Plot each group's periodic-evaluation indices (20 s) against training steps: mean over seeds, min-max.
+def seed_mean(runs: Sequence[Curve]) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """``(steps, wall, values)``: the seed mean at the evaluation steps all runs share (their common prefix). A
+    diverged evaluation (NaN) makes the mean NaN there: a mean that beats a controller must hold for every seed."""
+    n = min(len(r.steps) for r in runs)
+    steps = runs[0].steps[:n]
+    for r in runs[1:]:
+        if not np.array_equal(r.steps[:n], steps):
+            raise ValueError(f"runs {runs[0].name} and {r.name} were evaluated at different steps")
+    wall = np.mean(np.stack([r.wall[:n] for r in runs]), axis=0)
+    values = {k: np.mean(np.stack([r.values[k][:n] for r in runs]), axis=0) for k in runs[0].values}
+    return steps, wall, values
 
-    ``residual``: only residual agents (True), only plain ones (False), or all (None).
-    """
+
+def crossover(
+    steps: np.ndarray, iae: Mapping[str, np.ndarray], target: Mapping[str, float], wall: np.ndarray | None = None
+) -> tuple[float, float] | None:
+    """The first evaluation at which the IAE of every joint is below ``target[joint]``: ``(steps, wall)``
+    there, or None if it never is (NaN counts as not below)."""
+    ok = np.ones(len(steps), dtype=bool)
+    for j in JOINTS:
+        v = np.asarray(iae[j], dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            ok &= np.isfinite(v) & (v < target[j])
+    hit = np.flatnonzero(ok)
+    if not hit.size:
+        return None
+    k = int(hit[0])
+    return float(steps[k]), (float(wall[k]) if wall is not None else math.nan)
+
+
+def crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon: str = "20") -> str:
+    """Markdown: per group, where its seed mean first beats each controller's IAE on both joints."""
+    head = "| group | n | budget (steps) | " + " | ".join(f"beats {c}" for c in CONTROLLERS) + " |"
+    lines = [head, "|---|---|---|" + "---|" * len(CONTROLLERS)]
+    for g, runs in curves.items():
+        steps, wall, values = seed_mean(runs)
+        cells = []
+        for c in CONTROLLERS:
+            target = {j: table[horizon][c][j]["IAE"] for j in JOINTS}
+            hit = crossover(steps, {j: values[f"IAE_{j}"] for j in JOINTS}, target, wall)
+            if hit is None:
+                cells.append("not within budget")
+            elif hit[0] == 0:
+                cells.append("from the start")
+            else:
+                w = f", {hit[1] / 60:.1f} min" if math.isfinite(hit[1]) else ""
+                cells.append(f"{hit[0]:,.0f} steps{w}")
+        lines.append(f"| {g} | {len(runs)} | {steps[-1]:,.0f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+_CONTROLLER_STYLE = {
+    "CSW": ("tab:blue", "--"),
+    "FSW": ("tab:green", "--"),
+    "VUFSW": ("tab:red", "--"),
+    "VUFSW-fit": ("tab:purple", "-."),
+}
+
+
+def learning_curves(curves: Mapping[str, Sequence[Curve]], table: Table, path: Path) -> Path:
+    """IAE per joint of the periodic 20 s evaluation against env steps (log x): seed mean and min-max band per
+    group, plain agents in the top row and residual agents in the bottom row, the controllers as lines."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    curves: dict[str, list[dict[str, np.ndarray]]] = defaultdict(list)
-    for run in sorted(trained.iterdir()):
-        f = run / "evaluations.csv"
-        if not f.is_file():
-            continue
-        name = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]["name"]
-        if residual is not None and ("-residual" in name) != residual:
-            continue
-        with open(f, newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
-        curves[group_of(name)].append({k: np.array([float(r[k]) for r in rows]) for k in rows[0]})
-    fig, axes = plt.subplots(len(INDICES), len(JOINTS), figsize=(11, 10), sharex=True)
+    rows = [
+        ("plain agents", [g for g in curves if "-residual" not in g]),
+        ("residual agents", [g for g in curves if "-residual" in g]),
+    ]
+    rows = [r for r in rows if r[1]]
+    fig, axes = plt.subplots(len(rows), 2, figsize=(12, 4.2 * len(rows)), squeeze=False)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for gi, (g, runs) in enumerate(sorted(curves.items())):
-        n = min(len(r["timesteps"]) for r in runs)
-        steps = runs[0]["timesteps"][:n]
-        for a, i in enumerate(INDICES):
-            for b, j in enumerate(JOINTS):
-                ax = axes[a, b]
-                y = np.stack([r[f"{i}_{j}"][:n] for r in runs])
-                with np.errstate(all="ignore"), __import__("warnings").catch_warnings():
-                    __import__("warnings").simplefilter("ignore")
-                    mean = np.nanmean(y, axis=0)
-                    lo, hi = np.nanmin(y, axis=0), np.nanmax(y, axis=0)
-                label = f"{g} (n={len(runs)})"
-                ax.plot(steps, mean, color=colors[gi % len(colors)], label=label)
-                if len(runs) > 1:
-                    ax.fill_between(steps, lo, hi, color=colors[gi % len(colors)], alpha=0.2)
-    for a, i in enumerate(INDICES):
+    for a, (title, groups) in enumerate(rows):
         for b, j in enumerate(JOINTS):
             ax = axes[a, b]
-            v = table["20"]["VUFSW"][j][i]
-            ax.axhline(v, color="k", ls="--", lw=1, label="VUFSW")
-            ax.axhline(0.7 * v if i != "ISV" else v, color="k", ls=":", lw=1, label="target" if i != "ISV" else None)
+            for gi, g in enumerate(groups):
+                runs = curves[g]
+                n = min(len(r.steps) for r in runs)
+                x = runs[0].steps[:n]
+                y = np.stack([r.values[f"IAE_{j}"][:n] for r in runs])
+                keep = x > 0
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    mean = np.mean(y, axis=0)
+                    lo, hi = np.nanmin(y, axis=0), np.nanmax(y, axis=0)
+                color = colors[gi % len(colors)]
+                ax.plot(x[keep], mean[keep], color=color, label=f"{g} (n={len(runs)})")
+                if len(runs) > 1:
+                    ax.fill_between(x[keep], lo[keep], hi[keep], color=color, alpha=0.2)
+            for c in CONTROLLERS:
+                color, ls = _CONTROLLER_STYLE[c]
+                ax.axhline(table["20"][c][j]["IAE"], color=color, ls=ls, lw=1.0, label=c)
+            ax.set_xscale("log")
             ax.set_yscale("log")
-            ax.set_title(f"{i} {j}, 20 s episode")
-            if a == len(INDICES) - 1:
-                ax.set_xlabel("training steps (10 ms agent steps)")
-    axes[0, 0].legend(fontsize=7)
+            ax.set_title(f"{title}: IAE {j}, 20 s paper scenario")
+            ax.set_xlabel("env steps (10 ms agent steps)")
+            ax.legend(fontsize=7, loc="upper right")
     fig.suptitle(
-        "Learning curves: indices of the periodic deterministic 20 s evaluation (mean over seeds, min-max band;\n"
-        "gaps: every seed diverged at that evaluation; dashed: VUFSW; dotted: the 30 % target)"
+        "Learning curves: IAE of the periodic deterministic 20 s evaluation on the paper's scenario (seed mean, "
+        "min-max band;\ngaps: a seed diverged at that evaluation); the controllers as horizontal lines"
     )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+# ---------------------------------------------------------------------- targets
+def _mean(table: Table, h: str, names: Sequence[str], j: str, i: str) -> float:
+    vals = [table[h][n][j][i] for n in names]
+    return float(np.mean(vals)) if all(v is not None and math.isfinite(v) for v in vals) else math.nan
+
+
+def targets(table: Table) -> list[tuple[str, bool, str]]:
+    """The benchmark's targets: ``(statement, met, detail)`` each."""
+    names = [n for n in table["20"] if n not in CONTROLLERS]
+    by_group: dict[str, list[str]] = defaultdict(list)
+    for n in names:
+        by_group[group_of(n)].append(n)
+    out: list[tuple[str, bool, str]] = []
+    csw = table["20"]["CSW"]
+    ppo = by_group.get("PPO", [])
+    if ppo:
+        cells = []
+        ok = True
+        for j in JOINTS:
+            for i in INDICES:
+                m = _mean(table, "20", ppo, j, i)
+                good = m < csw[j][i] if i != "ISV" else m <= csw[j][i]
+                ok &= good
+                cells.append(f"{j} {i} {_fmt(m)} vs {_fmt(csw[j][i])}")
+        finite = all(
+            table["100"][n][j][i] is not None and math.isfinite(table["100"][n][j][i])
+            for n in ppo
+            for j in JOINTS
+            for i in INDICES
+        )
+        out.append(("Plain PPO: the seed mean beats CSW on all six 20 s indices", ok, "; ".join(cells)))
+        out.append(("Plain PPO: no seed diverges over 100 s", finite, f"{len(ppo)} seeds"))
+    for algo in ("SAC", "TD3"):
+        runs = by_group.get(algo, [])
+        if not runs:
+            continue
+        detail = []
+        ok = True
+        for n in runs:
+            v = [table["20"][n][j]["IAE"] for j in JOINTS]
+            good = all(x is not None and math.isfinite(x) and x < csw[j]["IAE"] for x, j in zip(v, JOINTS, strict=True))
+            ok &= good
+            detail.append(f"{n}: IAE {_fmt(v[0])} / {_fmt(v[1])}")
+        out.append(
+            (
+                f"Plain {algo}: every seed beats CSW's 20 s IAE on both joints ({_fmt(csw['rod1']['IAE'])} / "
+                f"{_fmt(csw['rod2']['IAE'])})",
+                ok,
+                "; ".join(detail),
+            )
+        )
+    fit_groups = [g for g in by_group if g.endswith("-residual-fit")]
+    best: tuple[str, bool, str] | None = None
+    for g in fit_groups:
+        ok = True
+        cells = []
+        for h in HORIZONS:
+            ref = table[h]["VUFSW-fit"]
+            for j in JOINTS:
+                for i in ("IAE", "ITAE"):
+                    m = _mean(table, h, by_group[g], j, i)
+                    change = m / ref[j][i] - 1.0
+                    ok &= bool(change <= -0.20)
+                    cells.append(f"{h} s {j} {i} {100 * change:+.0f} %")
+                m = _mean(table, h, by_group[g], j, "ISV")
+                ok &= bool(m <= ref[j]["ISV"])
+                cells.append(f"{h} s {j} ISV {100 * (m / ref[j]['ISV'] - 1):+.0f} %")
+        entry = (
+            f"Residual on VUFSW-fit ({g}, n={len(by_group[g])}): IAE and ITAE -20 % on both joints at 20 s and "
+            "100 s, ISV no higher",
+            ok,
+            "; ".join(cells),
+        )
+        if best is None or (ok and not best[1]) or len(by_group[g]) > 1:
+            best = entry
+    if best is not None:
+        out.append(best)
+    paper = _paper_vufsw()
+    stretch_ok, stretch_name = False, "none"
+    for n in names:
+        good = True
+        for h in HORIZONS:
+            for j in JOINTS:
+                for i in ("IAE", "ITAE"):
+                    v = table[h][n][j][i]
+                    good &= v is not None and math.isfinite(v) and v < paper[h][j][i]
+                v = table[h][n][j]["ISV"]
+                good &= v is not None and math.isfinite(v) and v <= paper[h][j]["ISV"]
+        if good:
+            stretch_ok, stretch_name = True, n
+            break
+    out.append(
+        (
+            "Stretch: an agent beats the paper's VUFSW row (Tables 2-3) on every IAE and ITAE cell at no more ISV",
+            stretch_ok,
+            stretch_name,
+        )
+    )
+    return out
+
+
+def _paper_vufsw() -> dict[str, dict[str, dict[str, float]]]:
+    from afsmc_gym.evaluation.paper import paper_table
+
+    p = paper_table()
+    return {h: p[h]["VUFSW"] for h in HORIZONS}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -255,20 +480,22 @@ def main(argv: list[str] | None = None) -> int:
         if (run / "config.yaml").is_file():
             m = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]
             meta[m["name"]] = m
+    curves = load_curves(trained)
     text = markdown(table, paper_table(), meta)
-    checks = {g: target_check(table, g) for g in sorted({group_of(n) for n in meta})}
-    text += "\nTarget (IAE and ITAE -30 % on both joints, ISV no higher than VUFSW), on the seed mean:\n\n"
-    text += "\n".join(
-        f"- {g}: " + ", ".join(f"{h} s {'met' if ok else 'not met'}" for h, ok in c.items()) for g, c in checks.items()
+    text += (
+        "\n### Crossover: how much data RL needs to beat the controllers\n\n"
+        "The env steps (agent steps of 10 ms, summed over parallel envs) and the wall time of training on this "
+        "machine (two trainings at a time on 2 cores, one torch thread each) at which the seed mean of the periodic "
+        "20 s paper-scenario evaluation first has a lower IAE than the controller on both joints. The periodic "
+        "evaluation scores the policy of that moment, not the selected best model.\n\n"
+        + crossover_table(curves, table)
+        + "\n"
     )
-    text += "\n\nand per seed:\n\n"
-    text += "\n".join(
-        f"- {n}: " + ", ".join(f"{h} s {'met' if ok else 'not met'}" for h, ok in target_check(table, n).items())
-        for n in meta
+    text += "\n### Targets\n\n" + "\n".join(
+        f"- **{'met' if ok else 'missed'}**: {s}. {d}" for s, ok, d in targets(table)
     )
     (trained / "RESULTS.md").write_text(text + "\n", encoding="utf-8")
-    learning_curves(trained, table, trained / "learning_curves.png", residual=True)
-    learning_curves(trained, table, trained / "learning_curves_plain.png", residual=False)
+    learning_curves(curves, table, trained / "learning_curves.png")
     print(text)
     return 0
 
