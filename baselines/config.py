@@ -275,6 +275,10 @@ def load_train_config(path: str | Path) -> TrainConfig:
 
 
 def default_config_path(algo: str, residual: str | None = None) -> Path:
-    """``configs/<algo>.yaml`` or, for a residual agent, ``configs/<algo>_residual.yaml``."""
-    name = f"{algo.lower()}_residual.yaml" if residual else f"{algo.lower()}.yaml"
-    return CONFIG_DIR / name
+    """``configs/<algo>.yaml``; for a residual agent ``configs/<algo>_residual.yaml``, or on the fitted preset
+    ``configs/<algo>_residual_fit.yaml`` where that file exists (the set-up made for the VUFSW-fit base)."""
+    if not residual:
+        return CONFIG_DIR / f"{algo.lower()}.yaml"
+    if residual.lower() == "vufsw-fit" and (CONFIG_DIR / f"{algo.lower()}_residual_fit.yaml").is_file():
+        return CONFIG_DIR / f"{algo.lower()}_residual_fit.yaml"
+    return CONFIG_DIR / f"{algo.lower()}_residual.yaml"

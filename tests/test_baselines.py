@@ -18,7 +18,7 @@ from numpy.testing import assert_array_equal
 
 from afsmc_gym.wrappers import TrackingTraining
 from baselines.agents import build_model, load_agent
-from baselines.config import CONFIG_DIR, TrainConfig, default_config_path, load_train_config
+from baselines.config import ALGO_NAMES, CONFIG_DIR, TrainConfig, default_config_path, load_train_config
 from baselines.envs import ScaleObservation, make_agent_env
 from baselines.scoring import rollout_indices
 from baselines.train import Args, run_name, train
@@ -58,13 +58,16 @@ def _chain(env: object) -> list[object]:
 
 
 # ---------------------------------------------------------------------- configs
-TRAINING_CONFIGS = [CONFIG_DIR / f"{a}{r}.yaml" for a in ("ppo", "sac", "td3") for r in ("", "_residual")]
+TRAINING_CONFIGS = sorted(p for a in ALGO_NAMES for p in CONFIG_DIR.glob(f"{a}*.yaml"))  # and residual variants
 
 
 @pytest.mark.parametrize("path", TRAINING_CONFIGS, ids=lambda p: p.name)
 def test_shipped_configs_load(path: Path) -> None:
     cfg = load_train_config(path)
-    assert cfg.is_residual == path.stem.endswith("_residual")
+    assert cfg.is_residual == ("_residual" in path.stem)
+    if path.stem.endswith("_residual_fit"):
+        assert cfg.residual is not None and cfg.residual.base_controller == "VUFSW-fit"
+        assert default_config_path(cfg.algo, "vufsw-fit") == path
     env = make_agent_env(cfg, 1.0)
     assert env.action_space.shape == (2,)
     assert float(env.action_space.low.min()) == -1.0 and float(env.action_space.high.max()) == 1.0
