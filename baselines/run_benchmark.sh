@@ -5,7 +5,7 @@
 # (folders <algo>-residual-fit-s<seed>). Two trainings at a time (2 CPU cores; torch uses one thread per training),
 # in the order below (the most informative first), each training's log in <out>/logs/.
 # Usage: bash baselines/run_benchmark.sh [out_dir]      (default runs/benchmark)
-#        JOBS=2 PY=.venv/bin/python bash baselines/run_benchmark.sh runs/benchmark
+#        JOBS=2 PY=.venv/bin/python ONLY="ppo-s1 sac-s0" bash baselines/run_benchmark.sh runs/benchmark
 # Then: python -m baselines.report --collect runs/benchmark   (copies the small files to baselines/trained/)
 set -euo pipefail
 OUT=${1:-runs/benchmark}
@@ -50,5 +50,8 @@ run_one() {  # run_one <name> <args...>
 export -f run_one
 export OUT PY
 T0=$(date +%s)
+if [ -n "${ONLY:-}" ]; then  # ONLY="ppo-s1 sac-s0": run just these (e.g. to redo some), in the list's order
+  JOBLIST=$(echo "$JOBLIST" | awk -v only=" $ONLY " 'index(only, " " $1 " ")')
+fi
 echo "$JOBLIST" | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
 echo "[$(date +%T)] all done in $(( $(date +%s) - T0 )) s" | tee -a "$OUT/logs/queue.log"
