@@ -25,7 +25,7 @@ from baselines.train import Args, run_name, train
 
 REPO = Path(__file__).resolve().parents[1]
 TRAINED = REPO / "baselines" / "trained"
-CASES = [("ppo", None), ("sac", None), ("td3", None), ("sac", "vufsw"), ("td3", "vufsw"), ("ppo", "vufsw")]
+CASES = [("ppo", None), ("sac", None), ("td3", None), ("sac", "vufsw"), ("td3", "vufsw"), ("ppo", "vufsw"), ("sac", "vufsw-fit")]
 
 
 def tiny_config(algo: str, residual: str | None, tmp_path: Path) -> Path:
@@ -159,7 +159,7 @@ def test_train_save_load_and_score_by_the_harness(algo: str, residual: str | Non
     assert float(rows[0]["timesteps"]) == 0.0 and len(rows) >= 3
 
     agent = load_agent(run_dir)
-    label = algo.upper() + ("-residual" if residual else "")
+    label = algo.upper() + {None: "", "vufsw": "-residual", "vufsw-fit": "-residual-fit"}[residual]
     assert agent.name == f"{label}-s0"
     ev = evaluate([AgentSpec(str(run_dir))], horizons=(0.5, 1.0), record=False)
     table = ev.to_dict()
