@@ -246,10 +246,11 @@ def main(argv: list[str] | None = None) -> int:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
     from afsmc_gym.evaluation.paper import paper_table
+    from afsmc_gym.evaluation.indices import IndexTable
     from afsmc_gym.evaluation.results import write_json
 
     table = score(trained, jobs=args.jobs)
-    write_json(trained / "results.json", table)
+    write_json(trained / "results.json", IndexTable.from_dict(table).to_json())  # schema 2: strict JSON
     meta = {}
     for run in sorted(trained.iterdir()):
         if (run / "config.yaml").is_file():

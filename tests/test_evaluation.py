@@ -57,6 +57,8 @@ def test_results_json_schema(tmp_path: Path) -> None:
     ev = evaluate(["CSW", "FSW", "VUFSW"], horizons=(0.5, 1.0), record=False)
     write_results(ev, tmp_path, figures=False)
     data = json.loads((tmp_path / "results.json").read_text())
+    assert data.pop("schema_version") == 2
+    assert data.pop("divergence") == {p: {"status": "finished", "time": None} for p in ("CSW", "FSW", "VUFSW")}
     check_schema(data, {"0.5", "1"}, {"CSW", "FSW", "VUFSW"})
     assert data == ev.table.to_dict()
 

@@ -733,7 +733,7 @@ def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
 
 def test_results_round_trip_and_replot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """results.json holds everything: loading it back gives the same summary and the same pages."""
-    from afsmc_gym.robustness.summary import load_results, write_docs
+    from afsmc_gym.robustness.summary import load_results, run_rows, write_docs
 
     cfg = small_config(policies=["CSW", "VUFSW"])
     scen = generate_scenarios(cfg)
@@ -746,6 +746,26 @@ def test_results_round_trip_and_replot(tmp_path: Path, capsys: pytest.CaptureFix
     for name in result.policies:
         assert same(back.runs[name].peak_torque, result.runs[name].peak_torque)
         assert back.runs[name].status == result.runs[name].status
+    # schema 2: strict JSON, null for the diverged run's indices and for every finished run's diverged_at
+    text = (tmp_path / "out" / "results.json").read_text(encoding="utf-8")
+    doc = json.loads(text, parse_constant=lambda token: pytest.fail(f"non-strict JSON token {token}"))
+    assert doc["schema_version"] == 2
+    finished = [r for r in doc["runs"] if r["status"] != "diverged"]
+    diverged = [r for r in doc["runs"] if r["status"] == "diverged"]
+    assert finished and diverged
+    assert all(r["diverged_at"] is None for r in finished)
+    assert all(r["IAE_rod1"] is None and r["diverged_at"] > 0 for r in diverged)
+    # a version 1 file (bare NaN, no schema_version: what the writer did before) loads to the same result
+    v1 = {k: v for k, v in json.loads(text).items() if k != "schema_version"}
+    v1["summary"], v1["runs"] = summarize(result), run_rows(result)
+    (tmp_path / "v1").mkdir()
+    (tmp_path / "v1" / "results.json").write_text(json.dumps(v1), encoding="utf-8")
+    assert "NaN" in (tmp_path / "v1" / "results.json").read_text(encoding="utf-8")
+    old = load_results(tmp_path / "v1")
+    assert json.dumps(summarize(old)) == json.dumps(summarize(result))
+    for name in result.policies:
+        assert same(old.runs[name].diverged_at, result.runs[name].diverged_at)
+        assert all(same(old.runs[name].indices[i], result.runs[name].indices[i]) for i in INDICES)
     write_docs(back, tmp_path / "docs", command="x")
     assert rcli.main(["--from-results", str(tmp_path / "out"), "--docs", str(tmp_path / "docs2")]) == 0
     assert "| VUFSW |" in capsys.readouterr().out

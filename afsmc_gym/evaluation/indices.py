@@ -7,6 +7,11 @@ policy name (``"CSW"``, ``"FSW"``, ``"VUFSW"`` or an agent's name) -> joint (``"
     IAE_i = int_0^T |e_i| dt,   ITAE_i = int_0^T t |e_i| dt,   ISV_i = int_0^T u_i^2 dt
 
 integrated by the env on the plant's own grid (see :class:`afsmc_gym.envs.TwoLinkTrackingEnv`).
+
+Schema version 2 of the file (:meth:`IndexTable.to_json`) is strict JSON: ``null`` where a number does not exist
+(a diverged run; version 1 wrote a bare ``NaN``), and two top-level keys beside the horizon keys:
+``"schema_version": 2`` and ``"divergence"``: policy -> ``{"status": "finished" | "diverged", "time": seconds or
+null}``. :meth:`IndexTable.from_dict` reads both versions (it skips every key that is not a horizon).
 """
 
 from __future__ import annotations
@@ -23,7 +28,10 @@ from afsmc_gym.evaluation.paper import paper_table
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["INDICES", "JOINTS", "IndexTable", "Indices", "horizon_key"]
+__all__ = ["INDICES", "JOINTS", "SCHEMA_VERSION", "IndexTable", "Indices", "horizon_key", "is_horizon_key"]
+
+#: The version of the ``results.json`` layout that :meth:`IndexTable.to_json` writes.
+SCHEMA_VERSION = 2
 
 #: Joint keys of the tables ("rod1" is joint 1).
 JOINTS: tuple[str, str] = ("rod1", "rod2")
@@ -42,6 +50,27 @@ def horizon_key(horizon: float) -> str:
     return str(int(h)) if h.is_integer() else repr(h)
 
 
+def is_horizon_key(key: Any) -> bool:
+    """Whether a top-level key of a ``results.json`` is a horizon (``"20"``), not ``"schema_version"`` etc."""
+    if not isinstance(key, str):
+        return False
+    try:
+        return math.isfinite(float(key))
+    except ValueError:
+        return False
+
+
+def check_schema_version(data: Mapping[str, Any], where: str = "results") -> int:
+    """The ``schema_version`` of a results mapping (1 when absent); a newer or malformed one raises ``ValueError``."""
+    version = data.get("schema_version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= SCHEMA_VERSION:
+        raise ValueError(
+            f"{where}: schema_version must be an integer from 1 to {SCHEMA_VERSION} (this version of afsmc-gym), "
+            f"got {version!r}"
+        )
+    return version
+
+
 def _check_indices(where: str, joints: Any) -> Indices:
     if not isinstance(joints, Mapping) or set(joints) != set(JOINTS):
         got = sorted(joints) if isinstance(joints, Mapping) else joints
@@ -55,8 +84,10 @@ def _check_indices(where: str, joints: Any) -> Indices:
         row: dict[str, float] = {}
         for i in INDICES:
             v = idx[i]
+            if v is None:  # schema 2: a value that does not exist (a diverged run)
+                v = math.nan
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"{where}.{j}.{i} must be a number, got {v!r}")
+                raise ValueError(f"{where}.{j}.{i} must be a number or null, got {v!r}")
             row[i] = float(v)
         out[j] = row
     return out
@@ -76,17 +107,36 @@ class IndexTable:
     # ------------------------------------------------------------------ building
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> IndexTable:
-        """Validate and copy a ``results.json``-shaped mapping (wrong keys or values raise ``ValueError``)."""
+        """Validate and copy a ``results.json``-shaped mapping, schema version 1 or 2 (wrong keys or values
+        raise ``ValueError``). Top-level keys that are not horizons are skipped, except ``"schema_version"`` (a
+        newer one raises) and ``"divergence"`` (read into :attr:`diverged`)."""
         if not isinstance(data, Mapping):
             raise ValueError(f"an index table must be a mapping of horizons, got {data!r}")
+        check_schema_version(data)
         values: dict[str, dict[str, Indices]] = {}
         for h, policies in data.items():
-            if not isinstance(h, str):
+            if not is_horizon_key(h):
+                if isinstance(h, str):
+                    continue
                 raise ValueError(f"horizon keys must be strings of seconds such as '20', got {h!r}")
             if not isinstance(policies, Mapping):
                 raise ValueError(f"[{h!r}] must map policy names to joints, got {policies!r}")
             values[h] = {str(p): _check_indices(f"[{h!r}][{p!r}]", joints) for p, joints in policies.items()}
-        return cls(values)
+        diverged: dict[str, float] = {}
+        records = data.get("divergence", {})
+        if not isinstance(records, Mapping):
+            raise ValueError(f"['divergence'] must map policy names to records, got {records!r}")
+        for p, rec in records.items():
+            if not isinstance(rec, Mapping) or rec.get("status") not in ("finished", "diverged"):
+                raise ValueError(
+                    f"['divergence'][{p!r}] must be {{'status': 'finished' | 'diverged', 'time': ...}}, got {rec!r}"
+                )
+            if rec["status"] == "diverged":
+                t = rec.get("time")
+                if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float))):
+                    raise ValueError(f"['divergence'][{p!r}]['time'] must be a number or null, got {t!r}")
+                diverged[str(p)] = math.nan if t is None else float(t)
+        return cls(values, diverged)
 
     @classmethod
     def paper(cls) -> IndexTable:
@@ -135,6 +185,28 @@ class IndexTable:
         return {
             h: {p: {j: dict(joints[j]) for j in JOINTS} for p, joints in self.values[h].items()} for h in self.horizons
         }
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``results.json`` document, schema version 2: strict JSON (``null`` for a value that does not
+        exist), ``"schema_version"`` and, per policy, a ``"divergence"`` record (``status``, ``time`` in s or
+        null) beside the horizon keys."""
+        doc: dict[str, Any] = {"schema_version": SCHEMA_VERSION}
+        for h, policies in self.to_dict().items():
+            doc[h] = {
+                p: {j: {i: (v if math.isfinite(v) else None) for i, v in idx.items()} for j, idx in joints.items()}
+                for p, joints in policies.items()
+            }
+        # a policy with a missing value but no recorded time (a table built by hand) diverged at an unknown time
+        missing = {p for h, p, _, _, v in self.cells() if not math.isfinite(v)}
+        doc["divergence"] = {
+            p: (
+                {"status": "diverged", "time": _finite_or_none(self.diverged.get(p, math.nan))}
+                if p in self.diverged or p in missing
+                else {"status": "finished", "time": None}
+            )
+            for p in self.policies
+        }
+        return doc
 
     def ratios(self, reference: IndexTable) -> IndexTable:
         """Cell-wise ``self / reference`` where the reference has the cell (NaN where it is 0)."""
@@ -211,6 +283,10 @@ def _reference_row(reference: IndexTable, horizon: str, policy: str) -> Indices 
 
     rows = reference.values.get(horizon, {})
     return rows.get(policy, rows.get(paper_row(policy)))
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
 
 
 def _fmt(v: float, digits: int) -> str:

@@ -8,6 +8,7 @@ intact until the new one is complete.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -21,7 +22,7 @@ if TYPE_CHECKING:
 
     from afsmc_gym.evaluation.harness import Evaluation
 
-__all__ = ["atomic_write", "write_figures", "write_json", "write_results"]
+__all__ = ["atomic_write", "strict", "write_figures", "write_json", "write_results"]
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], *, binary: bool = False) -> Path:
@@ -49,11 +50,24 @@ def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], *, binary
     return path
 
 
+def strict(data: Any) -> Any:
+    """A copy of ``data`` (nested dicts, lists, tuples, numbers) with every non-finite float replaced by
+    ``None``, so that ``json.dumps(..., allow_nan=False)`` works: ``null`` is a number that does not exist."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: strict(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [strict(v) for v in data]
+    return data
+
+
 def write_json(path: str | Path, data: Any) -> Path:
-    """``data`` as indented JSON, atomically. NaN (a run that diverged) is written as JSON's ``NaN`` token."""
+    """``data`` as indented strict JSON, atomically: a non-finite number raises ``ValueError`` before anything
+    is written (pass the data through :func:`strict` to write ``null`` for it)."""
 
     def dump(fh: IO[Any]) -> None:
-        json.dump(data, fh, indent=2)
+        json.dump(data, fh, indent=2, allow_nan=False)
         fh.write("\n")
 
     return atomic_write(path, dump)
@@ -86,12 +100,12 @@ def write_figures(evaluation: Evaluation, out: str | Path, *, t_max: float | Non
 def write_results(
     evaluation: Evaluation, out: str | Path, *, figures: bool = True, t_max: float | None = None
 ) -> dict[str, Path]:
-    """Write ``results.json`` (the contract layout), ``results.csv``, ``results.md`` and, if ``figures``,
+    """Write ``results.json`` (the contract layout, schema version 2: :meth:`IndexTable.to_json`), ``results.csv``, ``results.md`` and, if ``figures``,
     Figures 1-4 into the folder ``out``; returns the paths by name."""
     out = Path(out)
     table = evaluation.table
     paths = {
-        "json": write_json(out / "results.json", table.to_dict()),
+        "json": write_json(out / "results.json", table.to_json()),
         "csv": _write_text(out / "results.csv", table.to_csv()),
         "md": _write_text(out / "results.md", markdown_report(evaluation)),
     }

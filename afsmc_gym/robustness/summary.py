@@ -26,7 +26,8 @@ import numpy as np
 import yaml
 
 from afsmc_gym.evaluation.indices import INDICES, JOINTS
-from afsmc_gym.evaluation.results import atomic_write, write_json
+from afsmc_gym.evaluation.indices import SCHEMA_VERSION, check_schema_version
+from afsmc_gym.evaluation.results import atomic_write, strict, write_json
 from afsmc_gym.robustness.config import SWEEP_FACTORS
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult, PolicyRuns
 
@@ -460,7 +461,16 @@ def write_results(result: BenchmarkResult, out: str | Path, *, figures: bool = T
         "scenarios": atomic_write(out / "scenarios.csv", lambda fh: fh.write(_csv(scenarios))),
         "runs": atomic_write(out / "runs.csv", lambda fh: fh.write(_csv(rows))),
         "json": write_json(
-            out / "results.json", {"meta": meta, "summary": summary, "scenarios": scenarios, "runs": rows}
+            out / "results.json",
+            strict(
+                {
+                    "schema_version": SCHEMA_VERSION,
+                    "meta": meta,
+                    "summary": summary,
+                    "scenarios": scenarios,
+                    "runs": rows,
+                }
+            ),
         ),
         "md": atomic_write(out / "summary.md", lambda fh: fh.write(summary_markdown(result))),
     }
@@ -482,9 +492,15 @@ def write_results(result: BenchmarkResult, out: str | Path, *, figures: bool = T
     return paths
 
 
+def _num(v: Any) -> float:
+    """A number of a results file: ``null`` (schema 2) and ``NaN`` (schema 1) are both NaN."""
+    return math.nan if v is None else float(v)
+
+
 def load_results(path: str | Path) -> BenchmarkResult:
     """A :class:`BenchmarkResult` back from a ``results.json`` (or the folder holding it) written by
-    :func:`write_results`: to summarise or plot again without running anything."""
+    :func:`write_results`: to summarise or plot again without running anything. Reads schema version 2
+    (strict JSON, ``null`` for a number that does not exist) and version 1 (bare ``NaN``)."""
     from afsmc_gym.dynamics import PlantParams
     from afsmc_gym.robustness.config import RobustnessConfig
     from afsmc_gym.robustness.scenarios import Scenario
@@ -496,6 +512,12 @@ def load_results(path: str | Path) -> BenchmarkResult:
         raise FileNotFoundError(f"robustness results not found: {p} (a results.json, or the folder holding it)")
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{p}: not a robustness results file (the top level is not a mapping)")
+    check_schema_version(data, str(p))  # 1 (NaN for a missing number) or 2 (null)
+    try:
         meta = data["meta"]
         config = RobustnessConfig.from_dict(meta["config"])
         scenarios = [
@@ -506,15 +528,15 @@ def load_results(path: str | Path) -> BenchmarkResult:
                 level=r["level"],
                 params=PlantParams.from_dict({k[6:]: v for k, v in r.items() if k.startswith("plant_")}),
                 disturbance_shape=r["disturbance_shape"],
-                disturbance_amplitude=float(r["disturbance_amplitude"]),
-                disturbance_period=float(r["disturbance_period"]),
-                step_time=float(r["step_time"]),
+                disturbance_amplitude=_num(r["disturbance_amplitude"]),
+                disturbance_period=_num(r["disturbance_period"]),
+                step_time=_num(r["step_time"]),
                 disturbance_seed=int(r["disturbance_seed"]),
-                reference_amplitude=float(r["reference_amplitude"]),
-                reference_frequency=float(r["reference_frequency"]),
-                initial_state=(float(r["q1_0"]), float(r["dq1_0"]), float(r["q2_0"]), float(r["dq2_0"])),
-                noise_q=float(r["noise_q"]),
-                noise_dq=float(r["noise_dq"]),
+                reference_amplitude=_num(r["reference_amplitude"]),
+                reference_frequency=_num(r["reference_frequency"]),
+                initial_state=(_num(r["q1_0"]), _num(r["dq1_0"]), _num(r["q2_0"]), _num(r["dq2_0"])),
+                noise_q=_num(r["noise_q"]),
+                noise_dq=_num(r["noise_dq"]),
                 noise_seed=int(r["noise_seed"]),
             )
             for r in data["scenarios"]
