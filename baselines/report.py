@@ -245,8 +245,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.collect:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
-    from afsmc_gym.evaluation.paper import paper_table
     from afsmc_gym.evaluation.indices import IndexTable
+    from afsmc_gym.evaluation.paper import paper_table
     from afsmc_gym.evaluation.results import write_json
 
     table = score(trained, jobs=args.jobs)

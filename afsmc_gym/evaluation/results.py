@@ -100,8 +100,9 @@ def write_figures(evaluation: Evaluation, out: str | Path, *, t_max: float | Non
 def write_results(
     evaluation: Evaluation, out: str | Path, *, figures: bool = True, t_max: float | None = None
 ) -> dict[str, Path]:
-    """Write ``results.json`` (the contract layout, schema version 2: :meth:`IndexTable.to_json`), ``results.csv``, ``results.md`` and, if ``figures``,
-    Figures 1-4 into the folder ``out``; returns the paths by name."""
+    """Write ``results.json`` (the contract layout, schema version 2: :meth:`IndexTable.to_json`),
+    ``results.csv``, ``results.md`` and, if ``figures``, Figures 1-4 into the folder ``out``; returns the paths
+    by name."""
     out = Path(out)
     table = evaluation.table
     paths = {

@@ -25,8 +25,7 @@ from typing import IO, TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from afsmc_gym.evaluation.indices import INDICES, JOINTS
-from afsmc_gym.evaluation.indices import SCHEMA_VERSION, check_schema_version
+from afsmc_gym.evaluation.indices import INDICES, JOINTS, SCHEMA_VERSION, check_schema_version
 from afsmc_gym.evaluation.results import atomic_write, strict, write_json
 from afsmc_gym.robustness.config import SWEEP_FACTORS
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult, PolicyRuns
