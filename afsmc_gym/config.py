@@ -366,10 +366,12 @@ def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
     """Read a YAML file of controller sections (see the module docstring) into configs, keyed by canonical
     name.
 
-    Controllers absent from the file are absent from the result; unknown sections raise ``ValueError``.
+    Controllers absent from the file are absent from the result; unknown sections and malformed YAML raise
+    ``ValueError`` (naming the file, and the line of a syntax error); a missing file ``FileNotFoundError``.
     """
-    with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh)
+    from afsmc_gym.checks import read_yaml
+
+    data = read_yaml(path, "controller config")  # a malformed file names its line
     if data is None:
         return {}
     if not isinstance(data, Mapping):

@@ -82,7 +82,7 @@ class PlantParams:
         unknown = sorted(set(values) - known)
         if unknown:
             raise ValueError(f"unknown plant parameter(s) {unknown}; expected a subset of {sorted(known)}")
-        return cls(**{k: float(v) for k, v in values.items()})
+        return cls(**{k: _as_number(v) for k, v in values.items()})
 
     def to_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
@@ -250,3 +250,18 @@ def rk4_step_scalar(
 ) -> tuple[float, float, float, float]:
     """:func:`rk4_step` for one plant on Python floats: the same code path, with ``math`` in place of numpy."""
     return rk4_components(x, u, d_stages, h, a, math.sin, math.cos)  # type: ignore[no-any-return]
+
+
+def _as_number(value: Any) -> Any:
+    """A plant parameter from a mapping: a number or a numeric string (PyYAML reads ``1e-3`` as one) as a float;
+    anything else unchanged, for :class:`PlantParams` to reject with a ``TypeError`` that names the field."""
+    if isinstance(value, (bool, np.bool_)):
+        return value
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value

@@ -18,6 +18,7 @@ computed from the integer step index, so a step never straddles an edge by round
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -49,7 +50,14 @@ IntArray = NDArray[np.int64]
 
 
 def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a number, a pair (one per joint) or shape (N, 2) of numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{name} must be a number, a pair (one per joint) or shape (N, 2) of numbers, got {value!r}"
+        ) from None
     if arr.ndim == 0:
         arr = np.full(2, float(arr))
     elif arr.shape[-1] != 2 or arr.ndim > 2:
@@ -400,6 +408,14 @@ _SIGNALS: dict[str, type[Signal]] = {
 }
 
 
+def _check_parameters(cls: type, params: Mapping[str, Any], what: str) -> None:
+    """Unknown parameter names of a signal config raise ``ValueError`` listing the valid ones."""
+    valid = [n for n in inspect.signature(cls.__init__).parameters if n != "self"]
+    unknown = sorted(set(params) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown} for {what}; valid parameters are {valid}")
+
+
 def signal_from_config(config: Mapping[str, Any] | Signal | None) -> Signal:
     """Build a disturbance from ``{"kind": "square" | "sine" | "step" | "noise" | "zero", **parameters}``."""
     if config is None:
@@ -412,10 +428,11 @@ def signal_from_config(config: Mapping[str, Any] | Signal | None) -> Signal:
     kind = params.pop("kind", None)
     if kind not in _SIGNALS:
         raise ValueError(f"unknown signal kind {kind!r}; expected one of {sorted(_SIGNALS)}")
+    _check_parameters(_SIGNALS[kind], params, f"signal kind {kind!r}")
     try:
         return _SIGNALS[kind](**params)
-    except TypeError as exc:
-        raise ValueError(f"bad parameters {sorted(params)} for signal kind {kind!r}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"signal kind {kind!r} with parameters {sorted(params)}: {exc}") from None
 
 
 def reference_from_config(config: Mapping[str, Any] | Reference | None) -> Reference:
@@ -434,10 +451,11 @@ def reference_from_config(config: Mapping[str, Any] | Reference | None) -> Refer
         return Zero()
     if kind != "sine":
         raise ValueError(f"unknown reference kind {kind!r}; expected 'sine' or 'zero'")
+    _check_parameters(Sinusoid, params, "reference kind 'sine'")
     try:
         return Sinusoid(**params)
-    except TypeError as exc:
-        raise ValueError(f"bad parameters {sorted(params)} for reference kind 'sine': {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"reference kind 'sine' with parameters {sorted(params)}: {exc}") from None
 
 
 def paper_disturbance() -> SquareWave:

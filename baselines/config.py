@@ -25,8 +25,6 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 __all__ = [
     "ALGO_NAMES",
     "CONFIG_DIR",
@@ -220,13 +218,10 @@ def load_train_config(path: str | Path) -> TrainConfig:
     Extra keys written by the training command beside the config proper (``run``: seed, command line,
     versions, ...) are ignored here; everything else must be a :class:`TrainConfig` field.
     """
+    from afsmc_gym.checks import read_yaml
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"training config not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+    data = read_yaml(path, "training config")  # a malformed file names its line
     if not isinstance(data, Mapping):
         raise ValueError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
     data = {k: v for k, v in data.items() if k != "run"}

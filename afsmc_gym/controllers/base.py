@@ -42,8 +42,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from typing import Any, ClassVar
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar, NoReturn
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,6 +53,7 @@ from afsmc_gym.fuzzy import ProductBasis, equivalent_control_basis
 from afsmc_gym.observation import OBS_DIM
 
 __all__ = [
+    "GUARD_OBSERVATION",
     "ControllerHistory",
     "FuzzySMCController",
     "project_row",
@@ -61,6 +62,10 @@ __all__ = [
     "projected_euler_step",
     "sliding_surface",
 ]
+
+#: Observations larger than this in magnitude (1000x the env's divergence band) make a controller step a
+#: transaction: its state is saved first and restored if a torque or an estimate comes out non-finite.
+GUARD_OBSERVATION = 1e6
 
 FloatArray = NDArray[np.float64]
 
@@ -199,6 +204,12 @@ class ControllerHistory:
         """Forget every recorded step."""
         self._rows.clear()
         self._len = 0
+
+    def truncate(self, n: int) -> None:
+        """Keep the first ``n`` recorded steps only (a failed step's record is dropped)."""
+        for rows in self._rows.values():
+            del rows[n:]
+        self._len = min(self._len, n)
 
     def __len__(self) -> int:
         return self._len
@@ -437,7 +448,7 @@ class FuzzySMCController(ABC):
             starts = starts.astype(bool)
         if self._num_envs is not None and n != self._num_envs and starts is not None and bool(starts.all()):
             self._allocate(n)
-        actions = self._act(obs, starts)
+        actions = self._guarded(obs, lambda: self._act(obs, starts))
         return (actions[0] if single else actions), None
 
     def act(self, obs: ArrayLike) -> FloatArray:
@@ -448,12 +459,65 @@ class FuzzySMCController(ABC):
             lst = obs.tolist()
             if not all(map(math.isfinite, lst)):
                 raise ValueError(f"the observation must be finite, got {lst}")
-            return np.array(self._step_scalar(lst))
+            if max(map(abs, lst)) > GUARD_OBSERVATION:
+                return self._guarded(obs[None], lambda: np.array([self._step_scalar(lst)]))[0]
+            u = self._step_scalar(lst)
+            if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+                self._non_finite(np.array([u]), None, obs[None])
+            return np.array(u)
         arr, single = self._check_obs(obs)
-        actions = self._act(arr, None)
+        actions = self._guarded(arr, lambda: self._act(arr, None))
         return actions[0] if single else actions
 
     __call__ = act
+
+    def _guarded(self, obs: FloatArray, step: Callable[[], FloatArray]) -> FloatArray:
+        """``step()`` (one control step on the ``(N, 14)`` observations ``obs``) such that no non-finite value
+        stays in the adaptive state: an observation larger than :data:`GUARD_OBSERVATION` in magnitude runs as
+        a transaction (the state is saved, and restored if the torque or any estimate comes out non-finite);
+        otherwise only the torque is checked (a finite state and a moderate observation give finite updates)."""
+        risky = not float(np.abs(obs).max()) <= GUARD_OBSERVATION  # NaN too: the step then rejects it
+        saved = None
+        if risky:
+            if self._num_envs is None:
+                self._allocate(obs.shape[0])
+            saved = (self.internals(), None if self.history is None else len(self.history))
+            with np.errstate(over="ignore", invalid="ignore"):  # an overflow here is caught below, by value
+                actions = step()
+        else:
+            actions = step()
+        if np.isfinite(actions).all() and (
+            saved is None or all(np.isfinite(v).all() for v in self.internals().values())
+        ):
+            return actions
+        self._non_finite(actions, saved, obs)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _non_finite(
+        self, actions: FloatArray, saved: tuple[dict[str, FloatArray], int | None] | None, obs: FloatArray
+    ) -> NoReturn:
+        """Raise ``ValueError`` for a step that gave a non-finite torque or estimate, after making the state
+        usable again: restored from ``saved`` (the state before the step), else (no saved state) the envs
+        whose torque is not finite are reset to their initial state."""
+        name = type(self).__name__
+        size = f"{float(np.abs(obs).max()):.3g}"
+        if saved is not None:
+            values, length = saved
+            for key, value in values.items():
+                getattr(self, f"_{key}")[...] = value
+            if self.history is not None and length is not None:
+                self.history.truncate(length)
+            raise ValueError(
+                f"{name}: the step gave a non-finite torque or adaptive estimate (observations up to {size} in "
+                "magnitude); the call was undone: the controller's state is as it was before it"
+            )
+        rows = np.flatnonzero(~np.isfinite(actions).all(axis=1))
+        self.reset_envs(rows)
+        raise ValueError(
+            f"{name}: non-finite torque for env(s) {rows.tolist()[:10]} (observations up to {size}; its adaptive "
+            f"state had left the floating-point range: check the gains and dt of {self.config!r}); "
+            "those envs were reset to their initial state"
+        )
 
     def _check_obs(self, observation: ArrayLike) -> tuple[FloatArray, bool]:
         try:

@@ -30,21 +30,36 @@ PAPER_INITIAL_STATE = (1.0, 0.0, 1.0, 0.0)
 RESET_OPTION_KEYS = frozenset({"state", "params", "disturbance", "reference"})
 
 
-def _positive(name: str, value: Any) -> float:
+def _real(name: str, value: Any) -> float:
+    """``value`` as a float; anything that is not a real number (a bool, a non-numeric string, a list, None)
+    raises ``TypeError`` naming ``name``. A numeric string ("1e-3", as PyYAML reads it) is converted."""
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
         raise TypeError(f"{name} must be a real number, got {value!r}") from None
+
+
+def _reals(name: str, value: Any, length: int, what: str) -> tuple[float, ...]:
+    """``length`` real numbers (see :func:`_real`), or ``TypeError`` / ``ValueError`` naming ``name``."""
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise TypeError(f"{name} must be a sequence of {length} real numbers ({what}), got {value!r}")
+    items = list(np.asarray(value, dtype=object).ravel()) if isinstance(value, np.ndarray) else list(value)
+    if len(items) != length or (isinstance(value, np.ndarray) and value.ndim != 1):
+        raise ValueError(f"{name} must have shape ({length},) ({what}), got {value!r}")
+    return tuple(_real(f"{name}[{i}]", v) for i, v in enumerate(items))
+
+
+def _positive(name: str, value: Any) -> float:
+    v = _real(name, value)
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return v
 
 
 def _nonnegative(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    v = _real(name, value)
     if not math.isfinite(v) or v < 0:
         raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
     return v
@@ -63,6 +78,8 @@ def as_params(value: PlantParams | Mapping[str, Any] | None) -> PlantParams:
 
 def as_state(value: ArrayLike, name: str = "initial state") -> NDArray[np.float64]:
     """Validate a plant state ``[q1, dq1, q2, dq2]``."""
+    if not isinstance(value, np.ndarray) or value.dtype.kind not in "fiu":
+        value = _reals(name, value, 4, "[q1, dq1, q2, dq2]")
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != (4,):
         raise ValueError(f"{name} must have shape (4,) [q1, dq1, q2, dq2], got shape {arr.shape}")
@@ -111,7 +128,9 @@ class TaskSpec:
     ) -> TaskSpec:
         """Validate the env's keyword arguments; every bad value raises an error that names it."""
         control_period = _positive("control_period", control_period)
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)):
+            raise TypeError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
         if horizon is not None:
             horizon = _positive("horizon", horizon)
@@ -126,8 +145,8 @@ class TaskSpec:
             dist: Signal = paper_disturbance()
         else:
             dist = signal_from_config(disturbance)
-        weights = tuple(float(w) for w in reward_weights)
-        if len(weights) != 2 or not all(math.isfinite(w) and w >= 0 for w in weights):
+        weights = _reals("reward_weights", reward_weights, 2, "error weight, torque weight")
+        if not all(math.isfinite(w) and w >= 0 for w in weights):
             raise ValueError(f"reward_weights must be two finite values >= 0 (error, torque), got {reward_weights!r}")
         spec = cls(
             control_period=control_period,

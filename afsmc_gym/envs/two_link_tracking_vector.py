@@ -196,7 +196,12 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     def _state_option(self, opts: Mapping[str, Any]) -> FloatArray | None:
         if "state" not in opts:
             return None
-        st = np.asarray(opts["state"], dtype=np.float64)
+        try:
+            st = np.asarray(opts["state"], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"options['state'] must be real numbers of shape (4,) or ({self.num_envs}, 4), got {opts['state']!r}"
+            ) from None
         if st.shape == (4,):
             st = np.broadcast_to(as_state(st, "options['state']"), (self.num_envs, 4))
         elif st.shape != (self.num_envs, 4) or not np.all(np.isfinite(st)):

@@ -23,8 +23,6 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from afsmc_gym.config import real_number as _number
 from afsmc_gym.evaluation.policies import CONTROLLER_NAMES
 
@@ -307,13 +305,10 @@ class RobustnessConfig:
 
 def load_config(path: str | Path) -> RobustnessConfig:
     """Read a robustness YAML; a missing file raises ``FileNotFoundError``, bad content ``ValueError``."""
+    from afsmc_gym.checks import read_yaml
+
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"robustness config not found: {p}")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{p}: not valid YAML ({exc})") from None
+    data = read_yaml(p, "robustness config")  # a malformed file names its line
     try:
         return RobustnessConfig.from_dict({} if data is None else data)
     except ValueError as exc:
