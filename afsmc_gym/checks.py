@@ -91,13 +91,20 @@ def check_input_dir(path: str | Path, option: str) -> Path:
 @contextlib.contextmanager
 def cleanup_on_failure(path: str | Path) -> Iterator[Path]:
     """Run the ``with`` body; if it raises an ``Exception`` and ``path`` did not exist before it, remove
-    ``path`` (a folder the body made) before the exception propagates. A ``KeyboardInterrupt`` keeps it
+    ``path`` and the folders above it that did not exist either (the body made them) before the exception
+    propagates. A ``KeyboardInterrupt`` keeps it
     (a user who stops a long run keeps what it saved)."""
     p = Path(path)
-    existed = p.exists()
+    top = None  # the outermost folder of path that does not exist yet: the body may make it and its children
+    probe = p.absolute()
+    while not probe.exists():
+        top = probe
+        if probe.parent == probe:
+            break
+        probe = probe.parent
     try:
         yield p
     except Exception:
-        if not existed and p.is_dir():
-            shutil.rmtree(p, ignore_errors=True)
+        if top is not None and top.is_dir():
+            shutil.rmtree(top, ignore_errors=True)
         raise

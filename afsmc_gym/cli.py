@@ -18,6 +18,26 @@ from afsmc_gym.argtypes import positive_float, positive_int
 
 __all__ = ["build_parser", "main"]
 
+#: Where ``evaluate`` looks for committed agents when ``--agents-dir`` is not given (a clone's layout).
+DEFAULT_AGENTS_DIR = "baselines/trained"
+
+
+def note(message: str) -> None:
+    """A remark that changes nothing but that the user should see (on stderr)."""
+    print(f"afsmc-gym: note: {message}", file=sys.stderr)
+
+
+#: The exceptions that bad input raises: the commands print them as ``afsmc-gym: error: ...`` and exit 2.
+CLI_ERRORS = (
+    ValueError,
+    TypeError,
+    FileNotFoundError,
+    FileExistsError,
+    NotADirectoryError,
+    PermissionError,
+    ImportError,
+)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``afsmc-gym`` argument parser."""
@@ -37,9 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--agents-dir",
-        default="baselines/trained",
+        default=None,
         help="score every agent found in the sub-folders of this folder if stable-baselines3 is installed "
-        "(default: %(default)s)",
+        f"(default: {DEFAULT_AGENTS_DIR}, relative to the current folder; a folder given here must exist)",
     )
     ev.add_argument("--no-discover", action="store_true", help="do not look for agents in --agents-dir")
     ev.add_argument(
@@ -92,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from afsmc_gym.checks import check_input_dir, check_output_dir, cleanup_on_failure
     from afsmc_gym.config import load_configs
     from afsmc_gym.evaluation import (
         default_jobs,
@@ -103,20 +124,34 @@ def _evaluate(args: argparse.Namespace) -> int:
     )
     from afsmc_gym.evaluation.policies import AgentSpec
 
+    # every input and output is checked here, before any run starts
+    check_output_dir(args.out, "--out")
     configs = load_configs(args.config) if args.config else None
+    for name, cfg in (configs or {}).items():
+        if cfg.dt != args.control_period:
+            note(
+                f"--control-period {args.control_period:g} overrides dt: {cfg.dt:g} of section {name} in "
+                f"{args.config} (the controllers' dt follows the control period)"
+            )
     specs = resolve_specs(args.policy, args.agent, configs)
     if args.agent and not sb3_available():
         raise ImportError(
             "scoring SB3 agents (--agent) needs stable-baselines3, which is not installed: pip install -e '.[rl]'"
         )
+    if args.no_discover and args.agents_dir is not None:
+        raise ValueError("--agents-dir and --no-discover contradict each other: give one of them")
     if not args.no_discover:
-        found = discover_agents(args.agents_dir)
-        if found and not sb3_available():
-            print(
-                f"note: {len(found)} agent(s) under {args.agents_dir} not scored: stable-baselines3 is not installed",
-                file=sys.stderr,
-            )
-        elif found:
+        agents_dir = DEFAULT_AGENTS_DIR if args.agents_dir is None else args.agents_dir
+        if args.agents_dir is not None:
+            check_input_dir(args.agents_dir, "--agents-dir")
+        found = discover_agents(agents_dir)
+        if not found:
+            where = Path(agents_dir).resolve()
+            why = "it does not exist" if not where.is_dir() else "it has no agent sub-folders"
+            note(f"found no agents to score: looked in {where} ({why}); --agent PATH scores one")
+        elif not sb3_available():
+            note(f"{len(found)} agent(s) under {agents_dir} not scored: stable-baselines3 is not installed")
+        else:
             given = {Path(a).resolve() for a in args.agent}
             extra = [s for s in found if Path(s.path).resolve() not in given]
             specs += [AgentSpec(s.path, optional=True) for s in extra]
@@ -130,7 +165,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         jobs=jobs,
         progress=not args.no_progress,
     )
-    paths = write_results(ev, args.out, figures=not args.no_figures, t_max=args.plot_horizon)
+    with cleanup_on_failure(args.out):  # a failed write leaves no half-made new folder
+        paths = write_results(ev, args.out, figures=not args.no_figures, t_max=args.plot_horizon)
     names = ", ".join(ev.rollouts)
     print(ev.table.to_markdown())
     print(
@@ -141,17 +177,21 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from afsmc_gym.checks import check_output_dir
     from afsmc_gym.evaluation.report import build_report
 
+    check_output_dir(args.out, "--out")
     path = build_report(args.out, jobs=args.jobs, quick=args.quick, progress=not args.no_progress, fit=not args.no_fit)
     print(f"wrote {path}")
     return 0
 
 
 def _fit(args: argparse.Namespace) -> int:
+    from afsmc_gym.checks import check_output_dir
     from afsmc_gym.evaluation.fit_report import write_fit
     from afsmc_gym.evaluation.harness import default_jobs
 
+    check_output_dir(args.out, "--out")
     jobs = args.jobs or default_jobs(2)
     say = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
     study, _, _ = write_fit(args.out, jobs=jobs, quick=args.quick, progress=say)
@@ -182,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return run_robustness(args)
         return _report(args)
-    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
+    except CLI_ERRORS as exc:
         print(f"afsmc-gym: error: {exc}", file=sys.stderr)
         return 2
 

@@ -43,6 +43,8 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 
+from afsmc_gym.checks import check_output_dir, cleanup_on_failure
+from afsmc_gym.cli import CLI_ERRORS
 from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
 from baselines.envs import make_agent_env
@@ -50,6 +52,7 @@ from baselines.scoring import INDEX_NAMES, JOINTS, rollout_indices
 
 __all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
 
+PROG = "python -m baselines.train"
 EVAL_COLUMNS = ["timesteps", "return"] + [f"{i}_{j}" for j in JOINTS for i in INDEX_NAMES]
 
 
@@ -190,6 +193,12 @@ def resolve_config(args: Args) -> TrainConfig:
         changes["n_timesteps"] = args.timesteps
     if args.eval_freq is not None:
         changes["eval_freq"] = args.eval_freq
+    for key, option in (("n_timesteps", "--timesteps"), ("eval_freq", "--eval-freq")):
+        if key in changes and changes[key] != getattr(config, key):
+            print(
+                f"{PROG}: note: {option} {changes[key]} overrides {key}: {getattr(config, key)} of {path}",
+                file=sys.stderr,
+            )
     return config.replace(**changes) if changes else config
 
 
@@ -200,7 +209,15 @@ def train(args: Args, argv: list[str] | None = None) -> Path:
     set_random_seed(args.seed)
     name = args.name or run_name(config, args.seed)
     run_dir = Path(args.out) / name
-    run_dir.mkdir(parents=True, exist_ok=False)
+    check_output_dir(args.out, "--out")
+    if run_dir.exists():
+        raise FileExistsError(f"run folder {run_dir} exists already: choose another --name (or --out)")
+    with cleanup_on_failure(run_dir):  # a failed training leaves no half-made run folder
+        run_dir.mkdir(parents=True)
+        return _train(args, argv, config, name, run_dir)
+
+
+def _train(args: Args, argv: list[str] | None, config: TrainConfig, name: str, run_dir: Path) -> Path:
     agent_name = f"{config.label()}-s{args.seed}"
     command = "python -m baselines.train " + " ".join(shlex.quote(a) for a in (argv or []))
     meta: dict[str, Any] = {
@@ -274,8 +291,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         train(parse_args(argv), argv)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except CLI_ERRORS as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     return 0
 

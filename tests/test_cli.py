@@ -34,9 +34,10 @@ def test_evaluate_writes_every_file(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 def test_evaluate_some_policies_serially(tmp_path: Path) -> None:
     args = ["evaluate", "--out", str(tmp_path), "--policy", "vufsw", "--horizons", "0.5", "--jobs", "1"]
+    (tmp_path / "none").mkdir()
     rc = main([*args, "--no-figures", "--no-progress", "--agents-dir", str(tmp_path / "none")])
     assert rc == 0
-    assert json.loads((tmp_path / "results.json").read_text()).keys() == {"0.5"}
+    assert json.loads((tmp_path / "results.json").read_text()).keys() == {"0.5", "schema_version", "divergence"}
     assert list(json.loads((tmp_path / "results.json").read_text())["0.5"]) == ["VUFSW"]
     assert not (tmp_path / "fig1_tracking.png").exists()
 

@@ -24,6 +24,16 @@ from afsmc_gym.argtypes import nonnegative_int, positive_float, positive_int
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
 PROG = "afsmc-gym robustness"
+#: The exceptions of bad input, printed as ``... error: ...`` with exit status 2 (as ``afsmc_gym.cli``).
+CLI_ERRORS = (
+    ValueError,
+    TypeError,
+    FileNotFoundError,
+    FileExistsError,
+    NotADirectoryError,
+    PermissionError,
+    ImportError,
+)
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -86,13 +96,23 @@ def build_parser() -> argparse.ArgumentParser:
     return _configure(argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0]))
 
 
+def _note(message: str) -> None:
+    print(f"{PROG}: note: {message}", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark described by parsed ``args``; returns the exit status (errors propagate)."""
+    from afsmc_gym.checks import check_output_dir, cleanup_on_failure
     from afsmc_gym.robustness.config import RobustnessConfig, load_config
     from afsmc_gym.robustness.runner import run_benchmark
     from afsmc_gym.robustness.scenarios import generate_scenarios
     from afsmc_gym.robustness.summary import monte_carlo_markdown, summarize, write_docs, write_results
 
+    # every output is checked before any run starts
+    if not (args.from_results and args.docs):
+        check_output_dir(args.out, "--out")
+    if args.docs:
+        check_output_dir(args.docs, "--docs")
     argv = sys.argv[1:]
     argv = argv[1:] if argv[:1] == ["robustness"] else argv
     command = " ".join(["python -m afsmc_gym.robustness", *argv])
@@ -109,6 +129,21 @@ def run(args: argparse.Namespace) -> int:
         return 0
     config = load_config(args.config) if args.config else RobustnessConfig()
     changes: dict[str, Any] = {}
+    if args.config:
+        file_values = config.to_dict()
+        given = {
+            "policies": args.policy,
+            "horizon": args.horizon,
+            "agent_monte_carlo": args.agent_monte_carlo,
+            "seed": args.seed,
+        }
+        for key, value in given.items():
+            if value is not None and file_values[key] != value:
+                option = "--" + key.replace("_", "-") if key != "policies" else "--policy"
+                _note(f"{option} {value} overrides {key}: {file_values[key]} of {args.config}")
+        mc_n = (file_values["monte_carlo"] or {}).get("n")
+        if args.n is not None and mc_n is not None and mc_n != args.n:
+            _note(f"--n {args.n} overrides monte_carlo.n: {mc_n} of {args.config}")
     if args.policy:
         changes["policies"] = list(args.policy)
     if args.agent:
@@ -137,7 +172,8 @@ def run(args: argparse.Namespace) -> int:
     jobs = args.jobs or max(1, min(os.cpu_count() or 1, len(config.policies) * 2 + len(config.agents)))
     result = run_benchmark(config, scenarios, jobs=jobs, progress=not args.no_progress)
     result.settings["command"] = command
-    paths = write_results(result, args.out, figures=not args.no_figures)
+    with cleanup_on_failure(args.out):  # a failed write leaves no half-made new folder
+        paths = write_results(result, args.out, figures=not args.no_figures)
     if args.docs:
         paths.update({f"docs_{k}": v for k, v in write_docs(result, args.docs, command=command).items()})
     if any(s.group == "monte_carlo" for s in scenarios):
@@ -154,7 +190,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return run(args)
-    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
+    except CLI_ERRORS as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
 
