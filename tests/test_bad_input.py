@@ -33,7 +33,7 @@ def test_malformed_yaml_names_file_and_line(loader: Any, tmp_path: Path) -> None
     bad.write_text(MALFORMED, encoding="utf-8")
     with pytest.raises(ValueError, match=r"bad\.yaml, line \d+, column \d+: not valid YAML"):
         loader(bad)
-    with pytest.raises(FileNotFoundError, match="ghost.yaml"):
+    with pytest.raises(FileNotFoundError, match=r"ghost\.yaml"):
         loader(tmp_path / "ghost.yaml")
 
 
@@ -119,7 +119,7 @@ def test_signal_configs_name_unknown_and_bad_parameters() -> None:
 def test_output_dir_checks(tmp_path: Path) -> None:
     f = tmp_path / "file"
     f.write_text("x")
-    with pytest.raises(NotADirectoryError, match="--out .*exists and is not a folder"):
+    with pytest.raises(NotADirectoryError, match=r"--out .*exists and is not a folder"):
         checks.check_output_dir(f)
     with pytest.raises(NotADirectoryError, match="is a file"):
         checks.check_output_dir(f / "sub" / "deeper")
@@ -207,7 +207,7 @@ def test_non_finite_internals_raise_and_leave_the_state_as_before(name: str, n: 
     huge = np.array(obs, copy=True)
     huge[..., 4] = huge[..., 6] = 1e308  # e and de: s = de + 5 e overflows
     call = ctrl.act if entry == "act" else (lambda o: ctrl.predict(o)[0])
-    with pytest.raises(ValueError, match="non-finite .*undone"):
+    with pytest.raises(ValueError, match=r"non-finite .*undone"):
         call(huge)
     after = ctrl.internals()
     assert all(np.array_equal(before[k], after[k]) for k in before)

@@ -19,7 +19,7 @@ def test_evaluate_writes_every_file(tmp_path: Path, capsys: pytest.CaptureFixtur
     rc = main(["evaluate", "--out", str(out), "--horizons", "1", "2", "--no-progress", "--no-discover"])
     assert rc == 0
     data = json.loads((out / "results.json").read_text())
-    assert set(data) == {"1", "2"}
+    assert set(data) == {"1", "2", "schema_version", "divergence"}
     assert set(data["2"]) == {"CSW", "FSW", "VUFSW", "VUFSW-fit"}
     assert set(data["2"]["FSW"]) == {"rod1", "rod2"}
     assert set(data["2"]["FSW"]["rod2"]) == {"IAE", "ITAE", "ISV"}
