@@ -5,12 +5,12 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 
-.PHONY: install run report test pytest lint format check-codestyle type bench clean
+.PHONY: install run report test pytest lint format check-codestyle type bench clean sync-configs
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -c constraints.txt torch==2.13.0
-	$(PIP) install -c constraints.txt -e ".[rl,dev]"
+	$(PIP) install -c constraints.txt -e ".[rl,dev,distributed]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -46,6 +46,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_controllers.py
 	$(PY) benchmarks/bench_evaluation.py
+
+## Copy the human-edited configs/*.yaml into the package (afsmc_gym/data/configs/), which an installed wheel reads;
+## tests/test_packaging.py fails until the two are equal byte for byte.
+sync-configs:
+	rm -f afsmc_gym/data/configs/*.yaml
+	cp configs/*.yaml afsmc_gym/data/configs/
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -41,7 +41,10 @@ CLI_ERRORS = (
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``afsmc-gym`` argument parser."""
+    from afsmc_gym import __version__
+
     parser = argparse.ArgumentParser(prog="afsmc-gym", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"afsmc-gym {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     ev = sub.add_parser("evaluate", help="score policies with the paper's indices; write results and figures")

@@ -31,6 +31,7 @@ __all__ = [
     "ResidualSettings",
     "TrainConfig",
     "default_config_path",
+    "packaged_config",
     "load_train_config",
 ]
 
@@ -229,6 +230,17 @@ def load_train_config(path: str | Path) -> TrainConfig:
 
 
 def default_config_path(algo: str, residual: str | None = None) -> Path:
-    """``configs/<algo>.yaml`` or, for a residual agent, ``configs/<algo>_residual.yaml``."""
+    """``configs/<algo>.yaml`` or, for a residual agent, ``configs/<algo>_residual.yaml``: the clone's
+    ``configs/`` if there is one, else the copy packaged in ``afsmc_gym/data/configs/`` (an installed wheel;
+    ``make sync-configs`` copies ``configs/`` there and a test holds the two equal byte for byte)."""
     name = f"{algo.lower()}_residual.yaml" if residual else f"{algo.lower()}.yaml"
-    return CONFIG_DIR / name
+    if (CONFIG_DIR / name).is_file():
+        return CONFIG_DIR / name
+    return packaged_config(name)
+
+
+def packaged_config(name: str) -> Path:
+    """The packaged copy of ``configs/<name>``, read through :mod:`importlib.resources`."""
+    from importlib import resources
+
+    return Path(str(resources.files("afsmc_gym").joinpath("data", "configs", name)))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import math
 import subprocess
 import sys
@@ -38,9 +40,25 @@ def test_sb3_env_checker() -> None:
     sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
     with pytest.warns(UserWarning, match="symmetric and normalized"):
         sb3_checker.check_env(TwoLinkTrackingEnv())
-    # The README's remedy: rescale the action space to [-1, 1].
-    wrapped = gym.wrappers.RescaleAction(gym.make("TwoLinkTracking-v0"), -1.0, 1.0)
-    sb3_checker.check_env(wrapped)
+    # The README's remedy: rescale the action space to [-1, 1] with float32 bounds; SB3's checker is then silent.
+    wrapped = gym.wrappers.RescaleAction(gym.make("TwoLinkTracking-v0"), np.float32(-1), np.float32(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(wrapped)
+
+
+def test_gymnasium_env_checker_warns_only_about_the_unbounded_observations() -> None:
+    """What the README says of Gymnasium's checker on the rescaled env: only the (true) unbounded observation
+    space and the advice to check the unwrapped env."""
+    from gymnasium.utils.env_checker import check_env
+
+    wrapped = gym.wrappers.RescaleAction(gym.make("TwoLinkTracking-v0"), np.float32(-1), np.float32(1))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(wrapped)
+    messages = sorted(str(w.message) for w in caught)
+    assert len(messages) == 3, messages
+    assert sum("infinity" in m for m in messages) == 2 and sum("unwrapped" in m for m in messages) == 1
 
 
 def test_paper_scenario_defaults() -> None:

@@ -1,0 +1,30 @@
+# Residual SAC on top of VUFSW: u = u_VUFSW + residual_scale * a, a in [-1, 1] held for agent_period (10 ms);
+# VUFSW and the plant step at 1 ms inside TwoLinkTrackingResidual-v0. The last actor layer starts at zero, so
+# the untrained agent is VUFSW exactly. reward_weights (1, 2e-4): ISV counts twice as much as in the plain env's
+# default (1e-4); with 1e-3 the agents learnt to cut torque (ISV -28 %) at the cost of a larger error (IAE +34 %).
+algo: sac
+env_id: TwoLinkTrackingResidual-v0
+env_kwargs:
+  reward_weights: [1.0, 2.0e-4]
+residual:
+  base_controller: VUFSW
+  residual_scale: [10.0, 5.0]
+  agent_period: 0.01
+  zero_init: true
+# observation / obs_scale: e1 e2 | de1 de2 | s1 s2 | u_base1 u_base2 | yd1 yd2 | dyd1 dyd2
+obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
+n_timesteps: 2.0e+4
+eval_freq: 1000
+checkpoint_freq: 5000
+train_horizon: 20.0
+hyperparams:
+  learning_rate: 1.0e-3
+  buffer_size: 100000
+  batch_size: 256
+  learning_starts: 1000
+  tau: 0.01
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  policy_kwargs: {net_arch: [64, 64]}

@@ -1,0 +1,88 @@
+"""The package is self-sufficient: the configs it reads are inside it (equal to the human-edited ``configs/``),
+and the built wheel, installed into a fresh venv outside the clone, runs the three commands with their defaults."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_packaged_configs_equal_the_repository_configs() -> None:
+    """``configs/`` is the documented, edited copy; ``make sync-configs`` copies it into the package."""
+    packaged = resources.files("afsmc_gym").joinpath("data", "configs")
+    repo = sorted(p.name for p in (ROOT / "configs").glob("*.yaml"))
+    inside = sorted(p.name for p in packaged.iterdir() if p.name.endswith(".yaml"))
+    assert inside == repo, "configs/ and afsmc_gym/data/configs/ differ in their files: run `make sync-configs`"
+    for name in repo:
+        assert packaged.joinpath(name).read_bytes() == (ROOT / "configs" / name).read_bytes(), (
+            f"afsmc_gym/data/configs/{name} differs from configs/{name}: run `make sync-configs`"
+        )
+
+
+def test_training_config_falls_back_to_the_packaged_copy(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import baselines.config as bc
+
+    monkeypatch.setattr(bc, "CONFIG_DIR", tmp_path / "no-clone")
+    path = bc.default_config_path("sac", "vufsw")
+    assert path.parts[-3:] == ("data", "configs", "sac_residual.yaml") and path.is_file()
+    assert bc.load_train_config(path) == bc.load_train_config(ROOT / "configs" / "sac_residual.yaml")
+
+
+def test_version_and_module_entry_point() -> None:
+    import afsmc_gym
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "afsmc_gym", "--version"], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0 and proc.stdout.strip() == f"afsmc-gym {afsmc_gym.__version__}"
+
+
+def _run(cmd: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc
+
+
+@pytest.mark.slow
+def test_wheel_installs_and_runs_outside_a_clone(tmp_path: Path) -> None:
+    """Build the wheel, install it (with torch pinned to the CPU build, as the Makefile does) into a fresh
+    venv, and run ``afsmc-gym evaluate``, ``afsmc-gym robustness`` and ``python -m baselines.train`` from a
+    folder that is not the clone, with tiny budgets."""
+    wheels = tmp_path / "wheels"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["MPLBACKEND"] = "Agg"
+    _run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheels), str(ROOT)],
+        tmp_path,
+        env,
+    )
+    (wheel,) = wheels.glob("afsmc_gym-*.whl")
+    venv = tmp_path / "venv"
+    _run([sys.executable, "-m", "venv", str(venv)], tmp_path, env)
+    py = venv / "bin" / "python"
+    pip = [str(py), "-m", "pip", "install", "-q", "-c", str(ROOT / "constraints.txt")]
+    _run([*pip, "torch==2.13.0"], tmp_path, env)
+    _run([*pip, f"{wheel}[rl]"], tmp_path, env)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    where = _run(
+        [str(py), "-c", "import afsmc_gym, baselines; print(afsmc_gym.__file__, baselines.__file__)"], work, env
+    )
+    assert str(ROOT) not in where.stdout and str(venv) in where.stdout
+    cli = str(venv / "bin" / "afsmc-gym")
+    ev = _run([cli, "evaluate", "--horizons", "0.05", "--out", "ev", "--no-figures", "--no-progress"], work, env)
+    assert "found no agents" in ev.stderr and str(work / "baselines" / "trained") in ev.stderr
+    assert (work / "ev" / "results.json").is_file()
+    rb = [cli, "robustness", "--horizon", "0.05", "--n", "2", "--out", "rb", "--no-figures", "--no-progress"]
+    _run([*rb, "--jobs", "1"], work, env)
+    assert (work / "rb" / "results.json").is_file()
+    train = [str(py), "-m", "baselines.train", "--algo", "sac", "--timesteps", "64", "--eval-freq", "64"]
+    _run([*train, "--out", "runs", "--name", "tiny", "--no-progress"], work, env)
+    assert (work / "runs" / "tiny" / "best_model.zip").is_file()
