@@ -64,7 +64,23 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=["sweep", "monte_carlo"],
         help="which scenario sets to run besides the nominal one (default: both)",
     )
-    p.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs)")
+    p.add_argument(
+        "--jobs",
+        type=positive_int,
+        help="worker processes, or Ray tasks at a time with --backend ray (default: the CPUs)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local: worker processes on this machine; ray: the same scenario batches as Ray tasks, on a local "
+        "instance or on the cluster of --address (pip install 'afsmc-gym[distributed]'; default: %(default)s)",
+    )
+    p.add_argument(
+        "--address",
+        help="with --backend ray: a running cluster (auto, HEAD:6379 or ray://HEAD:10001; default: start a local "
+        "instance with --jobs CPUs)",
+    )
     p.add_argument(
         "--from-results",
         metavar="FOLDER",
@@ -103,6 +119,9 @@ def _note(message: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark described by parsed ``args``; returns the exit status (errors propagate)."""
     from afsmc_gym.checks import check_output_dir, cleanup_on_failure
+
+    if args.address and args.backend != "ray":
+        raise ValueError(f"--address {args.address} needs --backend ray")
     from afsmc_gym.robustness.config import RobustnessConfig, load_config
     from afsmc_gym.robustness.runner import run_benchmark
     from afsmc_gym.robustness.scenarios import generate_scenarios
@@ -170,7 +189,18 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"agent path {path!r} does not exist")
     scenarios = generate_scenarios(config, parts=args.parts)
     jobs = args.jobs or max(1, min(os.cpu_count() or 1, len(config.policies) * 2 + len(config.agents)))
-    result = run_benchmark(config, scenarios, jobs=jobs, progress=not args.no_progress)
+    executor = None
+    if args.backend == "ray":
+        from afsmc_gym.distributed import RayExecutor, require_ray
+
+        require_ray()
+        address = args.address
+
+        def executor(n: int) -> RayExecutor:
+            return RayExecutor(address=address, num_cpus=None if address else n)
+
+    result = run_benchmark(config, scenarios, jobs=jobs, progress=not args.no_progress, executor=executor)
+    result.settings["backend"] = args.backend if args.address is None else f"ray ({args.address})"
     result.settings["command"] = command
     with cleanup_on_failure(args.out):  # a failed write leaves no half-made new folder
         paths = write_results(result, args.out, figures=not args.no_figures)

@@ -501,6 +501,7 @@ def run_benchmark(
     jobs: int = 1,
     agents: Sequence[Any] = (),
     progress: bool = False,
+    executor: Callable[[int], Any] | None = None,
 ) -> BenchmarkResult:
     """Run every controller of ``config`` (and its agents, plus ``agents``) on ``scenarios``.
 
@@ -508,7 +509,9 @@ def run_benchmark(
     scenarios). ``jobs > 1`` spreads the work over worker processes: the scenario set cut into ``jobs`` chunks,
     each chunk one task for every controller, and each agent one task (one scenario at a time, at most
     ``config.agent_monte_carlo`` of the Monte-Carlo scenarios). The numbers do not depend on ``jobs``: every
-    env of a batch is computed independently of the others.
+    env of a batch is computed independently of the others. ``executor(jobs)``, if given, makes the pool
+    instead of a :class:`ProcessPoolExecutor` (e.g. :class:`afsmc_gym.distributed.RayExecutor`: the same
+    tasks, the same numbers, on a Ray cluster), also for ``jobs == 1``.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
@@ -524,7 +527,7 @@ def run_benchmark(
     all_agents = [*config.agents, *agents]
     skip = _agent_skips(config, scenarios)
     agent_runs: list[PolicyRuns]
-    if jobs == 1 or not (names or all_agents):
+    if (jobs == 1 and executor is None) or not (names or all_agents):
         if names:
             runs.update(
                 run_controllers(
@@ -535,7 +538,8 @@ def run_benchmark(
     else:
         tasks = [(names, c, config, configs) for c in _chunks(list(scenarios), jobs)] if names else []
         atasks = [(a, list(scenarios), config, skip) for a in all_agents]
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as ex:
+        pool = executor(jobs) if executor else ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context())
+        with pool as ex:
             afut = [ex.submit(_agent_task, t) for t in atasks]  # the longest tasks first
             results = list(ex.map(_task, tasks))
             agent_runs = [f.result() for f in afut]

@@ -1,0 +1,71 @@
+"""The Ray backend: the same scenario batches as the local backend's worker processes, the same numbers bit for
+bit (a local Ray instance of 2 CPUs); skipped when ray is not installed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from afsmc_gym.evaluation.indices import INDICES
+from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark
+from afsmc_gym.robustness import cli as rcli
+
+ray = pytest.importorskip("ray")
+
+from afsmc_gym.distributed import RayExecutor  # noqa: E402
+
+TINY: dict[str, Any] = {
+    "horizon": 0.2,
+    "monte_carlo": {"n": 5},
+    "sweeps": {"m1": [-0.25, 0.25], "disturbance_shape": ["noise", "step"]},
+    "policies": ["CSW", "FSW", "VUFSW"],
+}
+
+
+@pytest.fixture(scope="module")
+def local_ray() -> Any:
+    """One local Ray instance (2 CPUs) for the module; the executors below connect to it."""
+    executor = RayExecutor(num_cpus=2)
+    yield executor
+    executor.shutdown()
+
+
+def test_ray_backend_gives_the_local_numbers_bit_for_bit(local_ray: RayExecutor) -> None:
+    assert local_ray.cpus == 2
+    config = RobustnessConfig.from_dict(TINY)
+    scenarios = generate_scenarios(config)
+    local = run_benchmark(config, scenarios, jobs=2)
+    remote = run_benchmark(config, scenarios, jobs=2, executor=lambda n: RayExecutor())
+    one = run_benchmark(config, scenarios, jobs=1, executor=lambda n: RayExecutor())
+    for other in (remote, one):
+        assert other.policies == local.policies
+        for name in local.policies:
+            a, b = local.runs[name], other.runs[name]
+            assert np.array_equal(a.scenario_ids, b.scenario_ids)
+            assert a.status == b.status
+            for i in INDICES:
+                assert np.array_equal(a.indices[i], b.indices[i], equal_nan=True)
+            assert np.array_equal(a.peak_torque, b.peak_torque, equal_nan=True)
+            assert np.array_equal(a.diverged_at, b.diverged_at, equal_nan=True)
+    assert ray.is_initialized()  # an executor that connected leaves the instance it did not start running
+
+
+def test_robustness_cli_on_ray(local_ray: RayExecutor, tmp_path: Path) -> None:
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(json.dumps(TINY), encoding="utf-8")  # JSON is YAML
+    common = ["--config", str(cfg), "--no-progress", "--no-figures", "--jobs", "2"]
+    assert rcli.main([*common, "--out", str(tmp_path / "local")]) == 0
+    assert rcli.main([*common, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
+    a = json.loads((tmp_path / "local" / "results.json").read_text())
+    b = json.loads((tmp_path / "ray" / "results.json").read_text())
+    assert a["runs"] == b["runs"] and a["summary"] == b["summary"]
+    assert b["meta"]["settings"]["backend"] == "ray"
+
+
+def test_address_needs_the_ray_backend(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert rcli.main(["--address", "auto", "--out", str(tmp_path / "o")]) == 2
+    assert "--address auto needs --backend ray" in capsys.readouterr().err
