@@ -74,15 +74,23 @@ def step_costs(n: int, steps: int, repeats: int) -> None:
         print(f"{name:5s} batched step, {n} envs: {t * 1e6:8.1f} us CPU per call = {t / n * 1e6:.3f} us per env-step")
 
 
-def monte_carlo(n: int, jobs: int) -> None:
+def monte_carlo(n: int, jobs: int, backend: str = "local") -> None:
     cfg = RobustnessConfig.from_dict({"monte_carlo": {"n": n}, "sweeps": None})
     scen = generate_scenarios(cfg, parts=("monte_carlo",))[1:]
-    result = run_benchmark(cfg, scen, jobs=jobs)
+    executor = None
+    if backend == "ray":
+        from afsmc_gym.distributed import RayExecutor
+
+        ray_pool = RayExecutor(num_cpus=jobs)  # started once, outside the timing (as a running cluster would be)
+        executor = lambda k: RayExecutor()  # noqa: E731
+    result = run_benchmark(cfg, scen, jobs=jobs, executor=executor)
+    if backend == "ray":
+        ray_pool.shutdown()
     cpu = sum(r.cpu for r in result.runs.values())
     steps = round(cfg.horizon / cfg.control_period)
     print(
         f"Monte Carlo: 3 controllers x {n} perturbed plants x {cfg.horizon:g} s ({steps} steps) in "
-        f"{result.elapsed:.1f} s wall-clock with {jobs} process(es); {cpu:.1f} s CPU in the runs "
+        f"{result.elapsed:.1f} s wall-clock with {jobs} {'Ray CPU(s)' if backend == 'ray' else 'process(es)'}; {cpu:.1f} s CPU in the runs "
         f"({cpu / (3 * n * steps) * 1e6:.2f} us CPU per env-step, env and controller together)"
     )
     for name, r in result.runs.items():
@@ -142,6 +150,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--monte-carlo", action="store_true", help="time the whole Monte Carlo")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--backend", choices=("local", "ray"), default="local", help="--monte-carlo on Ray")
     parser.add_argument("--hardening", action="store_true", help="the long runs")
     parser.add_argument("--long", type=float, default=1000.0, help="seconds of the long runs")
     parser.add_argument("--no-steps", action="store_true", help="skip the step costs")
@@ -149,7 +158,7 @@ def main() -> None:
     if not args.no_steps:
         step_costs(args.num_envs, args.steps, args.repeats)
     if args.monte_carlo:
-        monte_carlo(args.num_envs, args.jobs)
+        monte_carlo(args.num_envs, args.jobs, args.backend)
     if args.hardening:
         hardening(args.long)
 

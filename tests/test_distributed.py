@@ -69,3 +69,15 @@ def test_robustness_cli_on_ray(local_ray: RayExecutor, tmp_path: Path) -> None:
 def test_address_needs_the_ray_backend(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert rcli.main(["--address", "auto", "--out", str(tmp_path / "o")]) == 2
     assert "--address auto needs --backend ray" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_distributed_trainings_run_as_ray_tasks(local_ray: RayExecutor, tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3")
+    from baselines import distributed
+
+    out = tmp_path / "runs"
+    job = "--algo ppo --seed 3 --timesteps 64 --eval-freq 64 --name ppo-tiny"
+    assert distributed.main(["--out", str(out), "--job", job]) == 0
+    assert (out / "ppo-tiny" / "best_model.zip").is_file()
+    assert len(distributed.jobs("x", 10)) == len(distributed.BENCHMARK) == 9

@@ -1,0 +1,96 @@
+"""The agents' benchmark trainings (algorithms x seeds) as Ray tasks, one command for the whole set.
+
+Usage::
+
+    python -m baselines.distributed [--address ADDR] [--cpus N] [--out runs/benchmark] [--timesteps N]
+                                    [--job "--algo sac --residual vufsw --seed 0"] ... [--dry-run]
+
+Without ``--job`` it runs the set of ``baselines/run_benchmark.sh`` (:data:`BENCHMARK`: residual SAC and TD3 x 3
+seeds, plain PPO, SAC and TD3 x 1 seed). Each job is one ``python -m baselines.train`` command line, run by
+:func:`baselines.train.main` in a Ray task of one CPU (torch with one thread), its run folder in ``--out`` on
+the machine that runs the task (with a cluster: a shared file system, or collect each node's ``--out``; see
+``docs/distributed.md``). Without ``--address`` a local Ray instance with ``--cpus`` CPUs is started; needs
+``pip install 'afsmc-gym[distributed]'``. The exit status is 0 when every job succeeded, else 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+
+from afsmc_gym.distributed import RayExecutor, require_ray
+
+__all__ = ["BENCHMARK", "jobs", "main", "run_job"]
+
+#: The committed benchmark (``baselines/run_benchmark.sh``): ``(train arguments, agent steps or None)``,
+#: None meaning ``--timesteps`` (default 25000).
+BENCHMARK: tuple[tuple[str, int | None], ...] = (
+    *((f"--algo sac --residual vufsw --seed {s}", None) for s in range(3)),
+    *((f"--algo td3 --residual vufsw --seed {s}", None) for s in range(3)),
+    ("--algo ppo --seed 0", 200_000),
+    ("--algo sac --seed 0", None),
+    ("--algo td3 --seed 0", None),
+)
+
+
+def jobs(out: str, timesteps: int, given: Sequence[str] = ()) -> list[list[str]]:
+    """The ``baselines.train`` argument lists: ``given`` ones, else the benchmark's, each with ``--out`` and
+    ``--no-progress`` (and ``--timesteps`` where the job does not set it)."""
+    lines = [(g, None) for g in given] or list(BENCHMARK)
+    out_args = []
+    for line, steps in lines:
+        args = shlex.split(line)
+        if "--timesteps" not in args:
+            args += ["--timesteps", str(steps or timesteps)]
+        out_args.append([*args, "--out", out, "--no-progress"])
+    return out_args
+
+
+def run_job(argv: list[str]) -> tuple[list[str], int, float]:
+    """One training (in a Ray worker): ``baselines.train.main(argv)`` with one torch thread; returns
+    ``(argv, exit status, wall seconds)``."""
+    import torch
+
+    from baselines.train import main as train_main
+
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    code = train_main(argv)
+    return argv, code, time.perf_counter() - t0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m baselines.distributed``."""
+    p = argparse.ArgumentParser(prog="python -m baselines.distributed", description=__doc__.split("\n\n")[0])
+    p.add_argument("--address", help="a running Ray cluster (default: start a local instance)")
+    p.add_argument("--cpus", type=int, default=None, help="CPUs of the local instance (default: all)")
+    p.add_argument("--out", default="runs/benchmark", help="folder of the run folders (default: %(default)s)")
+    p.add_argument("--timesteps", type=int, default=25_000, help="agent steps of jobs that set none")
+    p.add_argument("--job", action="append", default=[], help="one training's arguments, quoted (repeatable)")
+    p.add_argument("--dry-run", action="store_true", help="print the jobs and exit")
+    args = p.parse_args(argv)
+    todo = jobs(args.out, args.timesteps, args.job)
+    if args.dry_run:
+        for a in todo:
+            print("python -m baselines.train " + shlex.join(a))
+        return 0
+    try:
+        require_ray()
+    except ImportError as exc:
+        print(f"python -m baselines.distributed: error: {exc}", file=sys.stderr)
+        return 2
+    failed = 0
+    t0 = time.perf_counter()
+    with RayExecutor(address=args.address, num_cpus=args.cpus) as ex:
+        for a, code, wall in ex.map(run_job, todo):
+            failed += code != 0
+            print(f"{'ok' if code == 0 else f'FAILED ({code})'}: {shlex.join(a)} ({wall:.0f} s)", flush=True)
+    print(f"{len(todo) - failed}/{len(todo)} trainings done in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
