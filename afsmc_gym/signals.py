@@ -410,7 +410,7 @@ _SIGNALS: dict[str, type[Signal]] = {
 
 def _check_parameters(cls: type, params: Mapping[str, Any], what: str) -> None:
     """Unknown parameter names of a signal config raise ``ValueError`` listing the valid ones."""
-    valid = [n for n in inspect.signature(cls.__init__).parameters if n != "self"]
+    valid = list(inspect.signature(cls).parameters)
     unknown = sorted(set(params) - set(valid))
     if unknown:
         raise ValueError(f"unknown parameter(s) {unknown} for {what}; valid parameters are {valid}")

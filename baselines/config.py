@@ -31,8 +31,8 @@ __all__ = [
     "ResidualSettings",
     "TrainConfig",
     "default_config_path",
-    "packaged_config",
     "load_train_config",
+    "packaged_config",
 ]
 
 #: Algorithms that ``baselines`` trains (lower-case names, as on the command line).

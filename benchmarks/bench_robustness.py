@@ -88,9 +88,10 @@ def monte_carlo(n: int, jobs: int, backend: str = "local") -> None:
         ray_pool.shutdown()
     cpu = sum(r.cpu for r in result.runs.values())
     steps = round(cfg.horizon / cfg.control_period)
+    workers = "Ray CPU(s)" if backend == "ray" else "process(es)"
     print(
         f"Monte Carlo: 3 controllers x {n} perturbed plants x {cfg.horizon:g} s ({steps} steps) in "
-        f"{result.elapsed:.1f} s wall-clock with {jobs} {'Ray CPU(s)' if backend == 'ray' else 'process(es)'}; {cpu:.1f} s CPU in the runs "
+        f"{result.elapsed:.1f} s wall-clock with {jobs} {workers}; {cpu:.1f} s CPU in the runs "
         f"({cpu / (3 * n * steps) * 1e6:.2f} us CPU per env-step, env and controller together)"
     )
     for name, r in result.runs.items():

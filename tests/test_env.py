@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import warnings
-
 import math
 import subprocess
 import sys
+import warnings
 
 import gymnasium as gym
 import numpy as np
