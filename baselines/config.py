@@ -25,8 +25,6 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 __all__ = [
     "ALGO_NAMES",
     "CONFIG_DIR",
@@ -34,6 +32,7 @@ __all__ = [
     "TrainConfig",
     "default_config_path",
     "load_train_config",
+    "packaged_config",
 ]
 
 #: Algorithms that ``baselines`` trains (lower-case names, as on the command line).
@@ -261,13 +260,10 @@ def load_train_config(path: str | Path) -> TrainConfig:
     Extra keys written by the training command beside the config proper (``run``: seed, command line,
     versions, ...) are ignored here; everything else must be a :class:`TrainConfig` field.
     """
+    from afsmc_gym.checks import read_yaml
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"training config not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+    data = read_yaml(path, "training config")  # a malformed file names its line
     if not isinstance(data, Mapping):
         raise ValueError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
     data = {k: v for k, v in data.items() if k != "run"}
@@ -276,9 +272,26 @@ def load_train_config(path: str | Path) -> TrainConfig:
 
 def default_config_path(algo: str, residual: str | None = None) -> Path:
     """``configs/<algo>.yaml``; for a residual agent ``configs/<algo>_residual.yaml``, or on the fitted preset
-    ``configs/<algo>_residual_fit.yaml`` where that file exists (the set-up made for the VUFSW-fit base)."""
-    if not residual:
-        return CONFIG_DIR / f"{algo.lower()}.yaml"
-    if residual.lower() == "vufsw-fit" and (CONFIG_DIR / f"{algo.lower()}_residual_fit.yaml").is_file():
-        return CONFIG_DIR / f"{algo.lower()}_residual_fit.yaml"
-    return CONFIG_DIR / f"{algo.lower()}_residual.yaml"
+    ``configs/<algo>_residual_fit.yaml`` where that file exists (the set-up made for the VUFSW-fit base). From the
+    clone's ``configs/`` if there is one, else the copy packaged in ``afsmc_gym/data/configs/`` (an installed
+    wheel; ``make sync-configs`` copies ``configs/`` there and a test holds the two equal byte for byte)."""
+    names = [f"{algo.lower()}.yaml"]
+    if residual:
+        names = [f"{algo.lower()}_residual.yaml"]
+        if residual.lower() == "vufsw-fit":
+            names.insert(0, f"{algo.lower()}_residual_fit.yaml")
+    for name in names:
+        if (CONFIG_DIR / name).is_file():
+            return CONFIG_DIR / name
+    for name in names:
+        packaged = packaged_config(name)
+        if packaged.is_file():
+            return packaged
+    return CONFIG_DIR / names[-1]
+
+
+def packaged_config(name: str) -> Path:
+    """The packaged copy of ``configs/<name>``, read through :mod:`importlib.resources`."""
+    from importlib import resources
+
+    return Path(str(resources.files("afsmc_gym").joinpath("data", "configs", name)))

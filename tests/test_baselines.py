@@ -25,7 +25,15 @@ from baselines.train import Args, run_name, train
 
 REPO = Path(__file__).resolve().parents[1]
 TRAINED = REPO / "baselines" / "trained"
-CASES = [("ppo", None), ("sac", None), ("td3", None), ("sac", "vufsw"), ("td3", "vufsw"), ("ppo", "vufsw"), ("sac", "vufsw-fit")]
+CASES = [
+    ("ppo", None),
+    ("sac", None),
+    ("td3", None),
+    ("sac", "vufsw"),
+    ("td3", "vufsw"),
+    ("ppo", "vufsw"),
+    ("sac", "vufsw-fit"),
+]
 
 
 def tiny_config(algo: str, residual: str | None, tmp_path: Path) -> Path:
