@@ -10,7 +10,7 @@ residual:
   zero_init: true
 obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
 n_envs: 8
-n_timesteps: 3.0e+5
+n_timesteps: 1.5e+5
 eval_freq: 10000
 checkpoint_freq: 50000
 train_horizon: 20.0

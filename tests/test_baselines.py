@@ -80,7 +80,7 @@ def test_shipped_configs_load(path: Path) -> None:
     assert env.action_space.shape == (2,)
     assert float(env.action_space.low.min()) == -1.0 and float(env.action_space.high.max()) == 1.0
     arch = cfg.hyperparams["policy_kwargs"]["net_arch"]
-    assert arch == ([64, 64] if cfg.is_residual or cfg.algo == "ppo" else [256, 256])
+    assert arch == [64, 64]
     # plain agents train with the TrackingTraining set-up, residual agents on the index reward
     assert (cfg.training is not None) == (not cfg.is_residual)
     if cfg.training is not None:

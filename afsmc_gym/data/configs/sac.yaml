@@ -1,7 +1,8 @@
 # Plain SAC: the policy is the whole controller. Training set-up as in ppo.yaml (TrackingTraining: bounded reward,
 # +-1.5 rad error band, 10 s episodes from randomised starts; one env), scored on the unmodified paper scenario.
-# Hyperparameters: SB3/rl-zoo3 SAC defaults for continuous control (256 x 256 nets, lr 1e-3 as for Pendulum,
-# automatic entropy, one gradient step per env step) with gamma 0.98 (a 0.5 s horizon at the 10 ms agent period).
+# Hyperparameters: SB3/rl-zoo3 SAC defaults for continuous control (lr 1e-3 as for Pendulum,
+# automatic entropy, one gradient step per env step) with gamma 0.98 (a 0.5 s horizon at the 10 ms agent period)
+# and 64 x 64 nets instead of 256 x 256 (about twice the training speed on this 2-core machine; 14 inputs, 2 outputs).
 algo: sac
 env_id: TwoLinkTracking-v0
 env_kwargs:
@@ -28,4 +29,4 @@ hyperparams:
   train_freq: 1
   gradient_steps: 1
   ent_coef: auto
-  policy_kwargs: {net_arch: [256, 256]}
+  policy_kwargs: {net_arch: [64, 64]}

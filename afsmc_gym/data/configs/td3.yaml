@@ -1,6 +1,6 @@
 # Plain TD3: the policy is the whole controller. Training set-up as in ppo.yaml (TrackingTraining: bounded reward,
 # +-1.5 rad error band, 10 s episodes from randomised starts; one env), scored on the unmodified paper scenario.
-# Hyperparameters: SB3/rl-zoo3 TD3 defaults (256 x 256 nets, policy delay 2, target smoothing 0.2/0.5, Gaussian
+# Hyperparameters: SB3/rl-zoo3 TD3 defaults (64 x 64 nets as for SAC, policy delay 2, target smoothing 0.2/0.5, Gaussian
 # exploration noise 0.1) with lr 1e-3 and gamma 0.98, as for SAC.
 algo: td3
 env_id: TwoLinkTracking-v0
@@ -31,4 +31,4 @@ hyperparams:
   target_policy_noise: 0.2
   target_noise_clip: 0.5
   action_noise: {sigma: 0.1}
-  policy_kwargs: {net_arch: [256, 256]}
+  policy_kwargs: {net_arch: [64, 64]}

@@ -9,7 +9,7 @@ residual:
   agent_period: 0.01
   zero_init: true
 obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
-n_timesteps: 3.0e+4
+n_timesteps: 2.0e+4
 eval_freq: 1000
 checkpoint_freq: 5000
 train_horizon: 20.0
