@@ -22,17 +22,17 @@ sac-s0                --algo sac --seed 0
 sac-residual-fit-s2   --algo sac --residual vufsw-fit --seed 2
 ppo-s2                --algo ppo --seed 2
 td3-s0                --algo td3 --seed 0
-sac-residual-s0       --algo sac --residual vufsw --seed 0
-sac-residual-s1       --algo sac --residual vufsw --seed 1
-sac-s1                --algo sac --seed 1
-td3-s1                --algo td3 --seed 1
-sac-residual-s2       --algo sac --residual vufsw --seed 2
 ppo-residual-fit-s0   --algo ppo --residual vufsw-fit --seed 0
-td3-residual-fit-s0   --algo td3 --residual vufsw-fit --seed 0
-ppo-residual-s0       --algo ppo --residual vufsw --seed 0
 td3-residual-s0       --algo td3 --residual vufsw --seed 0
-sac-s2                --algo sac --seed 2
+ppo-residual-s0       --algo ppo --residual vufsw --seed 0
+td3-s1                --algo td3 --seed 1
+td3-residual-fit-s0   --algo td3 --residual vufsw-fit --seed 0
 td3-s2                --algo td3 --seed 2
+sac-s1                --algo sac --seed 1
+sac-s2                --algo sac --seed 2
+sac-residual-s0       --algo sac --residual vufsw --seed 0
+sac-residual-s2       --algo sac --residual vufsw --seed 2
+sac-residual-s1       --algo sac --residual vufsw --seed 1
 LIST
 )
 run_one() {  # run_one <name> <args...>
