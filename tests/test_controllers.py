@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from oracle import dense_step, project_vector, projected_euler_step
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -16,14 +17,9 @@ from afsmc_gym.controllers import (
     FuzzySMCController,
     VUFSWController,
     make_controller,
-    project_vector,
-    projected_euler_step,
 )
-from afsmc_gym.fuzzy import contracted_input, equivalent_control_basis, switching_partition
 
 NAMES = ["CSW", "FSW", "VUFSW"]
-XI = equivalent_control_basis()
-SW = switching_partition()
 
 
 def random_obs(rng: np.random.Generator, n: int | None = None, scale: float = 1.0) -> np.ndarray:
@@ -71,35 +67,8 @@ def test_make_controller_errors() -> None:
 
 # ---------------------------------------------------------------------------- laws by hand
 def hand_law(ctrl: FuzzySMCController, obs: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The control law and one Euler step of the adaptation law, computed densely from the current state."""
-    c = ctrl.config
-    st = ctrl.internals()
-    dt = c.dt
-    s = obs[..., 6:8] + np.array(c.lam) * obs[..., 4:6]
-    xi = XI(obs[..., 0:4])  # (N, 81)
-    th = st["theta_e"]
-    u = np.einsum("nij,nj->ni", th, xi)
-    new = {"theta_e": projected_euler_step(th, c.gamma1 * s[..., None] * xi[:, None, :], np.array(c.Me), dt)}
-    om = st["omega_hat"]
-    if isinstance(ctrl, CSWController):
-        u = u + np.array(c.eta) * np.sign(s) + c.k0 * s + (om if c.csw_omega_hat else 0.0)
-        new["omega_hat"] = om + dt * c.gamma * s if c.csw_omega_hat else om
-    elif isinstance(ctrl, FSWController):
-        z = contracted_input(s, c.vu_lambda, c.vu_k) if c.fsw_contracted_input else s
-        mu = SW.membership(z)  # (N, 2, 7)
-        ts = st["theta_s"]
-        u = u + np.einsum("nij,nij->ni", ts, mu) + om
-        new["theta_s"] = projected_euler_step(ts, c.gamma2 * s[..., None] * mu, np.array(c.Ms), dt)
-        new["omega_hat"] = om + dt * c.gamma * s
-    else:
-        mu = SW.membership(contracted_input(s, c.vu_lambda, c.vu_k))
-        phi = mu @ np.array(c.theta_s0)
-        beta = st["beta"]
-        u = u + beta * phi + om
-        raw = c.gamma3 * s * phi
-        raw = np.where((np.abs(beta) >= np.array(c.M)) & (np.sign(beta) * raw > 0), 0.0, raw)
-        new["beta"] = beta + dt * raw
-        new["omega_hat"] = om + dt * c.gamma * s
+    """The control law and one Euler step of the adaptation law, computed densely (tests/oracle.py)."""
+    u, new, _ = dense_step(ctrl.config, ctrl.internals(), np.reshape(obs, (-1, 14)))
     return u, new
 
 
@@ -131,7 +100,8 @@ def test_torque_and_update_equal_the_laws_by_hand(name: str, overrides: dict, n:
             assert_allclose(after[key], value, rtol=1e-12, atol=1e-13, err_msg=key)
 
 
-def test_sparse_single_env_path_equals_batched_path() -> None:
+def test_single_env_equals_batched_bit_for_bit() -> None:
+    """One kernel for every batch size: an env of a batch computes exactly what a single env does."""
     rng = np.random.default_rng(3)
     for name, overrides in CASES:
         single = make_controller(name, **overrides)
@@ -140,9 +110,9 @@ def test_sparse_single_env_path_equals_batched_path() -> None:
             obs = random_obs(rng, scale=0.7)
             u1 = single.act(obs)
             u2 = batch.act(np.stack([obs, obs]))
-            assert_allclose(u2, np.stack([u1, u1]), rtol=1e-11, atol=1e-11)
+            assert np.array_equal(u2, np.stack([u1, u1]))
         for key, value in single.internals().items():
-            assert_allclose(batch.internals()[key], np.concatenate([value, value]), rtol=1e-10, atol=1e-12)
+            assert np.array_equal(batch.internals()[key], np.concatenate([value, value]))
 
 
 def test_project_vector_inside_bound_and_inward_is_untouched() -> None:

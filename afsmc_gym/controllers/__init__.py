@@ -16,8 +16,6 @@ from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, base_controller_n
 from afsmc_gym.controllers.base import (
     ControllerHistory,
     FuzzySMCController,
-    project_vector,
-    projected_euler_step,
     sliding_surface,
 )
 from afsmc_gym.controllers.csw import CSWController
@@ -32,8 +30,6 @@ __all__ = [
     "FuzzySMCController",
     "VUFSWController",
     "make_controller",
-    "project_vector",
-    "projected_euler_step",
     "sliding_surface",
 ]
 

@@ -14,12 +14,11 @@ terms are switches of :class:`~afsmc_gym.config.CSWConfig` (defaults: ``k0 = 0``
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from afsmc_gym.config import CSWConfig
 from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.kernels import controllers as kc
 
 __all__ = ["CSWController"]
 
@@ -34,6 +33,7 @@ class CSWController(FuzzySMCController):
 
     config_class = CSWConfig
     name = "CSW"
+    kind = kc.CSW
     config: CSWConfig
 
     def __init__(
@@ -44,30 +44,17 @@ class CSWController(FuzzySMCController):
         history: ControllerHistory | None = None,
         num_envs: int | None = None,
     ) -> None:
+        if config is not None and not isinstance(config, CSWConfig):
+            raise ValueError(f"{type(self).__name__} needs a CSWConfig, got {type(config).__name__}")
+        self.uses_omega_hat = bool((config or CSWConfig()).csw_omega_hat)
         super().__init__(config, record=record, history=history, num_envs=num_envs)
-        c = self.config
-        self.uses_omega_hat = bool(c.csw_omega_hat)
-        self._eta = np.array(c.eta)
-        self._eta1, self._eta2 = c.eta
-        self._k0 = float(c.k0)
 
-    def _allocate_switching(self, n: int) -> None:
-        pass
+    def _parameters(self) -> FloatArray:
+        p = super()._parameters()
+        c = self.config
+        p[kc.P_ETA1], p[kc.P_ETA2] = c.eta
+        p[kc.P_K0] = c.k0
+        return p
 
     def _reset_switching(self, idx: np.ndarray) -> None:
-        pass
-
-    def _switching_batch(self, s: FloatArray) -> tuple[FloatArray, Any]:
-        return self._eta * np.sign(s) + self._k0 * s, None
-
-    def _adapt_switching_batch(self, s: FloatArray, pending: Any) -> None:
-        pass
-
-    def _switching_scalar(self, s1: float, s2: float) -> tuple[float, float, Any]:
-        k0 = self._k0
-        sg1 = float((s1 > 0) - (s1 < 0))
-        sg2 = float((s2 > 0) - (s2 < 0))
-        return self._eta1 * sg1 + k0 * s1, self._eta2 * sg2 + k0 * s2, None
-
-    def _adapt_switching_scalar(self, s1: float, s2: float, pending: Any) -> None:
         pass

@@ -15,15 +15,12 @@ switches to the literal reading. ``Proj`` is the vector projection of :mod:`afsm
 
 from __future__ import annotations
 
-import math
-import operator
-from typing import Any
-
 import numpy as np
 
 from afsmc_gym.config import FSWConfig
-from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController, project_row, project_rows
+from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
 from afsmc_gym.fuzzy import switching_partition
+from afsmc_gym.kernels import controllers as kc
 
 __all__ = ["FSWController"]
 
@@ -36,6 +33,7 @@ class FSWController(FuzzySMCController):
 
     config_class = FSWConfig
     name = "FSW"
+    kind = kc.FSW
     config: FSWConfig
 
     def __init__(
@@ -48,16 +46,23 @@ class FSWController(FuzzySMCController):
     ) -> None:
         if config is not None and not isinstance(config, FSWConfig):
             raise ValueError(f"{type(self).__name__} needs a FSWConfig, got {type(config).__name__}")
-        self._theta_s = np.zeros((0, 2, 7))
+        self.partition = switching_partition((config or FSWConfig()).sw_universe, len((config or FSWConfig()).theta_s0))
         super().__init__(config, record=record, history=history, num_envs=num_envs)
+
+    def _parameters(self) -> FloatArray:
+        p = super()._parameters()
         c = self.config
-        self.partition = switching_partition(c.sw_universe, len(c.theta_s0))
-        self._gamma2 = float(c.gamma2)
-        self._ms = np.array(c.Ms)
-        self._ms1, self._ms2 = c.Ms
-        self._contracted = bool(c.fsw_contracted_input)
-        self._vu_lambda = float(c.vu_lambda)
-        self._vu_k = float(c.vu_k)
+        part = self.partition
+        p[kc.P_GAMMA_SW] = c.gamma2
+        p[kc.P_CONTRACT] = float(c.fsw_contracted_input)
+        p[kc.P_VU_LAM], p[kc.P_VU_K] = c.vu_lambda, c.vu_k
+        p[kc.P_SW_LO], p[kc.P_SW_HI], p[kc.P_SW_W], p[kc.P_SW_N] = part.lo, part.hi, part.width, part.n
+        return p
+
+    def _config_bounds(self) -> FloatArray:
+        b = super()._config_bounds()
+        b[kc.B_MS] = self.config.Ms
+        return b
 
     @property
     def theta_s(self) -> FloatArray:
@@ -71,100 +76,12 @@ class FSWController(FuzzySMCController):
 
     def _allocate_switching(self, n: int) -> None:
         self._theta_s = np.tile(np.array(self.config.theta_s0), (n, 2, 1))
-        # flat offset of row (env, joint) in the (N * 2 * 7,) state
-        self._sw_base = np.arange(2 * n, dtype=np.intp).reshape(n, 2) * len(self.config.theta_s0)
-        self._ms_rows = np.tile(np.array(self.config.Ms), n)  # the bound of each (env, joint) row
-        self._ms1, self._ms2 = self.config.Ms
+        self._beta = np.zeros((n, 0))
 
     env_bound_fields = ("Me", "Ms")
-
-    def _set_env_bounds(self, field: str, arr: FloatArray) -> None:
-        if field != "Ms":
-            super()._set_env_bounds(field, arr)
-            return
-        self._ms_rows = arr.reshape(-1)
-        if arr.shape[0] == 1:
-            self._ms1, self._ms2 = (float(v) for v in arr[0])
 
     def _reset_switching(self, idx: np.ndarray) -> None:
         self._theta_s[idx] = np.array(self.config.theta_s0)
 
     def _switching_record(self) -> dict[str, FloatArray]:
         return {"theta_s": self._theta_s}
-
-    def _switch_input(self, s: FloatArray) -> FloatArray:
-        if self._contracted:  # contracted_input, inline (the config checks lambda and k)
-            return s / (1.0 - self._vu_lambda * np.exp(-self._vu_k * s * s))
-        return s
-
-    def _switching_batch(self, s: FloatArray) -> tuple[FloatArray, Any]:
-        p = self.partition  # partition.active, inline, on the flat (N * 2 * 7,) state
-        t = np.clip(self._switch_input(s), p.lo, p.hi)
-        t -= p.lo
-        t /= p.width
-        k = np.floor(t)
-        np.minimum(k, p.n - 2, out=k)
-        f = t - k
-        a = 1.0 - f
-        fidx = k.astype(np.intp)
-        fidx += self._sw_base
-        flat = self._theta_s.reshape(-1)
-        fidx1 = fidx + 1
-        v0 = flat.take(fidx)
-        v1 = flat.take(fidx1)
-        u_sw = v0 * a + v1 * f
-        return u_sw, (fidx, fidx1, a, f, v0, v1, u_sw)
-
-    def _adapt_switching_batch(self, s: FloatArray, pending: Any) -> None:
-        fidx, fidx1, a, f, v0, v1, u_sw = pending
-        dt = self.dt
-        dg = dt * (self._gamma2 * s)
-        flat = self._theta_s.reshape(-1)
-        if self.config.projection:  # theta_s' g = gamma2 s u_sw, the two active sets of each row
-            active = np.stack([v0, v1], axis=-1).reshape(-1, 2)
-            step = np.stack([dg * a, dg * f], axis=-1).reshape(-1, 2)
-            tg = (self._gamma2 * s * u_sw).reshape(-1)
-            project_rows(flat.reshape(-1, self._theta_s.shape[2]), active, step, tg, self._ms_rows, dt)
-            new = (active + step).reshape(*v0.shape, 2)
-            flat[fidx] = new[..., 0]
-            flat[fidx1] = new[..., 1]
-            return
-        flat[fidx] = v0 + dg * a
-        flat[fidx1] = v1 + dg * f
-
-    def _active1(self, s: float) -> tuple[int, float]:
-        if self._contracted:
-            s = s / (1.0 - self._vu_lambda * math.exp(-self._vu_k * s * s))
-        return self.partition.active_scalar(s)
-
-    def _switching_scalar(self, s1: float, s2: float) -> tuple[float, float, Any]:
-        r1, r2 = self._theta_s[0].tolist()
-        k1, f1 = self._active1(s1)
-        k2, f2 = self._active1(s2)
-        u1 = r1[k1] * (1.0 - f1) + r1[k1 + 1] * f1
-        u2 = r2[k2] * (1.0 - f2) + r2[k2 + 1] * f2
-        return u1, u2, ((r1, k1, f1, u1), (r2, k2, f2, u2))
-
-    def _adapt_switching_scalar(self, s1: float, s2: float, pending: Any) -> None:
-        (r1, k1, f1, u1), (r2, k2, f2, u2) = pending
-        ts0 = self._theta_s[0]
-        self._adapt_row(ts0, 0, r1, k1, f1, u1, s1, self._ms1)
-        self._adapt_row(ts0, 1, r2, k2, f2, u2, s2, self._ms2)
-
-    def _adapt_row(
-        self, ts0: FloatArray, i: int, row: list[float], k: int, f: float, u: float, s: float, ms: float
-    ) -> None:
-        dt = self.dt
-        g = self._gamma2 * s
-        dg = dt * g
-        st0, st1 = dg * (1.0 - f), dg * f
-        if self._projection:  # project_rows for one row; theta_s' g = g u
-            full, c = project_row(sum(map(operator.mul, row, row)), (row[k], row[k + 1]), (st0, st1), g * u, ms, dt)
-            if full != 1.0 or c != 1.0:
-                row = [v * full for v in row]
-                row[k] = row[k] + st0 * c
-                row[k + 1] = row[k + 1] + st1 * c
-                ts0[i] = row
-                return
-        ts0[i, k] = row[k] + st0
-        ts0[i, k + 1] = row[k + 1] + st1
