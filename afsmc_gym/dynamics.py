@@ -16,8 +16,9 @@ State layout everywhere: ``x = [q1, dq1, q2, dq2]`` (the paper's order). Every f
 over leading axes: ``x`` has shape ``(..., 4)``, ``u`` and ``d`` shape ``(..., 2)``, and the coefficient array
 ``a`` shape ``(4,)`` or ``(..., 4)`` (one plant per batch element).
 
-:func:`rk4_step_scalar` is a pure-Python fast path of :func:`rk4_step` for one plant (numpy's per-call overhead
-dominates on arrays of four numbers); ``tests/test_dynamics.py`` holds the two equal.
+These are the numpy forms of the physics (for analysis and as the reference of the tests); the envs step the plant
+with the compiled kernel :mod:`afsmc_gym.kernels.plant`, the same arithmetic on one env at a time, and
+``tests/test_dynamics.py`` holds the two equal.
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ __all__ = [
     "mass_matrix",
     "rk4_components",
     "rk4_step",
-    "rk4_step_scalar",
     "state_derivative",
 ]
 
@@ -186,9 +186,8 @@ def rk4_components(
 ) -> tuple[Any, Any, Any, Any]:
     """Classical RK4 over one step ``h`` by components ``(q1, dq1, q2, dq2)``, the torque held over the step.
 
-    The one implementation behind :func:`rk4_step` (numpy arrays of any shape) and :func:`rk4_step_scalar`
-    (Python floats with ``math.sin``/``math.cos``). ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and
-    ``t + h``.
+    Works on numpy arrays of any shape (behind :func:`rk4_step`) and, with ``math.sin``/``math.cos``, on Python
+    floats. ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and ``t + h``.
     """
     q1, v1, q2, v2 = x
     u1, u2 = u
@@ -239,14 +238,3 @@ def rk4_step(
         (a1, a2, a3, a4),
     )
     return np.stack(np.broadcast_arrays(*out), axis=-1)
-
-
-def rk4_step_scalar(
-    x: tuple[float, float, float, float],
-    u: tuple[float, float],
-    d_stages: tuple[tuple[float, float], tuple[float, float], tuple[float, float]],
-    h: float,
-    a: tuple[float, float, float, float],
-) -> tuple[float, float, float, float]:
-    """:func:`rk4_step` for one plant on Python floats: the same code path, with ``math`` in place of numpy."""
-    return rk4_components(x, u, d_stages, h, a, math.sin, math.cos)  # type: ignore[no-any-return]

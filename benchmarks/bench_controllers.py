@@ -2,10 +2,10 @@
 
     python benchmarks/bench_controllers.py [--steps 5000] [--repeats 5] [--num-envs 1000]
 
-For each controller (CSW, FSW, VUFSW) prints the cost of one controller step for one env (the single-env fast
-path) and for a batch of ``--num-envs`` envs (one vectorised call; also per env), next to one plant step
-(``dynamics.rk4_step_scalar``) and one ``TwoLinkTracking-v0`` step (``env.unwrapped.step``), and the wall time of
-a closed loop over the paper's 100 s at 1 ms. Observations are those of a real closed-loop run, so the
+For each controller (CSW, FSW, VUFSW) prints the cost of one controller step for one env (one kernel call) and
+for a batch of ``--num-envs`` envs (one kernel call; also per env), next to one plant step (the compiled
+``kernels.plant.rk4``, called from Python) and one ``TwoLinkTracking-v0`` step (``env.unwrapped.step``), and the
+wall time of a closed loop over the paper's 100 s at 1 ms. Observations are those of a real closed-loop run, so the
 projections are as active as in use. Best of ``--repeats``; the machines are shared and noisy, read the ratios.
 """
 
@@ -19,7 +19,8 @@ import numpy as np
 
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.controllers import make_controller
-from afsmc_gym.dynamics import PlantParams, rk4_step_scalar
+from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.kernels.plant import rk4
 
 
 def recorded_observations(name: str, steps: int) -> list[np.ndarray]:
@@ -50,13 +51,13 @@ def main() -> None:
 
     a = tuple(PlantParams().coefficients().tolist())
     x0 = (1.0, 0.0, 1.0, 0.0)
-    d = ((1.0, 1.0), (1.0, 1.0), (1.0, 1.0))
+    d = np.ones(6)
 
     def plant() -> float:
         x = x0
         t0 = time.perf_counter()
         for _ in range(args.steps):
-            x = rk4_step_scalar(x, (0.1, 0.1), d, 1e-3, a)
+            x = rk4(*x, 0.1, 0.1, d, 1e-3, *a)
         return (time.perf_counter() - t0) / args.steps * 1e6
 
     env = gym.make("TwoLinkTracking-v0", horizon=None).unwrapped
@@ -71,7 +72,7 @@ def main() -> None:
 
     t_plant = best_of(plant, args.repeats)
     t_env = best_of(env_step, args.repeats)
-    print(f"plant step (rk4_step_scalar)      {t_plant:8.2f} us")
+    print(f"plant step (kernels.plant.rk4)    {t_plant:8.2f} us")
     print(f"env step (env.unwrapped.step)     {t_env:8.2f} us")
     print()
     n = args.num_envs

@@ -14,9 +14,9 @@ from afsmc_gym.dynamics import (
     coriolis_matrix,
     mass_matrix,
     rk4_step,
-    rk4_step_scalar,
     state_derivative,
 )
+from afsmc_gym.kernels.plant import rk4
 
 
 def test_coefficients_follow_eq_5_3() -> None:
@@ -121,21 +121,17 @@ def test_rk4_converges_fourth_order_on_the_arm() -> None:
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_scalar_fast_path_equals_batched(seed: int) -> None:
+def test_plant_kernel_equals_the_numpy_form(seed: int) -> None:
+    """The compiled RK4 of afsmc_gym.kernels.plant (libm's sin and cos) against dynamics.rk4_step (numpy's):
+    equal to the last few bits."""
     rng = np.random.default_rng(seed)
     a = PlantParams(me=rng.uniform(1, 3)).coefficients()
     x = rng.uniform(-2, 2, size=4)
     u = rng.uniform(-10, 10, size=2)
     d = [rng.uniform(-1, 1, size=2) for _ in range(3)]
     batched = rk4_step(x, u, (d[0], d[1], d[2]), 1e-3, a)
-    scalar = rk4_step_scalar(
-        tuple(x),
-        tuple(u),
-        tuple(tuple(v) for v in d),
-        1e-3,
-        tuple(a),  # type: ignore[arg-type]
-    )
-    assert_allclose(scalar, batched, rtol=1e-14, atol=1e-15)
+    compiled = rk4(*x, *u, np.concatenate(d), 1e-3, *a)
+    assert_allclose(compiled, batched, rtol=1e-14, atol=1e-15)
 
 
 def test_state_derivative_layout() -> None:

@@ -39,11 +39,12 @@ def test_vector_env_equals_n_single_envs(kwargs: dict[str, object]) -> None:
                 assert r_v[i] == 0.0 and not tr_v[i]
                 continue
             o, r, te, tr, info = env.step(u[i])
-            assert_allclose(obs_v[i], o, rtol=1e-10, atol=1e-12)
-            assert r_v[i] == pytest.approx(r, rel=1e-10)
+            # one plant kernel behind both envs: bit for bit
+            assert_allclose(obs_v[i], o, rtol=0, atol=0)
+            assert r_v[i] == r
             assert (te_v[i], tr_v[i]) == (te, tr)
             for key in ("IAE", "ITAE", "ISV", "e", "u", "disturbance"):
-                assert_allclose(info_v[key][i], info[key], rtol=1e-10, atol=1e-12)
+                assert_allclose(info_v[key][i], info[key], rtol=0, atol=0)
     venv.close()
 
 
@@ -62,7 +63,7 @@ def test_per_env_plants_and_signals() -> None:
         obs_v, *_ = venv.step(np.ones((2, 2)))
         for i, env in enumerate(singles):
             o, *_ = env.step(np.ones(2))
-            assert_allclose(obs_v[i], o, rtol=1e-10, atol=1e-12)
+            assert_allclose(obs_v[i], o, rtol=0, atol=0)
 
 
 def test_divergence_is_isolated_and_flagged() -> None:

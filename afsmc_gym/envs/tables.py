@@ -70,6 +70,7 @@ class SignalTable:
         self.max_blocks = max(3, TABLE_BYTES // (self.block * 6 * sum(self.rows) * 8))
         self._blocks: dict[int, tuple[FloatArray, FloatArray]] = {}  # insertion order = least recently used first
         self._rows: dict[int, tuple[list[Any], list[Any]]] = {}
+        self._window_block: tuple[int, tuple[FloatArray, FloatArray]] | None = None
 
     def _compute(self, b: int) -> tuple[FloatArray, FloatArray]:
         k = np.arange(b * self.block, (b + 1) * self.block, dtype=np.int64)
@@ -125,6 +126,31 @@ class SignalTable:
         """Disturbance at the start, midpoint and end of plant step ``k`` (of the first row)."""
         b, i = divmod(k, self.block)
         return self._row_block(b)[1][i]  # type: ignore[no-any-return]
+
+    def window(self, k: int, steps: int) -> tuple[FloatArray, FloatArray, int]:
+        """The signals of plant steps ``k .. k + steps - 1`` for every env at once, as the plant kernel reads them
+        (:mod:`afsmc_gym.kernels.plant`): ``(dist, ref, ofs)`` with the disturbance stages of step ``k + j`` at
+        ``dist[ofs + j]`` and the reference at ``(k + j) h`` at ``ref[ofs + j]``, each row ``(6, rows)``; views of
+        one block when the window lies in it, else a copy (read-only either way)."""
+        b, i = divmod(int(k), self.block)
+        if i + steps < self.block:
+            cached = self._window_block
+            if cached is None or cached[0] != b:
+                cached = self._window_block = (b, self._block(b))
+            ref, dist = cached[1]
+            return dist, ref, i
+        dist = np.stack([self.column(k + j, 1) for j in range(steps)])
+        ref = np.stack([self.column(k + j, 0) for j in range(steps + 1)])
+        dist.flags.writeable = ref.flags.writeable = False
+        return dist, ref, 0
+
+    def gather_window(self, k: NDArray[np.int64], steps: int) -> tuple[FloatArray, FloatArray]:
+        """:meth:`window` for envs at their own steps ``k`` (N,): ``(dist, ref)`` of shapes ``(steps, 6, N)`` and
+        ``(steps + 1, 6, N)``, env ``i`` in column ``i``, row ``j`` for step ``k[i] + j`` (read-only)."""
+        dist = np.stack([self.gather_part(k + j, 1) for j in range(steps)])
+        ref = np.stack([self.gather_part(k + j, 0) for j in range(steps + 1)])
+        dist.flags.writeable = ref.flags.writeable = False
+        return dist, ref
 
     def column(self, k: int, part: int) -> FloatArray:
         """The ``(6, rows)`` column of step ``k`` for every env at once (a read-only view)."""

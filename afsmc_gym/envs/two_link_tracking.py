@@ -10,10 +10,12 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.dynamics import PlantParams, rk4_step_scalar
+from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
-from afsmc_gym.envs.task import PAPER_INITIAL_STATE, TaskSpec, as_params, as_state, check_options
+from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
+from afsmc_gym.kernels.plant import plant_step
+from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
 
 __all__ = ["TwoLinkTrackingEnv"]
@@ -33,7 +35,9 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
     whose joint angles ``y = [q1, q2]`` must track ``y_d1 = y_d2 = sin t`` while the square-wave disturbance
     ``d1 = d2 = square(2 pi t)`` is added to the joint accelerations. The plant is integrated with RK4 at the plant
-    step ``h = control_period / substeps``, the torque held over each control period. The paper's parameters are
+    step ``h = control_period / substeps``, the torque held over each control period, by the compiled
+    kernel :func:`afsmc_gym.kernels.plant.plant_step` that the native vector env runs too (the same
+    numbers). The paper's parameters are
     the defaults (``m1 = 1, me = 2, l1 = 1, lc1 = 0.5, lce = 0.6, I1 = 0.12, Ie = 0.25, delta_e = 30 deg``).
 
     ## Action Space
@@ -123,8 +127,28 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
         self._table_cache: dict[tuple[int, int], SignalTable] = {}
         self._renderer: ArmRenderer | None = None
-        self._x: tuple[float, float, float, float] = PAPER_INITIAL_STATE
-        self._k = 0
+        # The plant kernel's state for one env (arrays with a batch axis of 1), written in place by each step.
+        self._x = np.array([task.initial_state], dtype=np.float64)
+        self._kk = np.zeros(1, dtype=np.int64)
+        # e, u, disturbance, IAE, ITAE, ISV: views of one buffer, so that info copies it once
+        self._buf = np.zeros((6, 1, 2))
+        self._e, self._u_last, self._d_last, self._iae, self._itae, self._isv = self._buf
+        self._obs = np.zeros((1, OBS_DIM))
+        self._reward = np.zeros(1)
+        self._active = np.ones(1, dtype=bool)
+        self._ofs = np.zeros(1, dtype=np.int64)
+        self._diverged = np.zeros(1, dtype=bool)
+        self._lim = np.array(
+            [
+                self.h,
+                self.substeps,
+                task.max_angle,
+                task.max_velocity,
+                task.error_weight,
+                task.torque_weight,
+                self.control_period,
+            ]
+        )
         self._steps = 0
         self._needs_reset = True
         self._set_episode(task.params, task.reference, task.disturbance)
@@ -134,7 +158,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self.params = params
         self.reference = reference
         self.disturbance = disturbance
-        self._a = tuple(params.coefficients().tolist())
+        self._a = params.coefficients().reshape(1, 4)
         key = (id(reference), id(disturbance))
         table = self._table_cache.get(key)
         if table is None:
@@ -165,21 +189,17 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         else:
             x0 = task.draw_state(np.asarray(task.initial_state), self.np_random)
         self._set_episode(params, reference, disturbance)
-        self._x = tuple(x0.tolist())  # type: ignore[assignment]
-        self._k = 0
+        self._x[0] = x0
+        self._kk[0] = 0
         self._steps = 0
-        self._iae = [0.0, 0.0]
-        self._itae = [0.0, 0.0]
-        self._isv = [0.0, 0.0]
-        self._d_last = (0.0, 0.0)
-        self._u_last = (0.0, 0.0)
+        self._buf.fill(0.0)
         self._needs_reset = False
-        ref = self._ref = self._table.reference_at(0)
-        self._e = (ref[0] - self._x[0], ref[1] - self._x[2])
-        self._obs = self._observation(self._x, ref)
+        ref = self._table.column(0, 0)[:, 0]
+        self._e[0] = (ref[0] - x0[0], ref[1] - x0[2])
+        self._obs[0] = self._observation(x0, ref)
         if self.render_mode == "human":
             self.render()
-        return self._obs.copy(), self._info(False, False)
+        return self._obs[0].copy(), self._info(False, False)
 
     # ------------------------------------------------------------------ stepping
     def _check_action(self, action: Any) -> tuple[float, float, bool]:
@@ -206,79 +226,45 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         if self._needs_reset:
             raise RuntimeError("call reset() before step(), and again after an episode ends")
         u1, u2, saturated = self._check_action(action)
-        task = self.spec_task
-        h = self.h
-        a = self._a
-        table = self._table
-        x = self._x
-        e1, e2 = self._e
-        iae1, iae2 = self._iae
-        itae1, itae2 = self._itae
-        k = self._k
-        lim_q, lim_v = task.max_angle, task.max_velocity
-        diverged = False
-        d_mid = self._d_last
-        ref = self._ref
-        for _ in range(self.substeps):
-            stages = table.disturbance_at(k)
-            try:
-                x_new = rk4_step_scalar(x, (u1, u2), stages, h, a)
-            except (
-                ZeroDivisionError,
-                OverflowError,
-                ValueError,
-            ):  # Python floats raise where numpy gives NaN
-                diverged = True
-                break
-            q1, v1, q2, v2 = x_new
-            if not (abs(q1) <= lim_q and abs(q2) <= lim_q and abs(v1) <= lim_v and abs(v2) <= lim_v):
-                diverged = True  # also catches NaN: every comparison with NaN is False
-                break
-            t0 = k * h
-            k += 1
-            t1 = k * h
-            ref = table.reference_at(k)
-            n1, n2 = ref[0] - q1, ref[1] - q2
-            a1, a2, b1, b2 = abs(e1), abs(e2), abs(n1), abs(n2)
-            iae1 += 0.5 * h * (a1 + b1)
-            iae2 += 0.5 * h * (a2 + b2)
-            itae1 += 0.5 * h * (t0 * a1 + t1 * b1)
-            itae2 += 0.5 * h * (t0 * a2 + t1 * b2)
-            e1, e2 = n1, n2
-            x = x_new
-            d_mid = stages[1]
-
-        dt_done = (k - self._k) * h
-        d_iae = (iae1 - self._iae[0]) + (iae2 - self._iae[1])
-        d_isv = (u1 * u1 + u2 * u2) * dt_done
-        self._isv[0] += u1 * u1 * dt_done
-        self._isv[1] += u2 * u2 * dt_done
-        self._iae = [iae1, iae2]
-        self._itae = [itae1, itae2]
-        self._x, self._k, self._e = x, k, (e1, e2)
-        self._u_last, self._d_last = (u1, u2), d_mid
+        u = self._u_last
+        u[0, 0] = u1
+        u[0, 1] = u2
+        dist, ref, ofs = self._table.window(int(self._kk[0]), self.substeps)
+        self._ofs[0] = ofs
+        plant_step(
+            self._x,
+            u,
+            self._kk,
+            self._e,
+            self._iae,
+            self._itae,
+            self._isv,
+            self._d_last,
+            self._a,
+            dist,
+            ref,
+            self._ofs,
+            self._lim,
+            self._active,
+            self._diverged,
+            self._obs,
+            self._reward,
+        )
         self._steps += 1
-
-        if diverged:
+        if self._diverged[0]:
             left = 1 if self.max_steps is None else self.max_steps - self._steps + 1
-            reward = -task.divergence_penalty * left
+            reward = -self.spec_task.divergence_penalty * left
             self._needs_reset = True
-            return self._obs.copy(), reward, True, False, self._info(saturated, True)
-
-        reward = -(task.error_weight * d_iae + task.torque_weight * d_isv) / self.control_period
-        self._ref = ref
-        self._obs = obs = self._observation(x, ref)
+            return self._obs[0].copy(), reward, True, False, self._info(saturated, True)
         truncated = self.max_steps is not None and self._steps >= self.max_steps
         if truncated:
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
-        return obs.copy(), reward, False, truncated, self._info(saturated, False)
+        return self._obs[0].copy(), float(self._reward[0]), False, truncated, self._info(saturated, False)
 
     @staticmethod
-    def _observation(
-        x: tuple[float, float, float, float], ref: tuple[float, float, float, float, float, float]
-    ) -> FloatArray:
+    def _observation(x: FloatArray, ref: FloatArray) -> FloatArray:
         q1, v1, q2, v2 = x
         yd1, yd2, dyd1, dyd2, ddyd1, ddyd2 = ref
         return np.array(
@@ -287,9 +273,9 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         )
 
     def _info(self, saturated: bool, diverged: bool) -> dict[str, Any]:
-        vals = np.array([*self._e, *self._u_last, *self._d_last, *self._iae, *self._itae, *self._isv], dtype=np.float64)
+        vals = self._buf.reshape(12).copy()
         return {
-            "time": self._k * self.h,
+            "time": self.time,
             "e": vals[0:2],
             "u": vals[2:4],
             "disturbance": vals[4:6],
@@ -304,12 +290,12 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
     @property
     def state(self) -> FloatArray:
         """The plant state ``[q1, dq1, q2, dq2]``, float64, shape (4,)."""
-        return np.array(self._x, dtype=np.float64)
+        return self._x[0].copy()
 
     @property
     def time(self) -> float:
         """The simulated time in seconds (plant steps times the plant step, from the integer count)."""
-        return self._k * self.h
+        return int(self._kk[0]) * self.h
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
@@ -318,7 +304,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
             return None
         if self._renderer is None:
             self._renderer = ArmRenderer(self.params, human=self.render_mode == "human")
-        ref = self._table.reference_at(self._k)
+        ref = self._table.column(int(self._kk[0]), 0)[:, 0]
         frame = self._renderer.draw(self.state, (ref[0], ref[1]), self.time)
         return frame if self.render_mode == "rgb_array" else None
 

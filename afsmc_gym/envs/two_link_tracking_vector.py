@@ -1,4 +1,4 @@
-"""Native batched ``TwoLinkTracking-v0``: N plants stepped in one numpy call (``vector_entry_point``)."""
+"""Native batched ``TwoLinkTracking-v0``: N plants stepped in one compiled call (``vector_entry_point``)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from afsmc_gym.dynamics import PlantParams, rk4_components
+from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.tables import SignalTable, signal_rows
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
+from afsmc_gym.kernels.plant import plant_step
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
 
@@ -43,7 +44,8 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     """``num_envs`` copies of :class:`~afsmc_gym.envs.TwoLinkTrackingEnv` stepped together.
 
     Same keyword arguments, spaces, rewards and ``info`` keys (batched, one row per env) as the single env, and the
-    same trajectories: env ``i`` reset with ``seed`` behaves as a single env reset with ``seed + i``. Autoreset
+    same trajectories, bit for bit (both run :func:`afsmc_gym.kernels.plant.plant_step`): env ``i`` reset with
+    ``seed`` behaves as a single env reset with ``seed + i``. Autoreset
     follows Gymnasium's ``NEXT_STEP`` mode by default: the step after an env ends returns its reset observation with
     reward 0. With ``autoreset_mode=AutoresetMode.DISABLED`` an env that ends stays as it ended (not integrated; its
     state, time, indices, observation and ``terminated``/``truncated`` flags held, reward 0) until
@@ -87,24 +89,36 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
 
         n = self.num_envs
         self._rngs = [seeding.np_random(None)[0] for _ in range(n)]
-        # Per-env quantities are stored as rows (component, env) so each component is contiguous. Arrays that
-        # leave the env (observations, info) are never written in place afterwards: each step makes new ones.
-        self._xs = np.zeros((4, n))  # [q1, dq1, q2, dq2]
+        # Per-env quantities are stored one row per env, as the plant kernel takes them. Arrays that leave the env
+        # (observations, info) are never written in place afterwards: each step makes new ones.
+        self._xs = np.zeros((n, 4))  # [q1, dq1, q2, dq2]
         self._k = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
-        self._iae = np.zeros((2, n))
-        self._itae = np.zeros((2, n))
-        self._isv = np.zeros((2, n))
-        self._u = np.zeros((2, n))
-        self._d = np.zeros((2, n))
-        self._obs_t = np.zeros((OBS_DIM, n))
+        self._e = np.zeros((n, 2))
+        self._iae = np.zeros((n, 2))
+        self._itae = np.zeros((n, 2))
+        self._isv = np.zeros((n, 2))
+        self._u = np.zeros((n, 2))
+        self._d = np.zeros((n, 2))
+        self._obs = np.zeros((n, OBS_DIM))
+        self._lim = np.array(
+            [
+                self.h,
+                self.substeps,
+                task.max_angle,
+                task.max_velocity,
+                task.error_weight,
+                task.torque_weight,
+                self.control_period,
+            ]
+        )
         self._prev_done = np.zeros(n, dtype=bool)
         self._ended = np.zeros((2, n), dtype=bool)  # DISABLED autoreset: how each held env ended (term., trunc.)
         self._fixed_params: list[PlantParams] | None = None
         self._fixed_state: FloatArray | None = None
         self._reset_called = False
         self._episode_params = list(self._base_params)
-        self._a = np.stack([p.coefficients() for p in self._episode_params], axis=1)  # (4, N)
+        self._a = np.stack([p.coefficients() for p in self._episode_params])  # (N, 4)
         self._a_uniform = True
         self.reference: Reference = task.reference
         self.disturbance: Signal = task.disturbance
@@ -123,21 +137,20 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             table = SignalTable(reference, disturbance, self.h)
         self.reference, self.disturbance, self._table = reference, disturbance, table
 
-    def _columns(self, k: NDArray[np.int64], part: int, active: NDArray[np.bool_] | None = None) -> FloatArray:
-        """Reference rows (``part=0``, at ``k h``) or disturbance stage rows (``part=1``, of plant step ``k``), each
-        ``(6, N)`` for the ``N = num_envs`` step counts ``k``, or ``(6, 1)`` for shared signals with every env in
-        lockstep. With ``active``, the columns of the other envs are not used: only the active envs' steps count
-        for lockstep (the others get the same column)."""
-        kk = k if active is None else k[active]
-        if kk.size and int(kk[0]) == kk.min() == kk.max():  # lockstep: one view of the table
-            return self._table.column(int(kk[0]), part)
-        return self._table.gather_part(k, part)
+    def _coefficients(self) -> FloatArray:
+        """The plant coefficients as the kernel takes them: ``(1, 4)`` when every env has the same, else ``(N, 4)``."""
+        return self._a[:1] if self._a_uniform else self._a
 
-    def _coefficients(self) -> tuple[Any, Any, Any, Any]:
-        a = self._a
-        if self._a_uniform:
-            return float(a[0, 0]), float(a[1, 0]), float(a[2, 0]), float(a[3, 0])
-        return a[0], a[1], a[2], a[3]
+    def _signals(self, active: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
+        """The signal tables of the next control period for the plant kernel: one view of the table when the
+        active envs are in lockstep (the others' columns are not read), else each env's columns gathered."""
+        k = self._k
+        kk = k[active] if not active.all() else k
+        if kk.size and int(kk[0]) == kk.min() == kk.max():
+            dist, ref, ofs = self._table.window(int(kk[0]), self.substeps)
+            return dist, ref, np.array([ofs], dtype=np.int64)
+        dist, ref = self._table.gather_window(k, self.substeps)
+        return dist, ref, np.zeros(1, dtype=np.int64)
 
     def _params_list(self, params: Any) -> list[PlantParams]:
         if isinstance(params, Sequence) and not isinstance(params, (str, Mapping)):
@@ -164,26 +177,31 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             elif self._fixed_params is None:
                 self._episode_params[i] = task.draw_params(self._base_params[i], self._rngs[i])
             if state is not None:
-                xs[:, i] = state[i]
+                xs[i] = state[i]
             else:
-                xs[:, i] = task.draw_state(x0, self._rngs[i]) if self._fixed_state is None else self._fixed_state[i]
+                xs[i] = task.draw_state(x0, self._rngs[i]) if self._fixed_state is None else self._fixed_state[i]
         self._xs = xs
-        self._a[:, idx] = np.stack([self._episode_params[i].coefficients() for i in idx.tolist()], axis=1)
-        self._a_uniform = bool(np.all(self._a == self._a[:, :1]))
+        self._a[idx] = np.stack([self._episode_params[i].coefficients() for i in idx.tolist()])
+        self._a_uniform = bool(np.all(self._a == self._a[:1]))
         self._k[idx] = 0
         self._steps[idx] = 0
         for name in ("_iae", "_itae", "_isv", "_u", "_d"):
             arr = np.array(getattr(self, name))
-            arr[:, idx] = 0.0
+            arr[idx] = 0.0
             setattr(self, name, arr)
         self._prev_done[idx] = False
         self._ended[:, idx] = False
         which = np.zeros(self.num_envs, dtype=bool)
         which[idx] = True
-        ref = np.broadcast_to(self._columns(self._k, 0, which), (6, self.num_envs))[:, idx]
-        obs = self._obs_t.copy()
-        obs[:, idx] = self._observation(xs[:, idx], ref)
-        self._obs_t = obs
+        _, ref, ofs = self._signals(which)
+        rows = ref[int(ofs[0])]  # (6, R): the reference at k = 0 of every env reset here
+        ref0 = np.broadcast_to(rows, (6, self.num_envs))[:, idx].T
+        obs = self._obs.copy()
+        obs[idx] = self._observation(xs[idx], ref0)
+        self._obs = obs
+        e = self._e.copy()
+        e[idx] = obs[idx, 4:6]
+        self._e = e
 
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None] | None:
         if seed is None:
@@ -245,7 +263,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                 for i in idx.tolist():
                     self._rngs[i] = seeding.np_random(seeds[i])[0]
             self._reset_envs(idx, params=params, state=state)
-            return self._obs_t.T, self._info(zeros, zeros)
+            return self._obs, self._info(zeros, zeros)
         if seeds is not None:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
@@ -256,17 +274,17 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._set_signals(*self.spec_task.episode_signals(opts))
         self._reset_envs(np.arange(self.num_envs))
         self._reset_called = True
-        return self._obs_t.T, self._info(zeros, zeros)
+        return self._obs, self._info(zeros, zeros)
 
     # ------------------------------------------------------------------ step
     @staticmethod
     def _observation(xs: FloatArray, ref: FloatArray) -> FloatArray:
-        """Observation rows ``(14, n)`` from state rows ``xs`` (4, n) and reference rows ``ref`` (6 or broadcast)."""
-        out = np.empty((OBS_DIM, xs.shape[1]))
-        out[0:4] = xs
-        np.subtract(ref[0:2], xs[0::2], out=out[4:6])
-        np.subtract(ref[2:4], xs[1::2], out=out[6:8])
-        out[8:14] = ref
+        """Observations ``(n, 14)`` from states ``xs`` (n, 4) and reference rows ``ref`` (n, 6)."""
+        out = np.empty((xs.shape[0], OBS_DIM))
+        out[:, 0:4] = xs
+        np.subtract(ref[:, 0:2], xs[:, 0::2], out=out[:, 4:6])
+        np.subtract(ref[:, 2:4], xs[:, 1::2], out=out[:, 6:8])
+        out[:, 8:14] = ref
         return out
 
     def _check_action(self, actions: Any) -> FloatArray:
@@ -289,79 +307,50 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         u_raw = self._check_action(actions)
         task = self.spec_task
         lim = task.max_torque
-        ut = u_raw.T
-        if np.abs(ut).max() > lim:
-            ut = np.clip(ut, -lim, lim)
-            saturated = np.any(ut != u_raw.T, axis=0)
+        u = np.array(u_raw, dtype=np.float64, order="C")  # a copy: it is handed out as info["u"]
+        if np.abs(u).max() > lim:
+            np.clip(u, -lim, lim, out=u)
+            saturated = np.any(u != u_raw, axis=1)
         else:
             saturated = np.zeros(self.num_envs, dtype=bool)
-        h = self.h
-        a = self._coefficients()
-        xs = self._xs
-        k_start = k = self._k
         done_before = self._prev_done
         any_done_before = bool(done_before.any())
         # Envs that ended on the previous step are not integrated: they are reset below (NEXT_STEP autoreset).
         active = ~done_before
-        all_active = not any_done_before
-        e_t = self._obs_t[4:6]
-        iae: Any = 0.0
-        itae: Any = 0.0
-        diverged = np.zeros(self.num_envs, dtype=bool)
-        ref = self._obs_t[8:14]
-        d_mid = self._d
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            for _ in range(self.substeps):
-                dist = self._columns(k, 1, None if all_active else active)
-                x_new = np.array(
-                    rk4_components(
-                        (xs[0], xs[1], xs[2], xs[3]),
-                        (ut[0], ut[1]),
-                        ((dist[0], dist[1]), (dist[2], dist[3]), (dist[4], dist[5])),
-                        h,
-                        a,
-                    )
-                )
-                # NaN fails every comparison, so a non-finite state counts as out of bounds.
-                if not (
-                    all_active
-                    and np.abs(x_new[0::2]).max() <= task.max_angle
-                    and np.abs(x_new[1::2]).max() <= task.max_velocity
-                ):
-                    ok = (np.abs(x_new[0::2]) <= task.max_angle).all(axis=0) & (
-                        np.abs(x_new[1::2]) <= task.max_velocity
-                    ).all(axis=0)
-                    diverged |= active & ~ok
-                    active = active & ok
-                    all_active = bool(active.all())
-                    x_new = np.where(active, x_new, xs)
-                t0 = k * h
-                k = k + 1 if all_active else k + active
-                t1 = k * h
-                ref = self._columns(k, 0, None if all_active else active)
-                e_new = ref[0:2] - x_new[0::2]
-                a0 = np.abs(e_t)
-                if not all_active:
-                    e_new = np.where(active, e_new, e_t)
-                a1 = np.abs(e_new)
-                w = 0.5 * h if all_active else (0.5 * h) * active
-                iae = iae + w * (a0 + a1)
-                itae = itae + w * (t0 * a0 + t1 * a1)
-                d_mid = dist[2:4] if all_active else np.where(active, dist[2:4], d_mid)
-                e_t, xs = e_new, x_new
-        self._xs, self._k = xs, k
-        held = (k - k_start) * h
-        isv = ut * ut * held
-        self._iae = self._iae + iae
-        self._itae = self._itae + itae
-        self._isv = self._isv + isv
+        dist, ref, ofs = self._signals(active)
         n = self.num_envs
-        self._d = d_mid if d_mid.shape == (2, n) else np.broadcast_to(d_mid, (2, n))  # never written in place
-        self._u = ut if not any_done_before else np.where(done_before, self._u, ut)
+        # new arrays for what leaves the env (observations, info); the state is advanced in place
+        iae, itae, isv, d_mid, obs = (
+            self._iae.copy(),
+            self._itae.copy(),
+            self._isv.copy(),
+            self._d.copy(),
+            self._obs.copy(),
+        )
+        diverged = np.empty(n, dtype=bool)
+        reward = np.empty(n)
+        plant_step(
+            self._xs,
+            u,
+            self._k,
+            self._e,
+            iae,
+            itae,
+            isv,
+            d_mid,
+            self._coefficients(),
+            dist,
+            ref,
+            ofs,
+            self._lim,
+            active,
+            diverged,
+            obs,
+            reward,
+        )
+        self._iae, self._itae, self._isv, self._d, self._obs = iae, itae, isv, d_mid, obs
+        self._u = u if not any_done_before else np.where(done_before[:, None], self._u, u)
         self._steps += 1
-        reward = -(task.error_weight * (iae[0] + iae[1]) + task.torque_weight * (isv[0] + isv[1])) / self.control_period
-        if reward.shape != (n,):
-            reward = np.broadcast_to(reward, (n,)).copy()
         terminated = diverged.copy()  # info["diverged"] stays as it is when held envs get their flags below
         if self.max_steps is not None:
             truncated = (self._steps >= self.max_steps) & ~terminated
@@ -371,11 +360,6 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
             left = np.ones(self.num_envs, dtype=np.int64)
         if diverged.any():
             reward = np.where(diverged, -task.divergence_penalty * left, reward)
-        obs = self._observation(xs, ref)
-        stale = diverged | done_before
-        if stale.any():  # a diverged env keeps its last finite observation
-            obs[:, stale] = self._obs_t[:, stale]
-        self._obs_t = obs
         info = self._info(saturated & ~done_before, diverged)
         if any_done_before:
             idx = np.flatnonzero(done_before)
@@ -390,18 +374,18 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._prev_done = terminated | truncated
         if self.autoreset_mode is AutoresetMode.DISABLED:
             self._ended = np.stack([terminated, truncated])
-        return self._obs_t.T, reward, terminated, truncated, info
+        return self._obs, reward, terminated, truncated, info
 
     def _info(self, saturated: NDArray[np.bool_], diverged: NDArray[np.bool_]) -> dict[str, Any]:
         # Views of arrays that are never written again: safe to hand out without copies.
         return {
             "time": self._k * self.h,
-            "e": self._obs_t[4:6].T,
-            "u": self._u.T,
-            "disturbance": self._d.T,
-            "IAE": self._iae.T,
-            "ITAE": self._itae.T,
-            "ISV": self._isv.T,
+            "e": self._obs[:, 4:6],
+            "u": self._u,
+            "disturbance": self._d,
+            "IAE": self._iae,
+            "ITAE": self._itae,
+            "ISV": self._isv,
             "saturated": saturated,
             "diverged": diverged,
         }
@@ -409,7 +393,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     @property
     def state(self) -> FloatArray:
         """The plant states, shape ``(num_envs, 4)``, rows ``[q1, dq1, q2, dq2]``."""
-        return self._xs.T.copy()
+        return self._xs.copy()
 
     @property
     def time(self) -> FloatArray:

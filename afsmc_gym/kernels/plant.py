@@ -1,0 +1,247 @@
+"""The plant step of ``TwoLinkTracking``: RK4 on (5.1)-(5.3) and the paper's indices, compiled, for N envs.
+
+One kernel, :func:`plant_step`, behind both the single env (N = 1) and the native vector env, so that the two
+compute the same numbers because they run the same code. Per env ``i`` that is integrated (``active[i]``), for
+each of the ``substeps`` plant steps of length ``h`` (plant step ``k``, the torque ``u`` held):
+
+- ``x <- RK4(x, u, d)`` with the disturbance ``d`` at the step's start, midpoint and end read from the signal
+  table (``dist``, rows ``[d0_1, d0_2, dm_1, dm_2, de_1, de_2]``); ``qdd = M^{-1}(u - C dq) + D`` with ``M``
+  inverted in closed form (:func:`afsmc_gym.dynamics.accelerations` is the numpy form);
+- if the new state is not finite or leaves ``|q| <= max_angle``, ``|dq| <= max_velocity``, the env diverges: it
+  stops there (the state, step count and indices stay those of the last finite step);
+- otherwise ``k <- k + 1``, the error ``e = y_d - y`` at ``k h`` from the reference table (``ref``, rows
+  ``[yd1, yd2, dyd1, dyd2, ddyd1, ddyd2]``), and the trapezoid rule on the plant grid:
+  ``IAE += h/2 (|e_k| + |e_k+1|)``, ``ITAE += h/2 (t_k |e_k| + t_k+1 |e_k+1|)``.
+
+After the substeps ``ISV += u^2 (steps done) h`` (exact for the held torque), the observation of the envs that
+advanced is written, and the reward ``-(w_e dIAE + w_u dISV) / control_period`` (the step's increments summed
+over both joints).
+
+Signals: ``dist`` and ``ref`` have shape ``(M, 6, R)``, with ``R = 1`` (shared by every env) or ``R = N``; env
+``i`` reads its plant step ``k_i + j`` (substep ``j``) at row ``ofs + j`` of ``dist`` and the reference at
+``k_i + j + 1`` at row ``ofs + j + 1`` of ``ref``, where ``ofs`` is ``ofs[0]`` (``ofs`` of length 1, every env
+in lockstep) or ``ofs[i]``. Plant coefficients ``a`` have shape ``(1, 4)`` (shared) or ``(N, 4)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["plant_step", "rk4"]
+
+FloatArray = NDArray[np.float64]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _accel(
+    v1: float, q2: float, v2: float, u1: float, u2: float, a1: float, a2: float, a3: float, a4: float
+) -> tuple[float, float]:
+    """``M^{-1}(u - C dq)`` (5.1)-(5.2), as :func:`afsmc_gym.dynamics._accel`."""
+    c = math.cos(q2)
+    s = math.sin(q2)
+    p = a3 * c + a4 * s
+    m12 = a2 + p
+    hh = a3 * s - a4 * c
+    r1 = u1 + hh * v2 * (2.0 * v1 + v2)
+    r2 = u2 - hh * v1 * v1
+    inv_det = 1.0 / (a2 * (a1 - a2) - p * p)
+    return (a2 * r1 - m12 * r2) * inv_det, ((a1 + 2.0 * p) * r2 - m12 * r1) * inv_det
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def rk4(
+    q1: float,
+    v1: float,
+    q2: float,
+    v2: float,
+    u1: float,
+    u2: float,
+    d: FloatArray,
+    h: float,
+    a1: float,
+    a2: float,
+    a3: float,
+    a4: float,
+) -> tuple[float, float, float, float]:
+    """Classical RK4 over one step ``h`` of ``x = [q1, dq1, q2, dq2]``, torque held, disturbance stages ``d``
+    (6,), as :func:`afsmc_gym.dynamics.rk4_components`."""
+    hh = 0.5 * h
+    f1, f2 = _accel(v1, q2, v2, u1, u2, a1, a2, a3, a4)
+    k1v1 = f1 + d[0]
+    k1v2 = f2 + d[1]
+    y2 = v1 + hh * k1v1
+    y3 = q2 + hh * v2
+    y4 = v2 + hh * k1v2
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
+    k2q1, k2v1, k2q2, k2v2 = y2, f1 + d[2], y4, f2 + d[3]
+    y2 = v1 + hh * k2v1
+    y3 = q2 + hh * k2q2
+    y4 = v2 + hh * k2v2
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
+    k3q1, k3v1, k3q2, k3v2 = y2, f1 + d[2], y4, f2 + d[3]
+    y2 = v1 + h * k3v1
+    y3 = q2 + h * k3q2
+    y4 = v2 + h * k3v2
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
+    k4q1, k4v1, k4q2, k4v2 = y2, f1 + d[4], y4, f2 + d[5]
+    w = h / 6.0
+    return (
+        q1 + w * (v1 + 2.0 * (k2q1 + k3q1) + k4q1),
+        v1 + w * (k1v1 + 2.0 * (k2v1 + k3v1) + k4v1),
+        q2 + w * (v2 + 2.0 * (k2q2 + k3q2) + k4q2),
+        v2 + w * (k1v2 + 2.0 * (k2v2 + k3v2) + k4v2),
+    )
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def plant_env(
+    i: int,
+    x: FloatArray,
+    u: FloatArray,
+    k: NDArray[np.int64],
+    e: FloatArray,
+    iae: FloatArray,
+    itae: FloatArray,
+    isv: FloatArray,
+    dmid: FloatArray,
+    a: FloatArray,
+    dist: FloatArray,
+    ref: FloatArray,
+    ofs: int,
+    lim: FloatArray,
+    obs: FloatArray,
+    reward: FloatArray,
+) -> bool:
+    """:func:`plant_step` for env ``i`` (``ofs``: its first row in the signal tables). Returns whether it
+    diverged. ``lim`` is ``[h, substeps, max_angle, max_velocity, error_weight, torque_weight,
+    control_period]``."""
+    h = lim[0]
+    substeps = int(lim[1])
+    lim_q = lim[2]
+    lim_v = lim[3]
+    col = 0 if dist.shape[2] == 1 else i
+    rcol = 0 if ref.shape[2] == 1 else i
+    arow = 0 if a.shape[0] == 1 else i
+    a1 = a[arow, 0]
+    a2 = a[arow, 1]
+    a3 = a[arow, 2]
+    a4 = a[arow, 3]
+    q1 = x[i, 0]
+    v1 = x[i, 1]
+    q2 = x[i, 2]
+    v2 = x[i, 3]
+    u1 = u[i, 0]
+    u2 = u[i, 1]
+    e1 = e[i, 0]
+    e2 = e[i, 1]
+    kk = k[i]
+    k0 = kk
+    di1 = 0.0
+    di2 = 0.0
+    dt1 = 0.0
+    dt2 = 0.0
+    diverged = False
+    w = 0.5 * h
+    r = ofs
+    for j in range(substeps):
+        d = dist[ofs + j, :, col]
+        n1, n2, n3, n4 = rk4(q1, v1, q2, v2, u1, u2, d, h, a1, a2, a3, a4)
+        # NaN fails every comparison, so a non-finite state counts as out of bounds
+        if not (abs(n1) <= lim_q and abs(n3) <= lim_q and abs(n2) <= lim_v and abs(n4) <= lim_v):
+            diverged = True
+            break
+        t0 = kk * h
+        kk += 1
+        t1 = kk * h
+        r = ofs + j + 1
+        m1 = ref[r, 0, rcol] - n1
+        m2 = ref[r, 1, rcol] - n3
+        b1 = abs(e1)
+        b2 = abs(e2)
+        c1 = abs(m1)
+        c2 = abs(m2)
+        di1 += w * (b1 + c1)
+        di2 += w * (b2 + c2)
+        dt1 += w * (t0 * b1 + t1 * c1)
+        dt2 += w * (t0 * b2 + t1 * c2)
+        e1 = m1
+        e2 = m2
+        q1, v1, q2, v2 = n1, n2, n3, n4
+        dmid[i, 0] = d[2]
+        dmid[i, 1] = d[3]
+    held = (kk - k0) * h
+    s1 = u1 * u1 * held
+    s2 = u2 * u2 * held
+    iae[i, 0] += di1
+    iae[i, 1] += di2
+    itae[i, 0] += dt1
+    itae[i, 1] += dt2
+    isv[i, 0] += s1
+    isv[i, 1] += s2
+    k[i] = kk
+    reward[i] = -(lim[4] * (di1 + di2) + lim[5] * (s1 + s2)) / lim[6]
+    if kk != k0:
+        x[i, 0] = q1
+        x[i, 1] = v1
+        x[i, 2] = q2
+        x[i, 3] = v2
+        e[i, 0] = e1
+        e[i, 1] = e2
+    if not diverged:
+        o = obs[i]
+        o[0] = q1
+        o[1] = v1
+        o[2] = q2
+        o[3] = v2
+        o[4] = ref[r, 0, rcol] - q1
+        o[5] = ref[r, 1, rcol] - q2
+        o[6] = ref[r, 2, rcol] - v1
+        o[7] = ref[r, 3, rcol] - v2
+        for m in range(6):
+            o[8 + m] = ref[r, m, rcol]
+    return diverged
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def plant_step(
+    x: FloatArray,
+    u: FloatArray,
+    k: NDArray[np.int64],
+    e: FloatArray,
+    iae: FloatArray,
+    itae: FloatArray,
+    isv: FloatArray,
+    dmid: FloatArray,
+    a: FloatArray,
+    dist: FloatArray,
+    ref: FloatArray,
+    ofs: NDArray[np.int64],
+    lim: FloatArray,
+    active: NDArray[np.bool_],
+    diverged: NDArray[np.bool_],
+    obs: FloatArray,
+    reward: FloatArray,
+) -> int:
+    """One control period of the envs ``active`` (N,): state ``x`` (N, 4), held torque ``u`` (N, 2), plant step
+    counts ``k`` (N,), errors ``e`` (N, 2) at ``k h``, running indices ``iae``, ``itae``, ``isv`` (N, 2) and
+    ``dmid`` (N, 2), the midpoint disturbance of the last plant step, are advanced in place; ``diverged`` (N,),
+    ``obs`` (N, 14) (rows of the envs that advanced without diverging) and ``reward`` (N,) are written. The layout
+    of the signal tables, ``ofs`` and ``lim``: module docstring and :func:`plant_env`. Returns the number of envs
+    that diverged."""
+    n_div = 0
+    single = ofs.shape[0] == 1
+    for i in range(x.shape[0]):
+        if not active[i]:
+            diverged[i] = False
+            reward[i] = 0.0
+            continue
+        div = plant_env(
+            i, x, u, k, e, iae, itae, isv, dmid, a, dist, ref, ofs[0] if single else ofs[i], lim, obs, reward
+        )
+        diverged[i] = div
+        n_div += div
+    return n_div
