@@ -152,6 +152,22 @@ class SignalTable:
         dist.flags.writeable = ref.flags.writeable = False
         return dist, ref
 
+    def series(self, k0: int, n: int) -> tuple[FloatArray, FloatArray]:
+        """The signals of plant steps ``k0 .. k0 + n - 1`` env-major, as the closed-loop kernel reads them
+        (:mod:`afsmc_gym.kernels.loop`): ``dist`` ``(rows, n, 6)``, the disturbance stages of step ``k0 + m`` in
+        row ``m``, and ``ref`` ``(rows, n + 1, 6)``, the reference at ``(k0 + m) h`` (new arrays)."""
+        parts: list[list[FloatArray]] = [[], []]
+        for part, count in ((0, n + 1), (1, n)):
+            k = k0
+            end = k0 + count
+            while k < end:
+                b, i = divmod(k, self.block)
+                take = min(self.block - i, end - k)
+                parts[part].append(self._block(b)[part][i : i + take])
+                k += take
+        ref, dist = (np.ascontiguousarray(np.concatenate(p).transpose(2, 0, 1)) for p in parts)
+        return dist, ref
+
     def column(self, k: int, part: int) -> FloatArray:
         """The ``(6, rows)`` column of step ``k`` for every env at once (a read-only view)."""
         b, i = divmod(int(k), self.block)

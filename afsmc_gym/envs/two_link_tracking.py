@@ -147,6 +147,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
                 task.error_weight,
                 task.torque_weight,
                 self.control_period,
+                task.max_torque,
             ]
         )
         self._steps = 0

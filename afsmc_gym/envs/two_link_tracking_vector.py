@@ -110,6 +110,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
                 task.error_weight,
                 task.torque_weight,
                 self.control_period,
+                task.max_torque,
             ]
         )
         self._prev_done = np.zeros(n, dtype=bool)

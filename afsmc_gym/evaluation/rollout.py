@@ -4,6 +4,10 @@
 state and the applied torque at every control step into preallocated arrays; the paper's indices are read from
 the env's running integrals (``info["IAE"]``, ``info["ITAE"]``, ``info["ISV"]``, integrated on the plant's fine
 grid) when the simulated time reaches each horizon, so one 100 s run gives both the 20 s and the 100 s figures.
+
+A paper controller (:class:`~afsmc_gym.controllers.FuzzySMCController`) on a plain ``gym.make`` env runs in
+the compiled closed loop instead (:func:`afsmc_gym.evaluation.closed_loop.run_closed_loop`, on the env's own
+state): the same numbers as the Python loop, bit for bit, without a return to Python at every step.
 """
 
 from __future__ import annotations
@@ -30,6 +34,9 @@ FloatArray = NDArray[np.float64]
 
 #: Steps between two progress callbacks.
 PROGRESS_CHUNK = 1024
+
+#: Wrappers of ``gym.make`` that change neither observations nor actions: the compiled loop may skip them.
+PASSIVE_WRAPPERS = frozenset({"OrderEnforcing", "PassiveEnvChecker"})
 
 
 class PolicyPredictor(Protocol):
@@ -123,6 +130,89 @@ def _indices_from(info: Mapping[str, Any]) -> Indices:
     return {j: {"IAE": float(iae[n]), "ITAE": float(itae[n]), "ISV": float(isv[n])} for n, j in enumerate(JOINTS)}
 
 
+def _compiled_loop_applies(policy: Any, env: gym.Env[Any, Any], step_unwrapped: bool) -> bool:
+    """A paper controller without a history, on the env itself or through passive wrappers only."""
+    from afsmc_gym.controllers.base import FuzzySMCController
+
+    if not isinstance(policy, FuzzySMCController) or policy.history is not None:
+        return False
+    e: Any = env
+    while not step_unwrapped and isinstance(e, gym.Wrapper):
+        if type(e).__name__ not in PASSIVE_WRAPPERS:
+            return False
+        e = e.env
+    return True
+
+
+def _simulate_compiled(
+    policy: Any,
+    base: TwoLinkTrackingEnv,
+    marks: dict[int, str],
+    *,
+    name: str,
+    record: bool,
+    lam: tuple[float, float],
+    progress: Callable[[int], None] | None,
+) -> Rollout:
+    """:func:`simulate` of a paper controller in the compiled closed loop, on the env's own (reset) state."""
+    from afsmc_gym.evaluation.closed_loop import DIVERGED, NON_FINITE_TORQUE, PlantState, run_closed_loop
+
+    n = max(marks)
+    policy.reset(num_envs=1)  # episode start, as predict(..., episode_start=[True]) on a fresh state
+    plant = PlantState(
+        x=base._x,
+        k=base._kk,
+        e=base._e,
+        iae=base._iae,
+        itae=base._itae,
+        isv=base._isv,
+        dmid=base._d_last,
+        u=base._u_last,
+        obs=base._obs,
+    )
+    obs0 = base._obs[0].copy()
+    res = run_closed_loop(
+        policy, plant, base._table, base._a, base._lim, n, marks=list(marks), record=record, progress=progress
+    )
+    steps = int(res.steps_done[0])
+    base._steps += steps + (1 if res.status[0] == DIVERGED else 0)
+    base._needs_reset = True
+    if res.status[0] == NON_FINITE_TORQUE:
+        raise ValueError(f"the controller {name!r} gave a non-finite torque at control step {steps}")
+    diverged_at = base.time if res.status[0] == DIVERGED else None
+    indices: dict[str, Indices] = {}
+    for m, (step, key) in enumerate(marks.items()):
+        v = res.indices[m, 0]
+        if step > steps:
+            indices[key] = _nan_indices()
+        else:
+            indices[key] = {
+                j: {"IAE": float(v[c]), "ITAE": float(v[2 + c]), "ISV": float(v[4 + c])} for c, j in enumerate(JOINTS)
+            }
+    dt = base.control_period
+    if record:
+        assert res.obs is not None and res.u is not None
+        trace = np.concatenate([obs0[None], res.obs[0, :steps]])
+        x, yd, dyd = trace[:, STATE], trace[:, YD], trace[:, DYD]
+        u = res.u[0, :steps]
+        t = np.arange(steps + 1, dtype=np.float64) * dt
+    else:
+        x, yd, dyd, u, t = np.empty((0, 4)), np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
+    return Rollout(
+        name=name,
+        control_period=dt,
+        substeps=base.substeps,
+        t=t,
+        x=np.ascontiguousarray(x),
+        u=np.ascontiguousarray(u),
+        yd=np.ascontiguousarray(yd),
+        dyd=np.ascontiguousarray(dyd),
+        indices={key: indices[key] for key in marks.values()},
+        diverged_at=diverged_at,
+        lam=lam,
+    )
+
+
 def simulate(
     policy: PolicyPredictor,
     env: gym.Env[Any, Any],
@@ -159,6 +249,9 @@ def simulate(
             f"the env's horizon ({base.spec_task.horizon} s) is shorter than the longest requested ({n * dt:g} s)"
         )
     target: gym.Env[Any, Any] = base if step_unwrapped else env
+    if _compiled_loop_applies(policy, env, step_unwrapped):
+        target.reset(seed=seed)
+        return _simulate_compiled(policy, base, marks, name=name, record=record, lam=lam, progress=progress)
     obs, info = target.reset(seed=seed)
     # The raw observation [x, e, de, yd, dyd, ddyd] holds the whole trace: record it when the env is stepped
     # unwrapped (cheapest), else the plant state (the reference is then evaluated afterwards).

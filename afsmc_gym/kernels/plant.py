@@ -31,7 +31,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["plant_step", "rk4"]
+__all__ = ["plant_env", "plant_step", "rk4"]
 
 FloatArray = NDArray[np.float64]
 
@@ -116,20 +116,17 @@ def plant_env(
     obs: FloatArray,
     reward: FloatArray,
 ) -> bool:
-    """:func:`plant_step` for env ``i`` (``ofs``: its first row in the signal tables). Returns whether it
-    diverged. ``lim`` is ``[h, substeps, max_angle, max_velocity, error_weight, torque_weight,
-    control_period]``."""
+    """:func:`plant_step` for env ``i``: ``a`` (4,) its plant coefficients, ``dist`` and ``ref`` (M, 6) its
+    signal rows, ``ofs`` the row of its plant step ``k[i]``. Returns whether it diverged. ``lim`` is ``[h,
+    substeps, max_angle, max_velocity, error_weight, torque_weight, control_period, max_torque]``."""
     h = lim[0]
     substeps = int(lim[1])
     lim_q = lim[2]
     lim_v = lim[3]
-    col = 0 if dist.shape[2] == 1 else i
-    rcol = 0 if ref.shape[2] == 1 else i
-    arow = 0 if a.shape[0] == 1 else i
-    a1 = a[arow, 0]
-    a2 = a[arow, 1]
-    a3 = a[arow, 2]
-    a4 = a[arow, 3]
+    a1 = a[0]
+    a2 = a[1]
+    a3 = a[2]
+    a4 = a[3]
     q1 = x[i, 0]
     v1 = x[i, 1]
     q2 = x[i, 2]
@@ -148,7 +145,7 @@ def plant_env(
     w = 0.5 * h
     r = ofs
     for j in range(substeps):
-        d = dist[ofs + j, :, col]
+        d = dist[ofs + j]
         n1, n2, n3, n4 = rk4(q1, v1, q2, v2, u1, u2, d, h, a1, a2, a3, a4)
         # NaN fails every comparison, so a non-finite state counts as out of bounds
         if not (abs(n1) <= lim_q and abs(n3) <= lim_q and abs(n2) <= lim_v and abs(n4) <= lim_v):
@@ -158,8 +155,8 @@ def plant_env(
         kk += 1
         t1 = kk * h
         r = ofs + j + 1
-        m1 = ref[r, 0, rcol] - n1
-        m2 = ref[r, 1, rcol] - n3
+        m1 = ref[r, 0] - n1
+        m2 = ref[r, 1] - n3
         b1 = abs(e1)
         b2 = abs(e2)
         c1 = abs(m1)
@@ -197,12 +194,12 @@ def plant_env(
         o[1] = v1
         o[2] = q2
         o[3] = v2
-        o[4] = ref[r, 0, rcol] - q1
-        o[5] = ref[r, 1, rcol] - q2
-        o[6] = ref[r, 2, rcol] - v1
-        o[7] = ref[r, 3, rcol] - v2
+        o[4] = ref[r, 0] - q1
+        o[5] = ref[r, 1] - q2
+        o[6] = ref[r, 2] - v1
+        o[7] = ref[r, 3] - v2
         for m in range(6):
-            o[8 + m] = ref[r, m, rcol]
+            o[8 + m] = ref[r, m]
     return diverged
 
 
@@ -239,8 +236,25 @@ def plant_step(
             diverged[i] = False
             reward[i] = 0.0
             continue
+        col = 0 if dist.shape[2] == 1 else i
+        rcol = 0 if ref.shape[2] == 1 else i
         div = plant_env(
-            i, x, u, k, e, iae, itae, isv, dmid, a, dist, ref, ofs[0] if single else ofs[i], lim, obs, reward
+            i,
+            x,
+            u,
+            k,
+            e,
+            iae,
+            itae,
+            isv,
+            dmid,
+            a[0 if a.shape[0] == 1 else i],
+            dist[:, :, col],
+            ref[:, :, rcol],
+            ofs[0] if single else ofs[i],
+            lim,
+            obs,
+            reward,
         )
         diverged[i] = div
         n_div += div

@@ -77,6 +77,17 @@ class MeasurementNoise:
             self._block = b
         return self._table[i].copy()
 
+    def series(self, k0: int, n: int) -> FloatArray:
+        """The noise of control steps ``k0 .. k0 + n - 1`` env-major, ``(N, n, 4)`` (a new array), as the
+        closed-loop kernel reads it; the steps must lie in one block of :data:`BLOCK` steps."""
+        if (k0 % BLOCK) + n > BLOCK:
+            raise ValueError(f"steps {k0}..{k0 + n - 1} straddle a noise block of {BLOCK} steps")
+        if not self._noisy.size:
+            return np.zeros((self.num_envs, n, 4))
+        self.sample(k0)  # fills the block
+        i = k0 % BLOCK
+        return np.ascontiguousarray(self._table[i : i + n].transpose(1, 0, 2))
+
 
 def noisy_observation(obs: FloatArray, noise: FloatArray) -> FloatArray:
     """The observation computed from a noisy state measurement ``x + n`` (``obs`` ``(N, 14)``, ``noise`` ``(N, 4)``).

@@ -6,8 +6,10 @@
   measurement noise (:class:`~afsmc_gym.robustness.noise.MeasurementNoise`); the plant and the indices do not.
 - :func:`run_batches` runs several batched policies side by side on one vector env (each on its own copy of
   the scenarios): the same numbers as each alone, at a lower cost per plant.
-- :func:`run_controllers` builds fresh controllers and runs them with :func:`run_batches`, splitting the
-  scenarios into batches of at most ``batch_size``; :func:`run_controller` does it for one.
+- :func:`run_controllers` builds fresh controllers and runs them in the compiled closed loop
+  (:func:`afsmc_gym.evaluation.closed_loop.run_closed_loop`: the numbers of :func:`run_batches`, bit for bit,
+  without a return to Python at every step), splitting the scenarios into batches of at most ``batch_size``;
+  :func:`run_controller` does it for one.
 - :func:`run_agent` runs a trained agent (``baselines.agents.load_agent``) on its own env, wrappers included,
   one scenario after another, the scenario set through ``reset(options=...)``.
 - :func:`run_benchmark` runs every policy of a config, controllers in worker processes.
@@ -51,6 +53,7 @@ __all__ = [
     "run_batch",
     "run_batches",
     "run_benchmark",
+    "run_compiled",
     "run_controller",
     "run_controllers",
 ]
@@ -254,6 +257,74 @@ def run_batches(
     return out
 
 
+def run_compiled(
+    controllers: Sequence[tuple[str, Any]],
+    scenarios: Sequence[Scenario],
+    config: RobustnessConfig,
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> list[PolicyRuns]:
+    """:func:`run_batches` for the paper's controllers (fresh, each with state for ``len(scenarios)`` envs), in the
+    compiled closed loop: one vector env holds the scenarios (its signal tables, plants and initial observations),
+    and each controller runs on its own copy of the plants, env after env, without a return to Python at every
+    step. The numbers are those of :func:`run_batches`, bit for bit."""
+    from afsmc_gym.evaluation import closed_loop as cl
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    n, m = len(scenarios), len(controllers)
+    if not n or not m:
+        raise ValueError(f"run_compiled needs at least one scenario and one controller, got {n} and {m}")
+    ref, dist = batch_signals(scenarios)
+    env = TwoLinkTrackingVectorEnv(
+        num_envs=n,
+        params=[s.params for s in scenarios],
+        reference=ref,
+        disturbance=dist,
+        horizon=config.horizon,
+        control_period=config.control_period,
+        substeps=config.substeps,
+        autoreset_mode="disabled",
+    )
+    obs, _ = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
+    noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
+    steps = _steps(config)
+    own = np.zeros((m, 2))
+    out = []
+    for p, (name, ctrl) in enumerate(controllers):
+        c, w = time.process_time(), time.perf_counter()
+        plant = cl.PlantState.start(obs)
+        res = cl.run_closed_loop(
+            ctrl,
+            plant,
+            env._table,
+            env._coefficients(),
+            env._lim,
+            steps,
+            noise=noise.series if noise.active else None,
+            progress=progress,
+        )
+        runs = PolicyRuns.empty(name, [s.id for s in scenarios])
+        ok = res.status == cl.RUNNING
+        for key, arr in (("IAE", plant.iae), ("ITAE", plant.itae), ("ISV", plant.isv)):
+            vals = np.array(arr)
+            vals[~ok] = math.nan
+            runs.indices[key] = vals
+        runs.peak_torque = res.peak
+        torque = res.status == cl.NON_FINITE_TORQUE
+        div = res.status == cl.DIVERGED
+        runs.diverged_at[torque] = res.when[torque] * config.control_period
+        runs.diverged_at[div] = res.when[div] * env.h
+        runs.status = [OK if a else DIVERGED for a in ok.tolist()]
+        own[p] = (time.process_time() - c, time.perf_counter() - w)
+        out.append(runs)
+    env.close()
+    shared = (time.process_time() - c0 - own[:, 0].sum(), time.perf_counter() - t0 - own[:, 1].sum())
+    for p, runs in enumerate(out):
+        runs.cpu = float(own[p, 0] + shared[0] / m)
+        runs.elapsed = float(own[p, 1] + shared[1] / m)
+    return out
+
+
 def _controller_configs(config: RobustnessConfig) -> dict[str, ControllerConfig]:
     if config.controller_config is None:
         return {}
@@ -276,8 +347,8 @@ def run_controllers(
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, PolicyRuns]:
     """Run the controllers ``names`` (fresh, the paper's parameters unless ``controller_configs[name]``) on every
-    scenario, side by side in one vector env per batch of at most ``batch_size`` scenarios (see
-    :func:`run_batches`)."""
+    scenario, in the compiled closed loop per batch of at most ``batch_size`` scenarios (:func:`run_compiled`:
+    the numbers of :func:`run_batches`)."""
     from afsmc_gym.controllers import make_controller
 
     if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
@@ -294,7 +365,7 @@ def run_controllers(
         ctrls = [
             make_controller(name, configs.get(name), num_envs=len(batch), dt=config.control_period) for name in names
         ]
-        runs = run_batches(list(zip(names, ctrls, strict=True)), batch, config, progress=progress)
+        runs = run_compiled(list(zip(names, ctrls, strict=True)), batch, config, progress=progress)
         for name, r in zip(names, runs, strict=True):
             parts[name].append(r)
     return {name: PolicyRuns.concat(p) for name, p in parts.items()}

@@ -1,0 +1,146 @@
+"""The closed loop of a controller and the plant, compiled: K control steps without a return to Python.
+
+:func:`closed_loop` runs, env after env, the step the Python loop ``u = controller.act(obs); obs = env.step(u)``
+makes, with the same kernels (:func:`afsmc_gym.kernels.controllers.controller_env` and
+:func:`afsmc_gym.kernels.plant.plant_env`), so its numbers are those of that loop bit for bit. Per control step:
+
+1. the observation the controller sees: the env's, plus the measurement noise if there is any (the state entries
+   get ``n``, the errors ``-n_q`` and ``-n_dq``, as :func:`afsmc_gym.robustness.noise.noisy_observation`);
+2. the controller's torque; a non-finite torque ends the env's run there (``status = 1``, ``when`` = the control
+   step);
+3. the torque clipped to ``+-max_torque`` (what the env applies) and its peak ``|u|``;
+4. the plant's control period; a divergence ends the run (``status = 2``, ``when`` = the plant step count of the
+   last finite state);
+5. the indices copied out at the horizons ``marks`` (control steps counted from 0), and, if recording, the
+   observation and the torque.
+
+Envs of one call advance in lockstep (every live env at control step ``step0 + j``), so the signal tables are
+indexed by the step only: ``dist`` (R, steps * substeps, 6) and ``ref`` (R, steps * substeps + 1, 6), env ``i``
+reading row ``i % R`` (``R = 1``: shared signals). The plant coefficients ``a`` (A, 4) and the noise
+``noise`` (B, steps, 4) are read the same way (``B = 0``: no noise), so M controllers' copies of N scenarios
+(envs ``p N + i``) share the scenarios' rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from afsmc_gym.kernels.controllers import controller_env
+from afsmc_gym.kernels.plant import plant_env
+
+__all__ = ["RUNNING", "closed_loop"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: ``status`` values: still running, ended by a non-finite torque, ended by a plant divergence.
+RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def closed_loop(
+    kind: int,
+    p: FloatArray,
+    theta_e: FloatArray,
+    omega_hat: FloatArray,
+    theta_s: FloatArray,
+    beta: FloatArray,
+    bounds: FloatArray,
+    parts: FloatArray,
+    x: FloatArray,
+    k: IntArray,
+    e: FloatArray,
+    iae: FloatArray,
+    itae: FloatArray,
+    isv: FloatArray,
+    dmid: FloatArray,
+    a: FloatArray,
+    dist: FloatArray,
+    ref: FloatArray,
+    lim: FloatArray,
+    noise: FloatArray,
+    obs: FloatArray,
+    u: FloatArray,
+    peak: FloatArray,
+    status: IntArray,
+    when: IntArray,
+    marks: IntArray,
+    out: FloatArray,
+    rec_obs: FloatArray,
+    rec_u: FloatArray,
+    step0: int,
+    steps: int,
+) -> None:
+    """``steps`` control steps (``step0`` to ``step0 + steps - 1``) of the N envs whose ``status`` is 0.
+
+    Controller state as :func:`~afsmc_gym.kernels.controllers.controller_step`, plant state as
+    :func:`~afsmc_gym.kernels.plant.plant_step` (``lim`` with ``max_torque`` at index 7); ``obs`` (N, 14) is the
+    env's observation, ``u`` (N, 2) the applied torque, ``peak`` (N, 2) the largest ``|u|``, all advanced in
+    place. At the end of control step ``s`` equal to ``marks[m]`` the indices go to ``out[m, i]`` as
+    ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When ``rec_obs`` (N, steps, 14) and ``rec_u``
+    (N, steps, 2) are not empty, row ``j`` gets the observation after step ``step0 + j`` and its torque."""
+    n = x.shape[0]
+    substeps = int(lim[1])
+    max_torque = lim[7]
+    record = rec_obs.shape[0] > 0
+    seen = np.empty(14)
+    uc = np.empty(2)
+    w = np.empty(32)
+    idx = np.empty(16, dtype=np.int64)
+    reward = np.empty(n)
+    for i in range(n):
+        if status[i] != RUNNING:
+            continue
+        d_i = dist[i % dist.shape[0]]
+        r_i = ref[i % ref.shape[0]]
+        a_i = a[i % a.shape[0]]
+        o = obs[i]
+        th, om, ts, bt, bnd, pt = theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], parts[i]
+        for j in range(steps):
+            for m in range(14):
+                seen[m] = o[m]
+            if noise.shape[0] > 0:
+                nz = noise[i % noise.shape[0], j]
+                for m in range(4):
+                    seen[m] = seen[m] + nz[m]
+                seen[4] = seen[4] - nz[0]
+                seen[5] = seen[5] - nz[2]
+                seen[6] = seen[6] - nz[1]
+                seen[7] = seen[7] - nz[3]
+            controller_env(kind, seen, p, th, om, ts, bt, bnd, uc, pt, w, idx)
+            if not (math.isfinite(uc[0]) and math.isfinite(uc[1])):
+                status[i] = NON_FINITE_TORQUE
+                when[i] = step0 + j
+                break
+            for m in range(2):
+                v = uc[m]
+                if v > max_torque:
+                    v = max_torque
+                elif v < -max_torque:
+                    v = -max_torque
+                u[i, m] = v
+                if abs(v) > peak[i, m]:
+                    peak[i, m] = abs(v)
+            if plant_env(i, x, u, k, e, iae, itae, isv, dmid, a_i, d_i, r_i, j * substeps, lim, obs, reward):
+                status[i] = DIVERGED
+                when[i] = k[i]
+                break
+            s = step0 + j + 1
+            for mk in range(marks.shape[0]):
+                if marks[mk] == s:
+                    row = out[mk, i]
+                    row[0] = iae[i, 0]
+                    row[1] = iae[i, 1]
+                    row[2] = itae[i, 0]
+                    row[3] = itae[i, 1]
+                    row[4] = isv[i, 0]
+                    row[5] = isv[i, 1]
+            if record:
+                for m in range(14):
+                    rec_obs[i, j, m] = o[m]
+                rec_u[i, j, 0] = u[i, 0]
+                rec_u[i, j, 1] = u[i, 1]
