@@ -51,13 +51,13 @@ def main() -> None:
 
     a = tuple(PlantParams().coefficients().tolist())
     x0 = (1.0, 0.0, 1.0, 0.0)
-    d = np.ones(6)
+    d = (1.0,) * 6
 
     def plant() -> float:
         x = x0
         t0 = time.perf_counter()
         for _ in range(args.steps):
-            x = rk4(*x, 0.1, 0.1, d, 1e-3, *a)
+            x = rk4(*x, 0.1, 0.1, *d, 1e-3, *a)
         return (time.perf_counter() - t0) / args.steps * 1e6
 
     env = gym.make("TwoLinkTracking-v0", horizon=None).unwrapped

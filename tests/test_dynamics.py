@@ -130,7 +130,7 @@ def test_plant_kernel_equals_the_numpy_form(seed: int) -> None:
     u = rng.uniform(-10, 10, size=2)
     d = [rng.uniform(-1, 1, size=2) for _ in range(3)]
     batched = rk4_step(x, u, (d[0], d[1], d[2]), 1e-3, a)
-    compiled = rk4(*x, *u, np.concatenate(d), 1e-3, *a)
+    compiled = rk4(*x, *u, *np.concatenate(d), 1e-3, *a)
     assert_allclose(compiled, batched, rtol=1e-14, atol=1e-15)
 
 

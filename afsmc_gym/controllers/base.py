@@ -183,6 +183,8 @@ class FuzzySMCController(ABC):
         self._beta = np.zeros((0, 0))
         self._bounds = np.zeros((0, 3, 2))
         self._parts = np.zeros((0, 4, 2))
+        self._scratch = np.zeros(32)
+        self._scratch_idx = np.zeros(16, dtype=np.int64)
         self.reset(num_envs)
 
     def _parameters(self) -> FloatArray:
@@ -283,6 +285,8 @@ class FuzzySMCController(ABC):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        if "_scratch" not in state:
+            self._scratch, self._scratch_idx = np.zeros(32), np.zeros(16, dtype=np.int64)
         if "_params" not in state:  # pickled before the kernels: rebuild what the kernel needs
             self._params = self._parameters()
             if self._num_envs is not None:
@@ -386,6 +390,8 @@ class FuzzySMCController(ABC):
             self._bounds,
             u,
             self._parts,
+            self._scratch,
+            self._scratch_idx,
         )
         if bad >= 0:
             if n == 1:

@@ -153,9 +153,13 @@ class SignalTable:
         return dist, ref
 
     def series(self, k0: int, n: int) -> tuple[FloatArray, FloatArray]:
-        """The signals of plant steps ``k0 .. k0 + n - 1`` env-major, as the closed-loop kernel reads them
-        (:mod:`afsmc_gym.kernels.loop`): ``dist`` ``(rows, n, 6)``, the disturbance stages of step ``k0 + m`` in
-        row ``m``, and ``ref`` ``(rows, n + 1, 6)``, the reference at ``(k0 + m) h`` (new arrays)."""
+        """The signals of plant steps ``k0 .. k0 + n - 1`` as the closed-loop kernel reads them
+        (:mod:`afsmc_gym.kernels.loop`): ``dist`` ``(n, 6, rows)``, the disturbance stages of step ``k0 + m`` in
+        row ``m``, and ``ref`` ``(n + 1, 6, rows)``, the reference at ``(k0 + m) h`` (read-only)."""
+        b, i = divmod(int(k0), self.block)
+        if i + n < self.block:  # views of one block
+            ref, dist = self._block(b)
+            return dist[i : i + n], ref[i : i + n + 1]
         parts: list[list[FloatArray]] = [[], []]
         for part, count in ((0, n + 1), (1, n)):
             k = k0
@@ -165,7 +169,8 @@ class SignalTable:
                 take = min(self.block - i, end - k)
                 parts[part].append(self._block(b)[part][i : i + take])
                 k += take
-        ref, dist = (np.ascontiguousarray(np.concatenate(p).transpose(2, 0, 1)) for p in parts)
+        ref, dist = (np.concatenate(p) for p in parts)
+        dist.flags.writeable = ref.flags.writeable = False
         return dist, ref
 
     def column(self, k: int, part: int) -> FloatArray:

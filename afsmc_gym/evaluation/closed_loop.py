@@ -78,8 +78,7 @@ class LoopResult:
 
 
 def run_closed_loop(
-    controller: FuzzySMCController,
-    plant: PlantState,
+    pairs: Sequence[tuple[FuzzySMCController, PlantState]],
     table: SignalTable,
     a: FloatArray,
     lim: FloatArray,
@@ -89,100 +88,114 @@ def run_closed_loop(
     noise: Callable[[int, int], FloatArray] | None = None,
     record: bool = False,
     progress: Callable[[int], None] | None = None,
-) -> LoopResult:
-    """Run ``controller`` (state for N envs, as it is: reset it first for a new episode) on ``plant`` (N envs)
-    for ``steps`` control steps.
+    timer: Callable[[int, float, float], None] | None = None,
+) -> list[LoopResult]:
+    """Run each controller (state for N envs, as it is: reset it first for a new episode) on its own plants (N
+    envs each, the same scenarios) for ``steps`` control steps, chunk by chunk: the signals and the noise of a
+    chunk are fetched once for every pair.
 
-    ``table`` holds the reference and disturbance (one row, or one per scenario: env ``i`` reads row
-    ``i % rows``), ``a`` (A, 4) the plant coefficients (row ``i % A``), ``lim`` the plant kernel's limits
-    (:func:`afsmc_gym.kernels.plant.plant_env`, ``max_torque`` at index 7). ``noise(k0, n)``, if given, returns
-    the measurement noise ``(B, n, 4)`` of control steps ``k0 .. k0 + n - 1`` (env ``i`` reads row ``i % B``);
-    chunks never straddle a multiple of :data:`afsmc_gym.signals.BLOCK` steps. ``progress(n)`` is called after
-    each chunk with the steps it made times the number of envs."""
+    ``table`` holds the reference and disturbance (one row, or one per env), ``a`` (1, 4) or (N, 4) the plant
+    coefficients, ``lim`` the plant kernel's limits (:func:`afsmc_gym.kernels.plant.plant_env`, ``max_torque`` at
+    index 7). ``noise(k0, n)``, if given, returns the measurement noise ``(N, n, 4)`` of control steps
+    ``k0 .. k0 + n - 1``; chunks never straddle a multiple of :data:`afsmc_gym.signals.BLOCK` steps.
+    ``progress(n)`` is called after each chunk and pair with the steps made times the number of envs;
+    ``timer(p, cpu, wall)`` with the seconds that pair ``p`` spent in the kernel."""
+    import time
+
     from afsmc_gym.signals import BLOCK
 
-    n = plant.x.shape[0]
-    if controller.num_envs != n:
-        raise ValueError(f"the controller holds state for {controller.num_envs} env(s), the plant has {n}")
+    if not pairs:
+        raise ValueError("run_closed_loop needs at least one (controller, plant) pair")
+    n = pairs[0][1].x.shape[0]
+    for c, plant in pairs:
+        if c.num_envs != n or plant.x.shape[0] != n:
+            raise ValueError(
+                f"every controller and plant must hold {n} env(s), got {c.num_envs} and {plant.x.shape[0]}"
+            )
+    k_start = int(pairs[0][1].k[0])
+    if not all((plant.k == k_start).all() for _, plant in pairs):
+        raise ValueError("the envs of a closed loop must start at the same plant step")
     substeps = int(lim[1])
     rows = max(table.rows)
     chunk = max(1, min(steps, CHUNK_ENTRIES // (6 * rows * substeps)))
     mk = np.array(sorted(marks), dtype=np.int64)
-    out = np.full((mk.size, n, 6), np.nan)
-    status = np.zeros(n, dtype=np.int64)
-    when = np.full(n, -1, dtype=np.int64)
-    peak = np.zeros((n, 2))
-    rec_obs = np.empty((n, steps, OBS_DIM)) if record else np.empty((0, 0, OBS_DIM))
-    rec_u = np.empty((n, steps, 2)) if record else np.empty((0, 0, 2))
+    res = [
+        LoopResult(
+            status=np.zeros(n, dtype=np.int64),
+            when=np.full(n, -1, dtype=np.int64),
+            peak=np.zeros((n, 2)),
+            indices=np.full((mk.size, n, 6), np.nan),
+            steps_done=np.zeros(n, dtype=np.int64),
+            obs=np.empty((n, steps, OBS_DIM)) if record else None,
+            u=np.empty((n, steps, 2)) if record else None,
+        )
+        for _ in pairs
+    ]
     no_rec_obs, no_rec_u = np.empty((0, 0, OBS_DIM)), np.empty((0, 0, 2))
     no_noise = np.empty((0, 0, 4))
-    k_start = int(plant.k[0])
-    if not (plant.k == k_start).all():
-        raise ValueError("the envs of a closed loop must start at the same plant step")
-    c = controller
+    scratch, idx, reward = np.zeros(64), np.zeros(16, dtype=np.int64), np.zeros(n)
     s0 = 0
-    while s0 < steps:
+    while s0 < steps and any((r.status == RUNNING).any() for r in res):
         m = min(chunk, steps - s0)
         if noise is not None:
             m = min(m, BLOCK - s0 % BLOCK)
         dist, ref = table.series(k_start + s0 * substeps, m * substeps)
         nz = noise(s0, m) if noise is not None else no_noise
-        # chunk buffers of their own (C-contiguous: one compiled signature), copied into the traces after
-        ch_obs = np.empty((n, m, OBS_DIM)) if record else no_rec_obs
-        ch_u = np.empty((n, m, 2)) if record else no_rec_u
-        closed_loop(
-            c.kind,
-            c._params,
-            c._theta_e,
-            c._omega_hat,
-            c._theta_s,
-            c._beta,
-            c._bounds,
-            c._parts,
-            plant.x,
-            plant.k,
-            plant.e,
-            plant.iae,
-            plant.itae,
-            plant.isv,
-            plant.dmid,
-            a,
-            dist,
-            ref,
-            lim,
-            nz,
-            plant.obs,
-            plant.u,
-            peak,
-            status,
-            when,
-            mk,
-            out,
-            ch_obs,
-            ch_u,
-            s0,
-            m,
-        )
-        if record:
-            rec_obs[:, s0 : s0 + m] = ch_obs
-            rec_u[:, s0 : s0 + m] = ch_u
+        for p, ((c, plant), r) in enumerate(zip(pairs, res, strict=True)):
+            if not (r.status == RUNNING).any():
+                continue
+            cpu, wall = time.process_time(), time.perf_counter()
+            # chunk buffers of their own (C-contiguous: one compiled signature), copied into the traces after
+            ch_obs = np.empty((n, m, OBS_DIM)) if record else no_rec_obs
+            ch_u = np.empty((n, m, 2)) if record else no_rec_u
+            closed_loop(
+                c.kind,
+                c._params,
+                c._theta_e,
+                c._omega_hat,
+                c._theta_s,
+                c._beta,
+                c._bounds,
+                c._parts,
+                plant.x,
+                plant.k,
+                plant.e,
+                plant.iae,
+                plant.itae,
+                plant.isv,
+                plant.dmid,
+                a,
+                dist,
+                ref,
+                lim,
+                nz,
+                plant.obs,
+                plant.u,
+                r.peak,
+                r.status,
+                r.when,
+                mk,
+                r.indices,
+                ch_obs,
+                ch_u,
+                scratch,
+                idx,
+                reward,
+                s0,
+                m,
+            )
+            if r.obs is not None and r.u is not None:
+                r.obs[:, s0 : s0 + m] = ch_obs
+                r.u[:, s0 : s0 + m] = ch_u
+            if timer is not None:
+                timer(p, time.process_time() - cpu, time.perf_counter() - wall)
+            if progress is not None:
+                progress(m * n)
         s0 += m
-        if progress is not None:
-            progress(m * n)
-        if not (status == RUNNING).any():
-            break
-    done = np.where(status == RUNNING, steps, 0)
-    ended = status != RUNNING
-    if ended.any():  # a run ended at control step when (torque) or after plant step when (divergence)
-        done[status == NON_FINITE_TORQUE] = when[status == NON_FINITE_TORQUE]
-        div = status == DIVERGED
-        done[div] = when[div] // substeps
-    return LoopResult(
-        status=status,
-        when=when,
-        peak=peak,
-        indices=out,
-        steps_done=done,
-        obs=rec_obs if record else None,
-        u=rec_u if record else None,
-    )
+    for r in res:  # control steps completed: a run ended at control step `when` (torque) or in it (divergence)
+        r.steps_done = np.where(r.status == RUNNING, steps, 0)
+        torque = r.status == NON_FINITE_TORQUE
+        r.steps_done[torque] = r.when[torque]
+        div = r.status == DIVERGED
+        r.steps_done[div] = r.when[div] // substeps
+    return res

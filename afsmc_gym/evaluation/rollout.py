@@ -171,8 +171,8 @@ def _simulate_compiled(
         obs=base._obs,
     )
     obs0 = base._obs[0].copy()
-    res = run_closed_loop(
-        policy, plant, base._table, base._a, base._lim, n, marks=list(marks), record=record, progress=progress
+    (res,) = run_closed_loop(
+        [(policy, plant)], base._table, base._a, base._lim, n, marks=list(marks), record=record, progress=progress
     )
     steps = int(res.steps_done[0])
     base._steps += steps + (1 if res.status[0] == DIVERGED else 0)

@@ -31,6 +31,7 @@ oracle, evaluated on the non-zero entries of ``g`` only.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -39,6 +40,7 @@ from numpy.typing import NDArray
 __all__ = [
     "CSW",
     "FSW",
+    "KERNEL_OPTIONS",
     "N_PARAMS",
     "P_CONTRACT",
     "P_DT",
@@ -87,7 +89,12 @@ B_ME, B_MS, B_M = 0, 1, 2
 
 FloatArray = NDArray[np.float64]
 
-_jit = numba.njit(cache=True, nogil=True)
+#: The options of the batch kernels (here, in :mod:`~afsmc_gym.kernels.plant` and :mod:`~afsmc_gym.kernels.loop`):
+#: compiled without reference counting (numba's ``_nrt=False``) since they allocate nothing (the scratch arrays
+#: come from the caller): the reference counts of the array views in the per-env loop cost more than the laws
+#: (the plant step: 200 ns per env with them, 83 without).
+KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False}
+_jit = numba.njit(**KERNEL_OPTIONS)
 
 
 @numba.njit(cache=True, inline="always")
@@ -288,10 +295,11 @@ def controller_env(
 @_jit
 def first_non_finite(obs: FloatArray) -> int:
     """The flat index of the first non-finite entry of ``obs``, or -1."""
-    flat = obs.reshape(-1)
-    for i in range(flat.size):
-        if not math.isfinite(flat[i]):
-            return i
+    m = obs.shape[1]
+    for i in range(obs.shape[0]):
+        for j in range(m):
+            if not math.isfinite(obs[i, j]):
+                return i * m + j
     return -1
 
 
@@ -307,18 +315,18 @@ def controller_step(
     bounds: FloatArray,
     u: FloatArray,
     parts: FloatArray,
+    w: FloatArray,
+    idx: NDArray[np.int64],
 ) -> int:
     """One controller step for the N envs of ``obs`` (N, 14): torques into ``u`` (N, 2), ``parts`` (N, 4, 2),
     the state (``theta_e`` (N, 2, R), ``omega_hat`` (N, 2), ``theta_s`` (N, 2, n_s), ``beta`` (N, 2); the last two
-    may have a zero-length last axis when unused) advanced in place.
+    may have a zero-length last axis when unused) advanced in place; ``w`` (32,) and ``idx`` (16,) are scratch.
 
     Returns -1, or, if an observation is not finite, the flat index of the first such entry (and then nothing
     is changed)."""
     bad = first_non_finite(obs)
     if bad >= 0:
         return bad
-    w = np.empty(32)
-    idx = np.empty(16, dtype=np.int64)
     for i in range(obs.shape[0]):
         controller_env(
             kind, obs[i], p, theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], u[i], parts[i], w, idx

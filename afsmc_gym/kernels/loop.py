@@ -15,10 +15,10 @@ makes, with the same kernels (:func:`afsmc_gym.kernels.controllers.controller_en
    observation and the torque.
 
 Envs of one call advance in lockstep (every live env at control step ``step0 + j``), so the signal tables are
-indexed by the step only: ``dist`` (R, steps * substeps, 6) and ``ref`` (R, steps * substeps + 1, 6), env ``i``
-reading row ``i % R`` (``R = 1``: shared signals). The plant coefficients ``a`` (A, 4) and the noise
-``noise`` (B, steps, 4) are read the same way (``B = 0``: no noise), so M controllers' copies of N scenarios
-(envs ``p N + i``) share the scenarios' rows.
+indexed by the step only: ``dist`` (steps * substeps, 6, R) and ``ref`` (steps * substeps + 1, 6, R), rows
+from the chunk's first plant step, as :func:`~afsmc_gym.kernels.plant.plant_step` reads them (``R = 1``: shared
+signals, else column ``i`` for env ``i``); the plant coefficients ``a`` are (1, 4) or (N, 4); the measurement
+noise ``noise`` is (N, steps, 4), or empty for none.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.kernels.controllers import controller_env
+from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, controller_env
 from afsmc_gym.kernels.plant import plant_env
 
 __all__ = ["RUNNING", "closed_loop"]
@@ -41,7 +41,7 @@ IntArray = NDArray[np.int64]
 RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS, error_model="numpy")
 def closed_loop(
     kind: int,
     p: FloatArray,
@@ -72,6 +72,9 @@ def closed_loop(
     out: FloatArray,
     rec_obs: FloatArray,
     rec_u: FloatArray,
+    scratch: FloatArray,
+    idx: IntArray,
+    reward: FloatArray,
     step0: int,
     steps: int,
 ) -> None:
@@ -82,29 +85,26 @@ def closed_loop(
     env's observation, ``u`` (N, 2) the applied torque, ``peak`` (N, 2) the largest ``|u|``, all advanced in
     place. At the end of control step ``s`` equal to ``marks[m]`` the indices go to ``out[m, i]`` as
     ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When ``rec_obs`` (N, steps, 14) and ``rec_u``
-    (N, steps, 2) are not empty, row ``j`` gets the observation after step ``step0 + j`` and its torque."""
+    (N, steps, 2) are not empty, row ``j`` gets the observation after step ``step0 + j`` and its torque.
+    ``scratch`` (64,), ``idx`` (16,) and ``reward`` (N,) are scratch: the kernel allocates nothing (it is compiled
+    without reference counting, see :mod:`afsmc_gym.kernels.controllers`)."""
     n = x.shape[0]
     substeps = int(lim[1])
     max_torque = lim[7]
     record = rec_obs.shape[0] > 0
-    seen = np.empty(14)
-    uc = np.empty(2)
-    w = np.empty(32)
-    idx = np.empty(16, dtype=np.int64)
-    reward = np.empty(n)
+    seen = scratch[0:14]
+    uc = scratch[14:16]
+    w = scratch[16:48]
     for i in range(n):
         if status[i] != RUNNING:
             continue
-        d_i = dist[i % dist.shape[0]]
-        r_i = ref[i % ref.shape[0]]
-        a_i = a[i % a.shape[0]]
         o = obs[i]
         th, om, ts, bt, bnd, pt = theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], parts[i]
         for j in range(steps):
             for m in range(14):
                 seen[m] = o[m]
             if noise.shape[0] > 0:
-                nz = noise[i % noise.shape[0], j]
+                nz = noise[i, j]
                 for m in range(4):
                     seen[m] = seen[m] + nz[m]
                 seen[4] = seen[4] - nz[0]
@@ -125,7 +125,7 @@ def closed_loop(
                 u[i, m] = v
                 if abs(v) > peak[i, m]:
                     peak[i, m] = abs(v)
-            if plant_env(i, x, u, k, e, iae, itae, isv, dmid, a_i, d_i, r_i, j * substeps, lim, obs, reward):
+            if plant_env(i, x, u, k, e, iae, itae, isv, dmid, a, dist, ref, j * substeps, lim, obs, reward):
                 status[i] = DIVERGED
                 when[i] = k[i]
                 break

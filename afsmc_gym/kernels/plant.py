@@ -31,6 +31,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
+
 __all__ = ["plant_env", "plant_step", "rk4"]
 
 FloatArray = NDArray[np.float64]
@@ -60,34 +62,39 @@ def rk4(
     v2: float,
     u1: float,
     u2: float,
-    d: FloatArray,
+    d01: float,
+    d02: float,
+    dm1: float,
+    dm2: float,
+    de1: float,
+    de2: float,
     h: float,
     a1: float,
     a2: float,
     a3: float,
     a4: float,
 ) -> tuple[float, float, float, float]:
-    """Classical RK4 over one step ``h`` of ``x = [q1, dq1, q2, dq2]``, torque held, disturbance stages ``d``
-    (6,), as :func:`afsmc_gym.dynamics.rk4_components`."""
+    """Classical RK4 over one step ``h`` of ``x = [q1, dq1, q2, dq2]``, torque held, disturbance at the step's
+    start ``d0``, midpoint ``dm`` and end ``de``, as :func:`afsmc_gym.dynamics.rk4_components`."""
     hh = 0.5 * h
     f1, f2 = _accel(v1, q2, v2, u1, u2, a1, a2, a3, a4)
-    k1v1 = f1 + d[0]
-    k1v2 = f2 + d[1]
+    k1v1 = f1 + d01
+    k1v2 = f2 + d02
     y2 = v1 + hh * k1v1
     y3 = q2 + hh * v2
     y4 = v2 + hh * k1v2
     f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k2q1, k2v1, k2q2, k2v2 = y2, f1 + d[2], y4, f2 + d[3]
+    k2q1, k2v1, k2q2, k2v2 = y2, f1 + dm1, y4, f2 + dm2
     y2 = v1 + hh * k2v1
     y3 = q2 + hh * k2q2
     y4 = v2 + hh * k2v2
     f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k3q1, k3v1, k3q2, k3v2 = y2, f1 + d[2], y4, f2 + d[3]
+    k3q1, k3v1, k3q2, k3v2 = y2, f1 + dm1, y4, f2 + dm2
     y2 = v1 + h * k3v1
     y3 = q2 + h * k3q2
     y4 = v2 + h * k3v2
     f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k4q1, k4v1, k4q2, k4v2 = y2, f1 + d[4], y4, f2 + d[5]
+    k4q1, k4v1, k4q2, k4v2 = y2, f1 + de1, y4, f2 + de2
     w = h / 6.0
     return (
         q1 + w * (v1 + 2.0 * (k2q1 + k3q1) + k4q1),
@@ -116,17 +123,20 @@ def plant_env(
     obs: FloatArray,
     reward: FloatArray,
 ) -> bool:
-    """:func:`plant_step` for env ``i``: ``a`` (4,) its plant coefficients, ``dist`` and ``ref`` (M, 6) its
-    signal rows, ``ofs`` the row of its plant step ``k[i]``. Returns whether it diverged. ``lim`` is ``[h,
-    substeps, max_angle, max_velocity, error_weight, torque_weight, control_period, max_torque]``."""
+    """:func:`plant_step` for env ``i``, whose plant step ``k[i]`` is row ``ofs`` of the signal tables. Returns
+    whether it diverged. ``lim`` is ``[h, substeps, max_angle, max_velocity, error_weight, torque_weight,
+    control_period, max_torque]``. (Scalars and indices only, no array views: a view costs reference counting.)"""
     h = lim[0]
     substeps = int(lim[1])
     lim_q = lim[2]
     lim_v = lim[3]
-    a1 = a[0]
-    a2 = a[1]
-    a3 = a[2]
-    a4 = a[3]
+    col = 0 if dist.shape[2] == 1 else i
+    rcol = 0 if ref.shape[2] == 1 else i
+    arow = 0 if a.shape[0] == 1 else i
+    a1 = a[arow, 0]
+    a2 = a[arow, 1]
+    a3 = a[arow, 2]
+    a4 = a[arow, 3]
     q1 = x[i, 0]
     v1 = x[i, 1]
     q2 = x[i, 2]
@@ -145,8 +155,28 @@ def plant_env(
     w = 0.5 * h
     r = ofs
     for j in range(substeps):
-        d = dist[ofs + j]
-        n1, n2, n3, n4 = rk4(q1, v1, q2, v2, u1, u2, d, h, a1, a2, a3, a4)
+        q = ofs + j
+        dm1 = dist[q, 2, col]
+        dm2 = dist[q, 3, col]
+        n1, n2, n3, n4 = rk4(
+            q1,
+            v1,
+            q2,
+            v2,
+            u1,
+            u2,
+            dist[q, 0, col],
+            dist[q, 1, col],
+            dm1,
+            dm2,
+            dist[q, 4, col],
+            dist[q, 5, col],
+            h,
+            a1,
+            a2,
+            a3,
+            a4,
+        )
         # NaN fails every comparison, so a non-finite state counts as out of bounds
         if not (abs(n1) <= lim_q and abs(n3) <= lim_q and abs(n2) <= lim_v and abs(n4) <= lim_v):
             diverged = True
@@ -155,8 +185,8 @@ def plant_env(
         kk += 1
         t1 = kk * h
         r = ofs + j + 1
-        m1 = ref[r, 0] - n1
-        m2 = ref[r, 1] - n3
+        m1 = ref[r, 0, rcol] - n1
+        m2 = ref[r, 1, rcol] - n3
         b1 = abs(e1)
         b2 = abs(e2)
         c1 = abs(m1)
@@ -168,8 +198,8 @@ def plant_env(
         e1 = m1
         e2 = m2
         q1, v1, q2, v2 = n1, n2, n3, n4
-        dmid[i, 0] = d[2]
-        dmid[i, 1] = d[3]
+        dmid[i, 0] = dm1
+        dmid[i, 1] = dm2
     held = (kk - k0) * h
     s1 = u1 * u1 * held
     s2 = u2 * u2 * held
@@ -189,21 +219,20 @@ def plant_env(
         e[i, 0] = e1
         e[i, 1] = e2
     if not diverged:
-        o = obs[i]
-        o[0] = q1
-        o[1] = v1
-        o[2] = q2
-        o[3] = v2
-        o[4] = ref[r, 0] - q1
-        o[5] = ref[r, 1] - q2
-        o[6] = ref[r, 2] - v1
-        o[7] = ref[r, 3] - v2
+        obs[i, 0] = q1
+        obs[i, 1] = v1
+        obs[i, 2] = q2
+        obs[i, 3] = v2
+        obs[i, 4] = ref[r, 0, rcol] - q1
+        obs[i, 5] = ref[r, 1, rcol] - q2
+        obs[i, 6] = ref[r, 2, rcol] - v1
+        obs[i, 7] = ref[r, 3, rcol] - v2
         for m in range(6):
-            o[8 + m] = ref[r, m]
+            obs[i, 8 + m] = ref[r, m, rcol]
     return diverged
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_step(
     x: FloatArray,
     u: FloatArray,
@@ -228,7 +257,8 @@ def plant_step(
     ``dmid`` (N, 2), the midpoint disturbance of the last plant step, are advanced in place; ``diverged`` (N,),
     ``obs`` (N, 14) (rows of the envs that advanced without diverging) and ``reward`` (N,) are written. The layout
     of the signal tables, ``ofs`` and ``lim``: module docstring and :func:`plant_env`. Returns the number of envs
-    that diverged."""
+    that diverged. Compiled without reference counting (it allocates nothing; see
+    :mod:`afsmc_gym.kernels.controllers`)."""
     n_div = 0
     single = ofs.shape[0] == 1
     for i in range(x.shape[0]):
@@ -236,25 +266,8 @@ def plant_step(
             diverged[i] = False
             reward[i] = 0.0
             continue
-        col = 0 if dist.shape[2] == 1 else i
-        rcol = 0 if ref.shape[2] == 1 else i
         div = plant_env(
-            i,
-            x,
-            u,
-            k,
-            e,
-            iae,
-            itae,
-            isv,
-            dmid,
-            a[0 if a.shape[0] == 1 else i],
-            dist[:, :, col],
-            ref[:, :, rcol],
-            ofs[0] if single else ofs[i],
-            lim,
-            obs,
-            reward,
+            i, x, u, k, e, iae, itae, isv, dmid, a, dist, ref, ofs[0] if single else ofs[i], lim, obs, reward
         )
         diverged[i] = div
         n_div += div

@@ -289,20 +289,23 @@ def run_compiled(
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
     steps = _steps(config)
     own = np.zeros((m, 2))
+
+    def timer(p: int, cpu: float, wall: float) -> None:
+        own[p] += (cpu, wall)
+
+    plants = [cl.PlantState.start(obs) for _ in controllers]
+    results = cl.run_closed_loop(
+        [(ctrl, plant) for (_, ctrl), plant in zip(controllers, plants, strict=True)],
+        env._table,
+        env._coefficients(),
+        env._lim,
+        steps,
+        noise=noise.series if noise.active else None,
+        progress=progress,
+        timer=timer,
+    )
     out = []
-    for p, (name, ctrl) in enumerate(controllers):
-        c, w = time.process_time(), time.perf_counter()
-        plant = cl.PlantState.start(obs)
-        res = cl.run_closed_loop(
-            ctrl,
-            plant,
-            env._table,
-            env._coefficients(),
-            env._lim,
-            steps,
-            noise=noise.series if noise.active else None,
-            progress=progress,
-        )
+    for (name, _), plant, res in zip(controllers, plants, results, strict=True):
         runs = PolicyRuns.empty(name, [s.id for s in scenarios])
         ok = res.status == cl.RUNNING
         for key, arr in (("IAE", plant.iae), ("ITAE", plant.itae), ("ISV", plant.isv)):
@@ -315,7 +318,6 @@ def run_compiled(
         runs.diverged_at[torque] = res.when[torque] * config.control_period
         runs.diverged_at[div] = res.when[div] * env.h
         runs.status = [OK if a else DIVERGED for a in ok.tolist()]
-        own[p] = (time.process_time() - c, time.perf_counter() - w)
         out.append(runs)
     env.close()
     shared = (time.process_time() - c0 - own[:, 0].sum(), time.perf_counter() - t0 - own[:, 1].sum())
