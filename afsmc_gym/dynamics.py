@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
@@ -136,15 +137,16 @@ def coriolis_matrix(x: ArrayLike, a: ArrayLike) -> FloatArray:
     return np.stack([np.stack([-h * dq2, -h * (dq1 + dq2)], axis=-1), np.stack([h * dq1, zero], axis=-1)], axis=-2)
 
 
-def _accel(v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: Any, a4: Any, sin: Any, cos: Any) -> Any:
-    """``M^{-1}(u - C dq)`` by components; works on floats (``math``) and arrays (``numpy``) alike.
+@register_jitable(error_model="numpy")
+def _accel(v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: Any, a4: Any) -> Any:
+    """``M^{-1}(u - C dq)`` by components; works on arrays (numpy) and, compiled, on floats (the plant kernel).
 
     With ``p = a3 cos q2 + a4 sin q2``: ``M12 = a2 + p``, ``M11 = a1 + 2p``, ``h = a3 sin q2 - a4 cos q2``,
     ``det M = a2 (a1 - a2) - p^2``,
     ``C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]``, and M is inverted in closed form.
     """
-    c = cos(q2)
-    s = sin(q2)
+    c = np.cos(q2)
+    s = np.sin(q2)
     p = a3 * c + a4 * s
     m12 = a2 + p
     h = a3 * s - a4 * c
@@ -164,7 +166,7 @@ def accelerations(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> Flo
     x = np.asarray(x, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     d = np.asarray(d, dtype=np.float64)
-    f1, f2 = _accel(x[..., 1], x[..., 2], x[..., 3], u[..., 0], u[..., 1], a1, a2, a3, a4, np.sin, np.cos)
+    f1, f2 = _accel(x[..., 1], x[..., 2], x[..., 3], u[..., 0], u[..., 1], a1, a2, a3, a4)
     return np.stack([f1 + d[..., 0], f2 + d[..., 1]], axis=-1)
 
 
@@ -175,35 +177,44 @@ def state_derivative(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> 
     return np.stack([x[..., 1], qdd[..., 0], x[..., 3], qdd[..., 1]], axis=-1)
 
 
+@register_jitable(error_model="numpy")
 def rk4_components(
-    x: tuple[Any, Any, Any, Any],
-    u: tuple[Any, Any],
-    d_stages: tuple[tuple[Any, Any], tuple[Any, Any], tuple[Any, Any]],
+    q1: Any,
+    v1: Any,
+    q2: Any,
+    v2: Any,
+    u1: Any,
+    u2: Any,
+    d01: Any,
+    d02: Any,
+    dm1: Any,
+    dm2: Any,
+    de1: Any,
+    de2: Any,
     h: float,
-    a: tuple[Any, Any, Any, Any],
-    sin: Any = np.sin,
-    cos: Any = np.cos,
+    a1: Any,
+    a2: Any,
+    a3: Any,
+    a4: Any,
 ) -> tuple[Any, Any, Any, Any]:
-    """Classical RK4 over one step ``h`` by components ``(q1, dq1, q2, dq2)``, the torque held over the step.
+    """Classical RK4 over one step ``h`` by components ``(q1, dq1, q2, dq2)``, the torque ``(u1, u2)`` held over
+    the step, the disturbance ``d0`` at ``t``, ``dm`` at ``t + h/2`` and ``de`` at ``t + h``.
 
-    Works on numpy arrays of any shape (behind :func:`rk4_step`) and, with ``math.sin``/``math.cos``, on Python
-    floats. ``d_stages`` is the disturbance at ``t``, ``t + h/2`` and ``t + h``.
+    The one implementation of the plant's step: on numpy arrays of any shape behind :func:`rk4_step`, and compiled
+    on floats in the plant kernel (:mod:`afsmc_gym.kernels.plant`; ``register_jitable`` keeps this the same
+    Python function for numpy).
     """
-    q1, v1, q2, v2 = x
-    u1, u2 = u
-    a1, a2, a3, a4 = a
-    (d01, d02), (dm1, dm2), (de1, de2) = d_stages
     hh = 0.5 * h
-    f1, f2 = _accel(v1, q2, v2, u1, u2, a1, a2, a3, a4, sin, cos)
+    f1, f2 = _accel(v1, q2, v2, u1, u2, a1, a2, a3, a4)
     k1v1, k1v2 = f1 + d01, f2 + d02
     y2, y3, y4 = v1 + hh * k1v1, q2 + hh * v2, v2 + hh * k1v2
-    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4, sin, cos)
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
     k2q1, k2v1, k2q2, k2v2 = y2, f1 + dm1, y4, f2 + dm2
     y2, y3, y4 = v1 + hh * k2v1, q2 + hh * k2q2, v2 + hh * k2v2
-    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4, sin, cos)
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
     k3q1, k3v1, k3q2, k3v2 = y2, f1 + dm1, y4, f2 + dm2
     y2, y3, y4 = v1 + h * k3v1, q2 + h * k3q2, v2 + h * k3v2
-    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4, sin, cos)
+    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
     k4q1, k4v1, k4q2, k4v2 = y2, f1 + de1, y4, f2 + de2
     w = h / 6.0
     return (
@@ -231,10 +242,22 @@ def rk4_step(
     stages = tuple(np.asarray(d, dtype=np.float64) for d in d_stages)
     a1, a2, a3, a4 = _split_coefficients(a)
     out = rk4_components(
-        (x[..., 0], x[..., 1], x[..., 2], x[..., 3]),
-        (u[..., 0], u[..., 1]),
-        tuple((d[..., 0], d[..., 1]) for d in stages),  # type: ignore[arg-type]
+        x[..., 0],
+        x[..., 1],
+        x[..., 2],
+        x[..., 3],
+        u[..., 0],
+        u[..., 1],
+        stages[0][..., 0],
+        stages[0][..., 1],
+        stages[1][..., 0],
+        stages[1][..., 1],
+        stages[2][..., 0],
+        stages[2][..., 1],
         h,
-        (a1, a2, a3, a4),
+        a1,
+        a2,
+        a3,
+        a4,
     )
     return np.stack(np.broadcast_arrays(*out), axis=-1)

@@ -93,3 +93,11 @@ def dense_step(
             new["theta_s"] = state["theta_s"] + dt * c.gamma2 * s[..., None] * mu  # type: ignore[attr-defined]
     u = u_eq + u_sw + u_c
     return u, new, {"s": s, "u_eq": u_eq, "u_sw": u_sw, "u_c": u_c}
+
+
+class NoCacheLocator:
+    """A numba cache locator that never finds a place: a process without any writable cache location."""
+
+    @classmethod
+    def from_function(cls, py_func: object, py_file: str) -> None:
+        return None

@@ -8,6 +8,11 @@ fuzzy sets). Tolerance: 1e-12, relative and absolute: the kernel sums the 16 act
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -111,3 +116,25 @@ def test_a_non_finite_observation_changes_nothing(name: str) -> None:
         ctrl.act(obs)
     for key, value in ctrl.internals().items():
         assert np.array_equal(value, before[key])
+
+
+def test_no_cache_location_degrades_to_compiling_in_memory(tmp_path: Path) -> None:
+    """Where numba finds nowhere to cache (read-only install, no writable home), the kernels compile in memory
+    with one warning instead of failing at import."""
+    code = (
+        "import warnings, numpy as np\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    from afsmc_gym.controllers import make_controller\n"
+        "print(len([x for x in w if 'nowhere to cache' in str(x.message)]), make_controller('CSW').act(np.zeros(14)))\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    env = {
+        **os.environ,
+        "NUMBA_CACHE_LOCATOR_CLASSES": "oracle.NoCacheLocator",
+        "PYTHONPATH": os.pathsep.join([str(root), str(root / "tests")]),
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout
+    assert out.startswith("1 [0. 0.]"), out

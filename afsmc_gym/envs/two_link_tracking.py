@@ -14,7 +14,7 @@ from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
-from afsmc_gym.kernels.plant import plant_step
+from afsmc_gym.kernels.plant import plant_limits, plant_step
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
 
@@ -138,18 +138,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self._active = np.ones(1, dtype=bool)
         self._ofs = np.zeros(1, dtype=np.int64)
         self._diverged = np.zeros(1, dtype=bool)
-        self._lim = np.array(
-            [
-                self.h,
-                self.substeps,
-                task.max_angle,
-                task.max_velocity,
-                task.error_weight,
-                task.torque_weight,
-                self.control_period,
-                task.max_torque,
-            ]
-        )
+        self._lim = plant_limits(task)
         self._steps = 0
         self._needs_reset = True
         self._set_episode(task.params, task.reference, task.disturbance)

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.tables import SignalTable, signal_rows
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
-from afsmc_gym.kernels.plant import plant_step
+from afsmc_gym.kernels.plant import plant_limits, plant_step
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
 
@@ -101,18 +101,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self._u = np.zeros((n, 2))
         self._d = np.zeros((n, 2))
         self._obs = np.zeros((n, OBS_DIM))
-        self._lim = np.array(
-            [
-                self.h,
-                self.substeps,
-                task.max_angle,
-                task.max_velocity,
-                task.error_weight,
-                task.torque_weight,
-                self.control_period,
-                task.max_torque,
-            ]
-        )
+        self._lim = plant_limits(task)
         self._prev_done = np.zeros(n, dtype=bool)
         self._ended = np.zeros((2, n), dtype=bool)  # DISABLED autoreset: how each held env ended (term., trunc.)
         self._fixed_params: list[PlantParams] | None = None

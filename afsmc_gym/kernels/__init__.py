@@ -1,10 +1,13 @@
 """Compiled kernels (numba): the one implementation of the controllers' laws, the plant and the closed loop.
 
-- :mod:`afsmc_gym.kernels.controllers`: one step of CSW, FSW and VUFSW over a batch of envs.
+- :mod:`afsmc_gym.kernels.controllers`: one step of CSW, FSW and VUFSW over a batch of envs;
+- :mod:`afsmc_gym.kernels.plant`: one control period of the plant (RK4) and the indices, for N envs;
+- :mod:`afsmc_gym.kernels.loop`: a controller and the plant in closed loop for K steps.
 
 Every kernel works on contiguous float64 arrays with an explicit batch axis and is compiled on first use, with
-``cache=True`` so that a fresh process loads the compiled code from ``__pycache__`` instead of recompiling (where
-that directory cannot be written numba compiles in memory, every process again).
+``cache=True`` so that a fresh process loads the compiled code from ``__pycache__`` (or numba's user-wide cache
+for a read-only install) instead of recompiling; with no cache location at all the kernels compile in memory,
+in every process (:mod:`afsmc_gym.kernels.jit`).
 """
 
 from __future__ import annotations

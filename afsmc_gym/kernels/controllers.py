@@ -33,9 +33,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from afsmc_gym.kernels.jit import jit
 
 __all__ = [
     "CSW",
@@ -94,10 +95,10 @@ FloatArray = NDArray[np.float64]
 #: come from the caller): the reference counts of the array views in the per-env loop cost more than the laws
 #: (the plant step: 200 ns per env with them, 83 without).
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False}
-_jit = numba.njit(**KERNEL_OPTIONS)
+_jit = jit(**KERNEL_OPTIONS)
 
 
-@numba.njit(cache=True, inline="always")
+@jit(cache=True, inline="always")
 def _active(z: float, lo: float, hi: float, width: float, n: int) -> tuple[int, float]:
     """Sparse memberships of ``n`` uniform sets with shoulders on ``[lo, hi]``: the set ``k`` (weight ``1 - f``)
     and ``k + 1`` (weight ``f``), as ``TriangularPartition.active``."""
@@ -113,7 +114,7 @@ def _active(z: float, lo: float, hi: float, width: float, n: int) -> tuple[int, 
     return k, t - k
 
 
-@numba.njit(cache=True, inline="always")
+@jit(cache=True, inline="always")
 def _sumsq(row: FloatArray) -> float:
     """``||row||^2`` with four interleaved partial sums (a sequential sum is bound by the adder's latency)."""
     n = row.shape[0]
@@ -134,7 +135,7 @@ def _sumsq(row: FloatArray) -> float:
     return (s0 + s1) + (s2 + s3)
 
 
-@numba.njit(cache=True, inline="always")
+@jit(cache=True, inline="always")
 def _sign(v: float) -> float:
     if v > 0.0:
         return 1.0
@@ -143,13 +144,13 @@ def _sign(v: float) -> float:
     return 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@jit(cache=True, inline="always")
 def _contracted(s: float, lam: float, k: float) -> float:
     """``s / alpha(s)`` with ``alpha(s) = 1 - lam exp(-k s^2)`` (3.4)-(3.5)."""
     return s / (1.0 - lam * math.exp(-k * s * s))
 
 
-@numba.njit(cache=True, inline="always")
+@jit(cache=True, inline="always")
 def controller_env(
     kind: int,
     o: FloatArray,

@@ -25,11 +25,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, controller_env
+from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import plant_env
 
 __all__ = ["RUNNING", "closed_loop"]
@@ -41,7 +41,7 @@ IntArray = NDArray[np.int64]
 RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
 
 
-@numba.njit(**KERNEL_OPTIONS, error_model="numpy")
+@jit(**KERNEL_OPTIONS, error_model="numpy")
 def closed_loop(
     kind: int,
     p: FloatArray,

@@ -25,86 +25,41 @@ in lockstep) or ``ofs[i]``. Plant coefficients ``a`` have shape ``(1, 4)`` (shar
 
 from __future__ import annotations
 
-import math
+from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from afsmc_gym.dynamics import rk4_components as rk4
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
+from afsmc_gym.kernels.jit import jit
 
-__all__ = ["plant_env", "plant_step", "rk4"]
+if TYPE_CHECKING:
+    from afsmc_gym.envs.task import TaskSpec
+
+__all__ = ["plant_env", "plant_limits", "plant_step", "rk4"]
 
 FloatArray = NDArray[np.float64]
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _accel(
-    v1: float, q2: float, v2: float, u1: float, u2: float, a1: float, a2: float, a3: float, a4: float
-) -> tuple[float, float]:
-    """``M^{-1}(u - C dq)`` (5.1)-(5.2), as :func:`afsmc_gym.dynamics._accel`."""
-    c = math.cos(q2)
-    s = math.sin(q2)
-    p = a3 * c + a4 * s
-    m12 = a2 + p
-    hh = a3 * s - a4 * c
-    r1 = u1 + hh * v2 * (2.0 * v1 + v2)
-    r2 = u2 - hh * v1 * v1
-    inv_det = 1.0 / (a2 * (a1 - a2) - p * p)
-    return (a2 * r1 - m12 * r2) * inv_det, ((a1 + 2.0 * p) * r2 - m12 * r1) * inv_det
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def rk4(
-    q1: float,
-    v1: float,
-    q2: float,
-    v2: float,
-    u1: float,
-    u2: float,
-    d01: float,
-    d02: float,
-    dm1: float,
-    dm2: float,
-    de1: float,
-    de2: float,
-    h: float,
-    a1: float,
-    a2: float,
-    a3: float,
-    a4: float,
-) -> tuple[float, float, float, float]:
-    """Classical RK4 over one step ``h`` of ``x = [q1, dq1, q2, dq2]``, torque held, disturbance at the step's
-    start ``d0``, midpoint ``dm`` and end ``de``, as :func:`afsmc_gym.dynamics.rk4_components`."""
-    hh = 0.5 * h
-    f1, f2 = _accel(v1, q2, v2, u1, u2, a1, a2, a3, a4)
-    k1v1 = f1 + d01
-    k1v2 = f2 + d02
-    y2 = v1 + hh * k1v1
-    y3 = q2 + hh * v2
-    y4 = v2 + hh * k1v2
-    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k2q1, k2v1, k2q2, k2v2 = y2, f1 + dm1, y4, f2 + dm2
-    y2 = v1 + hh * k2v1
-    y3 = q2 + hh * k2q2
-    y4 = v2 + hh * k2v2
-    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k3q1, k3v1, k3q2, k3v2 = y2, f1 + dm1, y4, f2 + dm2
-    y2 = v1 + h * k3v1
-    y3 = q2 + h * k3q2
-    y4 = v2 + h * k3v2
-    f1, f2 = _accel(y2, y3, y4, u1, u2, a1, a2, a3, a4)
-    k4q1, k4v1, k4q2, k4v2 = y2, f1 + de1, y4, f2 + de2
-    w = h / 6.0
-    return (
-        q1 + w * (v1 + 2.0 * (k2q1 + k3q1) + k4q1),
-        v1 + w * (k1v1 + 2.0 * (k2v1 + k3v1) + k4v1),
-        q2 + w * (v2 + 2.0 * (k2q2 + k3q2) + k4q2),
-        v2 + w * (k1v2 + 2.0 * (k2v2 + k3v2) + k4v2),
+def plant_limits(task: TaskSpec) -> FloatArray:
+    """The ``lim`` vector of the plant kernel for a task: ``[h, substeps, max_angle, max_velocity, error_weight,
+    torque_weight, control_period, max_torque]``."""
+    return np.array(
+        [
+            task.plant_step,
+            task.substeps,
+            task.max_angle,
+            task.max_velocity,
+            task.error_weight,
+            task.torque_weight,
+            task.control_period,
+            task.max_torque,
+        ]
     )
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@jit(cache=True, inline="always", error_model="numpy")
 def plant_env(
     i: int,
     x: FloatArray,
@@ -232,7 +187,7 @@ def plant_env(
     return diverged
 
 
-@numba.njit(**KERNEL_OPTIONS, error_model="numpy")
+@jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_step(
     x: FloatArray,
     u: FloatArray,

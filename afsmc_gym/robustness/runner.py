@@ -138,6 +138,25 @@ def _steps(config: RobustnessConfig) -> int:
     return round(config.horizon / config.control_period)
 
 
+def _scenario_env(
+    scenarios: Sequence[Scenario], config: RobustnessConfig
+) -> tuple[TwoLinkTrackingVectorEnv, FloatArray]:
+    """A vector env holding ``scenarios`` (one per env), reset: the env and its first observations."""
+    ref, dist = batch_signals(scenarios)
+    env = TwoLinkTrackingVectorEnv(
+        num_envs=len(scenarios),
+        params=[s.params for s in scenarios],
+        reference=ref,
+        disturbance=dist,
+        horizon=config.horizon,
+        control_period=config.control_period,
+        substeps=config.substeps,
+        autoreset_mode="disabled",  # a run that ends stays ended: the others keep one time (lockstep)
+    )
+    obs, _ = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
+    return env, obs
+
+
 def run_batch(
     policy: PolicyPredictor,
     scenarios: Sequence[Scenario],
@@ -176,18 +195,7 @@ def run_batches(
         raise ValueError(f"run_batches needs at least one scenario and one policy, got {n} and {m}")
     total = n * m
     tiled = list(scenarios) * m
-    ref, dist = batch_signals(tiled)
-    env = TwoLinkTrackingVectorEnv(
-        num_envs=total,
-        params=[s.params for s in tiled],
-        reference=ref,
-        disturbance=dist,
-        horizon=config.horizon,
-        control_period=config.control_period,
-        substeps=config.substeps,
-        autoreset_mode="disabled",  # a run that ends stays ended: the others keep one time (lockstep)
-    )
-    obs, info = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in tiled])})
+    env, obs = _scenario_env(tiled, config)
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
     alive = np.ones(total, dtype=bool)
     all_alive = True
@@ -274,18 +282,7 @@ def run_compiled(
     n, m = len(scenarios), len(controllers)
     if not n or not m:
         raise ValueError(f"run_compiled needs at least one scenario and one controller, got {n} and {m}")
-    ref, dist = batch_signals(scenarios)
-    env = TwoLinkTrackingVectorEnv(
-        num_envs=n,
-        params=[s.params for s in scenarios],
-        reference=ref,
-        disturbance=dist,
-        horizon=config.horizon,
-        control_period=config.control_period,
-        substeps=config.substeps,
-        autoreset_mode="disabled",
-    )
-    obs, _ = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
+    env, obs = _scenario_env(scenarios, config)
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
     steps = _steps(config)
     own = np.zeros((m, 2))
