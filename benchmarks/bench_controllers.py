@@ -3,10 +3,13 @@
     python benchmarks/bench_controllers.py [--steps 5000] [--repeats 5] [--num-envs 1000]
 
 For each controller (CSW, FSW, VUFSW) prints the cost of one controller step for one env (one kernel call) and
-for a batch of ``--num-envs`` envs (one kernel call; also per env), next to one plant step (the compiled
-``kernels.plant.rk4``, called from Python) and one ``TwoLinkTracking-v0`` step (``env.unwrapped.step``), and the
-wall time of a closed loop over the paper's 100 s at 1 ms. Observations are those of a real closed-loop run, so the
-projections are as active as in use. Best of ``--repeats``; the machines are shared and noisy, read the ratios.
+for a batch of ``--num-envs`` envs (one kernel call; also per env), next to one plant step
+(``dynamics.rk4_components`` run by Python on floats) and one ``TwoLinkTracking-v0`` step
+(``env.unwrapped.step``), and the wall time of a closed loop over the paper's 100 s at 1 ms: ``act`` and
+``env.step`` from Python, and the compiled closed loop the harness runs
+(:func:`afsmc_gym.evaluation.harness.run_spec`, :mod:`afsmc_gym.kernels.loop`). Observations are those of a real
+closed-loop run, so the projections are as active as in use. Best of ``--repeats``; the machines are shared and
+noisy, read the ratios.
 """
 
 from __future__ import annotations
@@ -19,8 +22,9 @@ import numpy as np
 
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.controllers import make_controller
-from afsmc_gym.dynamics import PlantParams
-from afsmc_gym.kernels.plant import rk4
+from afsmc_gym.dynamics import PlantParams, rk4_components
+from afsmc_gym.evaluation.harness import run_spec
+from afsmc_gym.evaluation.policies import ControllerSpec
 
 
 def recorded_observations(name: str, steps: int) -> list[np.ndarray]:
@@ -57,7 +61,7 @@ def main() -> None:
         x = x0
         t0 = time.perf_counter()
         for _ in range(args.steps):
-            x = rk4(*x, 0.1, 0.1, *d, 1e-3, *a)
+            x = rk4_components(*x, 0.1, 0.1, *d, 1e-3, *a)
         return (time.perf_counter() - t0) / args.steps * 1e6
 
     env = gym.make("TwoLinkTracking-v0", horizon=None).unwrapped
@@ -72,13 +76,13 @@ def main() -> None:
 
     t_plant = best_of(plant, args.repeats)
     t_env = best_of(env_step, args.repeats)
-    print(f"plant step (kernels.plant.rk4)    {t_plant:8.2f} us")
+    print(f"plant step (rk4_components)      {t_plant:8.2f} us")
     print(f"env step (env.unwrapped.step)     {t_env:8.2f} us")
     print()
     n = args.num_envs
     rng = np.random.default_rng(0)
     header = f"{'controller':10s} {'N=1 us':>9s} {'x plant':>8s} {'x env':>7s} {f'N={n} us':>12s} {'us/env':>8s}"
-    print(header + ("" if args.no_closed_loop else f" {'100 s loop':>11s}"))
+    print(header + ("" if args.no_closed_loop else f" {'100 s loop':>11s} {'compiled':>9s}"))
     for name in ("CSW", "FSW", "VUFSW"):
         obs = recorded_observations(name, args.steps)
         ctrl = make_controller(name)
@@ -114,6 +118,10 @@ def main() -> None:
                 o, _, term, trunc, _ = lenv.step(ctrl.act(o))
                 done = term or trunc
             line += f" {time.perf_counter() - t0:9.2f} s"
+            run_spec(ControllerSpec(name), (1.0,), record=False)  # warm-up
+            t0 = time.perf_counter()
+            run_spec(ControllerSpec(name), (100.0,), record=False)
+            line += f" {time.perf_counter() - t0:7.3f} s"
         print(line)
 
 

@@ -1,11 +1,12 @@
-"""Speed of the evaluation harness: the paper's three controllers over 100 s (both horizons, one run each).
+"""Speed of the evaluation harness: the four controllers of Tables 2-3 over 100 s (both horizons, one run each).
 
     python benchmarks/bench_evaluation.py [--repeats 3] [--horizon 100]
 
 Prints, measured side by side in one process (best of ``--repeats``; the machines are shared and noisy):
 
-- the wall time of ``evaluate(["CSW", "FSW", "VUFSW"], (20, 100))`` serially (``jobs=1``) and over the CPUs
-  (``jobs=2``), with and without recording the traces for the figures;
+- the wall time of ``evaluate(["CSW", "FSW", "VUFSW", "VUFSW-fit"], (20, 100))`` serially (``jobs=1``) and over
+  the CPUs (``jobs=2``), with and without recording the traces for the figures, after a warm-up run (the
+  compiled closed loop, :mod:`afsmc_gym.kernels.loop`, loaded from numba's cache);
 - the cost of one env step through ``gym.make``'s wrappers against ``env.unwrapped`` (the harness steps the
   unwrapped env for the controllers), and of one controller ``predict``, per step.
 """
@@ -66,14 +67,17 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=20000, help="steps for the per-step figures")
     args = p.parse_args()
     hs = (20.0, args.horizon)
-    names = ["CSW", "FSW", "VUFSW"]
+    names = ["CSW", "FSW", "VUFSW", "VUFSW-fit"]
     print(f"CPUs: {os.cpu_count()}; load average {os.getloadavg()[0]:.2f}")
+    evaluate(names, (1.0,), jobs=1, record=False)  # warm-up: the kernels loaded (or compiled) once
     rows = []
     for jobs in (1, 2):
         for record in (True, False):
             t = best_of(args.repeats, lambda j=jobs, r=record: evaluate(names, hs, jobs=j, record=r))
             rows.append((jobs, record, t))
-            print(f"evaluate 3 controllers x {args.horizon:g} s, jobs={jobs}, record={record!s:5}: {t:6.2f} s")
+            print(
+                f"evaluate {len(names)} controllers x {args.horizon:g} s, jobs={jobs}, record={record!s:5}: {t:6.2f} s"
+            )
     serial = rows[0][2]
     print(f"  parallel / serial (recording): {rows[2][2] / serial:.2f}")
     wrapped, bare = step_us(False, args.steps, args.repeats), step_us(True, args.steps, args.repeats)

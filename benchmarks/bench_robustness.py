@@ -75,15 +75,15 @@ def step_costs(n: int, steps: int, repeats: int) -> None:
 
 
 def monte_carlo(n: int, jobs: int) -> None:
-    cfg = RobustnessConfig.from_dict({"monte_carlo": {"n": n}, "sweeps": None})
+    cfg = RobustnessConfig.from_dict({"monte_carlo": {"n": n}, "sweeps": None, "policies": ["CSW", "FSW", "VUFSW"]})
     scen = generate_scenarios(cfg, parts=("monte_carlo",))[1:]
     result = run_benchmark(cfg, scen, jobs=jobs)
     cpu = sum(r.cpu for r in result.runs.values())
     steps = round(cfg.horizon / cfg.control_period)
     print(
-        f"Monte Carlo: 3 controllers x {n} perturbed plants x {cfg.horizon:g} s ({steps} steps) in "
+        f"Monte Carlo: {len(result.runs)} controllers x {n} perturbed plants x {cfg.horizon:g} s ({steps} steps) in "
         f"{result.elapsed:.1f} s wall-clock with {jobs} process(es); {cpu:.1f} s CPU in the runs "
-        f"({cpu / (3 * n * steps) * 1e6:.2f} us CPU per env-step, env and controller together)"
+        f"({cpu / (len(result.runs) * n * steps) * 1e6:.2f} us CPU per env-step, env and controller together)"
     )
     for name, r in result.runs.items():
         print(f"  {name:5s}: {r.cpu:6.1f} s CPU, {int(r.diverged.sum())} diverged")

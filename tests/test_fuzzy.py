@@ -153,3 +153,16 @@ def test_fuzzy_system_output() -> None:
     theta = np.arange(81.0)
     z = np.array([0.0, 0.0, 0.0, 0.0])
     assert_allclose(basis.evaluate(z, theta), 40.0)  # the rule (1, 1, 1, 1) = 27 + 9 + 3 + 1
+
+
+@pytest.mark.parametrize(("lo", "hi", "n"), [(-1.0, 1.0, 3), (-2.0, 2.0, 7), (0.0, 5.0, 4)])
+def test_partitions_equal_scikit_fuzzy_trimf(lo: float, hi: float, n: int) -> None:
+    """Inside the universe every set is scikit-fuzzy's ``trimf`` with feet at the neighbouring peaks (an independent
+    implementation); beyond it the outer sets are shoulders (1), which ``trimf`` does not model. Skipped where
+    scikit-fuzzy cannot be imported (it is not a dependency: it needs SciPy without declaring it)."""
+    skfuzzy = pytest.importorskip("skfuzzy")
+    part = TriangularPartition(lo, hi, n)
+    z = np.linspace(lo, hi, 1001)
+    w = part.width
+    expected = np.stack([skfuzzy.trimf(z, [c - w, c, c + w]) for c in part.centres], axis=-1)
+    assert_allclose(part.membership(z), expected, atol=1e-12)

@@ -379,20 +379,7 @@ class FuzzySMCController(ABC):
             self.reset_envs(starts)
         before = self._record_before() if self.history is not None else None
         u = np.empty((n, 2))
-        bad = kc.controller_step(
-            self.kind,
-            obs,
-            self._params,
-            self._theta_e,
-            self._omega_hat,
-            self._theta_s,
-            self._beta,
-            self._bounds,
-            u,
-            self._parts,
-            self._scratch,
-            self._scratch_idx,
-        )
+        bad = kc.controller_step(self.kind, obs, self.kernel_state(), u, self._scratch, self._scratch_idx)
         if bad >= 0:
             if n == 1:
                 raise ValueError(f"the observation must be finite, got {obs[0].tolist()}")
@@ -406,6 +393,11 @@ class FuzzySMCController(ABC):
                 {"s": parts[:, 0], **before, "u_eq": parts[:, 1], "u_sw": parts[:, 2], "u_c": parts[:, 3], "u": u}
             )
         return u
+
+    def kernel_state(self) -> kc.ControllerState:
+        """The state as the compiled kernels take it (:data:`afsmc_gym.kernels.controllers.ControllerState`): the
+        arrays themselves, advanced in place by a kernel."""
+        return self._params, self._theta_e, self._omega_hat, self._theta_s, self._beta, self._bounds, self._parts
 
     def _record_before(self) -> dict[str, FloatArray]:
         """The estimates used by this step (before its update), copied, for the history."""

@@ -137,6 +137,18 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self._reward = np.zeros(1)
         self._active = np.ones(1, dtype=bool)
         self._ofs = np.zeros(1, dtype=np.int64)
+        # the kernel's view of the state: the same arrays, written in place
+        self._plant = (
+            self._x,
+            self._u_last,
+            self._kk,
+            self._e,
+            self._iae,
+            self._itae,
+            self._isv,
+            self._d_last,
+            self._obs,
+        )
         self._diverged = np.zeros(1, dtype=bool)
         self._lim = plant_limits(task)
         self._steps = 0
@@ -221,25 +233,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         u[0, 1] = u2
         dist, ref, ofs = self._table.window(int(self._kk[0]), self.substeps)
         self._ofs[0] = ofs
-        plant_step(
-            self._x,
-            u,
-            self._kk,
-            self._e,
-            self._iae,
-            self._itae,
-            self._isv,
-            self._d_last,
-            self._a,
-            dist,
-            ref,
-            self._ofs,
-            self._lim,
-            self._active,
-            self._diverged,
-            self._obs,
-            self._reward,
-        )
+        plant_step(self._plant, self._a, dist, ref, self._ofs, self._lim, self._active, self._diverged, self._reward)
         self._steps += 1
         if self._diverged[0]:
             left = 1 if self.max_steps is None else self.max_steps - self._steps + 1

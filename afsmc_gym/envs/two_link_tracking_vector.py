@@ -319,25 +319,8 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         )
         diverged = np.empty(n, dtype=bool)
         reward = np.empty(n)
-        plant_step(
-            self._xs,
-            u,
-            self._k,
-            self._e,
-            iae,
-            itae,
-            isv,
-            d_mid,
-            self._coefficients(),
-            dist,
-            ref,
-            ofs,
-            self._lim,
-            active,
-            diverged,
-            obs,
-            reward,
-        )
+        plant = (self._xs, u, self._k, self._e, iae, itae, isv, d_mid, obs)
+        plant_step(plant, self._coefficients(), dist, ref, ofs, self._lim, active, diverged, reward)
         self._iae, self._itae, self._isv, self._d, self._obs = iae, itae, isv, d_mid, obs
         self._u = u if not any_done_before else np.where(done_before[:, None], self._u, u)
         self._steps += 1

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from afsmc_gym.controllers.base import FuzzySMCController
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, closed_loop
+from afsmc_gym.kernels.plant import PlantArrays
 from afsmc_gym.observation import OBS_DIM
 
 __all__ = ["DIVERGED", "NON_FINITE_TORQUE", "RUNNING", "LoopResult", "PlantState", "run_closed_loop"]
@@ -42,6 +43,10 @@ class PlantState:
     dmid: FloatArray
     u: FloatArray
     obs: FloatArray
+
+    def arrays(self) -> PlantArrays:
+        """The arrays as the kernels take them (:data:`afsmc_gym.kernels.plant.PlantArrays`)."""
+        return self.x, self.u, self.k, self.e, self.iae, self.itae, self.isv, self.dmid, self.obs
 
     @classmethod
     def start(cls, obs: FloatArray) -> PlantState:
@@ -150,27 +155,13 @@ def run_closed_loop(
             ch_u = np.empty((n, m, 2)) if record else no_rec_u
             closed_loop(
                 c.kind,
-                c._params,
-                c._theta_e,
-                c._omega_hat,
-                c._theta_s,
-                c._beta,
-                c._bounds,
-                c._parts,
-                plant.x,
-                plant.k,
-                plant.e,
-                plant.iae,
-                plant.itae,
-                plant.isv,
-                plant.dmid,
+                c.kernel_state(),
+                plant.arrays(),
                 a,
                 dist,
                 ref,
                 lim,
                 nz,
-                plant.obs,
-                plant.u,
                 r.peak,
                 r.status,
                 r.when,

@@ -67,6 +67,7 @@ __all__ = [
     "P_VU_K",
     "P_VU_LAM",
     "VUFSW",
+    "ControllerState",
     "controller_env",
     "controller_step",
     "first_non_finite",
@@ -89,6 +90,13 @@ N_PARAMS = P_TS0
 B_ME, B_MS, B_M = 0, 1, 2
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: A controller's state as the kernels take it: ``(p, theta_e, omega_hat, theta_s, beta, bounds, parts)`` with the
+#: parameter vector ``p``, ``theta_e`` (N, 2, R), ``omega_hat`` (N, 2), ``theta_s`` (N, 2, n_s) and ``beta``
+#: (N, 2) (a zero-length last axis where unused), the bounds (N, 3, 2) Me, Ms, M and ``parts`` (N, 4, 2), the
+#: step's ``s, u_eq, u_sw, u_c``.
+ControllerState = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
 
 #: The options of the batch kernels (here, in :mod:`~afsmc_gym.kernels.plant` and :mod:`~afsmc_gym.kernels.loop`):
 #: compiled without reference counting (numba's ``_nrt=False``) since they allocate nothing (the scratch arrays
@@ -306,28 +314,17 @@ def first_non_finite(obs: FloatArray) -> int:
 
 @_jit
 def controller_step(
-    kind: int,
-    obs: FloatArray,
-    p: FloatArray,
-    theta_e: FloatArray,
-    omega_hat: FloatArray,
-    theta_s: FloatArray,
-    beta: FloatArray,
-    bounds: FloatArray,
-    u: FloatArray,
-    parts: FloatArray,
-    w: FloatArray,
-    idx: NDArray[np.int64],
+    kind: int, obs: FloatArray, ctrl: ControllerState, u: FloatArray, w: FloatArray, idx: IntArray
 ) -> int:
-    """One controller step for the N envs of ``obs`` (N, 14): torques into ``u`` (N, 2), ``parts`` (N, 4, 2),
-    the state (``theta_e`` (N, 2, R), ``omega_hat`` (N, 2), ``theta_s`` (N, 2, n_s), ``beta`` (N, 2); the last two
-    may have a zero-length last axis when unused) advanced in place; ``w`` (32,) and ``idx`` (16,) are scratch.
+    """One controller step for the N envs of ``obs`` (N, 14): torques into ``u`` (N, 2), the state ``ctrl``
+    (:data:`ControllerState`) advanced in place; ``w`` (32,) and ``idx`` (16,) are scratch.
 
     Returns -1, or, if an observation is not finite, the flat index of the first such entry (and then nothing
     is changed)."""
     bad = first_non_finite(obs)
     if bad >= 0:
         return bad
+    p, theta_e, omega_hat, theta_s, beta, bounds, parts = ctrl
     for i in range(obs.shape[0]):
         controller_env(
             kind, obs[i], p, theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], u[i], parts[i], w, idx

@@ -28,9 +28,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, controller_env
+from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, ControllerState, controller_env
 from afsmc_gym.kernels.jit import jit
-from afsmc_gym.kernels.plant import plant_env
+from afsmc_gym.kernels.plant import PlantArrays, plant_env
 
 __all__ = ["RUNNING", "closed_loop"]
 
@@ -44,27 +44,13 @@ RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def closed_loop(
     kind: int,
-    p: FloatArray,
-    theta_e: FloatArray,
-    omega_hat: FloatArray,
-    theta_s: FloatArray,
-    beta: FloatArray,
-    bounds: FloatArray,
-    parts: FloatArray,
-    x: FloatArray,
-    k: IntArray,
-    e: FloatArray,
-    iae: FloatArray,
-    itae: FloatArray,
-    isv: FloatArray,
-    dmid: FloatArray,
+    ctrl: ControllerState,
+    plant: PlantArrays,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
     lim: FloatArray,
     noise: FloatArray,
-    obs: FloatArray,
-    u: FloatArray,
     peak: FloatArray,
     status: IntArray,
     when: IntArray,
@@ -80,14 +66,16 @@ def closed_loop(
 ) -> None:
     """``steps`` control steps (``step0`` to ``step0 + steps - 1``) of the N envs whose ``status`` is 0.
 
-    Controller state as :func:`~afsmc_gym.kernels.controllers.controller_step`, plant state as
-    :func:`~afsmc_gym.kernels.plant.plant_step` (``lim`` with ``max_torque`` at index 7); ``obs`` (N, 14) is the
-    env's observation, ``u`` (N, 2) the applied torque, ``peak`` (N, 2) the largest ``|u|``, all advanced in
-    place. At the end of control step ``s`` equal to ``marks[m]`` the indices go to ``out[m, i]`` as
-    ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When ``rec_obs`` (N, steps, 14) and ``rec_u``
-    (N, steps, 2) are not empty, row ``j`` gets the observation after step ``step0 + j`` and its torque.
+    ``ctrl`` the controller's state (:data:`~afsmc_gym.kernels.controllers.ControllerState`), ``plant`` the plant's
+    (:data:`~afsmc_gym.kernels.plant.PlantArrays`, ``lim`` with ``max_torque`` at index 7; its ``u`` is the applied
+    torque), ``peak`` (N, 2) the largest ``|u|``, all advanced in place. At the end of control step ``s`` equal to
+    ``marks[m]`` the indices go to ``out[m, i]`` as ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When
+    ``rec_obs`` (N, steps, 14) and ``rec_u`` (N, steps, 2) are not empty, row ``j`` gets the observation after
+    step ``step0 + j`` and its torque.
     ``scratch`` (64,), ``idx`` (16,) and ``reward`` (N,) are scratch: the kernel allocates nothing (it is compiled
     without reference counting, see :mod:`afsmc_gym.kernels.controllers`)."""
+    p, theta_e, omega_hat, theta_s, beta, bounds, parts = ctrl
+    x, u, k, e, iae, itae, isv, dmid, obs = plant
     n = x.shape[0]
     substeps = int(lim[1])
     max_torque = lim[7]
@@ -125,7 +113,7 @@ def closed_loop(
                 u[i, m] = v
                 if abs(v) > peak[i, m]:
                     peak[i, m] = abs(v)
-            if plant_env(i, x, u, k, e, iae, itae, isv, dmid, a, dist, ref, j * substeps, lim, obs, reward):
+            if plant_env(i, plant, a, dist, ref, j * substeps, lim, reward):
                 status[i] = DIVERGED
                 when[i] = k[i]
                 break

@@ -37,9 +37,17 @@ from afsmc_gym.kernels.jit import jit
 if TYPE_CHECKING:
     from afsmc_gym.envs.task import TaskSpec
 
-__all__ = ["plant_env", "plant_limits", "plant_step", "rk4"]
+__all__ = ["PlantArrays", "plant_env", "plant_limits", "plant_step", "rk4"]
 
 FloatArray = NDArray[np.float64]
+
+#: The plant state of N envs as the kernels take it: ``(x, u, k, e, iae, itae, isv, dmid, obs)`` with the state
+#: ``x`` (N, 4), the held torque ``u`` (N, 2), the plant step counts ``k`` (N,), the errors ``e`` (N, 2) at ``k h``,
+#: the running ``IAE``, ``ITAE``, ``ISV`` (N, 2), ``dmid`` (N, 2) the midpoint disturbance of the last plant step
+#: and the observations ``obs`` (N, 14).
+PlantArrays = tuple[
+    FloatArray, FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
+]
 
 
 def plant_limits(task: TaskSpec) -> FloatArray:
@@ -62,25 +70,18 @@ def plant_limits(task: TaskSpec) -> FloatArray:
 @jit(cache=True, inline="always", error_model="numpy")
 def plant_env(
     i: int,
-    x: FloatArray,
-    u: FloatArray,
-    k: NDArray[np.int64],
-    e: FloatArray,
-    iae: FloatArray,
-    itae: FloatArray,
-    isv: FloatArray,
-    dmid: FloatArray,
+    plant: PlantArrays,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
     ofs: int,
     lim: FloatArray,
-    obs: FloatArray,
     reward: FloatArray,
 ) -> bool:
     """:func:`plant_step` for env ``i``, whose plant step ``k[i]`` is row ``ofs`` of the signal tables. Returns
     whether it diverged. ``lim`` is ``[h, substeps, max_angle, max_velocity, error_weight, torque_weight,
     control_period, max_torque]``. (Scalars and indices only, no array views: a view costs reference counting.)"""
+    x, u, k, e, iae, itae, isv, dmid, obs = plant
     h = lim[0]
     substeps = int(lim[1])
     lim_q = lim[2]
@@ -88,18 +89,10 @@ def plant_env(
     col = 0 if dist.shape[2] == 1 else i
     rcol = 0 if ref.shape[2] == 1 else i
     arow = 0 if a.shape[0] == 1 else i
-    a1 = a[arow, 0]
-    a2 = a[arow, 1]
-    a3 = a[arow, 2]
-    a4 = a[arow, 3]
-    q1 = x[i, 0]
-    v1 = x[i, 1]
-    q2 = x[i, 2]
-    v2 = x[i, 3]
-    u1 = u[i, 0]
-    u2 = u[i, 1]
-    e1 = e[i, 0]
-    e2 = e[i, 1]
+    a1, a2, a3, a4 = a[arow, 0], a[arow, 1], a[arow, 2], a[arow, 3]
+    q1, v1, q2, v2 = x[i, 0], x[i, 1], x[i, 2], x[i, 3]
+    u1, u2 = u[i, 0], u[i, 1]
+    e1, e2 = e[i, 0], e[i, 1]
     kk = k[i]
     k0 = kk
     di1 = 0.0
@@ -189,14 +182,7 @@ def plant_env(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_step(
-    x: FloatArray,
-    u: FloatArray,
-    k: NDArray[np.int64],
-    e: FloatArray,
-    iae: FloatArray,
-    itae: FloatArray,
-    isv: FloatArray,
-    dmid: FloatArray,
+    plant: PlantArrays,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
@@ -204,16 +190,14 @@ def plant_step(
     lim: FloatArray,
     active: NDArray[np.bool_],
     diverged: NDArray[np.bool_],
-    obs: FloatArray,
     reward: FloatArray,
 ) -> int:
-    """One control period of the envs ``active`` (N,): state ``x`` (N, 4), held torque ``u`` (N, 2), plant step
-    counts ``k`` (N,), errors ``e`` (N, 2) at ``k h``, running indices ``iae``, ``itae``, ``isv`` (N, 2) and
-    ``dmid`` (N, 2), the midpoint disturbance of the last plant step, are advanced in place; ``diverged`` (N,),
-    ``obs`` (N, 14) (rows of the envs that advanced without diverging) and ``reward`` (N,) are written. The layout
-    of the signal tables, ``ofs`` and ``lim``: module docstring and :func:`plant_env`. Returns the number of envs
-    that diverged. Compiled without reference counting (it allocates nothing; see
-    :mod:`afsmc_gym.kernels.controllers`)."""
+    """One control period of the envs ``active`` (N,) of ``plant`` (:data:`PlantArrays`, advanced in place; the
+    observation rows of the envs that advanced without diverging are written); ``diverged`` (N,) and ``reward``
+    (N,) are written. The layout of the signal tables, ``ofs`` and ``lim``: module docstring and
+    :func:`plant_env`. Returns the number of envs that diverged. Compiled without reference counting (it
+    allocates nothing; see :mod:`afsmc_gym.kernels.controllers`)."""
+    x = plant[0]
     n_div = 0
     single = ofs.shape[0] == 1
     for i in range(x.shape[0]):
@@ -221,9 +205,7 @@ def plant_step(
             diverged[i] = False
             reward[i] = 0.0
             continue
-        div = plant_env(
-            i, x, u, k, e, iae, itae, isv, dmid, a, dist, ref, ofs[0] if single else ofs[i], lim, obs, reward
-        )
+        div = plant_env(i, plant, a, dist, ref, ofs[0] if single else ofs[i], lim, reward)
         diverged[i] = div
         n_div += div
     return n_div
