@@ -3,7 +3,25 @@
 - :class:`TrackingTraining`: the plain agents' training set-up (bounded reward, termination outside an error
   band, randomised starts), registered as ``TwoLinkTrackingTrain-v0`` (:func:`make_training_env`).
 - :class:`ScaleObservation`: a fixed element-wise observation scaling, saved with a model.
+- :mod:`~afsmc_gym.wrappers.actuator`: realistic actuators and sensors at the plant's interface,
+  :class:`ActionDelay`, :class:`ObservationDelay`, :class:`TorqueNoise`, :class:`TorqueResponse`,
+  :class:`SensorNoise` (:func:`apply_actuator` applies a set), over the batched effects :class:`Delay`,
+  :class:`FirstOrderLag`, :class:`GaussianNoise` that the leaderboard's batched runner uses too.
 """
+
+from afsmc_gym.wrappers.actuator import (
+    ActionDelay,
+    Delay,
+    FirstOrderLag,
+    GaussianNoise,
+    ObservationDelay,
+    SensorNoise,
+    TorqueNoise,
+    TorqueResponse,
+    apply_actuator,
+    effect_period,
+    physical_env,
+)
 
 from afsmc_gym.wrappers.training import (
     TRAIN_ENV_ID,
@@ -13,4 +31,21 @@ from afsmc_gym.wrappers.training import (
     make_training_env,
 )
 
-__all__ = ["TRAIN_ENV_ID", "TRAIN_OBS_SCALE", "ScaleObservation", "TrackingTraining", "make_training_env"]
+__all__ = [
+    "TRAIN_ENV_ID",
+    "TRAIN_OBS_SCALE",
+    "ActionDelay",
+    "Delay",
+    "FirstOrderLag",
+    "GaussianNoise",
+    "ObservationDelay",
+    "ScaleObservation",
+    "SensorNoise",
+    "TorqueNoise",
+    "TorqueResponse",
+    "TrackingTraining",
+    "apply_actuator",
+    "effect_period",
+    "make_training_env",
+    "physical_env",
+]

@@ -1,0 +1,450 @@
+"""Realistic actuators and sensors: delays, torque noise, a first-order torque response, measurement noise.
+
+Each effect is implemented once, as a small class over arrays with a batch axis (``(N, 2)`` torques,
+``(N, 14)`` observations) and explicit state, and used both by the Gymnasium wrappers below (``N = 1``) and by
+the leaderboard's batched runner (:mod:`afsmc_gym.leaderboard.runner`, ``N`` envs of the native vector env):
+
+- :class:`Delay`: a delay line of ``k >= 0`` control periods (a ring buffer of the last inputs); ``k`` may
+  differ per env.
+- :class:`FirstOrderLag`: ``u`` follows ``u_cmd`` with time constant ``tau`` (s), exactly discretised over a
+  control period ``dt`` of held command: ``u <- u + (1 - exp(-dt / tau)) (u_cmd - u)``; ``tau = 0`` is the
+  identity.
+- :class:`GaussianNoise`: seeded Gaussian noise, one stream per env, each value held over ``hold`` control
+  periods, drawn in blocks from ``numpy.random.default_rng([seed, stream, block])`` (the same scheme as
+  :class:`afsmc_gym.robustness.noise.MeasurementNoise`, which it reproduces bit for bit with
+  ``stream=MEASUREMENT_STREAM``).
+
+The wrappers act at the plant's physical interface, whatever sits between them and it: the torque in N*m and
+the 14-entry observation of ``TwoLinkTrackingEnv`` (:func:`physical_env`). On ``TwoLinkTracking-v0`` that is
+the base env, so ``RescaleAction``, ``ScaleObservation`` or ``TrackingTraining`` in the chain change nothing
+(a torque noise is in N*m, a measurement noise in rad and rad/s, whatever the agent's scaling); on
+``TwoLinkTrackingResidual-v0`` it is the inner plant env, so the base controller's torque and measurements go
+through the same actuator and sensors as the agent's residual. The wrapper installs its effect on that env's
+``reset`` and ``step`` (on the instance: the class is untouched) and passes its own calls through; effects
+stack in the order the wrappers are applied (the first applied is nearest the plant). Delays count control
+periods of that env (the inner plant step, 1 ms, for the residual env: :func:`effect_period`).
+
+| wrapper | effect | zero setting |
+|---|---|---|
+| :class:`ActionDelay` (``steps``) | torque applied at period ``j`` = command of period ``j - k`` (0 before) | ``k = 0`` |
+| :class:`ObservationDelay` (``steps``) | observation seen at period ``j`` = that of ``j - k`` (the first before) | ``k = 0`` |
+| :class:`TorqueNoise` (``std``, ``hold``) | ``u + n``, ``n ~ N(0, std^2)`` per joint (N*m), held ``hold`` periods | ``std = 0`` |
+| :class:`TorqueResponse` (``tau``) | first-order lag of the torque, starting at 0 | ``tau = 0`` |
+| :class:`SensorNoise` (``std``) | ``q, dq`` measured with ``N(0, std^2)`` noise (``e``, ``de`` follow) | ``std = 0`` |
+
+The plant and the indices always use the true state; a zero setting is the identity bit for bit. The noise
+streams are seeded at every ``reset`` from the plant env's generator (``np_random``): the same reset seed
+gives the same noise, another seed other noise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from afsmc_gym.signals import BLOCK
+
+__all__ = [
+    "MEASUREMENT_STREAM",
+    "TORQUE_STREAM",
+    "ActionDelay",
+    "Delay",
+    "FirstOrderLag",
+    "GaussianNoise",
+    "ObservationDelay",
+    "SensorNoise",
+    "TorqueNoise",
+    "TorqueResponse",
+    "apply_actuator",
+    "effect_period",
+    "noise_seed",
+    "periods",
+    "physical_env",
+    "sensor_observation",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Stream tags of :class:`GaussianNoise` (part of the seed sequence, so that two effects seeded alike differ).
+MEASUREMENT_STREAM = 1_000_003
+TORQUE_STREAM = 2_000_003
+
+
+def _steps(name: str, value: Any, n: int) -> IntArray:
+    arr = np.asarray(value)
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype.kind == "f"):
+        raise TypeError(f"{name} must be an integer number of control periods (or one per env), got {value!r}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr) & (arr == np.round(arr))):
+        raise ValueError(f"{name} must be whole numbers of control periods, got {arr.tolist()}")
+    arr = arr.astype(np.int64)
+    if arr.ndim == 0:
+        arr = np.full(n, int(arr), dtype=np.int64)
+    if arr.shape != (n,) or np.any(arr < 0):
+        raise ValueError(f"{name} must be an integer >= 0 or one per env (shape ({n},)), got {np.asarray(value)!r}")
+    return arr
+
+
+def _nonneg(name: str, value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be numbers, got {value!r}") from None
+    try:
+        arr = np.array(np.broadcast_to(arr, shape))
+    except ValueError:
+        raise ValueError(f"{name} must broadcast to shape {shape}, got shape {arr.shape}: {value!r}") from None
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+    return arr
+
+
+# ---------------------------------------------------------------------- effects (batched, explicit state)
+class Delay:
+    """A delay line of ``steps`` control periods on ``(N, width)`` arrays (``steps``: an int or one per env).
+
+    A ring buffer holds the last ``max(steps) + 1`` inputs; :meth:`reset` fills it with ``initial``, so the
+    output before ``k`` inputs have gone in is ``initial``. ``delay(x_j) = x_{j-k}``. Envs with ``k = 0`` get
+    their input back unchanged (a delay of 0 everywhere returns the input array itself).
+    """
+
+    def __init__(self, steps: Any, num_envs: int, width: int) -> None:
+        self.num_envs, self.width = int(num_envs), int(width)
+        self.steps = _steps("delay steps", steps, self.num_envs)
+        self.size = int(self.steps.max(initial=0)) + 1
+        self._buf = np.zeros((self.size, self.num_envs, self.width))
+        self._pos = 0
+        self._rows = np.arange(self.num_envs)
+
+    @property
+    def active(self) -> bool:
+        return self.size > 1
+
+    def reset(self, initial: ArrayLike = 0.0, mask: NDArray[np.bool_] | None = None) -> None:
+        """Fill the line of every env (or of the envs of ``mask``) with ``initial`` (broadcast to ``(N, width)``)."""
+        init = np.broadcast_to(np.asarray(initial, dtype=np.float64), (self.num_envs, self.width))
+        if mask is None:
+            self._buf[:] = init
+            self._pos = 0
+        else:
+            self._buf[:, mask] = init[mask]
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        """Push ``x`` (shape ``(N, width)``) and return what goes out: the input of ``k`` calls ago."""
+        if not self.active:
+            return x
+        self._buf[self._pos] = x
+        out = self._buf[(self._pos - self.steps) % self.size, self._rows]
+        self._pos = (self._pos + 1) % self.size
+        return out
+
+
+class FirstOrderLag:
+    """A first-order response ``tau du/dt = u_cmd - u`` per entry of ``(N, width)`` arrays, the command held over
+    each control period ``dt`` and discretised exactly: ``u <- u + (1 - exp(-dt / tau)) (u_cmd - u)``.
+
+    ``tau`` (s, >= 0) is a number or one per env; the response starts from ``initial`` (0: no torque before the
+    first command) at :meth:`reset`. Envs with ``tau = 0`` get the command unchanged (the identity).
+    """
+
+    def __init__(self, tau: ArrayLike, dt: float, num_envs: int, width: int = 2) -> None:
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        self.num_envs, self.width, self.dt = int(num_envs), int(width), float(dt)
+        self.tau = _nonneg("tau", tau, (self.num_envs,))
+        lagged = self.tau > 0
+        alpha = np.ones(self.num_envs)
+        alpha[lagged] = -np.expm1(-self.dt / self.tau[lagged])
+        self.alpha = alpha[:, None]
+        self._lagged = lagged
+        self._all = bool(lagged.all())
+        self.u = np.zeros((self.num_envs, self.width))
+
+    @property
+    def active(self) -> bool:
+        return bool(self._lagged.any())
+
+    def reset(self, initial: ArrayLike = 0.0, mask: NDArray[np.bool_] | None = None) -> None:
+        init = np.broadcast_to(np.asarray(initial, dtype=np.float64), (self.num_envs, self.width))
+        if mask is None:
+            self.u[:] = init
+        else:
+            self.u[mask] = init[mask]
+
+    def __call__(self, u_cmd: FloatArray) -> FloatArray:
+        """The response over the coming period to the command ``u_cmd`` (shape ``(N, width)``), a new array."""
+        if not self.active:
+            return u_cmd
+        self.u += self.alpha * (u_cmd - self.u)
+        if self._all:
+            return self.u.copy()
+        return np.where(self._lagged[:, None], self.u, u_cmd)
+
+
+class GaussianNoise:
+    """Seeded Gaussian noise ``(N, width)``, one stream per env, each value held over ``hold`` control periods.
+
+    ``std`` has shape ``(width,)`` or ``(N, width)``; ``seeds`` one integer per env. Sample ``j`` of env ``i``
+    (used over periods ``j hold`` to ``(j + 1) hold - 1``) is row ``j mod BLOCK`` of the standard-normal block
+    ``default_rng([seeds[i], stream, j // BLOCK]).standard_normal((BLOCK, width))``, times ``std``: it depends on
+    the env's seed, the stream and ``j`` only, never on the batch. Envs whose std is 0 draw nothing.
+    """
+
+    def __init__(
+        self, std: ArrayLike, seeds: ArrayLike, *, width: int, stream: int = TORQUE_STREAM, hold: int = 1
+    ) -> None:
+        sd = np.asarray(seeds)
+        if sd.dtype == bool or not np.issubdtype(sd.dtype, np.integer) or sd.ndim != 1 or np.any(sd < 0):
+            raise ValueError(f"seeds must be integers >= 0 of shape (N,), got {seeds!r}")
+        self.seeds = sd.astype(np.int64)
+        self.num_envs, self.width = int(sd.shape[0]), int(width)
+        if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
+            raise ValueError(f"hold must be an integer >= 1 (control periods), got {hold!r}")
+        self.hold, self.stream = int(hold), int(stream)
+        self.std = _nonneg("noise std", std, (self.num_envs, self.width))
+        self._noisy = np.flatnonzero(np.any(self.std > 0, axis=1))
+        self._block = -1
+        self._table = np.zeros((0, self.num_envs, self.width))
+        self._k = 0
+
+    @property
+    def active(self) -> bool:
+        return bool(self._noisy.size)
+
+    def reset(self, seeds: ArrayLike | None = None) -> None:
+        """Start again at period 0 (with new ``seeds`` if given)."""
+        if seeds is not None:
+            sd = np.asarray(seeds, dtype=np.int64).reshape(self.num_envs)
+            if np.any(sd < 0):
+                raise ValueError(f"seeds must be >= 0, got {sd.tolist()}")
+            self.seeds = sd
+            self._block = -1
+        self._k = 0
+
+    def sample(self, k: int) -> FloatArray:
+        """The noise at control period ``k`` (shape ``(N, width)``, a new array)."""
+        if not self.active:
+            return np.zeros((self.num_envs, self.width))
+        b, i = divmod(int(k) // self.hold, BLOCK)
+        if b != self._block:
+            if self._table.shape[0] != BLOCK:
+                self._table = np.zeros((BLOCK, self.num_envs, self.width))
+            for env in self._noisy.tolist():
+                rng = np.random.default_rng([int(self.seeds[env]), self.stream, b])
+                self._table[:, env] = rng.standard_normal((BLOCK, self.width)) * self.std[env]
+            self._block = b
+        return self._table[i].copy()
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        """``x`` plus the noise of the next period (``x`` itself when no env has noise)."""
+        if not self.active:
+            return x
+        out = x + self.sample(self._k)
+        self._k += 1
+        return out
+
+
+def sensor_observation(obs: FloatArray, noise: FloatArray) -> FloatArray:
+    """The observation ``(N, 14)`` computed from a state measured as ``x + n`` (``noise`` shape ``(N, 4)``): the
+    state entries get ``n``, the errors ``e = y_d - q`` get ``-n_q``, ``de = dy_d - dq`` get ``-n_dq``; the
+    reference entries are exact."""
+    out = np.array(obs, dtype=np.float64)
+    out[:, 0:4] += noise
+    out[:, 4:6] -= noise[:, 0::2]
+    out[:, 6:8] -= noise[:, 1::2]
+    return out
+
+
+def noise_seed(rng: np.random.Generator) -> int:
+    """A noise stream's seed drawn from a generator (the plant env's ``np_random`` at reset)."""
+    return int(rng.integers(0, 2**62))
+
+
+# ---------------------------------------------------------------------- where the effects act
+def physical_env(env: gym.Env[Any, Any]) -> Any:
+    """The ``TwoLinkTrackingEnv`` whose ``step`` takes the applied torque (N*m) and whose observation is the
+    14-entry physical one: ``env.unwrapped``, or its ``inner`` plant env for ``TwoLinkTrackingResidual-v0``."""
+    from afsmc_gym.envs.residual import TwoLinkTrackingResidualEnv
+    from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+
+    base = env.unwrapped
+    if isinstance(base, TwoLinkTrackingResidualEnv):
+        return base.inner
+    if isinstance(base, TwoLinkTrackingEnv):
+        return base
+    raise TypeError(f"actuator wrappers need a TwoLinkTracking env underneath, got {type(base).__name__}")
+
+
+def effect_period(env: gym.Env[Any, Any]) -> float:
+    """The control period (s) in which the effects on ``env`` count delays and holds."""
+    return float(physical_env(env).control_period)
+
+
+def periods(seconds: float, period: float, *, name: str = "delay") -> int:
+    """``seconds`` as a whole number of control periods of ``period`` s (raises if it is not one)."""
+    n = seconds / period
+    k = round(n)
+    if k < 0 or abs(n - k) > 1e-9 * max(1.0, n):
+        raise ValueError(f"{name} of {seconds!r} s is not a whole number (>= 0) of control periods of {period!r} s")
+    return int(k)
+
+
+class _PortWrapper(gym.Wrapper[Any, Any, Any, Any]):
+    """Installs ``_on_reset`` / ``_on_step`` around the physical env's ``reset`` and ``step`` (instance level)."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        port = physical_env(env)
+        self.port = port
+        self._port_reset: Callable[..., Any] = port.reset
+        self._port_step: Callable[..., Any] = port.step
+        port.reset = self._reset_port
+        port.step = self._step_port
+
+    def _reset_port(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self._port_reset(**kwargs)
+        return self._on_reset(obs), info
+
+    def _step_port(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, r, terminated, truncated, info = self._port_step(self._on_action(action))
+        return self._on_obs(obs), r, terminated, truncated, info
+
+    def _on_reset(self, obs: Any) -> Any:
+        return obs
+
+    def _on_action(self, action: Any) -> Any:
+        return action
+
+    def _on_obs(self, obs: Any) -> Any:
+        return obs
+
+
+def _row(x: Any) -> FloatArray:
+    return np.asarray(x, dtype=np.float64).reshape(1, -1)
+
+
+class ActionDelay(_PortWrapper):
+    """The torque applied at control period ``j`` is the one commanded at ``j - steps`` (zero before)."""
+
+    def __init__(self, env: gym.Env[Any, Any], steps: int) -> None:
+        super().__init__(env)
+        self.delay = Delay(steps, 1, 2)
+
+    def _on_reset(self, obs: Any) -> Any:
+        self.delay.reset(0.0)
+        return obs
+
+    def _on_action(self, action: Any) -> Any:
+        if not self.delay.active:
+            return action
+        return self.delay(_row(action))[0]
+
+
+class ObservationDelay(_PortWrapper):
+    """The observation seen after control period ``j`` is the one of ``j - steps`` (the first one before)."""
+
+    def __init__(self, env: gym.Env[Any, Any], steps: int) -> None:
+        super().__init__(env)
+        self.delay = Delay(steps, 1, int(np.prod(self.port.observation_space.shape)))
+
+    def _on_reset(self, obs: Any) -> Any:
+        self.delay.reset(_row(obs))
+        return obs
+
+    def _on_obs(self, obs: Any) -> Any:
+        if not self.delay.active:
+            return obs
+        return self.delay(_row(obs))[0].astype(np.asarray(obs).dtype)
+
+
+class TorqueResponse(_PortWrapper):
+    """First-order torque response of time constant ``tau`` s (exact over each control period; 0 at reset)."""
+
+    def __init__(self, env: gym.Env[Any, Any], tau: float) -> None:
+        super().__init__(env)
+        self.lag = FirstOrderLag(tau, float(self.port.control_period), 1, 2)
+
+    def _on_reset(self, obs: Any) -> Any:
+        self.lag.reset(0.0)
+        return obs
+
+    def _on_action(self, action: Any) -> Any:
+        if not self.lag.active:
+            return action
+        return self.lag(_row(action))[0]
+
+
+class TorqueNoise(_PortWrapper):
+    """Gaussian torque noise of ``std`` N*m per joint (a number or two), each draw held ``hold`` control periods,
+    seeded at every reset from the plant env's ``np_random``."""
+
+    def __init__(self, env: gym.Env[Any, Any], std: ArrayLike, hold: int = 1) -> None:
+        super().__init__(env)
+        self.noise = GaussianNoise(std, [0], width=2, stream=TORQUE_STREAM, hold=hold)
+
+    def _on_reset(self, obs: Any) -> Any:
+        self.noise.reset([noise_seed(self.port.np_random)] if self.noise.active else None)
+        return obs
+
+    def _on_action(self, action: Any) -> Any:
+        if not self.noise.active:
+            return action
+        return self.noise(_row(action))[0]
+
+
+class SensorNoise(_PortWrapper):
+    """Gaussian noise on the measured ``[q1, dq1, q2, dq2]`` (``std`` rad, rad/s: one number, or four), the
+    errors in the observation computed from the noisy measurement; seeded at every reset from the plant env's
+    ``np_random``. The first observation (at reset) is measured too."""
+
+    def __init__(self, env: gym.Env[Any, Any], std: ArrayLike) -> None:
+        super().__init__(env)
+        self.noise = GaussianNoise(std, [0], width=4, stream=MEASUREMENT_STREAM)
+
+    def _measure(self, obs: Any) -> Any:
+        out = sensor_observation(_row(obs), self.noise.sample(self._k))[0]
+        self._k += 1
+        return out.astype(np.asarray(obs).dtype)
+
+    def _on_reset(self, obs: Any) -> Any:
+        self._k = 0
+        if not self.noise.active:
+            return obs
+        self.noise.reset([noise_seed(self.port.np_random)])
+        return self._measure(obs)
+
+    def _on_obs(self, obs: Any) -> Any:
+        if not self.noise.active:
+            return obs
+        return self._measure(obs)
+
+
+def apply_actuator(
+    env: gym.Env[Any, Any],
+    *,
+    action_delay: int = 0,
+    observation_delay: int = 0,
+    torque_noise: ArrayLike = 0.0,
+    torque_noise_hold: int = 1,
+    torque_tau: float = 0.0,
+    sensor_noise: ArrayLike = 0.0,
+) -> gym.Env[Any, Any]:
+    """``env`` with every effect whose setting is not zero, in the physical order (delays in control periods of
+    :func:`effect_period`): command -> delay -> first-order response -> torque noise -> plant -> measurement
+    noise -> observation delay -> policy."""
+    if np.any(np.asarray(torque_noise) != 0):
+        env = TorqueNoise(env, torque_noise, hold=torque_noise_hold)
+    if torque_tau != 0:
+        env = TorqueResponse(env, torque_tau)
+    if action_delay != 0:
+        env = ActionDelay(env, action_delay)
+    if np.any(np.asarray(sensor_noise) != 0):
+        env = SensorNoise(env, sensor_noise)
+    if observation_delay != 0:
+        env = ObservationDelay(env, observation_delay)
+    return env
