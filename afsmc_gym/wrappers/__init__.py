@@ -22,7 +22,6 @@ from afsmc_gym.wrappers.actuator import (
     effect_period,
     physical_env,
 )
-
 from afsmc_gym.wrappers.training import (
     TRAIN_ENV_ID,
     TRAIN_OBS_SCALE,

@@ -24,13 +24,15 @@ through the same actuator and sensors as the agent's residual. The wrapper insta
 stack in the order the wrappers are applied (the first applied is nearest the plant). Delays count control
 periods of that env (the inner plant step, 1 ms, for the residual env: :func:`effect_period`).
 
-| wrapper | effect | zero setting |
-|---|---|---|
-| :class:`ActionDelay` (``steps``) | torque applied at period ``j`` = command of period ``j - k`` (0 before) | ``k = 0`` |
-| :class:`ObservationDelay` (``steps``) | observation seen at period ``j`` = that of ``j - k`` (the first before) | ``k = 0`` |
-| :class:`TorqueNoise` (``std``, ``hold``) | ``u + n``, ``n ~ N(0, std^2)`` per joint (N*m), held ``hold`` periods | ``std = 0`` |
-| :class:`TorqueResponse` (``tau``) | first-order lag of the torque, starting at 0 | ``tau = 0`` |
-| :class:`SensorNoise` (``std``) | ``q, dq`` measured with ``N(0, std^2)`` noise (``e``, ``de`` follow) | ``std = 0`` |
+- :class:`ActionDelay` (``steps = k``): the torque applied at period ``j`` is the command of period ``j - k``
+  (zero before); zero setting ``k = 0``.
+- :class:`ObservationDelay` (``steps = k``): the observation seen at period ``j`` is that of ``j - k`` (the
+  first one before); zero setting ``k = 0``.
+- :class:`TorqueNoise` (``std``, ``hold``): ``u + n``, ``n ~ N(0, std^2)`` per joint (N*m), each draw held
+  ``hold`` periods; zero setting ``std = 0``.
+- :class:`TorqueResponse` (``tau``): a first-order lag of the torque, starting at 0; zero setting ``tau = 0``.
+- :class:`SensorNoise` (``std``): ``q, dq`` measured with ``N(0, std^2)`` noise (``e``, ``de`` follow);
+  zero setting ``std = 0``.
 
 The plant and the indices always use the true state; a zero setting is the identity bit for bit. The noise
 streams are seeded at every ``reset`` from the plant env's generator (``np_random``): the same reset seed
