@@ -154,6 +154,11 @@ class TrainConfig:
     actor_warmup: int = 0
     #: Keyword arguments of the SB3 algorithm (``policy_kwargs``, ``action_noise: {sigma: ...}``, ...).
     hyperparams: dict[str, Any] = field(default_factory=dict)
+    #: Realistic actuators and plants for the training envs only (None: none): ranges of
+    #: :class:`afsmc_gym.wrappers.RandomizedActuator` (``action_delay``, ``observation_delay`` in s, ``torque_noise``
+    #: N*m, ``torque_tau`` s, ``q_noise`` rad, ``dq_noise`` rad/s, ``torque_noise_interval`` s) drawn per episode,
+    #: and ``param_noise`` (the env's relative plant randomisation). Scoring never sees it.
+    actuator: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGO_NAMES:
@@ -217,6 +222,13 @@ class TrainConfig:
             unknown = [k for k in training if k not in valid]
             if unknown:
                 raise ValueError(f"{where}.training: unknown key(s) {unknown}; valid keys are {valid}")
+        actuator = d.get("actuator")
+        if actuator is not None:
+            from afsmc_gym.wrappers.actuator import RANDOMIZED_SETTINGS
+
+            valid_act = [*RANDOMIZED_SETTINGS, "torque_noise_interval", "param_noise"]
+            if not isinstance(actuator, Mapping) or [k for k in actuator if k not in valid_act]:
+                raise ValueError(f"{where}.actuator must be a mapping with keys among {valid_act}, got {actuator!r}")
         scale = d.get("obs_scale")
         if scale is not None:
             if not isinstance(scale, (list, tuple)) or not scale:
@@ -243,6 +255,7 @@ class TrainConfig:
                     _number(f"{where}.actor_warmup", d.get("actor_warmup", 0), integer=True, positive=False)
                 ),
                 hyperparams=dict(hyper),
+                actuator=None if actuator is None else dict(actuator),
             )
         except ValueError as exc:
             msg = str(exc)

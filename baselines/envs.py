@@ -18,7 +18,7 @@ from gymnasium.wrappers import RescaleAction
 
 import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
 from afsmc_gym.envs.residual import register_residual
-from afsmc_gym.wrappers import ScaleObservation, TrackingTraining
+from afsmc_gym.wrappers import RandomizedActuator, ScaleObservation, TrackingTraining
 from baselines.config import TrainConfig
 
 __all__ = ["ScaleObservation", "make_agent_env"]
@@ -37,11 +37,16 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
     if config.residual is not None:
         kwargs.update(config.residual.env_kwargs())
     kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
+    actuator = dict(config.actuator or {}) if training else {}
+    if "param_noise" in actuator:
+        kwargs["param_noise"] = float(actuator.pop("param_noise"))
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
     if config.residual is None:
         env = RescaleAction(env, np.float32(-1.0), np.float32(1.0))  # type: ignore[arg-type]
     if training and config.training is not None:
         env = TrackingTraining(env, **config.training)
+    if actuator:  # the config's actuator section (training only): at the plant's interface, under the scalings
+        env = RandomizedActuator(env, **actuator)
     if config.obs_scale is not None:
         env = ScaleObservation(env, config.obs_scale)
     return env

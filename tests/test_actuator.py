@@ -225,3 +225,33 @@ def test_periods_and_validation() -> None:
         TorqueNoise(_plain(), -0.1)
     with pytest.raises(TypeError, match="TwoLinkTracking"):
         ActionDelay(gym.make("Pendulum-v1"), 1)
+
+
+def test_randomized_actuator_draws_settings_per_reset_and_is_seeded() -> None:
+    from afsmc_gym.wrappers import RandomizedActuator
+
+    def make() -> gym.Env[Any, Any]:
+        return RandomizedActuator(
+            _plain(control_period=0.01, substeps=10),
+            action_delay=(0.0, 0.02),
+            observation_delay=(0.0, 0.02),
+            torque_noise=(0.0, 5.0),
+            torque_tau=(0.0, 0.05),
+            q_noise=(0.0, 0.01),
+            dq_noise=(0.0, 0.1),
+        )
+
+    acts = _actions(30)
+    a, b = make(), make()
+    ra, rb = _run(a, acts, seed=4), _run(b, acts, seed=4)
+    for key in ra:
+        assert_array_equal(ra[key], rb[key])
+    assert a.settings == b.settings
+    first = dict(a.settings)
+    _run(a, acts, seed=5)
+    assert a.settings != first
+    assert a.settings["action_delay"] in (0.0, 0.01, 0.02)
+    zero = RandomizedActuator(_plain())
+    assert_array_equal(_run(zero, acts)["x"], _run(_plain(), acts)["x"])
+    with pytest.raises(ValueError, match="unknown actuator setting"):
+        RandomizedActuator(_plain(), payload=(0, 1))

@@ -59,6 +59,7 @@ __all__ = [
     "FirstOrderLag",
     "GaussianNoise",
     "ObservationDelay",
+    "RandomizedActuator",
     "SensorNoise",
     "TorqueNoise",
     "TorqueResponse",
@@ -424,6 +425,85 @@ class SensorNoise(_PortWrapper):
         if not self.noise.active:
             return obs
         return self._measure(obs)
+
+
+#: The settings of :class:`RandomizedActuator` (ranges in s, N*m, rad, rad/s).
+RANDOMIZED_SETTINGS: tuple[str, ...] = (
+    "action_delay",
+    "observation_delay",
+    "torque_noise",
+    "torque_tau",
+    "q_noise",
+    "dq_noise",
+)
+
+
+def _range(name: str, value: Any) -> tuple[float, float]:
+    arr = _nonneg(name, value, (2,)) if np.ndim(value) else _nonneg(name, [value, value], (2,))
+    if arr[0] > arr[1]:
+        raise ValueError(f"{name} must be a range (lo, hi) with lo <= hi, got {value!r}")
+    return float(arr[0]), float(arr[1])
+
+
+class RandomizedActuator(_PortWrapper):
+    """Every effect at once, its setting drawn at every reset from a range (domain randomisation for training).
+
+    Ranges ``(lo, hi)`` (or one number: fixed) in physical units: ``action_delay`` and ``observation_delay`` in s
+    (a whole number of control periods drawn uniformly between ``ceil(lo / T)`` and ``floor(hi / T)``),
+    ``torque_noise`` (N*m, each draw held ``torque_noise_interval`` s), ``torque_tau`` (s), ``q_noise`` (rad),
+    ``dq_noise`` (rad/s), each drawn uniformly, from the plant env's ``np_random`` after its reset (so a reset
+    seed fixes the settings and the noise). The effects act in the order of :func:`apply_actuator`;
+    ``settings`` holds the episode's draw.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], *, torque_noise_interval: float = 0.01, **ranges: Any) -> None:
+        super().__init__(env)
+        unknown = sorted(set(ranges) - set(RANDOMIZED_SETTINGS))
+        if unknown:
+            raise ValueError(f"unknown actuator setting(s) {unknown}; valid: {list(RANDOMIZED_SETTINGS)}")
+        self.ranges = {k: _range(k, ranges.get(k, 0.0)) for k in RANDOMIZED_SETTINGS}
+        self.period = float(self.port.control_period)
+        self.hold = max(1, round(float(torque_noise_interval) / self.period))
+        self.settings: dict[str, float] = {}
+        self._effects: tuple[Any, ...] = ()
+
+    def _delay_steps(self, rng: np.random.Generator, name: str) -> int:
+        lo, hi = self.ranges[name]
+        a, b = math.ceil(lo / self.period - 1e-9), math.floor(hi / self.period + 1e-9)
+        if b < a:
+            raise ValueError(f"{name} range {self.ranges[name]} holds no whole control period of {self.period} s")
+        return int(rng.integers(a, b + 1))
+
+    def _on_reset(self, obs: Any) -> Any:
+        rng = self.port.np_random
+        u = {k: float(rng.uniform(*self.ranges[k])) for k in ("torque_noise", "torque_tau", "q_noise", "dq_noise")}
+        ka, ko = self._delay_steps(rng, "action_delay"), self._delay_steps(rng, "observation_delay")
+        self.settings = {**u, "action_delay": ka * self.period, "observation_delay": ko * self.period}
+        sq, sdq = u["q_noise"], u["dq_noise"]
+        tnoise = GaussianNoise(u["torque_noise"], [noise_seed(rng)], width=2, stream=TORQUE_STREAM, hold=self.hold)
+        snoise = GaussianNoise([sq, sdq, sq, sdq], [noise_seed(rng)], width=4, stream=MEASUREMENT_STREAM)
+        lag = FirstOrderLag(u["torque_tau"], self.period, 1, 2)
+        adelay = Delay(ka, 1, 2)
+        odelay = Delay(ko, 1, int(np.prod(self.port.observation_space.shape)))
+        adelay.reset(0.0)
+        row = _row(obs)
+        seen = sensor_observation(row, snoise.sample(0)) if snoise.active else row
+        odelay.reset(seen)
+        self._k = 0
+        self._effects = (adelay, lag, tnoise, snoise, odelay)
+        return seen[0].astype(np.asarray(obs).dtype)
+
+    def _on_action(self, action: Any) -> Any:
+        adelay, lag, tnoise, _, _ = self._effects
+        return tnoise(lag(adelay(_row(action))))[0]
+
+    def _on_obs(self, obs: Any) -> Any:
+        _, _, _, snoise, odelay = self._effects
+        self._k += 1
+        row = _row(obs)
+        if snoise.active:
+            row = sensor_observation(row, snoise.sample(self._k))
+        return odelay(row)[0].astype(np.asarray(obs).dtype)
 
 
 def apply_actuator(

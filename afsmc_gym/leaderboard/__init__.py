@@ -1,0 +1,1 @@
+"""The robustness leaderboard (see :mod:`afsmc_gym.leaderboard.protocol`)."""

@@ -1,0 +1,167 @@
+"""Tests of the robustness leaderboard (afsmc_gym/leaderboard/): protocol, scores, runners, entries, the board."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from afsmc_gym.leaderboard.protocol import (
+    PROTOCOL,
+    Perturbation,
+    Point,
+    Protocol,
+    evaluation_points,
+    protocol_markdown,
+    quick_protocol,
+)
+from afsmc_gym.leaderboard.runner import Outcome, run_agent, run_controllers
+from afsmc_gym.leaderboard.score import score
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------- protocol
+def test_protocol_doc_is_generated_from_the_code() -> None:
+    assert (REPO / "docs" / "protocol.md").read_text(encoding="utf-8") == protocol_markdown(PROTOCOL)
+
+
+def test_protocol_round_trip_and_validation() -> None:
+    d = json.loads(json.dumps(PROTOCOL.to_dict(), allow_nan=False))
+    assert Protocol.from_dict(d) == PROTOCOL
+    with pytest.raises(ValueError, match="unknown protocol key"):
+        Protocol.from_dict({**d, "extra": 1})
+    with pytest.raises(ValueError, match="multiple of delay_unit"):
+        PROTOCOL.replace(axes=(PROTOCOL.axes[0].__class__("action_delay", "s", (0.0, 0.015), (0.0, 0.0)),))
+    with pytest.raises(ValueError, match=">= 0"):
+        Perturbation(payload=-1.0)
+
+
+def test_protocol_points_are_fixed() -> None:
+    pts = evaluation_points(PROTOCOL)
+    assert PROTOCOL.version == "1.0"
+    assert len(pts) == 1 + sum(len(a.points) for a in PROTOCOL.axes) + PROTOCOL.random_points
+    assert [p.seed for p in pts] == list(range(PROTOCOL.eval_seed, PROTOCOL.eval_seed + len(pts)))
+    assert pts == evaluation_points(PROTOCOL)  # the random set is drawn from the protocol's seed
+    assert all(11 <= len(a.points) <= 21 for a in PROTOCOL.axes)
+    assert pts[0].group == "nominal" and pts[0].perturbation == Perturbation()
+    assert not set(PROTOCOL.training_seeds) & {p.seed for p in pts}
+
+
+# ---------------------------------------------------------------------- scores
+def _ok(err: float) -> Outcome:
+    return Outcome(False, math.nan, (err, err / 2), (1.0, 1.0), (1.0, 1.0))
+
+
+def test_score_on_synthetic_outcomes() -> None:
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+    thr = proto.criterion.threshold
+    outs = []
+    for p in pts:
+        if p.group == "link2_scale":  # 1 of 3 succeeds
+            outs.append(_ok(thr / 2) if p.index == 0 else _ok(2 * thr))
+        elif p.group == "payload":  # one diverges, one fails on joint 2 only, one succeeds
+            outs.append(
+                [
+                    Outcome(True, 1.0, (math.nan,) * 2, (math.nan,) * 2, (math.nan,) * 2),
+                    Outcome(False, math.nan, (0.0, thr), (1, 1), (1, 1)),  # == threshold fails: below is needed
+                    _ok(0.0),
+                ][p.index]
+            )
+        else:
+            outs.append(_ok(thr / 10))
+    s = score(pts, outs, proto)
+    assert s.axes["link2_scale"] == pytest.approx(1 / 3)
+    assert s.axes["payload"] == pytest.approx(1 / 3)
+    others = [v for k, v in s.axes.items() if k not in ("link2_scale", "payload")]
+    assert others == [1.0] * len(others)
+    assert s.overall == pytest.approx(np.mean(list(s.axes.values())))
+    assert s.version == proto.version and s.nominal_success
+    with pytest.raises(ValueError, match="has 1 outcomes"):
+        score(pts[:-1], outs[:-1], proto)
+
+
+# ---------------------------------------------------------------------- runners: one implementation
+class _ControllerAgent:
+    """A controller behind the agent interface: ``make_env(horizon)`` and ``predict``."""
+
+    def __init__(self, name: str) -> None:
+        from afsmc_gym.controllers import make_controller
+
+        self.controller = make_controller(name, dt=1e-3)
+        self.name = name
+
+    def make_env(self, horizon: float) -> gym.Env[Any, Any]:
+        return gym.make("TwoLinkTracking-v0", horizon=horizon)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return self.controller.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def test_batched_runner_equals_the_wrappers_bit_for_bit() -> None:
+    """Every effect at once and alone: the batched controller run equals the controller through the wrappers."""
+    proto = quick_protocol().replace(criterion=quick_protocol().criterion.__class__(horizon=0.5, window=0.25))
+    every = Perturbation(
+        link2_scale=1.3,
+        payload=0.2,
+        q_noise=0.01,
+        dq_noise=0.1,
+        torque_noise=3.0,
+        torque_tau=0.02,
+        action_delay=0.02,
+        observation_delay=0.01,
+    )
+    pts = [
+        Point("nominal", 0, math.nan, Perturbation(), 11),
+        Point("x", 1, math.nan, every, 12),
+        Point("x", 2, math.nan, Perturbation(torque_noise=2.0, dq_noise=0.3), 13),
+        Point("x", 3, math.nan, Perturbation(action_delay=0.03, torque_tau=0.05), 14),
+    ]
+    batched = run_controllers(["VUFSW"], pts, proto)["VUFSW"]
+    single = run_agent(_ControllerAgent("VUFSW"), pts, proto)
+    for a, b in zip(batched.outcomes, single.outcomes, strict=True):
+        assert a.diverged == b.diverged
+        assert_array_equal(a.tail_error, b.tail_error)
+        assert_array_equal(a.iae, b.iae)
+        assert_array_equal(a.isv, b.isv)
+    assert batched.outcomes[1].iae != batched.outcomes[0].iae
+
+
+def test_nominal_controllers_succeed_under_the_protocol() -> None:
+    """The criterion was chosen so that every controller succeeds on the paper's scenario (measured at 20 s)."""
+    pts = [evaluation_points(PROTOCOL)[0]]
+    for name, o in run_controllers(["CSW", "FSW", "VUFSW", "VUFSW-fit"], pts, PROTOCOL).items():
+        assert o.outcomes[0].success(PROTOCOL.criterion.threshold), name
+
+
+# ---------------------------------------------------------------------- training config: actuator section
+def test_robust_training_config_applies_the_actuator_to_training_envs_only() -> None:
+    from afsmc_gym.wrappers import RandomizedActuator
+    from baselines.config import load_train_config
+    from baselines.envs import make_agent_env
+
+    cfg = load_train_config(REPO / "configs" / "ppo_robust.yaml")
+    assert cfg.actuator is not None and cfg.actuator["param_noise"] == 0.3
+
+    def chain(env: Any) -> list[Any]:
+        out = []
+        while env is not None:
+            out.append(env)
+            env = getattr(env, "env", None)
+        return out
+
+    train = make_agent_env(cfg, 1.0, training=True)
+    assert any(isinstance(e, RandomizedActuator) for e in chain(train))
+    assert train.unwrapped.spec_task.param_noise == 0.3
+    score_env = make_agent_env(cfg, 1.0)
+    assert not any(isinstance(e, RandomizedActuator) for e in chain(score_env))
+    assert score_env.unwrapped.spec_task.param_noise == 0.0
+    with pytest.raises(ValueError, match="actuator must be a mapping"):
+        cfg.replace(actuator={"delay": 1})
