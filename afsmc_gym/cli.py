@@ -1,5 +1,5 @@
 """Command line: ``afsmc-gym evaluate`` (Tables 2-3 and Figures 1-4), ``afsmc-gym report`` (docs/reproduction.md),
-``afsmc-gym fit`` (the VUFSW-fit preset) and ``afsmc-gym robustness``.
+``afsmc-gym fit`` (the VUFSW-fit preset), ``afsmc-gym robustness`` and ``afsmc-gym leaderboard``.
 
 Also runnable as ``python -m afsmc_gym.cli``. ``evaluate`` runs the controllers (CSW, FSW, VUFSW and the fitted
 VUFSW-fit unless ``--policy`` picks some) and the SB3 agents given by ``--agent PATH`` or found under
@@ -88,6 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     from afsmc_gym.robustness.cli import add_subparser as add_robustness
 
     add_robustness(sub)
+    from afsmc_gym.leaderboard.cli import add_subparser as add_leaderboard
+
+    add_leaderboard(sub)
     return parser
 
 
@@ -181,6 +184,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from afsmc_gym.robustness.cli import run as run_robustness
 
             return run_robustness(args)
+        if args.command == "leaderboard":
+            from afsmc_gym.leaderboard.cli import run as run_leaderboard
+
+            return run_leaderboard(args)
         return _report(args)
     except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
         print(f"afsmc-gym: error: {exc}", file=sys.stderr)

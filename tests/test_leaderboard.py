@@ -165,3 +165,116 @@ def test_robust_training_config_applies_the_actuator_to_training_envs_only() -> 
     assert score_env.unwrapped.spec_task.param_noise == 0.0
     with pytest.raises(ValueError, match="actuator must be a mapping"):
         cfg.replace(actuator={"delay": 1})
+
+
+# ---------------------------------------------------------------------- entries and the board
+def test_entry_folder_round_trip(tmp_path: Path) -> None:
+    from afsmc_gym.leaderboard.entries import Entry, load_entries, load_entry, write_entry
+
+    ctrl = Entry("VUFSW-fit", "controller", preset="vufsw-FIT", description="fitted bound")
+    agent = Entry("ppo-s0", "agent", path="baselines/trained/ppo-s0")
+    for e in (ctrl, agent):
+        write_entry(tmp_path, e, f"# {e.name}\n")
+    assert load_entry(tmp_path / "VUFSW-fit") == Entry(
+        "VUFSW-fit", "controller", preset="VUFSW-fit", description="fitted bound"
+    )
+    assert [e.name for e in load_entries(tmp_path)] == ["VUFSW-fit", "ppo-s0"]
+    assert load_entries(tmp_path, ["ppo-s0"]) == [agent]
+    with pytest.raises(ValueError, match="preset one of"):
+        Entry("x", "controller", preset="PID")
+    with pytest.raises(ValueError, match="relative"):
+        Entry("x", "agent", path="/abs/run")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "entry.yaml").write_text("kind: agent\npath: a\nweights: 1\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="unknown key"):
+        load_entry(tmp_path / "bad")
+
+
+def test_committed_controller_entries() -> None:
+    from afsmc_gym.leaderboard.entries import load_entries
+
+    entries = {e.name: e for e in load_entries(REPO / "leaderboard" / "entries")}
+    for name in ("CSW", "FSW", "VUFSW", "VUFSW-fit"):
+        assert entries[name].kind == "controller" and entries[name].preset == name
+        assert (REPO / "leaderboard" / "entries" / name / "README.md").is_file()
+
+
+@pytest.mark.slow
+def test_board_quick_with_a_controller_and_a_tiny_agent(tmp_path: Path) -> None:
+    """The board in quick mode for two entries: a controller and an agent trained here for a few hundred steps,
+    added with --add-agent; the files are strict JSON, the protocol version is recorded."""
+    import yaml
+
+    from afsmc_gym.cli import main
+    from baselines.config import default_config_path, load_train_config
+    from baselines.train import Args, train
+
+    cfg = load_train_config(default_config_path("ppo"))
+    hp = {**cfg.hyperparams, "n_steps": 64, "batch_size": 32, "n_epochs": 1}
+    tiny = cfg.replace(n_timesteps=128, eval_freq=64, checkpoint_freq=64, train_horizon=1.0, n_envs=2, hyperparams=hp)
+    cpath = tmp_path / "ppo.yaml"
+    cpath.write_text(yaml.safe_dump(tiny.to_dict(), sort_keys=False), encoding="utf-8")
+    repo = tmp_path / "repo"
+    args = Args(algo="ppo", seed=0, config=str(cpath), out=str(repo / "runs"), progress=False)
+    args.name = "tiny-ppo"
+    run = train(args, ["--algo", "ppo"])
+    entries = repo / "leaderboard" / "entries"
+    (entries / "CSW").mkdir(parents=True)
+    (entries / "CSW" / "entry.yaml").write_text("kind: controller\npreset: CSW\n", encoding="utf-8")
+    assert (
+        main(
+            [
+                "leaderboard",
+                "--entries-dir",
+                str(entries),
+                "--repo",
+                str(repo),
+                "--add-agent",
+                str(run),
+                "--name",
+                "tiny",
+            ]
+        )
+        == 0
+    )
+    assert (entries / "tiny" / "entry.yaml").read_text(encoding="utf-8").startswith("kind: agent\npath: runs/tiny-ppo")
+    out = tmp_path / "board"
+    argv = ["leaderboard", "--quick", "--entries-dir", str(entries), "--repo", str(repo), "--out", str(out)]
+    assert main([*argv, "--jobs", "2"]) == 0
+    doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
+    assert doc["protocol_version"] == "1.0-quick"
+    assert {e["name"] for e in doc["entries"]} == {"CSW", "tiny"}
+    for e in doc["entries"]:
+        assert e["score"]["protocol_version"] == "1.0-quick"
+        assert len(e["points"]) == len(evaluation_points(quick_protocol()))
+    md = (out / "leaderboard.md").read_text(encoding="utf-8")
+    assert "| tiny | agent |" in md and "1.0-quick |" in md
+    assert (out / "leaderboard.csv").read_text(encoding="utf-8").splitlines()[0].startswith("entry,kind,overall,")
+    assert (out / "figures" / "leaderboard.png").stat().st_size > 0
+    # the same board from one process: the numbers do not depend on --jobs
+    out1 = tmp_path / "board1"
+    assert (
+        main(
+            [
+                "leaderboard",
+                "--quick",
+                "--entries-dir",
+                str(entries),
+                "--repo",
+                str(repo),
+                "--out",
+                str(out1),
+                "--no-figure",
+            ]
+        )
+        == 0
+    )
+    doc1 = json.loads((out1 / "leaderboard.json").read_text(encoding="utf-8"))
+    assert [e["points"] for e in doc1["entries"]] == [e["points"] for e in doc["entries"]]
+
+
+def test_cli_errors() -> None:
+    from afsmc_gym.cli import main
+
+    assert main(["leaderboard", "--entry", "no-such-entry"]) == 2
+    assert main(["leaderboard", "--add-agent", "baselines/trained/ppo-s0"]) == 2

@@ -1,0 +1,7 @@
+"""``python -m afsmc_gym.leaderboard``: the same command as ``afsmc-gym leaderboard``."""
+
+import sys
+
+from afsmc_gym.leaderboard.cli import main
+
+sys.exit(main())

@@ -1,0 +1,3 @@
+kind: controller
+preset: FSW
+description: "FSW, the paper's scheme one (fuzzy switching term), section 5 parameters"
