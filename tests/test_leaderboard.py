@@ -278,3 +278,40 @@ def test_cli_errors() -> None:
 
     assert main(["leaderboard", "--entry", "no-such-entry"]) == 2
     assert main(["leaderboard", "--add-agent", "baselines/trained/ppo-s0"]) == 2
+
+
+class _ZeroResidual:
+    """A residual agent whose action is always zero: the residual env is then VUFSW exactly."""
+
+    def make_env(self, horizon: float) -> gym.Env[Any, Any]:
+        return gym.make("TwoLinkTrackingResidual-v0", horizon=horizon)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return np.zeros(2, dtype=np.float32), state
+
+
+def test_residual_agent_gets_the_effects_on_its_inner_plant() -> None:
+    """A zero residual under deterministic effects (plant, delays, response) scores exactly as batched VUFSW:
+    the effects act on the torque that VUFSW and the residual make together, at the 1 ms plant step."""
+    crit = quick_protocol().criterion.__class__(horizon=0.5, window=0.25)
+    proto = quick_protocol().replace(criterion=crit)
+    pts = [
+        Point("nominal", 0, math.nan, Perturbation(), 21),
+        Point("x", 1, math.nan, Perturbation(link2_scale=1.3, action_delay=0.02, torque_tau=0.02), 22),
+        Point("x", 2, math.nan, Perturbation(observation_delay=0.01, payload=0.3), 23),
+    ]
+    batched = run_controllers(["VUFSW"], pts, proto)["VUFSW"]
+    residual = run_agent(_ZeroResidual(), pts, proto)
+    assert residual.meta["control_period"] == pytest.approx(1e-3)
+    for a, b in zip(batched.outcomes, residual.outcomes, strict=True):
+        assert_array_equal(a.iae, b.iae)
+        assert_array_equal(a.tail_error, b.tail_error)
+
+
+def test_sensor_observation_equals_the_robustness_noisy_observation() -> None:
+    from afsmc_gym.robustness.noise import noisy_observation
+    from afsmc_gym.wrappers.actuator import sensor_observation
+
+    rng = np.random.default_rng(0)
+    obs, noise = rng.normal(size=(5, 14)), rng.normal(size=(5, 4))
+    assert_array_equal(sensor_observation(obs, noise), noisy_observation(obs, noise))
