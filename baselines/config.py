@@ -182,9 +182,9 @@ class TrainConfig:
 
     def label(self) -> str:
         """``SAC``, ``SAC-residual`` (on the published VUFSW) or ``SAC-residual-fit`` (on VUFSW-fit); on another
-        base controller ``SAC-residual-<base>``."""
+        base controller ``SAC-residual-<base>``; a plain agent with an ``actuator`` section ``PPO-robust``."""
         if self.residual is None:
-            return self.algo.upper()
+            return self.algo.upper() + ("-robust" if self.actuator else "")
         base = self.residual.base_controller
         suffix = {"VUFSW": "", "VUFSW-fit": "-fit"}.get(base, f"-{base.lower()}")
         return f"{self.algo.upper()}-residual{suffix}"

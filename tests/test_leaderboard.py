@@ -149,6 +149,7 @@ def test_robust_training_config_applies_the_actuator_to_training_envs_only() -> 
 
     cfg = load_train_config(REPO / "configs" / "ppo_robust.yaml")
     assert cfg.actuator is not None and cfg.actuator["param_noise"] == 0.3
+    assert cfg.label() == "PPO-robust"
 
     def chain(env: Any) -> list[Any]:
         out = []
