@@ -153,6 +153,11 @@ class TrainConfig:
     actor_warmup: int = 0
     #: Keyword arguments of the SB3 algorithm (``policy_kwargs``, ``action_noise: {sigma: ...}``, ...).
     hyperparams: dict[str, Any] = field(default_factory=dict)
+    #: Realistic actuators and plants for the training envs only (None: none): ranges of
+    #: :class:`afsmc_gym.wrappers.RandomizedActuator` (``action_delay``, ``observation_delay`` in s, ``torque_noise``
+    #: N*m, ``torque_tau`` s, ``q_noise`` rad, ``dq_noise`` rad/s, ``torque_noise_interval`` s) drawn per episode,
+    #: and ``param_noise`` (the env's relative plant randomisation). Scoring never sees it.
+    actuator: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGO_NAMES:
@@ -176,9 +181,9 @@ class TrainConfig:
 
     def label(self) -> str:
         """``SAC``, ``SAC-residual`` (on the published VUFSW) or ``SAC-residual-fit`` (on VUFSW-fit); on another
-        base controller ``SAC-residual-<base>``."""
+        base controller ``SAC-residual-<base>``; a plain agent with an ``actuator`` section ``PPO-robust``."""
         if self.residual is None:
-            return self.algo.upper()
+            return self.algo.upper() + ("-robust" if self.actuator else "")
         base = self.residual.base_controller
         suffix = {"VUFSW": "", "VUFSW-fit": "-fit"}.get(base, f"-{base.lower()}")
         return f"{self.algo.upper()}-residual{suffix}"
@@ -216,6 +221,13 @@ class TrainConfig:
             unknown = [k for k in training if k not in valid]
             if unknown:
                 raise ValueError(f"{where}.training: unknown key(s) {unknown}; valid keys are {valid}")
+        actuator = d.get("actuator")
+        if actuator is not None:
+            from afsmc_gym.wrappers.actuator import RANDOMIZED_SETTINGS
+
+            valid_act = [*RANDOMIZED_SETTINGS, "torque_noise_interval", "param_noise"]
+            if not isinstance(actuator, Mapping) or [k for k in actuator if k not in valid_act]:
+                raise ValueError(f"{where}.actuator must be a mapping with keys among {valid_act}, got {actuator!r}")
         scale = d.get("obs_scale")
         if scale is not None:
             if not isinstance(scale, (list, tuple)) or not scale:
@@ -242,6 +254,7 @@ class TrainConfig:
                     _number(f"{where}.actor_warmup", d.get("actor_warmup", 0), integer=True, positive=False)
                 ),
                 hyperparams=dict(hyper),
+                actuator=None if actuator is None else dict(actuator),
             )
         except ValueError as exc:
             msg = str(exc)

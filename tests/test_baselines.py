@@ -85,7 +85,7 @@ def test_shipped_configs_load(path: Path) -> None:
     assert (cfg.training is not None) == (not cfg.is_residual)
     if cfg.training is not None:
         train_env = make_agent_env(cfg, 1.0, training=True)
-        assert isinstance(train_env.env, TrackingTraining)  # under the fixed observation scaling
+        assert any(isinstance(e, TrackingTraining) for e in _chain(train_env))  # the training env has it
         assert not any(isinstance(e, TrackingTraining) for e in _chain(env))  # scoring never sees it
 
 
