@@ -24,10 +24,15 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 25000
+n_timesteps: 20000
 eval_freq: 1000
 checkpoint_freq: 5000
 train_horizon: 20.0
+n_envs: 1
+training: null
+eval_horizon: 20.0
+n_val_episodes: 3
+actor_warmup: 0
 hyperparams:
   learning_rate: 0.001
   buffer_size: 100000
@@ -48,17 +53,17 @@ hyperparams:
     - 64
 run:
   name: TD3-residual-s0
-  run_name: TwoLinkTrackingResidual-v0__td3-residual-vufsw__s0__20261213-110246
+  run_name: td3-residual-s0
   seed: 0
-  timesteps: 25000
-  command: python -m baselines.train --algo td3 --residual vufsw --timesteps 25000
-    --seed 0 --out runs/benchmark --no-progress
+  timesteps: 20000
+  command: python -m baselines.train --algo td3 --residual vufsw --seed 0 --name td3-residual-s0
+    --out /work/bench/runs/benchmark --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-13T11:02:46+0000
-  wall_time_s: 389.9
-  finished: 2026-12-13T11:09:19+0000
+  started: 2026-12-15T06:55:35+0000
+  wall_time_s: 236.7
+  finished: 2026-12-15T06:59:34+0000

@@ -1,14 +1,14 @@
-algo: td3
+algo: sac
 env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
   reward_weights:
   - 1.0
-  - 0.0002
+  - 0.0001
 residual:
-  base_controller: VUFSW
+  base_controller: VUFSW-fit
   residual_scale:
+  - 20.0
   - 10.0
-  - 5.0
   agent_period: 0.01
   zero_init: true
 obs_scale:
@@ -24,41 +24,42 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 25000
+n_timesteps: 40000
 eval_freq: 1000
 checkpoint_freq: 5000
-train_horizon: 20.0
+train_horizon: 5.0
+n_envs: 1
+training: null
+eval_horizon: 20.0
+n_val_episodes: 3
+actor_warmup: 0
 hyperparams:
   learning_rate: 0.001
   buffer_size: 100000
   batch_size: 256
   learning_starts: 1000
-  tau: 0.005
+  tau: 0.01
   gamma: 0.98
   train_freq: 1
   gradient_steps: 1
-  policy_delay: 2
-  target_policy_noise: 0.1
-  target_noise_clip: 0.3
-  action_noise:
-    sigma: 0.1
+  ent_coef: auto
   policy_kwargs:
     net_arch:
     - 64
     - 64
 run:
-  name: TD3-residual-s2
-  run_name: TwoLinkTrackingResidual-v0__td3-residual-vufsw__s2__20261213-111530
+  name: SAC-residual-fit-s2
+  run_name: sac-residual-fit-s2
   seed: 2
-  timesteps: 25000
-  command: python -m baselines.train --algo td3 --residual vufsw --timesteps 25000
-    --seed 2 --out runs/benchmark --no-progress
+  timesteps: 40000
+  command: python -m baselines.train --algo sac --residual vufsw-fit --seed 2 --name
+    sac-residual-fit-s2 --out /work/bench/runs/benchmark --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-13T11:15:30+0000
-  wall_time_s: 239.5
-  finished: 2026-12-13T11:19:33+0000
+  started: 2026-12-15T06:26:45+0000
+  wall_time_s: 677.9
+  finished: 2026-12-15T06:38:04+0000

@@ -1,0 +1,3 @@
+kind: agent
+path: baselines/trained/sac-residual-s1
+description: residual SAC on VUFSW, training seed 1
