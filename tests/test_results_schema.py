@@ -53,13 +53,17 @@ def test_v2_round_trip_and_v1_files_load() -> None:
     back = IndexTable.from_dict(json.loads(json.dumps(table.to_json())))
     assert back.diverged == {"TD3": 2.0}
     assert json.dumps(back.to_json()) == json.dumps(table.to_json())
-    # a version 1 file: bare NaN, no schema_version, no divergence records (the committed agents' table)
-    v1 = json.loads((ROOT / "baselines" / "trained" / "results.json").read_text(encoding="utf-8"))
+    # a version 1 file: bare NaN, no schema_version, no divergence records (as 0.1.0 wrote them: json.dump's NaN)
+    cells = {j: {i: 1.0 for i in ("IAE", "ITAE", "ISV")} for j in ("rod1", "rod2")}
+    nan = {j: {i: math.nan for i in ("IAE", "ITAE", "ISV")} for j in ("rod1", "rod2")}
+    text = json.dumps({"20": {"CSW": cells, "TD3-s0": cells}, "100": {"CSW": cells, "TD3-s0": nan}})
+    assert "NaN" in text
+    v1 = json.loads(text)
     assert "schema_version" not in v1
     old = IndexTable.from_dict(v1)
     assert old.horizons == ["20", "100"] and "CSW" in old.policies
     nan_policies = {p for h, p, _, _, v in old.cells() if math.isnan(v)}
-    assert nan_policies, "the committed v1 table has a diverged agent (TD3-s0)"
+    assert nan_policies == {"TD3-s0"}
     doc = old.to_json()
     assert all(doc["divergence"][p]["status"] == "diverged" for p in nan_policies)
     json.dumps(doc, allow_nan=False)
