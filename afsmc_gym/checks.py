@@ -20,7 +20,18 @@ from typing import Any
 
 import yaml
 
-__all__ = ["check_input_dir", "check_output_dir", "cleanup_on_failure", "read_yaml"]
+__all__ = ["CLI_ERRORS", "check_input_dir", "check_output_dir", "cleanup_on_failure", "read_yaml"]
+
+#: The exceptions that bad input raises: the commands print them as ``<prog>: error: ...`` and exit 2.
+CLI_ERRORS = (
+    ValueError,
+    TypeError,
+    FileNotFoundError,
+    FileExistsError,
+    NotADirectoryError,
+    PermissionError,
+    ImportError,
+)
 
 
 def read_yaml(path: str | Path, what: str = "YAML file") -> Any:

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from afsmc_gym.argtypes import positive_float, positive_int
+from afsmc_gym.checks import CLI_ERRORS
 
 __all__ = ["build_parser", "main"]
 
@@ -25,18 +26,6 @@ DEFAULT_AGENTS_DIR = "baselines/trained"
 def note(message: str) -> None:
     """A remark that changes nothing but that the user should see (on stderr)."""
     print(f"afsmc-gym: note: {message}", file=sys.stderr)
-
-
-#: The exceptions that bad input raises: the commands print them as ``afsmc-gym: error: ...`` and exit 2.
-CLI_ERRORS = (
-    ValueError,
-    TypeError,
-    FileNotFoundError,
-    FileExistsError,
-    NotADirectoryError,
-    PermissionError,
-    ImportError,
-)
 
 
 def build_parser() -> argparse.ArgumentParser:

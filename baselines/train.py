@@ -43,8 +43,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.utils import set_random_seed
 
-from afsmc_gym.checks import check_output_dir, cleanup_on_failure
-from afsmc_gym.cli import CLI_ERRORS
+from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
 from afsmc_gym.config import canonical_name
 from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config

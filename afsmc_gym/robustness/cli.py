@@ -20,20 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from afsmc_gym.argtypes import nonnegative_int, positive_float, positive_int
+from afsmc_gym.checks import CLI_ERRORS
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
 PROG = "afsmc-gym robustness"
-#: The exceptions of bad input, printed as ``... error: ...`` with exit status 2 (as ``afsmc_gym.cli``).
-CLI_ERRORS = (
-    ValueError,
-    TypeError,
-    FileNotFoundError,
-    FileExistsError,
-    NotADirectoryError,
-    PermissionError,
-    ImportError,
-)
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
