@@ -82,6 +82,18 @@ class LoopResult:
     u: FloatArray | None = None
 
 
+def _env_major(table: FloatArray) -> FloatArray:
+    """A signal table ``(M, 6, R)`` with its entries laid out env-major (an ``(R, M, 6)`` array seen through its
+    transpose): the kernel runs env after env through the chunk's steps, and in the table's own layout each step
+    of one env reads 6 entries ``8 R`` bytes apart, rows ``48 R`` bytes apart (a cache miss per entry when
+    ``R`` is large). Same shape and values; shared signals (``R = 1``) are returned as they are."""
+    if table.shape[2] == 1:
+        return table
+    out = np.empty((table.shape[2], table.shape[0], table.shape[1]))
+    out[...] = table.transpose(2, 0, 1)
+    return out.transpose(1, 2, 0)
+
+
 def run_closed_loop(
     pairs: Sequence[tuple[FuzzySMCController, PlantState]],
     table: SignalTable,
@@ -144,7 +156,7 @@ def run_closed_loop(
         m = min(chunk, steps - s0)
         if noise is not None:
             m = min(m, BLOCK - s0 % BLOCK)
-        dist, ref = table.series(k_start + s0 * substeps, m * substeps)
+        dist, ref = (_env_major(t) for t in table.series(k_start + s0 * substeps, m * substeps))
         nz = noise(s0, m) if noise is not None else no_noise
         for p, ((c, plant), r) in enumerate(zip(pairs, res, strict=True)):
             if not (r.status == RUNNING).any():

@@ -206,6 +206,16 @@ def controller_env(
         w[c] = x01 * x23
         idx[c] = base + c0 * st0 + c1 * st1 + c2 * st2 + c3
     nr = th.shape[1]
+    # ||theta_ej||^2 of both rows before the step, as one loop with two independent sums: the same sequential sum
+    # per row (the same bits), but the two adder chains overlap (each is bound by the adder's latency).
+    n2_0 = 0.0
+    n2_1 = 0.0
+    if proj:
+        r0 = th[0]
+        r1 = th[1]
+        for m in range(nr):
+            n2_0 += r0[m] * r0[m]
+            n2_1 += r1[m] * r1[m]
     for j in range(2):
         s = o[6 + j] + p[P_LAM1 + j] * o[4 + j]
         row = th[j]
@@ -268,12 +278,8 @@ def controller_env(
         # theta_e (4.18)/(4.29): g = gamma1 s xi, theta' g = gamma1 s u_eq
         g = p[P_GAMMA1] * s
         dg = dt * g
-        at = False
-        n2 = 0.0
-        if proj:
-            for m in range(nr):
-                n2 += row[m] * row[m]
-            at = n2 > 0.0 and math.sqrt(n2) >= bnd[B_ME, j]
+        n2 = n2_0 if j == 0 else n2_1
+        at = proj and n2 > 0.0 and math.sqrt(n2) >= bnd[B_ME, j]
         if at:
             tg = g * ue
             fac = 1.0 - dt * (tg / n2) if tg > 0.0 else 1.0
