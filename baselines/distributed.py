@@ -5,8 +5,9 @@ Usage::
     python -m baselines.distributed [--address ADDR] [--cpus N] [--out runs/benchmark] [--timesteps N]
                                     [--job "--algo sac --residual vufsw --seed 0"] ... [--dry-run]
 
-Without ``--job`` it runs the set of ``baselines/run_benchmark.sh`` (:data:`BENCHMARK`: residual SAC and TD3 x 3
-seeds, plain PPO, SAC and TD3 x 1 seed). Each job is one ``python -m baselines.train`` command line, run by
+Without ``--job`` it runs the committed benchmark, the trainings of ``baselines/benchmark_jobs.txt`` (the list that
+``baselines/run_benchmark.sh`` runs, :func:`benchmark`), each into the run folder of its name, with the configs'
+budgets (``--timesteps`` overrides them). Each job is one ``python -m baselines.train`` command line, run by
 :func:`baselines.train.main` in a Ray task of one CPU (torch with one thread), its run folder in ``--out`` on
 the machine that runs the task (with a cluster: a shared file system, or collect each node's ``--out``; see
 ``docs/distributed.md``). Without ``--address`` a local Ray instance with ``--cpus`` CPUs is started; needs
@@ -20,31 +21,36 @@ import shlex
 import sys
 import time
 from collections.abc import Sequence
+from importlib import resources
 
 from afsmc_gym.distributed import RayExecutor, require_ray
 
-__all__ = ["BENCHMARK", "jobs", "main", "run_job"]
-
-#: The committed benchmark (``baselines/run_benchmark.sh``): ``(train arguments, agent steps or None)``,
-#: None meaning ``--timesteps`` (default 25000).
-BENCHMARK: tuple[tuple[str, int | None], ...] = (
-    *((f"--algo sac --residual vufsw --seed {s}", None) for s in range(3)),
-    *((f"--algo td3 --residual vufsw --seed {s}", None) for s in range(3)),
-    ("--algo ppo --seed 0", 200_000),
-    ("--algo sac --seed 0", None),
-    ("--algo td3 --seed 0", None),
-)
+__all__ = ["benchmark", "jobs", "main", "run_job"]
 
 
-def jobs(out: str, timesteps: int, given: Sequence[str] = ()) -> list[list[str]]:
-    """The ``baselines.train`` argument lists: ``given`` ones, else the benchmark's, each with ``--out`` and
-    ``--no-progress`` (and ``--timesteps`` where the job does not set it)."""
-    lines = [(g, None) for g in given] or list(BENCHMARK)
+def benchmark() -> list[tuple[str, str]]:
+    """The committed benchmark, ``(run folder name, baselines.train arguments)`` per training, from
+    ``baselines/benchmark_jobs.txt`` (package data: also in an installed wheel)."""
+    text = resources.files("baselines").joinpath("benchmark_jobs.txt").read_text(encoding="utf-8")
+    out = []
+    for line in text.splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, _, args = line.strip().partition(" ")
+            out.append((name, args.strip()))
+    return out
+
+
+def jobs(out: str, timesteps: int | None = None, given: Sequence[str] = ()) -> list[list[str]]:
+    """The ``baselines.train`` argument lists: the ``given`` ones, else the benchmark's (each with ``--name``),
+    each with ``--out`` and ``--no-progress``, and ``--timesteps`` when given (jobs that set it keep theirs)."""
+    lines = [(None, g) for g in given] or list(benchmark())
     out_args = []
-    for line, steps in lines:
+    for name, line in lines:
         args = shlex.split(line)
-        if "--timesteps" not in args:
-            args += ["--timesteps", str(steps or timesteps)]
+        if timesteps is not None and "--timesteps" not in args:
+            args += ["--timesteps", str(timesteps)]
+        if name is not None:
+            args += ["--name", name]
         out_args.append([*args, "--out", out, "--no-progress"])
     return out_args
 
@@ -68,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--address", help="a running Ray cluster (default: start a local instance)")
     p.add_argument("--cpus", type=int, default=None, help="CPUs of the local instance (default: all)")
     p.add_argument("--out", default="runs/benchmark", help="folder of the run folders (default: %(default)s)")
-    p.add_argument("--timesteps", type=int, default=25_000, help="agent steps of jobs that set none")
+    p.add_argument("--timesteps", type=int, default=None, help="agent steps of every job (default: the configs')")
     p.add_argument("--job", action="append", default=[], help="one training's arguments, quoted (repeatable)")
     p.add_argument("--dry-run", action="store_true", help="print the jobs and exit")
     args = p.parse_args(argv)

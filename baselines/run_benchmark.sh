@@ -3,7 +3,7 @@
 # plain PPO, SAC and TD3 x 3 seeds (the TrackingTraining set-up of configs/{ppo,sac,td3}.yaml), residual SAC x 3
 # seeds and residual PPO and TD3 x 1 seed on both VUFSW (published, folders <algo>-residual-s<seed>) and VUFSW-fit
 # (folders <algo>-residual-fit-s<seed>). Two trainings at a time (2 CPU cores; torch uses one thread per training),
-# in the order below (the most informative first), each training's log in <out>/logs/.
+# in the order of baselines/benchmark_jobs.txt (the most informative first), each training's log in <out>/logs/.
 # Usage: bash baselines/run_benchmark.sh [out_dir]      (default runs/benchmark)
 #        JOBS=2 PY=.venv/bin/python ONLY="ppo-s1 sac-s0" bash baselines/run_benchmark.sh runs/benchmark
 # Then: python -m baselines.report --collect runs/benchmark   (copies the small files to baselines/trained/)
@@ -12,29 +12,7 @@ OUT=${1:-runs/benchmark}
 PY=${PY:-.venv/bin/python}
 JOBS=${JOBS:-2}
 mkdir -p "$OUT/logs"
-# name | arguments of python -m baselines.train (budgets: the configs' n_timesteps)
-JOBLIST=$(cat <<'LIST'
-ppo-s0                --algo ppo --seed 0
-sac-residual-fit-s0   --algo sac --residual vufsw-fit --seed 0
-ppo-s1                --algo ppo --seed 1
-sac-residual-fit-s1   --algo sac --residual vufsw-fit --seed 1
-sac-s0                --algo sac --seed 0
-sac-residual-fit-s2   --algo sac --residual vufsw-fit --seed 2
-ppo-s2                --algo ppo --seed 2
-td3-s0                --algo td3 --seed 0
-ppo-residual-fit-s0   --algo ppo --residual vufsw-fit --seed 0
-td3-residual-s0       --algo td3 --residual vufsw --seed 0
-ppo-residual-s0       --algo ppo --residual vufsw --seed 0
-td3-s1                --algo td3 --seed 1
-td3-residual-fit-s0   --algo td3 --residual vufsw-fit --seed 0
-td3-s2                --algo td3 --seed 2
-sac-s1                --algo sac --seed 1
-sac-s2                --algo sac --seed 2
-sac-residual-s0       --algo sac --residual vufsw --seed 0
-sac-residual-s2       --algo sac --residual vufsw --seed 2
-sac-residual-s1       --algo sac --residual vufsw --seed 1
-LIST
-)
+JOBLIST=$(grep -v -e '^#' -e '^[[:space:]]*$' "$(dirname "$0")/benchmark_jobs.txt")
 run_one() {  # run_one <name> <args...>
   local name=$1; shift
   if [ -f "$OUT/$name/final_model.zip" ]; then echo "[$(date +%T)] skip (done): $name" >>"$OUT/logs/queue.log"; return 0; fi

@@ -80,4 +80,31 @@ def test_distributed_trainings_run_as_ray_tasks(local_ray: RayExecutor, tmp_path
     job = "--algo ppo --seed 3 --timesteps 64 --eval-freq 64 --name ppo-tiny"
     assert distributed.main(["--out", str(out), "--job", job]) == 0
     assert (out / "ppo-tiny" / "best_model.zip").is_file()
-    assert len(distributed.jobs("x", 10)) == len(distributed.BENCHMARK) == 9
+
+
+def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
+    """One list of the benchmark's trainings (baselines/benchmark_jobs.txt) for both runners; each folder name says
+    what its arguments train (<algo>[-residual[-fit]]-s<seed>), as the reports read it."""
+    import re
+
+    from baselines import distributed
+
+    root = Path(__file__).resolve().parents[1]
+    script = (root / "baselines" / "run_benchmark.sh").read_text()
+    assert "benchmark_jobs.txt" in script and "--algo" not in script.split("JOBLIST=", 1)[1].split("\n", 1)[0]
+    bench = distributed.benchmark()
+    names = [n for n, _ in bench]
+    assert len(names) == len(set(names)) == 19
+    for name, line in bench:
+        args = line.split()
+        algo = args[args.index("--algo") + 1]
+        seed = args[args.index("--seed") + 1]
+        base = args[args.index("--residual") + 1] if "--residual" in args else None
+        suffix = {None: "", "vufsw": "-residual", "vufsw-fit": "-residual-fit"}[base]
+        assert name == f"{algo}{suffix}-s{seed}", (name, line)
+        assert re.fullmatch(r"[a-z0-9-]+", name)
+    todo = distributed.jobs("out", None)
+    assert [a[a.index("--name") + 1] for a in todo] == names
+    assert all("--timesteps" not in a and a[-3:] == ["--out", "out", "--no-progress"] for a in todo)
+    assert all(a[a.index("--timesteps") + 1] == "500" for a in distributed.jobs("out", 500))
+    assert distributed.jobs("o", None, ["--algo ppo --seed 9"]) == [["--algo", "ppo", "--seed", "9", "--out", "o", "--no-progress"]]

@@ -159,7 +159,7 @@ def test_fuzzy_system_output() -> None:
 def test_partitions_equal_scikit_fuzzy_trimf(lo: float, hi: float, n: int) -> None:
     """Inside the universe every set is scikit-fuzzy's ``trimf`` with feet at the neighbouring peaks (an independent
     implementation); beyond it the outer sets are shoulders (1), which ``trimf`` does not model. Skipped where
-    scikit-fuzzy cannot be imported (it is not a dependency: it needs SciPy without declaring it)."""
+    scikit-fuzzy cannot be imported (the ``dev`` extra brings it and SciPy, which it needs without declaring it)."""
     skfuzzy = pytest.importorskip("skfuzzy")
     part = TriangularPartition(lo, hi, n)
     z = np.linspace(lo, hi, 1001)
