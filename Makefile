@@ -46,6 +46,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_controllers.py
 	$(PY) benchmarks/bench_evaluation.py
+	$(PY) benchmarks/bench_residual.py
+	$(PY) benchmarks/bench_robustness.py --monte-carlo --jobs 2 --no-steps
 
 ## Copy the human-edited configs/*.yaml into the package (afsmc_gym/data/configs/), which an installed wheel reads;
 ## tests/test_packaging.py fails until the two are equal byte for byte.

@@ -43,7 +43,7 @@ def benchmark() -> list[tuple[str, str]]:
 def jobs(out: str, timesteps: int | None = None, given: Sequence[str] = ()) -> list[list[str]]:
     """The ``baselines.train`` argument lists: the ``given`` ones, else the benchmark's (each with ``--name``),
     each with ``--out`` and ``--no-progress``, and ``--timesteps`` when given (jobs that set it keep theirs)."""
-    lines = [(None, g) for g in given] or list(benchmark())
+    lines: list[tuple[str | None, str]] = [(None, g) for g in given] or list(benchmark())
     out_args = []
     for name, line in lines:
         args = shlex.split(line)

@@ -60,7 +60,7 @@ def main() -> None:
     pendulum = us_per_step("Pendulum-v1", args.steps, args.repeats, np.array([0.5], dtype=np.float32))
     print("single env, us per step (gym.make, best of repeats)")
     print(f"  TwoLinkTracking-v0 {ours:8.2f} us")
-    print(f"  Acrobot-v1         {acrobot:8.2f} us   ratio ours/Acrobot  = {ours / acrobot:.3f} (target <= 0.5)")
+    print(f"  Acrobot-v1         {acrobot:8.2f} us   ratio ours/Acrobot  = {ours / acrobot:.3f} (target <= 0.25)")
     print(f"  Pendulum-v1        {pendulum:8.2f} us   ratio ours/Pendulum = {ours / pendulum:.3f}")
 
     print("native vector env, plant steps per second")
@@ -69,7 +69,7 @@ def main() -> None:
         cart_v = vector_steps_per_s("CartPole-v1", n, args.vector_steps, args.repeats, np.ones(n, dtype=np.int64))
         print(
             f"  N={n:5d}  TwoLinkTracking {ours_v / 1e6:6.2f} M/s   CartPole {cart_v / 1e6:6.2f} M/s   "
-            f"ratio = {ours_v / cart_v:.3f}" + ("   (target >= 5 M/s)" if n == 4096 else "")
+            f"ratio = {ours_v / cart_v:.3f}" + ("   (target >= 0.7)" if n == 4096 else "")
         )
 
 

@@ -107,4 +107,5 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     assert [a[a.index("--name") + 1] for a in todo] == names
     assert all("--timesteps" not in a and a[-3:] == ["--out", "out", "--no-progress"] for a in todo)
     assert all(a[a.index("--timesteps") + 1] == "500" for a in distributed.jobs("out", 500))
-    assert distributed.jobs("o", None, ["--algo ppo --seed 9"]) == [["--algo", "ppo", "--seed", "9", "--out", "o", "--no-progress"]]
+    given = distributed.jobs("o", None, ["--algo ppo --seed 9"])
+    assert given == [["--algo", "ppo", "--seed", "9", "--out", "o", "--no-progress"]]

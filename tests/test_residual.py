@@ -152,3 +152,77 @@ def test_registered_and_makeable() -> None:
     env = gym.make(RESIDUAL_ENV_ID, agent_period=0.005)
     assert env.unwrapped.inner_steps == 5
     register_residual()  # idempotent
+
+
+def _python_loop(env: TwoLinkTrackingResidualEnv) -> TwoLinkTrackingResidualEnv:
+    """The same env with its inner loop run in Python (an instance-level ``step`` on the inner env is what a hook
+    such as measurement noise installs, and it turns the compiled agent period off)."""
+    env.inner.step = env.inner.step  # type: ignore[method-assign]
+    return env
+
+
+@pytest.mark.parametrize(
+    ("base", "kwargs"),
+    [
+        ("VUFSW", {}),
+        ("VUFSW-fit", {"residual_scale": (20.0, 10.0), "horizon": 0.3}),
+        ("CSW", {"max_torque": 12.0}),  # the sum saturates: the clipped torque and the flag
+        ("FSW", {"reward_weights": (1.0, 1e-3)}),
+    ],
+)
+def test_compiled_agent_period_equals_the_python_loop_bit_for_bit(base: str, kwargs: dict) -> None:
+    """The compiled agent period (one closed-loop kernel call) against the loop of ``controller.act`` and
+    ``inner.step``: observations, rewards, flags and every info entry equal bit for bit, episode end included."""
+    fast = TwoLinkTrackingResidualEnv(base_controller=base, **kwargs)
+    slow = _python_loop(TwoLinkTrackingResidualEnv(base_controller=base, **kwargs))
+    rng = np.random.default_rng(5)
+    for env in (fast, slow):
+        env.reset(seed=3)
+    assert fast._compiled_applies() and not slow._compiled_applies()
+    ended = False
+    for _ in range(60):
+        a = rng.uniform(-1.2, 1.2, size=2).astype(np.float32)
+        out_f, out_s = fast.step(a), slow.step(a)
+        np.testing.assert_array_equal(out_f[0], out_s[0])
+        assert out_f[1:4] == out_s[1:4]
+        assert out_f[4].keys() == out_s[4].keys()
+        for key in out_f[4]:
+            np.testing.assert_array_equal(out_f[4][key], out_s[4][key], err_msg=key)
+        if out_f[2] or out_f[3]:
+            ended = True
+            break
+    assert ended == (kwargs.get("horizon") is not None)
+    np.testing.assert_array_equal(fast.controller.kernel_state()[1], slow.controller.kernel_state()[1])
+
+
+def test_compiled_agent_period_divergence_equals_the_python_loop() -> None:
+    """A divergence inside an agent period: the same termination, penalty, last finite state and step count."""
+    kwargs = {"residual_scale": (400.0, 400.0), "max_torque": 400.0, "max_velocity": 30.0}
+    fast = TwoLinkTrackingResidualEnv(**kwargs)
+    slow = _python_loop(TwoLinkTrackingResidualEnv(**kwargs))
+    for env in (fast, slow):
+        env.reset(seed=0)
+    for _ in range(200):
+        out_f, out_s = fast.step(np.ones(2)), slow.step(np.ones(2))
+        assert out_f[1:4] == out_s[1:4]
+        np.testing.assert_array_equal(out_f[0], out_s[0])
+        if out_f[2]:
+            break
+    assert out_f[2] and out_f[4]["diverged"]
+    assert fast.inner._steps == slow.inner._steps and fast.time == slow.time
+    with pytest.raises(RuntimeError, match="reset"):
+        fast.step(np.zeros(2))
+
+
+def test_hooks_on_the_inner_env_turn_the_compiled_period_off() -> None:
+    """Measurement noise and actuator wrappers hook the inner env's step: the agent period then runs in Python,
+    where they act."""
+    from afsmc_gym.wrappers.actuator import ActionDelay
+
+    env = TwoLinkTrackingResidualEnv()
+    env.reset(seed=0)
+    assert env._compiled_applies()
+    wrapped = ActionDelay(env, 2)
+    assert not env._compiled_applies()
+    wrapped.reset(seed=0)
+    wrapped.step(np.zeros(2, dtype=np.float32))

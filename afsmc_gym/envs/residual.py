@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from afsmc_gym.config import ControllerConfig, canonical_name
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, closed_loop
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
 
 __all__ = [
@@ -167,6 +168,17 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
         self._inner_obs: FloatArray = np.zeros(OBS_DIM)
         self._u_base: FloatArray = np.zeros(2)
         self._needs_reset = True
+        # the compiled agent period's arguments (see _step_compiled), allocated once
+        self._extra = np.zeros((1, 2))
+        self._rsum = np.zeros(1)
+        self._peak = np.zeros((1, 2))
+        self._status = np.zeros(1, dtype=np.int64)
+        self._when = np.zeros(1, dtype=np.int64)
+        self._scratch = np.zeros(64)
+        self._idx = np.zeros(16, dtype=np.int64)
+        self._kreward = np.zeros(1)
+        self._none = (np.empty((0, 0, 4)), np.empty(0, dtype=np.int64), np.empty((0, 1, 6)), np.empty((0, 0, OBS_DIM)))
+        self._none_u = np.empty((0, 0, 2))
 
     # ------------------------------------------------------------------ contracts
     @property
@@ -214,6 +226,8 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
         if a.shape != (2,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
         residual = self.residual_scale * np.clip(a, -1.0, 1.0)
+        if self._compiled_applies():
+            return self._step_compiled(residual)
         total = 0.0
         terminated = truncated = False
         info: dict[str, Any] = {}
@@ -229,6 +243,86 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
         if terminated or truncated:
             self._needs_reset = True
         info = dict(info, u_base=np.array(u_base, dtype=np.float64), residual=residual)
+        return self._agent_obs(), total / self.inner_steps, terminated, truncated, info
+
+    def _compiled_applies(self) -> bool:
+        """The agent period runs compiled unless something hooks the inner loop: an instance-level ``step`` or
+        ``reset`` of the inner env (measurement noise, actuator wrappers), a controller that keeps a history or
+        is not the class's own ``act``, or human rendering (a frame per plant step)."""
+        inner, ctrl = self.inner, self.controller
+        return (
+            "step" not in vars(inner)
+            and "act" not in vars(ctrl)
+            and ctrl.history is None
+            and ctrl.num_envs == 1
+            and self.render_mode != "human"
+        )
+
+    def _step_compiled(self, residual: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+        """The agent period as one call of the closed-loop kernel (:func:`afsmc_gym.kernels.loop.closed_loop`):
+        the base controller and the inner plant for ``inner_steps`` plant steps with ``residual`` added to the
+        controller's torque. The same numbers as the Python loop of :meth:`step`, bit for bit (the same kernels,
+        the same order of operations; ``tests/test_residual.py``), at a tenth of its cost."""
+        inner = self.inner
+        steps = self.inner_steps
+        if inner.max_steps is not None:
+            steps = min(steps, inner.max_steps - inner._steps)
+        k0 = int(inner._kk[0])
+        dist, ref = inner._table.series(k0, steps)
+        self._extra[0] = residual
+        self._rsum[0] = 0.0
+        self._status[0] = 0
+        self._when[0] = -1
+        no_noise, no_marks, no_out, no_obs = self._none
+        closed_loop(
+            self.controller.kind,
+            self.controller.kernel_state(),
+            inner._plant,
+            inner._a,
+            dist,
+            ref,
+            inner._lim,
+            no_noise,
+            self._extra,
+            self._rsum,
+            self._peak,
+            self._status,
+            self._when,
+            no_marks,
+            no_out,
+            no_obs,
+            self._none_u,
+            self._scratch,
+            self._idx,
+            self._kreward,
+            0,
+            steps,
+        )
+        status = int(self._status[0])
+        parts = self.controller.kernel_state()[6][0]  # (4, 2): s, u_eq, u_sw, u_c of the last controller step
+        u_base = parts[1] + parts[2] + parts[3]
+        total = float(self._rsum[0])
+        if status == NON_FINITE_TORQUE:
+            self._needs_reset = True
+            inner._needs_reset = True
+            raise ValueError(
+                f"the base controller {self.base_controller!r} gave a non-finite torque at t = {inner.time:g} s; "
+                "reset() the env"
+            )
+        done = steps if status == RUNNING else int(self._when[0]) - k0
+        inner._steps += done + (status == DIVERGED)
+        lim = inner.spec_task.max_torque
+        saturated = bool(np.any(np.abs(u_base + residual) > lim))
+        terminated = status == DIVERGED
+        truncated = not terminated and inner.max_steps is not None and inner._steps >= inner.max_steps
+        if terminated:
+            left = 1 if inner.max_steps is None else inner.max_steps - inner._steps + 1
+            total += -inner.spec_task.divergence_penalty * left
+        if terminated or truncated:
+            self._needs_reset = True
+            inner._needs_reset = True
+        self._inner_obs, self._u_base = inner._obs[0].copy(), u_base
+        info = dict(inner._info(saturated, terminated), u_base=u_base.copy(), residual=residual)
         return self._agent_obs(), total / self.inner_steps, terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]

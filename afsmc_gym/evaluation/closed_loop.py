@@ -149,7 +149,7 @@ def run_closed_loop(
         for _ in pairs
     ]
     no_rec_obs, no_rec_u = np.empty((0, 0, OBS_DIM)), np.empty((0, 0, 2))
-    no_noise = np.empty((0, 0, 4))
+    no_noise, no_extra, no_rsum = np.empty((0, 0, 4)), np.empty((0, 2)), np.empty(0)
     scratch, idx, reward = np.zeros(64), np.zeros(16, dtype=np.int64), np.zeros(n)
     s0 = 0
     while s0 < steps and any((r.status == RUNNING).any() for r in res):
@@ -174,6 +174,8 @@ def run_closed_loop(
                 ref,
                 lim,
                 nz,
+                no_extra,
+                no_rsum,
                 r.peak,
                 r.status,
                 r.when,

@@ -8,9 +8,10 @@ makes, with the same kernels (:func:`afsmc_gym.kernels.controllers.controller_en
    get ``n``, the errors ``-n_q`` and ``-n_dq``, as :func:`afsmc_gym.robustness.noise.noisy_observation`);
 2. the controller's torque; a non-finite torque ends the env's run there (``status = 1``, ``when`` = the control
    step);
-3. the torque clipped to ``+-max_torque`` (what the env applies) and its peak ``|u|``;
+3. plus the env's ``extra`` torque, if given (the residual agent's, held over the call), the sum clipped to
+   ``+-max_torque`` (what the env applies) and its peak ``|u|``;
 4. the plant's control period; a divergence ends the run (``status = 2``, ``when`` = the plant step count of the
-   last finite state);
+   last finite state); otherwise its reward is added to ``rsum``, if given;
 5. the indices copied out at the horizons ``marks`` (control steps counted from 0), and, if recording, the
    observation and the torque.
 
@@ -51,6 +52,8 @@ def closed_loop(
     ref: FloatArray,
     lim: FloatArray,
     noise: FloatArray,
+    extra: FloatArray,
+    rsum: FloatArray,
     peak: FloatArray,
     status: IntArray,
     when: IntArray,
@@ -68,10 +71,11 @@ def closed_loop(
 
     ``ctrl`` the controller's state (:data:`~afsmc_gym.kernels.controllers.ControllerState`), ``plant`` the plant's
     (:data:`~afsmc_gym.kernels.plant.PlantArrays`, ``lim`` with ``max_torque`` at index 7; its ``u`` is the applied
-    torque), ``peak`` (N, 2) the largest ``|u|``, all advanced in place. At the end of control step ``s`` equal to
-    ``marks[m]`` the indices go to ``out[m, i]`` as ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When
-    ``rec_obs`` (N, steps, 14) and ``rec_u`` (N, steps, 2) are not empty, row ``j`` gets the observation after
-    step ``step0 + j`` and its torque.
+    torque), ``peak`` (N, 2) the largest ``|u|``, all advanced in place. ``extra`` (N, 2) is added to the
+    controller's torque and ``rsum`` (N,) sums the plant steps' rewards; either may be empty (none). At the end of
+    control step ``s`` equal to ``marks[m]`` the indices go to ``out[m, i]`` as
+    ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When ``rec_obs`` (N, steps, 14) and ``rec_u`` (N, steps, 2)
+    are not empty, row ``j`` gets the observation after step ``step0 + j`` and its torque.
     ``scratch`` (64,), ``idx`` (16,) and ``reward`` (N,) are scratch: the kernel allocates nothing (it is compiled
     without reference counting, see :mod:`afsmc_gym.kernels.controllers`)."""
     p, theta_e, omega_hat, theta_s, beta, bounds, parts = ctrl
@@ -80,6 +84,8 @@ def closed_loop(
     substeps = int(lim[1])
     max_torque = lim[7]
     record = rec_obs.shape[0] > 0
+    add = extra.shape[0] > 0
+    sums = rsum.shape[0] > 0
     seen = scratch[0:14]
     uc = scratch[14:16]
     w = scratch[16:48]
@@ -105,7 +111,7 @@ def closed_loop(
                 when[i] = step0 + j
                 break
             for m in range(2):
-                v = uc[m]
+                v = uc[m] + extra[i, m] if add else uc[m]
                 if v > max_torque:
                     v = max_torque
                 elif v < -max_torque:
@@ -117,6 +123,8 @@ def closed_loop(
                 status[i] = DIVERGED
                 when[i] = k[i]
                 break
+            if sums:
+                rsum[i] += reward[i]
             s = step0 + j + 1
             for mk in range(marks.shape[0]):
                 if marks[mk] == s:

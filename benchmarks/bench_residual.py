@@ -1,0 +1,64 @@
+"""PPO's training rate on the residual env against Pendulum-v1, measured side by side in one process.
+
+    python benchmarks/bench_residual.py [--steps 20480] [--repeats 2]
+
+SB3's PPO with its defaults (MlpPolicy, n_steps 2048, one env, one torch thread) learns for ``--steps`` agent
+steps on ``Pendulum-v1`` and on ``TwoLinkTrackingResidual-v0`` (VUFSW at 1 ms under a residual held for 10 ms),
+alternately, ``--repeats`` times each; printed: the best agent steps per second of each and their ratio, and the
+cost of one residual env step (``gym.make``, zero action) against one Pendulum step. The machines are shared and
+noisy: read the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+
+import afsmc_gym  # noqa: F401  (registers the envs)
+
+
+def ppo_rate(env_id: str, steps: int) -> float:
+    model = PPO("MlpPolicy", gym.make(env_id), seed=0, device="cpu")
+    t0 = time.perf_counter()
+    model.learn(steps)
+    return steps / (time.perf_counter() - t0)
+
+
+def step_us(env_id: str, steps: int) -> float:
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=20480)
+    parser.add_argument("--repeats", type=int, default=2)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    ids = ("Pendulum-v1", "TwoLinkTrackingResidual-v0")
+    best = dict.fromkeys(ids, 0.0)
+    for _ in range(args.repeats):
+        for env_id in ids:
+            best[env_id] = max(best[env_id], ppo_rate(env_id, args.steps))
+    us = {env_id: min(step_us(env_id, 4000) for _ in range(3)) for env_id in ids}
+    print(f"PPO (SB3 defaults, one env, one torch thread), {args.steps} agent steps, best of {args.repeats}")
+    for env_id in ids:
+        print(f"  {env_id:28s} {best[env_id]:7.0f} steps/s   env step {us[env_id]:7.1f} us")
+    ratio = best[ids[1]] / best[ids[0]]
+    print(f"  ratio residual / Pendulum = {ratio:.3f} (target >= 0.9)")
+
+
+if __name__ == "__main__":
+    main()
