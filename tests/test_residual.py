@@ -80,9 +80,10 @@ def test_spaces_and_observation_layout() -> None:
     assert_array_equal(obs[4:6], [-4.0, -4.0])
     assert_array_equal(obs[6:8], [0.0, 0.0])
     assert_array_equal(obs[8:12], [0.0, 0.0, 1.0, 1.0])
-    # The harness's view: a TwoLinkTrackingEnv at the agent's period on the 1 ms plant grid.
-    assert isinstance(env.unwrapped, TwoLinkTrackingEnv)
+    # The harness's view: the task at the agent's period on the 1 ms plant grid, by composition (not a subclass).
+    assert not isinstance(env.unwrapped, TwoLinkTrackingEnv) and isinstance(env.unwrapped.inner, TwoLinkTrackingEnv)
     assert (env.control_period, env.substeps, env.h, env.max_steps) == (0.01, 10, 0.001, 100)
+    assert env.spec_task.horizon == env.inner.spec_task.horizon
 
 
 def test_residual_is_added_to_the_base_torque() -> None:

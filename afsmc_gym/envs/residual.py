@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from afsmc_gym.config import ControllerConfig, canonical_name
 from afsmc_gym.controllers import FuzzySMCController, make_controller
+from afsmc_gym.envs.task import TaskSpec
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, closed_loop
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
@@ -48,7 +49,7 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
     return float(arr[0]), float(arr[1])
 
 
-class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
+class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
     r"""
     ## Description
 
@@ -65,12 +66,15 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
     ``control_period = plant_step, substeps = 1``: an agent whose action is exactly zero makes this env
     reproduce VUFSW's trajectory and indices bit for bit.
 
-    The class is a :class:`TwoLinkTrackingEnv` at ``control_period = agent_period`` and
-    ``substeps = agent_period / plant_step`` (so ``env.unwrapped`` is one, and tools that read
-    ``control_period``, ``substeps``, ``h``, ``max_steps``, ``time``, ``state``, ``reference`` see the task at
-    the agent's period on the 1 ms plant grid), whose plant steps are delegated to an inner
-    ``TwoLinkTrackingEnv`` at ``plant_step`` (attribute ``inner``) with the base controller (``controller``)
-    acting at every plant step.
+    Built by composition: an inner ``TwoLinkTrackingEnv`` at ``plant_step`` (attribute ``inner``) integrates the
+    plant and the indices, and the base controller (``controller``) acts at every plant step. The env describes
+    the task at the agent's period on the plant's grid as ``TwoLinkTrackingEnv`` does (``spec_task``,
+    ``control_period = agent_period``, ``substeps = agent_period / plant_step``, ``h``, ``max_steps``, ``time``,
+    ``state``, ``params``, ``reference``, ``disturbance``), so that the harness reads either the same way. One
+    agent period runs as one call of the compiled closed loop (:func:`afsmc_gym.kernels.loop.closed_loop`), or as
+    a Python loop of ``controller.act`` and ``inner.step`` when something hooks them (measurement noise and the
+    actuator wrappers replace ``inner.step`` on the instance; a controller that records its history); both give
+    the same numbers, bit for bit.
 
     ## Action Space
 
@@ -125,6 +129,8 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
     * v0: initial version.
     """
 
+    metadata = TwoLinkTrackingEnv.metadata
+
     def __init__(
         self,
         agent_period: float = 0.01,
@@ -151,8 +157,17 @@ class TwoLinkTrackingResidualEnv(TwoLinkTrackingEnv):
         if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
             raise ValueError(f"agent_period ({agent_period} s) must be a whole number of plant steps ({plant_step} s)")
         self.inner_steps = round(n)
-        # The outer task (agent period, plant step as substep) validates the horizon against the agent period.
-        super().__init__(render_mode=None, control_period=self.agent_period, substeps=self.inner_steps, **task_kwargs)
+        # The task at the agent's period (plant step as substep): it validates the horizon against the agent period.
+        self.spec_task = TaskSpec.build(control_period=self.agent_period, substeps=self.inner_steps, **task_kwargs)
+        self.control_period = self.spec_task.control_period
+        self.substeps = self.spec_task.substeps
+        self.h = self.spec_task.plant_step
+        self.max_steps = self.spec_task.max_steps
+        self.params, self.reference, self.disturbance = (
+            self.spec_task.params,
+            self.spec_task.reference,
+            self.spec_task.disturbance,
+        )
         self.inner = TwoLinkTrackingEnv(
             render_mode=render_mode, control_period=self.plant_step, substeps=1, **task_kwargs
         )

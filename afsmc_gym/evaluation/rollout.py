@@ -238,8 +238,10 @@ def simulate(
     unbatched observations, ``start = [True]`` at the first step and ``None`` after. ``progress(n)`` is called every
     :data:`PROGRESS_CHUNK` steps with the steps done since the last call.
     """
+    from afsmc_gym.envs.residual import TwoLinkTrackingResidualEnv
+
     base = env.unwrapped
-    if not isinstance(base, TwoLinkTrackingEnv):
+    if not isinstance(base, (TwoLinkTrackingEnv, TwoLinkTrackingResidualEnv)):
         raise TypeError(f"simulate needs a TwoLinkTracking env, got {type(base).__name__}")
     dt = base.control_period
     marks = horizon_steps(horizons, dt)
