@@ -131,7 +131,8 @@ def _indices_from(info: Mapping[str, Any]) -> Indices:
 
 
 def _compiled_loop_applies(policy: Any, env: gym.Env[Any, Any], step_unwrapped: bool) -> bool:
-    """A paper controller without a history, on the env itself or through passive wrappers only."""
+    """A paper controller without a history, on the env itself or through passive wrappers only (the plant env:
+    :func:`simulate` checks that)."""
     from afsmc_gym.controllers.base import FuzzySMCController
 
     if not isinstance(policy, FuzzySMCController) or policy.history is not None:
@@ -251,7 +252,7 @@ def simulate(
             f"the env's horizon ({base.spec_task.horizon} s) is shorter than the longest requested ({n * dt:g} s)"
         )
     target: gym.Env[Any, Any] = base if step_unwrapped else env
-    if _compiled_loop_applies(policy, env, step_unwrapped):
+    if isinstance(base, TwoLinkTrackingEnv) and _compiled_loop_applies(policy, env, step_unwrapped):
         target.reset(seed=seed)
         return _simulate_compiled(policy, base, marks, name=name, record=record, lam=lam, progress=progress)
     obs, info = target.reset(seed=seed)
