@@ -24,10 +24,15 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 25000
+n_timesteps: 30000
 eval_freq: 1000
 checkpoint_freq: 5000
 train_horizon: 20.0
+n_envs: 1
+training: null
+eval_horizon: 20.0
+n_val_episodes: 3
+actor_warmup: 0
 hyperparams:
   learning_rate: 0.001
   buffer_size: 100000
@@ -42,19 +47,20 @@ hyperparams:
     net_arch:
     - 64
     - 64
+actuator: null
 run:
   name: SAC-residual-s0
-  run_name: TwoLinkTrackingResidual-v0__sac-residual-vufsw__s0__20261213-110246
+  run_name: sac-residual-s0
   seed: 0
-  timesteps: 25000
-  command: python -m baselines.train --algo sac --residual vufsw --timesteps 25000
-    --seed 0 --out runs/benchmark --no-progress
+  timesteps: 30000
+  command: python -m baselines.train --algo sac --residual vufsw --seed 0 --name sac-residual-s0
+    --out runs/benchmark --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-13T11:02:46+0000
-  wall_time_s: 578.5
-  finished: 2026-12-13T11:12:27+0000
+  started: 2026-12-15T08:21:02+0000
+  wall_time_s: 331.7
+  finished: 2026-12-15T08:26:35+0000

@@ -24,10 +24,15 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 25000
+n_timesteps: 30000
 eval_freq: 1000
 checkpoint_freq: 5000
 train_horizon: 20.0
+n_envs: 1
+training: null
+eval_horizon: 20.0
+n_val_episodes: 3
+actor_warmup: 0
 hyperparams:
   learning_rate: 0.001
   buffer_size: 100000
@@ -42,19 +47,20 @@ hyperparams:
     net_arch:
     - 64
     - 64
+actuator: null
 run:
   name: SAC-residual-s2
-  run_name: TwoLinkTrackingResidual-v0__sac-residual-vufsw__s2__20261213-111946
+  run_name: sac-residual-s2
   seed: 2
-  timesteps: 25000
-  command: python -m baselines.train --algo sac --residual vufsw --timesteps 25000
-    --seed 2 --out runs/benchmark --no-progress
+  timesteps: 30000
+  command: python -m baselines.train --algo sac --residual vufsw --seed 2 --name sac-residual-s2
+    --out runs/benchmark --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-13T11:19:46+0000
-  wall_time_s: 496.8
-  finished: 2026-12-13T11:28:03+0000
+  started: 2026-12-15T08:26:39+0000
+  wall_time_s: 251.1
+  finished: 2026-12-15T08:30:53+0000
