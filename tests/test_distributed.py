@@ -94,7 +94,7 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     assert "benchmark_jobs.txt" in script and "--algo" not in script.split("JOBLIST=", 1)[1].split("\n", 1)[0]
     bench = distributed.benchmark()
     names = [n for n, _ in bench]
-    assert len(names) == len(set(names)) == 19
+    assert len(names) == len(set(names)) == 21
     for name, line in bench:
         args = line.split()
         algo = args[args.index("--algo") + 1]
