@@ -402,8 +402,10 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
             )
         )
     fit_groups = [g for g in by_group if g.endswith("-residual-fit")]
+    # the target is for "the best algorithm", the one given several seeds: every such group gets its line
+    seeded = [g for g in fit_groups if len(by_group[g]) > 1]
     best: tuple[str, bool, str] | None = None
-    for g in fit_groups:
+    for g in seeded or fit_groups:
         ok = True
         cells = []
         for h in HORIZONS:
@@ -423,7 +425,9 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
             ok,
             "; ".join(cells),
         )
-        if best is None or (ok and not best[1]) or len(by_group[g]) > 1:
+        if seeded:
+            out.append(entry)
+        elif best is None or (ok and not best[1]):
             best = entry
     if best is not None:
         out.append(best)

@@ -220,6 +220,13 @@ def test_targets_on_a_synthetic_table() -> None:
     res = {s: ok for s, ok, _ in targets(table)}
     assert res["Plain PPO: no seed diverges over 100 s"] is False
     assert [ok for s, ok, _ in targets(table) if s.startswith("Residual on VUFSW-fit")] == [False]
+    # several seeded residual groups: one line each (the target is for the best algorithm, the one with seeds)
+    for h in ("20", "100"):
+        for s in range(2):
+            table[h][f"PPO-residual-fit-s{s}"] = row(0.7, 0.75, 9)
+            table[h][f"SAC-residual-fit-s{s + 1}"] = row(0.81, 0.7, 10)
+    fit = {s.split("(")[1].split(",")[0]: ok for s, ok, _ in targets(table) if s.startswith("Residual on VUFSW-fit")}
+    assert fit == {"SAC-residual-fit": False, "PPO-residual-fit": True}
 
 
 # ---------------------------------------------------------------------- rl-zoo3
