@@ -3,7 +3,7 @@ env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
   reward_weights:
   - 1.0
-  - 0.0001
+  - 5.0e-05
 residual:
   base_controller: VUFSW-fit
   residual_scale:
@@ -24,9 +24,9 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 150000
-eval_freq: 10000
-checkpoint_freq: 50000
+n_timesteps: 1000000
+eval_freq: 20000
+checkpoint_freq: 250000
 train_horizon: 5.0
 n_envs: 8
 training: null
@@ -47,19 +47,20 @@ hyperparams:
     - 64
     - 64
     log_std_init: -1.0
+actuator: null
 run:
   name: PPO-residual-fit-s0
   run_name: ppo-residual-fit-s0
   seed: 0
-  timesteps: 150000
+  timesteps: 1000000
   command: python -m baselines.train --algo ppo --residual vufsw-fit --seed 0 --name
-    ppo-residual-fit-s0 --out /work/bench/runs/benchmark --no-progress
+    ppo-residual-fit-s0 --out runs/benchmark --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T06:50:38+0000
-  wall_time_s: 331.6
-  finished: 2026-12-15T06:56:12+0000
+  started: 2026-12-15T09:03:44+0000
+  wall_time_s: 471.5
+  finished: 2026-12-15T09:11:38+0000
