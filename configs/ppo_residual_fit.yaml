@@ -3,7 +3,7 @@
 # scored on the paper's scenario, which the 5 s training episodes start from): torque weight 5e-5 instead of 1e-4,
 # and 1M agent steps instead of 150k (the compiled residual env trains at ~2,800 steps/s here). The torque weight
 # sets where on the IAE/ISV trade-off the agent lands: 0 gave 20 s IAE -19 % / -19 % at ISV +25 % / +35 %, 2e-5
-# -13 % / -21 % at +19 % / +32 %, 5e-5 -7 % / -19 % at +5 % / +8 %, 1e-4 +8 % / -14 % at -13 % / -10 % (rod1 / rod2,
+# -17 % / -25 % at +24 % / +41 %, 5e-5 -7 % / -19 % at +5 % / +8 %, 1e-4 +8 % / -14 % at -13 % / -10 % (rod1 / rod2,
 # against VUFSW-fit); 5e-5 is the one that lowers IAE and ITAE on both joints at both horizons for the least ISV.
 algo: ppo
 env_id: TwoLinkTrackingResidual-v0
