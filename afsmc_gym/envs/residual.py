@@ -261,9 +261,9 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         return self._agent_obs(), total / self.inner_steps, terminated, truncated, info
 
     def _compiled_applies(self) -> bool:
-        """The agent period runs compiled unless something hooks the inner loop: an instance-level ``step`` or
-        ``reset`` of the inner env (measurement noise, actuator wrappers), a controller that keeps a history or
-        is not the class's own ``act``, or human rendering (a frame per plant step)."""
+        """The agent period runs compiled unless something hooks the inner loop: an instance-level ``step`` of the
+        inner env (measurement noise, actuator wrappers), a controller that keeps a history or is not the class's
+        own ``act``, or human rendering (a frame per plant step)."""
         inner, ctrl = self.inner, self.controller
         return (
             "step" not in vars(inner)
@@ -277,7 +277,7 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         """The agent period as one call of the closed-loop kernel (:func:`afsmc_gym.kernels.loop.closed_loop`):
         the base controller and the inner plant for ``inner_steps`` plant steps with ``residual`` added to the
         controller's torque. The same numbers as the Python loop of :meth:`step`, bit for bit (the same kernels,
-        the same order of operations; ``tests/test_residual.py``), at a tenth of its cost."""
+        the same order of operations; ``tests/test_residual.py``), at about a fifth of its cost."""
         inner = self.inner
         steps = self.inner_steps
         if inner.max_steps is not None:
