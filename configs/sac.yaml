@@ -3,6 +3,8 @@
 # Hyperparameters: SB3/rl-zoo3 SAC defaults for continuous control (lr 1e-3 as for Pendulum,
 # automatic entropy, one gradient step per env step) with gamma 0.98 (a 0.5 s horizon at the 10 ms agent period)
 # and 64 x 64 nets instead of 256 x 256 (about twice the training speed on this 2-core machine; 14 inputs, 2 outputs).
+# Budget 3e5 steps: at 1e5 the validation returns are still rising; seed 0 at 3e5 (baselines/tries, sac-long-s0)
+# picks its best model at 220-230k steps and beats CSW's 20 s IAE on both joints, which it does not at 1e5.
 algo: sac
 env_id: TwoLinkTracking-v0
 env_kwargs:
@@ -13,7 +15,7 @@ residual: null
 obs_scale: [1.0, 2.0, 1.0, 2.0, 0.2, 0.2, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 n_envs: 1
 training: {error_scale: 0.5, error_band: 1.5, torque_weight: 0.05, start_error: 1.2, start_rate: 1.5}
-n_timesteps: 1.0e+5
+n_timesteps: 3.0e+5
 eval_freq: 5000
 checkpoint_freq: 25000
 train_horizon: 10.0
