@@ -14,16 +14,61 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from gymnasium.wrappers import RescaleAction
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
 from afsmc_gym.envs.residual import register_residual
 from afsmc_gym.wrappers import RandomizedActuator, ScaleObservation, TrackingTraining
 from baselines.config import TrainConfig
+from baselines.vec_env import VectorEnvAdapter
 
-__all__ = ["ScaleObservation", "make_agent_env"]
+__all__ = ["ScaleObservation", "make_agent_env", "make_training_vec_env", "native_vector_applies"]
 
 register_residual()
+
+
+def _env_kwargs(config: TrainConfig, horizon: float | None) -> dict[str, Any]:
+    kwargs: dict[str, Any] = dict(config.env_kwargs)
+    if config.residual is not None:
+        kwargs.update(config.residual.env_kwargs())
+    kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
+    return kwargs
+
+
+def native_vector_applies(config: TrainConfig) -> bool:
+    """Whether ``config``'s training envs run as the native vector env (:func:`make_training_vec_env`): a residual
+    agent on several envs whose training env is the bare residual env plus the observation scaling (no
+    ``training`` set-up, no ``actuator`` section)."""
+    return config.residual is not None and config.n_envs > 1 and config.training is None and not config.actuator
+
+
+def make_training_vec_env(config: TrainConfig, seed: int) -> VecEnv:
+    """The SB3 ``VecEnv`` of ``config.n_envs`` training envs, seeded ``seed + i``.
+
+    Where :func:`native_vector_applies`, the batched residual env
+    (:class:`afsmc_gym.envs.residual_vector.TwoLinkTrackingResidualVectorEnv`, one compiled call per agent step
+    for every env) through :class:`baselines.vec_env.VectorEnvAdapter` and ``VecMonitor``: the same observations,
+    rewards, dones and terminal observations as ``make_vec_env`` over :func:`make_agent_env`, bit for bit
+    (``tests/test_residual_vector.py``), so the same training. Otherwise ``make_vec_env`` over
+    :func:`make_agent_env` (``DummyVecEnv``, ``Monitor``).
+    """
+    if not native_vector_applies(config):
+        return make_vec_env(
+            lambda: make_agent_env(config, config.train_horizon, training=True), n_envs=config.n_envs, seed=seed
+        )
+    venv = gym.make_vec(
+        config.env_id,
+        num_envs=config.n_envs,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        **_env_kwargs(config, config.train_horizon),
+    )
+    env = VecMonitor(VectorEnvAdapter(venv, config.obs_scale))
+    env.seed(seed)
+    return env
 
 
 def make_agent_env(config: TrainConfig, horizon: float | None = None, *, training: bool = False) -> gym.Env[Any, Any]:
@@ -33,10 +78,7 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
     (:class:`afsmc_gym.wrappers.TrackingTraining`, between the action rescaling and the observation scaling) when
     it has one: the env the agent is trained on. Scoring always uses ``training=False``: the paper's scenario.
     """
-    kwargs: dict[str, Any] = dict(config.env_kwargs)
-    if config.residual is not None:
-        kwargs.update(config.residual.env_kwargs())
-    kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
+    kwargs = _env_kwargs(config, horizon)
     actuator = dict(config.actuator or {}) if training else {}
     if "param_noise" in actuator:
         kwargs["param_noise"] = float(actuator.pop("param_noise"))

@@ -40,14 +40,13 @@ import torch
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.utils import set_random_seed
 
 from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
 from afsmc_gym.config import canonical_name
 from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
-from baselines.envs import make_agent_env
+from baselines.envs import make_agent_env, make_training_vec_env
 from baselines.scoring import INDEX_NAMES, JOINTS, rollout_indices
 
 __all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
@@ -271,9 +270,7 @@ def _train(args: Args, argv: list[str] | None, config: TrainConfig, name: str, r
         (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
 
     write_config()
-    env = make_vec_env(
-        lambda: make_agent_env(config, config.train_horizon, training=True), n_envs=config.n_envs, seed=args.seed
-    )
+    env = make_training_vec_env(config, args.seed)
     eval_env = make_agent_env(config, config.eval_horizon)  # the paper's scenario: the learning curves
     val_env = make_agent_env(config, config.train_horizon, training=True) if config.training is not None else None
     model: BaseAlgorithm = build_model(config, env, args.seed, tensorboard_log=str(run_dir / "tb"))

@@ -16,7 +16,7 @@ from afsmc_gym.config import ControllerConfig, canonical_name
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.task import TaskSpec
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
-from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, closed_loop
+from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
 
 __all__ = [
@@ -183,17 +183,7 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         self._inner_obs: FloatArray = np.zeros(OBS_DIM)
         self._u_base: FloatArray = np.zeros(2)
         self._needs_reset = True
-        # the compiled agent period's arguments (see _step_compiled), allocated once
-        self._extra = np.zeros((1, 2))
-        self._rsum = np.zeros(1)
-        self._peak = np.zeros((1, 2))
-        self._status = np.zeros(1, dtype=np.int64)
-        self._when = np.zeros(1, dtype=np.int64)
-        self._scratch = np.zeros(64)
-        self._idx = np.zeros(16, dtype=np.int64)
-        self._kreward = np.zeros(1)
-        self._none = (np.empty((0, 0, 4)), np.empty(0, dtype=np.int64), np.empty((0, 1, 6)), np.empty((0, 0, OBS_DIM)))
-        self._none_u = np.empty((0, 0, 2))
+        self._period = AgentPeriod(1)  # the compiled agent period's arrays (see _step_compiled)
 
     # ------------------------------------------------------------------ contracts
     @property
@@ -284,12 +274,8 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
             steps = min(steps, inner.max_steps - inner._steps)
         k0 = int(inner._kk[0])
         dist, ref = inner._table.series(k0, steps)
-        self._extra[0] = residual
-        self._rsum[0] = 0.0
-        self._status[0] = 0
-        self._when[0] = -1
-        no_noise, no_marks, no_out, no_obs = self._none
-        closed_loop(
+        period = self._period
+        period.run(
             self.controller.kind,
             self.controller.kernel_state(),
             inner._plant,
@@ -297,26 +283,13 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
             dist,
             ref,
             inner._lim,
-            no_noise,
-            self._extra,
-            self._rsum,
-            self._peak,
-            self._status,
-            self._when,
-            no_marks,
-            no_out,
-            no_obs,
-            self._none_u,
-            self._scratch,
-            self._idx,
-            self._kreward,
-            0,
+            residual.reshape(1, 2),
             steps,
         )
-        status = int(self._status[0])
+        status = int(period.status[0])
         parts = self.controller.kernel_state()[6][0]  # (4, 2): s, u_eq, u_sw, u_c of the last controller step
         u_base = parts[1] + parts[2] + parts[3]
-        total = float(self._rsum[0])
+        total = float(period.rsum[0])
         if status == NON_FINITE_TORQUE:
             self._needs_reset = True
             inner._needs_reset = True
@@ -324,7 +297,7 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
                 f"the base controller {self.base_controller!r} gave a non-finite torque at t = {inner.time:g} s; "
                 "reset() the env"
             )
-        done = steps if status == RUNNING else int(self._when[0]) - k0
+        done = steps if status == RUNNING else int(period.when[0]) - k0
         inner._steps += done + (status == DIVERGED)
         lim = inner.spec_task.max_torque
         saturated = bool(np.any(np.abs(u_base + residual) > lim))
@@ -350,4 +323,8 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
 def register_residual() -> None:
     """Register ``TwoLinkTrackingResidual-v0`` (idempotent); ``import afsmc_gym`` should call it."""
     if RESIDUAL_ENV_ID not in registry:
-        register(id=RESIDUAL_ENV_ID, entry_point="afsmc_gym.envs.residual:TwoLinkTrackingResidualEnv")
+        register(
+            id=RESIDUAL_ENV_ID,
+            entry_point="afsmc_gym.envs.residual:TwoLinkTrackingResidualEnv",
+            vector_entry_point="afsmc_gym.envs.residual_vector:TwoLinkTrackingResidualVectorEnv",
+        )

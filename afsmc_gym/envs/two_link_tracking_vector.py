@@ -23,8 +23,9 @@ __all__ = ["TwoLinkTrackingVectorEnv"]
 FloatArray = NDArray[np.float64]
 
 
-def _autoreset_mode(mode: Any) -> AutoresetMode:
-    """``AutoresetMode.NEXT_STEP`` or ``DISABLED`` (also by value or name: "NextStep", "next_step", "disabled")."""
+def _autoreset_mode(mode: Any, same_step: bool = False) -> AutoresetMode:
+    """``AutoresetMode.NEXT_STEP`` or ``DISABLED``, and ``SAME_STEP`` if ``same_step`` (also by value or name:
+    "NextStep", "next_step", "disabled", "same_step")."""
     if isinstance(mode, AutoresetMode):
         found: AutoresetMode | None = mode
     elif isinstance(mode, str):
@@ -32,10 +33,11 @@ def _autoreset_mode(mode: Any) -> AutoresetMode:
         found = next((m for m in AutoresetMode if m.value.lower() == key), None)
     else:
         found = None
-    if found not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
+    allowed = (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED) + ((AutoresetMode.SAME_STEP,) if same_step else ())
+    if found not in allowed:
+        names = ", ".join(f"AutoresetMode.{m.name}" for m in allowed)
         raise ValueError(
-            f"autoreset_mode must be AutoresetMode.NEXT_STEP or AutoresetMode.DISABLED (or 'next_step', 'disabled'), "
-            f"got {mode!r}"
+            f"autoreset_mode must be one of {names} (or their values in snake case, e.g. 'next_step'), got {mode!r}"
         )
     return found  # type: ignore[return-value]
 

@@ -33,13 +33,15 @@ from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, ControllerState, contr
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
 
-__all__ = ["RUNNING", "closed_loop"]
+__all__ = ["HELD", "RUNNING", "AgentPeriod", "closed_loop"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 #: ``status`` values: still running, ended by a non-finite torque, ended by a plant divergence.
 RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
+#: ``status`` of an env that a call must not advance (it ended and waits for its reset).
+HELD = 3
 
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
@@ -140,3 +142,71 @@ def closed_loop(
                     rec_obs[i, j, m] = o[m]
                 rec_u[i, j, 0] = u[i, 0]
                 rec_u[i, j, 1] = u[i, 1]
+
+
+class AgentPeriod:
+    """:func:`closed_loop` for one agent period of N envs with a held extra torque, no measurement noise and no
+    recording (the residual envs' step): its scratch and output arrays allocated once.
+
+    After :meth:`run`, ``status`` (N,) and ``when`` (N,) say how each env's period ended and ``rsum`` (N,) holds
+    the sum of its plant steps' rewards."""
+
+    def __init__(self, n: int) -> None:
+        self.status = np.zeros(n, dtype=np.int64)
+        self.when = np.zeros(n, dtype=np.int64)
+        self.rsum = np.zeros(n)
+        self._peak = np.zeros((n, 2))
+        self._reward = np.zeros(n)
+        self._scratch = np.zeros(64)
+        self._idx = np.zeros(16, dtype=np.int64)
+        self._noise = np.empty((0, 0, 4))
+        self._marks = np.empty(0, dtype=np.int64)
+        self._out = np.empty((0, 1, 6))
+        self._rec_obs = np.empty((0, 0, 14))
+        self._rec_u = np.empty((0, 0, 2))
+
+    def run(
+        self,
+        kind: int,
+        ctrl: ControllerState,
+        plant: PlantArrays,
+        a: FloatArray,
+        dist: FloatArray,
+        ref: FloatArray,
+        lim: FloatArray,
+        extra: FloatArray,
+        steps: int,
+        active: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """``steps`` control steps of the envs ``active`` (all if None) with ``extra`` (N, 2) added to the
+        controller's torque; the arguments as :func:`closed_loop`'s."""
+        if active is None:
+            self.status[:] = RUNNING
+        else:
+            np.copyto(self.status, np.where(active, RUNNING, HELD))
+        self.when[:] = -1
+        self.rsum[:] = 0.0
+        closed_loop(
+            kind,
+            ctrl,
+            plant,
+            a,
+            dist,
+            ref,
+            lim,
+            self._noise,
+            extra,
+            self.rsum,
+            self._peak,
+            self.status,
+            self.when,
+            self._marks,
+            self._out,
+            self._rec_obs,
+            self._rec_u,
+            self._scratch,
+            self._idx,
+            self._reward,
+            0,
+            steps,
+        )
