@@ -1,10 +1,13 @@
 # Residual PPO on top of VUFSW-fit; env and residual as in sac_residual_fit.yaml (which says why they differ from the
-# published base's set-up), with two changes found by a search (baselines/tries/ppo_residual_fit_*.yaml, 1 seed each,
-# scored on the paper's scenario, which the 5 s training episodes start from): torque weight 5e-5 instead of 1e-4,
-# and 1M agent steps instead of 150k (the compiled residual env trains at ~2,800 steps/s here). The torque weight
-# sets where on the IAE/ISV trade-off the agent lands: 0 gave 20 s IAE -19 % / -19 % at ISV +25 % / +35 %, 2e-5
-# -17 % / -25 % at +24 % / +41 %, 5e-5 -7 % / -19 % at +5 % / +8 %, 1e-4 +8 % / -14 % at -13 % / -10 % (rod1 / rod2,
-# against VUFSW-fit); 5e-5 is the one that lowers IAE and ITAE on both joints at both horizons for the least ISV.
+# published base's set-up), with three changes found by searches (baselines/tries/ppo_residual_fit_*.yaml, 1 seed
+# each, scored on the paper's scenario, which the 5 s training episodes start from):
+# - torque weight 5e-5 instead of 1e-4. It sets where on the IAE/ISV trade-off the agent lands (20 s, rod1 / rod2,
+#   against VUFSW-fit, at a 10 ms agent period): 0 gave IAE -19 % / -19 % at ISV +25 % / +35 %, 2e-5 -17 % / -25 %
+#   at +24 % / +41 %, 5e-5 -7 % / -19 % at +5 % / +8 %, 1e-4 +8 % / -14 % at -13 % / -10 %;
+# - a 5 ms agent period instead of 10 ms (ppo_residual_fit_p5ms.yaml), with the time scales kept (gamma 0.99, GAE
+#   lambda 0.975, 512-step rollouts, 2M agent steps = the same simulated time as 1M at 10 ms): seed 0 gave IAE
+#   -5 % / -23 %, ITAE -27 % / -53 % at ISV -1 % / -2 %, where 10 ms gave -7 % / -19 %, -26 % / -31 % at +5 % / +8 %;
+# - 2M agent steps (the batched residual env trains at about 2,400 steps/s here).
 algo: ppo
 env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
@@ -12,21 +15,21 @@ env_kwargs:
 residual:
   base_controller: VUFSW-fit
   residual_scale: [20.0, 10.0]
-  agent_period: 0.01
+  agent_period: 0.005
   zero_init: true
 obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
 n_envs: 8
-n_timesteps: 1.0e+6
-eval_freq: 20000
+n_timesteps: 2.0e+6
+eval_freq: 40000
 checkpoint_freq: 250000
 train_horizon: 5.0
 hyperparams:
   learning_rate: 3.0e-4
-  n_steps: 256
-  batch_size: 128
+  n_steps: 512
+  batch_size: 256
   n_epochs: 10
-  gamma: 0.98
-  gae_lambda: 0.95
+  gamma: 0.99
+  gae_lambda: 0.975
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
