@@ -18,7 +18,9 @@ over leading axes: ``x`` has shape ``(..., 4)``, ``u`` and ``d`` shape ``(..., 2
 
 These are the numpy forms of the physics (for analysis and as the reference of the tests); the envs step the plant
 with the compiled kernel :mod:`afsmc_gym.kernels.plant`, the same arithmetic on one env at a time, and
-``tests/test_dynamics.py`` holds the two equal.
+``tests/test_dynamics.py`` holds the two equal bit for bit. ``sin q2`` and ``cos q2`` come from :func:`sincos`
+everywhere here (not libm's): branch-free arithmetic that gives the same bits on numpy arrays, on floats and
+compiled, and that LLVM can vectorise over envs (a call to libm stops it).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ __all__ = [
     "mass_matrix",
     "rk4_components",
     "rk4_step",
+    "sincos",
     "state_derivative",
 ]
 
@@ -110,6 +113,82 @@ class PlantParams:
         return np.array([a1, a2, a3, a4], dtype=np.float64)
 
 
+# fdlibm's constants (e_rem_pio2.c, k_sin.c, k_cos.c), for sincos
+_TWO_OVER_PI = 6.36619772367581382433e-01  # invpio2
+_PIO2_1 = 1.57079632673412561417e00  # first 33 bits of pi/2
+_PIO2_2 = 6.07710050630396597660e-11  # next 33 bits
+_PIO2_3 = 2.02226624871116645580e-21  # next 33 bits
+_PIO2_3T = 8.47842766036889956997e-32  # pi/2 - (PIO2_1 + PIO2_2 + PIO2_3)
+_SHIFT = 6755399441055744.0  # 1.5 * 2**52: (t + SHIFT) - SHIFT is t rounded to the nearest integer, |t| < 2**51
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+
+
+@register_jitable(inline="always", error_model="numpy")
+def sincos(x: Any) -> tuple[Any, Any]:
+    """``(sin x, cos x)`` by fdlibm's algorithm, without branches or calls: the plant's one sine and cosine.
+
+    fdlibm (Sun, 1993; ``e_rem_pio2.c``, ``k_sin.c``, ``k_cos.c``, as in glibc, musl and FreeBSD):
+
+    - Cody-Waite reduction by ``pi/2``: ``k = rint(x 2/pi)`` (the ``1.5 * 2^52`` rounding trick), ``x - k pi/2``
+      with ``pi/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T`` (three 33-bit pieces, so that ``k PIO2_j`` is exact for
+      ``|k| < 2^20``, and the tail), kept as a double-double ``y + yl`` with ``|y| <= pi/4``;
+    - ``sin y ~ y + y^3 (S1 + y^2 S2 + ... + y^10 S6)`` and ``cos y ~ 1 - y^2/2 + y^4 (C1 + ... + y^10 C6)``,
+      fdlibm's minimax polynomials (``__kernel_sin``, ``__kernel_cos``, error below 2^-58 on ``[-pi/4, pi/4]``)
+      with the ``yl`` correction;
+    - the quadrant ``m = k mod 4`` picks ``(sin, cos) = (s, c), (c, -s), (-s, -c), (-c, s)``, by arithmetic:
+      products with 0, 1 and -1 and sums with a zero, which are exact (so the ``sin(-0.0)`` is ``+0.0``).
+
+    Measured against glibc's ``sin``/``cos`` (``np.sin``/``np.cos``): at most 1 ulp apart over 1e7 uniform points
+    of ``[-100, 100]`` and 2e6 of ``[-1000, 1000]`` plus points within 1e-6 and within 40 ulps of ``k pi/2``
+    (``|k| <= 640``); about 3 % of the values differ from glibc's by 1 ulp (``tests/test_dynamics.py`` checks
+    this, and against ``math.sin``/``mpmath``). That holds for ``|x| < 2^20 pi/2 ~ 1.6e6``, where ``k PIO2_1`` is
+    exact; above, the absolute error grows like ``|x| 2^-53``, about the argument's own ulp (measured: 1e-9 up to
+    1e7, 6e-5 up to 1e12, of order 1 above 1e15). The plant's angles stay within ``max_angle`` (100 rad by
+    default). ``nan`` and ``+-inf`` give ``nan``.
+
+    The same operations in the same order on numpy arrays (of any shape), on Python floats and compiled
+    (``register_jitable``; no ``fastmath``: the rounding trick and the double-double need IEEE order), so every
+    form gives the same bits; compiled in a loop over envs, LLVM vectorises it.
+    """
+    kf = (x * _TWO_OVER_PI + _SHIFT) - _SHIFT
+    r = x - kf * _PIO2_1  # exact for |k| < 2^20
+    t = kf * _PIO2_2  # exact
+    y0 = r - t
+    lo = (((r - y0) - t) - kf * _PIO2_3) - kf * _PIO2_3T  # the rounding error of y0, minus the rest of k pi/2
+    y = y0 + lo
+    yl = (y0 - y) + lo
+    z = y * y
+    # __kernel_sin(y, yl, 1)
+    v = z * y
+    rs = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
+    s = y - ((z * (0.5 * yl - v * rs) - yl) - v * _S1)
+    # __kernel_cos(y, yl)
+    w2 = z * z
+    rc = z * (_C1 + z * (_C2 + z * _C3)) + w2 * w2 * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + (z * rc - y * yl))
+    # quadrant m = k mod 4 = 2 hi + odd, exact; c >= cos(pi/4) > 0
+    m = kf - 4.0 * np.floor(0.25 * kf)
+    hi = np.floor(0.5 * m)
+    odd = m - 2.0 * hi
+    even = 1.0 - odd
+    sign_sin = 1.0 - 2.0 * hi  # - for m = 2, 3
+    sign_cos = 1.0 - 2.0 * (odd + hi - 2.0 * odd * hi)  # - for m = 1, 2
+    return sign_sin * (s * even + c * odd), sign_cos * (c * even + s * odd)
+
+
 def _split_coefficients(a: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     arr = np.asarray(a, dtype=np.float64)
     if arr.shape[-1:] != (4,):
@@ -120,8 +199,8 @@ def _split_coefficients(a: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArra
 def mass_matrix(q2: ArrayLike, a: ArrayLike) -> FloatArray:
     """Inertia matrix M(q) of eq. (5.2), shape ``(..., 2, 2)``; it depends on q2 only."""
     a1, a2, a3, a4 = _split_coefficients(a)
-    q2 = np.asarray(q2, dtype=np.float64)
-    m12 = a2 + a3 * np.cos(q2) + a4 * np.sin(q2)
+    sin_q2, cos_q2 = sincos(np.asarray(q2, dtype=np.float64))
+    m12 = a2 + a3 * cos_q2 + a4 * sin_q2
     m11 = a1 + 2.0 * (m12 - a2)
     m22 = np.broadcast_to(a2, m12.shape)
     return np.stack([np.stack([m11, m12], axis=-1), np.stack([m12, m22], axis=-1)], axis=-2)
@@ -132,21 +211,22 @@ def coriolis_matrix(x: ArrayLike, a: ArrayLike) -> FloatArray:
     _, _, a3, a4 = _split_coefficients(a)
     x = np.asarray(x, dtype=np.float64)
     dq1, q2, dq2 = x[..., 1], x[..., 2], x[..., 3]
-    h = a3 * np.sin(q2) - a4 * np.cos(q2)
+    sin_q2, cos_q2 = sincos(q2)
+    h = a3 * sin_q2 - a4 * cos_q2
     zero = np.zeros_like(h * dq1)
     return np.stack([np.stack([-h * dq2, -h * (dq1 + dq2)], axis=-1), np.stack([h * dq1, zero], axis=-1)], axis=-2)
 
 
-@register_jitable(error_model="numpy")
+@register_jitable(inline="always", error_model="numpy")
 def _accel(v1: Any, q2: Any, v2: Any, u1: Any, u2: Any, a1: Any, a2: Any, a3: Any, a4: Any) -> Any:
     """``M^{-1}(u - C dq)`` by components; works on arrays (numpy) and, compiled, on floats (the plant kernel).
 
     With ``p = a3 cos q2 + a4 sin q2``: ``M12 = a2 + p``, ``M11 = a1 + 2p``, ``h = a3 sin q2 - a4 cos q2``,
     ``det M = a2 (a1 - a2) - p^2``,
-    ``C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]``, and M is inverted in closed form.
+    ``C dq = [-h dq2 (2 dq1 + dq2), h dq1^2]``, and M is inverted in closed form. ``sin q2``, ``cos q2``:
+    :func:`sincos`.
     """
-    c = np.cos(q2)
-    s = np.sin(q2)
+    s, c = sincos(q2)
     p = a3 * c + a4 * s
     m12 = a2 + p
     h = a3 * s - a4 * c
@@ -177,7 +257,7 @@ def state_derivative(x: ArrayLike, u: ArrayLike, d: ArrayLike, a: ArrayLike) -> 
     return np.stack([x[..., 1], qdd[..., 0], x[..., 3], qdd[..., 1]], axis=-1)
 
 
-@register_jitable(error_model="numpy")
+@register_jitable(inline="always", error_model="numpy")
 def rk4_components(
     q1: Any,
     v1: Any,

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from afsmc_gym.dynamics import (
     PlantParams,
@@ -14,6 +15,7 @@ from afsmc_gym.dynamics import (
     coriolis_matrix,
     mass_matrix,
     rk4_step,
+    sincos,
     state_derivative,
 )
 from afsmc_gym.kernels.plant import rk4
@@ -122,16 +124,96 @@ def test_rk4_converges_fourth_order_on_the_arm() -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_plant_kernel_equals_the_numpy_form(seed: int) -> None:
-    """The compiled RK4 of afsmc_gym.kernels.plant (libm's sin and cos) against dynamics.rk4_step (numpy's):
-    equal to the last few bits."""
+    """The compiled RK4 of afsmc_gym.kernels.plant against dynamics.rk4_step (numpy, batched): the same
+    arithmetic, sincos included, so the same bits."""
     rng = np.random.default_rng(seed)
     a = PlantParams(me=rng.uniform(1, 3)).coefficients()
-    x = rng.uniform(-2, 2, size=4)
-    u = rng.uniform(-10, 10, size=2)
-    d = [rng.uniform(-1, 1, size=2) for _ in range(3)]
+    x = rng.uniform(-2, 2, size=(64, 4))
+    x[0, 2] = 100.0 * rng.uniform(-1, 1)
+    u = rng.uniform(-10, 10, size=(64, 2))
+    d = [rng.uniform(-1, 1, size=(64, 2)) for _ in range(3)]
     batched = rk4_step(x, u, (d[0], d[1], d[2]), 1e-3, a)
-    compiled = rk4(*x, *u, *np.concatenate(d), 1e-3, *a)
-    assert_allclose(compiled, batched, rtol=1e-14, atol=1e-15)
+    for i in range(64):
+        compiled = rk4(*x[i], *u[i], *np.concatenate([di[i] for di in d]), 1e-3, *a)
+        assert_array_equal(np.array(compiled), batched[i])
+
+
+# ---------------------------------------------------------------------- sincos
+def _ulps(got: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``|got - ref|`` in units of the last place of ``ref``."""
+    return np.abs(got - ref) / np.spacing(np.abs(ref))
+
+
+def _sincos_points() -> np.ndarray:
+    """Uniform points of the plant's range and beyond, and points at, a few ulps from and within 1e-6 of
+    ``k pi/2`` (``|k| <= 640``, ``|x| <= ~1e3``), where the reduction cancels most."""
+    rng = np.random.default_rng(7)
+    base = np.arange(-640, 641) * (np.pi / 2)
+    near, up, down = [base], base, base
+    for _ in range(20):
+        up, down = np.nextafter(up, np.inf), np.nextafter(down, -np.inf)
+        near += [up, down]
+    tiny = np.array([0.0, -0.0, 5e-324, -5e-324, 1e-300, 1e-20, 1e-8, -1e-8, 1e-4])
+    return np.concatenate(
+        [
+            rng.uniform(-100, 100, 1_000_000),
+            rng.uniform(-1e3, 1e3, 200_000),
+            rng.uniform(-1.6e6, 1.6e6, 100_000),
+            *near,
+            (base + rng.uniform(-1e-6, 1e-6, (50, base.size))).ravel(),
+            tiny,
+        ]
+    )
+
+
+@numba.njit(error_model="numpy")
+def _sincos_compiled(x: np.ndarray, s: np.ndarray, c: np.ndarray) -> None:
+    for i in range(x.shape[0]):
+        s[i], c[i] = sincos(x[i])
+
+
+def test_sincos_numpy_floats_and_compiled_give_the_same_bits() -> None:
+    x = _sincos_points()
+    s, c = sincos(x)
+    s_jit, c_jit = np.empty_like(x), np.empty_like(x)
+    _sincos_compiled(x, s_jit, c_jit)
+    assert_array_equal(s.view(np.int64), s_jit.view(np.int64))
+    assert_array_equal(c.view(np.int64), c_jit.view(np.int64))
+    for v in x[::50_000]:
+        sv, cv = sincos(float(v))
+        assert (sv, cv) == (s[x == v][0], c[x == v][0])
+    with np.errstate(invalid="ignore"):
+        assert np.isnan(sincos(np.array([np.nan, np.inf, -np.inf]))).all()
+
+
+def test_sincos_within_one_ulp_of_libm() -> None:
+    """At most 1 ulp from numpy's sin and cos (glibc's here) over the points of :func:`_sincos_points`; most
+    values equal (about 3 % differ by 1 ulp)."""
+    x = _sincos_points()
+    s, c = sincos(x)
+    assert _ulps(s, np.sin(x)).max() <= 1.0
+    assert _ulps(c, np.cos(x)).max() <= 1.0
+    assert np.mean(s == np.sin(x)) > 0.9 and np.mean(c == np.cos(x)) > 0.9
+
+
+def test_sincos_against_an_independent_reference() -> None:
+    """Within 1 ulp of sin and cos computed with 50 digits (mpmath; ``math.sin``/``math.cos`` without it), on
+    uniform points and the points nearest ``k pi/2``."""
+    rng = np.random.default_rng(11)
+    base = np.arange(-640, 641, 7) * (np.pi / 2)
+    x = np.concatenate([rng.uniform(-100, 100, 2000), base, np.nextafter(base, np.inf), rng.uniform(-1e5, 1e5, 500)])
+    s, c = sincos(x)
+    try:
+        import mpmath
+    except ImportError:  # pragma: no cover - mpmath comes with sympy (torch)
+        ref_s = np.array([math.sin(v) for v in x])
+        ref_c = np.array([math.cos(v) for v in x])
+    else:
+        with mpmath.workdps(50):
+            ref_s = np.array([float(mpmath.sin(mpmath.mpf(float(v)))) for v in x])
+            ref_c = np.array([float(mpmath.cos(mpmath.mpf(float(v)))) for v in x])
+    assert _ulps(s, ref_s).max() <= 1.0
+    assert _ulps(c, ref_c).max() <= 1.0
 
 
 def test_state_derivative_layout() -> None:

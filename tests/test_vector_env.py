@@ -5,11 +5,15 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 import afsmc_gym  # noqa: F401
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
+from afsmc_gym.envs.task import TaskSpec
+from afsmc_gym.kernels.plant import plant_limits, plant_step
 from afsmc_gym.signals import SquareWave
 
 
@@ -250,3 +254,88 @@ def test_disabled_mode_through_make_vec() -> None:
     *_, trunc, _ = venv.step(np.zeros((2, 2)))
     assert trunc.all()  # held, not reset
     assert_allclose(venv.unwrapped.time, t_end)
+
+
+# ---------------------------------------------------------------------- the plant kernel's two paths
+def _plant_case(n: int, seed: int, lim_q: float, lim_v: float) -> dict[str, object]:
+    """Inputs of ``plant_step`` that its vectorised path takes (substeps 1, lockstep, shared signals and
+    coefficients): random states, some inactive envs, some that leave the bounds (through ``|q|`` and ``|dq|``)
+    and some with a NaN, random step counts, sums and signal tables (read-only, as the envs pass them)."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-3, 3, (n, 4))
+    x[rng.random(n) < 0.2, 2] = lim_q * (1 - 1e-7)
+    x[rng.random(n) < 0.2, 1] = lim_v * (1 - 1e-7)
+    x[rng.random(n) < 0.1, rng.integers(0, 4)] = np.nan
+    plant = (
+        x,
+        rng.uniform(-100, 100, (n, 2)),
+        rng.integers(0, 100_000, n),
+        rng.uniform(-1, 1, (n, 2)),
+        *(rng.uniform(0, 10, (n, 2)) for _ in range(3)),
+        rng.uniform(-1, 1, (n, 2)),
+        rng.uniform(-1, 1, (n, 14)),
+    )
+    m = 5
+    dist = rng.uniform(-2, 2, (m, 6, 1))
+    ref = rng.uniform(-2, 2, (m + 1, 6, 1))
+    lim = plant_limits(TaskSpec.build(max_angle=lim_q, max_velocity=lim_v, reward_weights=(1.0, 0.01)))
+    return {
+        "plant": plant,
+        "a": PlantParams(me=rng.uniform(1, 3)).coefficients()[None, :],
+        "dist": dist,
+        "ref": ref,
+        "ofs": np.array([rng.integers(0, m)]),
+        "lim": lim,
+        "active": rng.random(n) < 0.8,
+    }
+
+
+def _run_plant(case: dict[str, object], n: int, **changes: object) -> tuple[list[np.ndarray], int]:
+    args = {**case, **changes}
+    plant = tuple(np.array(v) for v in args["plant"])  # type: ignore[attr-defined]
+    dist, ref = np.array(args["dist"]), np.array(args["ref"])
+    dist.flags.writeable = ref.flags.writeable = False
+    diverged, reward = np.ones(n, dtype=bool), np.full(n, 7.0)
+    n_div = plant_step(plant, args["a"], dist, ref, args["ofs"], args["lim"], args["active"], diverged, reward)
+    return [*plant, diverged, reward], n_div
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    n=st.integers(1, 11),
+    seed=st.integers(0, 2**31 - 1),
+    lim_q=st.sampled_from([3.5, 100.0]),
+    lim_v=st.sampled_from([5.0, 1000.0]),
+)
+def test_plant_step_fast_path_equals_the_per_env_path(n: int, seed: int, lim_q: float, lim_v: float) -> None:
+    """plant_step's vectorised lockstep loop (N >= 4) against its env-by-env path (plant_env, which the closed
+    loop runs), bit for bit in every output: the same inputs, with the coefficients, the offsets or the signal
+    tables given per env (equal columns), which sends plant_step down the per-env path."""
+    case = _plant_case(n, seed, lim_q, lim_v)
+    fast, n_fast = _run_plant(case, n)
+    assert n_fast == int(fast[-2].sum())
+    dist, ref = case["dist"], case["ref"]
+    for changes in (
+        {"a": np.repeat(case["a"], n, axis=0)},  # type: ignore[call-overload]
+        {"ofs": np.repeat(case["ofs"], n)},  # type: ignore[call-overload]
+        {"dist": np.repeat(dist, n, axis=2), "ref": np.repeat(ref, n, axis=2)},  # type: ignore[call-overload]
+    ):
+        slow, n_slow = _run_plant(case, n, **changes)
+        assert n_slow == n_fast
+        for got, want in zip(fast, slow, strict=True):
+            assert got.tobytes() == want.tobytes()
+
+
+def test_plant_step_takes_arrays_of_any_layout() -> None:
+    """Non-contiguous plant arrays (which the vectorised path's flat indexing cannot take) go down the per-env
+    path, with the same numbers."""
+    n = 6
+    case = _plant_case(n, 3, 100.0, 1000.0)
+    fast, _ = _run_plant(case, n)
+    wide = np.zeros((n, 8))
+    wide[:, ::2] = case["plant"][0]  # type: ignore[index]
+    plant = list(case["plant"])  # type: ignore[call-overload]
+    plant[0] = wide[:, ::2]
+    strided, _ = _run_plant({**case, "plant": tuple(plant)}, n)
+    for got, want in zip(fast, strided, strict=True):
+        assert got.tobytes() == want.tobytes()

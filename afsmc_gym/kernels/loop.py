@@ -20,6 +20,13 @@ indexed by the step only: ``dist`` (steps * substeps, 6, R) and ``ref`` (steps *
 from the chunk's first plant step, as :func:`~afsmc_gym.kernels.plant.plant_step` reads them (``R = 1``: shared
 signals, else column ``i`` for env ``i``); the plant coefficients ``a`` are (1, 4) or (N, 4); the measurement
 noise ``noise`` is (N, steps, 4), or empty for none.
+
+The plant is :func:`~afsmc_gym.kernels.plant.plant_env` (the plant kernel's per-env path, with
+:func:`~afsmc_gym.dynamics.sincos` for ``sin q2``, ``cos q2``), inlined here. numba's on-disk cache of
+:func:`closed_loop` is checked against this file's time stamp only, not against those of the functions it inlines
+(:mod:`afsmc_gym.kernels.plant`, :mod:`afsmc_gym.kernels.controllers`, :mod:`afsmc_gym.dynamics`): a change of
+arithmetic there must come with a change of this file (or a cleared ``__pycache__``), or an old cache keeps the
+old numbers here.
 """
 
 from __future__ import annotations

@@ -21,13 +21,23 @@ Signals: ``dist`` and ``ref`` have shape ``(M, 6, R)``, with ``R = 1`` (shared b
 ``i`` reads its plant step ``k_i + j`` (substep ``j``) at row ``ofs + j`` of ``dist`` and the reference at
 ``k_i + j + 1`` at row ``ofs + j + 1`` of ``ref``, where ``ofs`` is ``ofs[0]`` (``ofs`` of length 1, every env
 in lockstep) or ``ofs[i]``. Plant coefficients ``a`` have shape ``(1, 4)`` (shared) or ``(N, 4)``.
+
+Two paths, the same bits: :func:`plant_env` integrates one env (the general path, which the closed loop
+:mod:`afsmc_gym.kernels.loop` calls too), and :func:`plant_step` runs it env by env, except in the common case of
+one plant step per period (``substeps = 1``), envs in lockstep (``ofs`` of length 1), shared signals (``R = 1``)
+and shared coefficients (``a`` of shape ``(1, 4)``) with C-contiguous arrays and ``N >= 4``, where
+:func:`_lockstep` steps every env in one branch-free loop that LLVM vectorises (4 envs per AVX2 instruction). Both call
+:func:`~afsmc_gym.dynamics.rk4_components` and the helpers below, so the arithmetic is written once;
+``tests/test_vector_env.py`` checks the two paths equal bit for bit.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import types
+from numba.extending import overload
 from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import rk4_components as rk4
@@ -65,6 +75,46 @@ def plant_limits(task: TaskSpec) -> FloatArray:
             task.max_torque,
         ]
     )
+
+
+@jit(cache=True, inline="always")
+def _within(n1: float, n2: float, n3: float, n4: float, lim_q: float, lim_v: float) -> bool:
+    """Whether the state ``(q1, dq1, q2, dq2)`` is within ``|q| <= lim_q``, ``|dq| <= lim_v`` (NaN fails every
+    comparison, so a non-finite state is not). Without short-circuits: a select in the vectorised loop."""
+    return (abs(n1) <= lim_q) & (abs(n3) <= lim_q) & (abs(n2) <= lim_v) & (abs(n4) <= lim_v)
+
+
+@jit(cache=True, inline="always")
+def _trapezoid(w: float, t0: float, t1: float, e0: float, e1: float) -> tuple[float, float]:
+    """One plant step of the trapezoid rule with ``w = h/2``: ``(w (|e0| + |e1|), w (t0 |e0| + t1 |e1|))``, the
+    increments of IAE and ITAE from the error ``e0`` at ``t0`` to ``e1`` at ``t1``."""
+    b = abs(e0)
+    c = abs(e1)
+    return w * (b + c), w * (t0 * b + t1 * c)
+
+
+@jit(cache=True, inline="always")
+def _reward(we: float, wu: float, period: float, di1: float, di2: float, s1: float, s2: float) -> float:
+    """``-(w_e (dIAE_1 + dIAE_2) + w_u (dISV_1 + dISV_2)) / control_period``."""
+    return -(we * (di1 + di2) + wu * (s1 + s2)) / period
+
+
+@jit(cache=True, inline="always")
+def _observe(
+    obs: FloatArray, i: int, q1: float, v1: float, q2: float, v2: float, ref: FloatArray, r: int, rcol: int
+) -> None:
+    """Row ``i`` of the observations from the state and the reference row ``r`` (column ``rcol``):
+    ``[x, y_d - y, dy_d - dy, y_d, dy_d, ddy_d]``."""
+    obs[i, 0] = q1
+    obs[i, 1] = v1
+    obs[i, 2] = q2
+    obs[i, 3] = v2
+    obs[i, 4] = ref[r, 0, rcol] - q1
+    obs[i, 5] = ref[r, 1, rcol] - q2
+    obs[i, 6] = ref[r, 2, rcol] - v1
+    obs[i, 7] = ref[r, 3, rcol] - v2
+    for m in range(6):
+        obs[i, 8 + m] = ref[r, m, rcol]
 
 
 @jit(cache=True, inline="always", error_model="numpy")
@@ -125,8 +175,7 @@ def plant_env(
             a3,
             a4,
         )
-        # NaN fails every comparison, so a non-finite state counts as out of bounds
-        if not (abs(n1) <= lim_q and abs(n3) <= lim_q and abs(n2) <= lim_v and abs(n4) <= lim_v):
+        if not _within(n1, n2, n3, n4, lim_q, lim_v):
             diverged = True
             break
         t0 = kk * h
@@ -135,14 +184,12 @@ def plant_env(
         r = ofs + j + 1
         m1 = ref[r, 0, rcol] - n1
         m2 = ref[r, 1, rcol] - n3
-        b1 = abs(e1)
-        b2 = abs(e2)
-        c1 = abs(m1)
-        c2 = abs(m2)
-        di1 += w * (b1 + c1)
-        di2 += w * (b2 + c2)
-        dt1 += w * (t0 * b1 + t1 * c1)
-        dt2 += w * (t0 * b2 + t1 * c2)
+        i1, j1 = _trapezoid(w, t0, t1, e1, m1)
+        i2, j2 = _trapezoid(w, t0, t1, e2, m2)
+        di1 += i1
+        di2 += i2
+        dt1 += j1
+        dt2 += j2
         e1 = m1
         e2 = m2
         q1, v1, q2, v2 = n1, n2, n3, n4
@@ -158,7 +205,7 @@ def plant_env(
     isv[i, 0] += s1
     isv[i, 1] += s2
     k[i] = kk
-    reward[i] = -(lim[4] * (di1 + di2) + lim[5] * (s1 + s2)) / lim[6]
+    reward[i] = _reward(lim[4], lim[5], lim[6], di1, di2, s1, s2)
     if kk != k0:
         x[i, 0] = q1
         x[i, 1] = v1
@@ -167,17 +214,124 @@ def plant_env(
         e[i, 0] = e1
         e[i, 1] = e2
     if not diverged:
-        obs[i, 0] = q1
-        obs[i, 1] = v1
-        obs[i, 2] = q2
-        obs[i, 3] = v2
-        obs[i, 4] = ref[r, 0, rcol] - q1
-        obs[i, 5] = ref[r, 1, rcol] - q2
-        obs[i, 6] = ref[r, 2, rcol] - v1
-        obs[i, 7] = ref[r, 3, rcol] - v2
-        for m in range(6):
-            obs[i, 8 + m] = ref[r, m, rcol]
+        _observe(obs, i, q1, v1, q2, v2, ref, r, rcol)
     return diverged
+
+
+@jit(**KERNEL_OPTIONS, error_model="numpy")
+def _lockstep_c(
+    plant: PlantArrays,
+    a: FloatArray,
+    dist: FloatArray,
+    ref: FloatArray,
+    q: int,
+    lim: FloatArray,
+    active: NDArray[np.bool_],
+    diverged: NDArray[np.bool_],
+    reward: FloatArray,
+) -> int:
+    """:func:`plant_step` when one plant step makes the period (``substeps = 1``), every env reads row ``q`` of
+    ``dist`` and row ``q + 1`` of ``ref`` (lockstep), the signals and the coefficients are shared and the arrays
+    C-contiguous: :func:`plant_env`'s arithmetic for every env, in one loop that LLVM vectorises.
+
+    What makes it vectorise: no branch (an env that is inactive or diverges keeps its values by selects; its
+    increments are 0, as :func:`plant_env` adds them), no call (:func:`~afsmc_gym.dynamics.sincos`, not libm),
+    flat indexing of the (N, 4) and (N, 2) arrays (constant strides; numba's 2-D indexing uses the runtime
+    strides, which stops the vectoriser) and the observation rows (stride 14, more than LLVM interleaves) written
+    in a second, scalar loop. Returns the number of envs that diverged."""
+    x, u, k, e, iae, itae, isv, dmid, obs = plant
+    xf = x.reshape(-1)
+    uf = u.reshape(-1)
+    ef = e.reshape(-1)
+    iaef = iae.reshape(-1)
+    itaef = itae.reshape(-1)
+    isvf = isv.reshape(-1)
+    dmf = dmid.reshape(-1)
+    h = lim[0]
+    lim_q = lim[2]
+    lim_v = lim[3]
+    we = lim[4]
+    wu = lim[5]
+    period = lim[6]
+    w = 0.5 * h
+    a1, a2, a3, a4 = a[0, 0], a[0, 1], a[0, 2], a[0, 3]
+    d01, d02, dm1, dm2, de1, de2 = (
+        dist[q, 0, 0],
+        dist[q, 1, 0],
+        dist[q, 2, 0],
+        dist[q, 3, 0],
+        dist[q, 4, 0],
+        dist[q, 5, 0],
+    )
+    yd1 = ref[q + 1, 0, 0]
+    yd2 = ref[q + 1, 1, 0]
+    n_div = 0
+    for i in range(x.shape[0]):
+        act = active[i]
+        q1, v1, q2, v2 = xf[4 * i], xf[4 * i + 1], xf[4 * i + 2], xf[4 * i + 3]
+        u1, u2 = uf[2 * i], uf[2 * i + 1]
+        n1, n2, n3, n4 = rk4(q1, v1, q2, v2, u1, u2, d01, d02, dm1, dm2, de1, de2, h, a1, a2, a3, a4)
+        ok = _within(n1, n2, n3, n4, lim_q, lim_v)
+        adv = act & ok
+        kk = k[i]
+        e1, e2 = ef[2 * i], ef[2 * i + 1]
+        m1 = yd1 - n1
+        m2 = yd2 - n3
+        i1, j1 = _trapezoid(w, kk * h, (kk + 1) * h, e1, m1)
+        i2, j2 = _trapezoid(w, kk * h, (kk + 1) * h, e2, m2)
+        di1 = i1 if adv else 0.0
+        di2 = i2 if adv else 0.0
+        dt1 = j1 if adv else 0.0
+        dt2 = j2 if adv else 0.0
+        held = h if adv else 0.0  # (steps done) h
+        s1 = u1 * u1 * held
+        s2 = u2 * u2 * held
+        # an inactive env keeps its sums (selects, not an if: masked stores of stride 2 do not vectorise)
+        iaef[2 * i] = iaef[2 * i] + di1 if act else iaef[2 * i]
+        iaef[2 * i + 1] = iaef[2 * i + 1] + di2 if act else iaef[2 * i + 1]
+        itaef[2 * i] = itaef[2 * i] + dt1 if act else itaef[2 * i]
+        itaef[2 * i + 1] = itaef[2 * i + 1] + dt2 if act else itaef[2 * i + 1]
+        isvf[2 * i] = isvf[2 * i] + s1 if act else isvf[2 * i]
+        isvf[2 * i + 1] = isvf[2 * i + 1] + s2 if act else isvf[2 * i + 1]
+        reward[i] = _reward(we, wu, period, di1, di2, s1, s2) if act else 0.0
+        div = act & (not ok)
+        diverged[i] = div
+        n_div += div
+        k[i] = kk + 1 if adv else kk
+        xf[4 * i] = n1 if adv else q1
+        xf[4 * i + 1] = n2 if adv else v1
+        xf[4 * i + 2] = n3 if adv else q2
+        xf[4 * i + 3] = n4 if adv else v2
+        ef[2 * i] = m1 if adv else e1
+        ef[2 * i + 1] = m2 if adv else e2
+        dmf[2 * i] = dm1 if adv else dmf[2 * i]
+        dmf[2 * i + 1] = dm2 if adv else dmf[2 * i + 1]
+    for i in range(x.shape[0]):
+        if active[i] and not diverged[i]:
+            _observe(obs, i, x[i, 0], x[i, 1], x[i, 2], x[i, 3], ref, q + 1, 0)
+    return n_div
+
+
+def _lockstep(*args: Any) -> int:
+    """:func:`_lockstep_c` (same arguments) where the plant's arrays are C-contiguous, else ``-1`` (not taken):
+    chosen when :func:`plant_step` is compiled for the arrays' types (``reshape`` needs contiguous arrays)."""
+    raise NotImplementedError("compiled only (numba overload)")
+
+
+@overload(_lockstep, jit_options={"error_model": "numpy", "_nrt": False})  # type: ignore[typeddict-unknown-key]
+def _lockstep_for_layouts(*args: Any) -> Any:
+    """The implementation of :func:`_lockstep` for the arguments' types."""
+    if all(isinstance(t, types.Array) and t.layout == "C" for t in args[0]):
+
+        def fast(*args: Any) -> Any:
+            return _lockstep_c(*args)
+
+        return fast
+
+    def not_taken(*args: Any) -> Any:
+        return -1
+
+    return not_taken
 
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
@@ -196,8 +350,25 @@ def plant_step(
     observation rows of the envs that advanced without diverging are written); ``diverged`` (N,) and ``reward``
     (N,) are written. The layout of the signal tables, ``ofs`` and ``lim``: module docstring and
     :func:`plant_env`. Returns the number of envs that diverged. Compiled without reference counting (it
-    allocates nothing; see :mod:`afsmc_gym.kernels.controllers`)."""
+    allocates nothing; see :mod:`afsmc_gym.kernels.controllers`).
+
+    ``substeps = 1``, lockstep, shared signals and coefficients, C-contiguous arrays and ``N >= 4``: the
+    vectorised :func:`_lockstep_c`; anything else (``substeps > 1``, per-env offsets, signals or plants, other
+    layouts, fewer envs than one AVX2 vector: the single env, where the fast path's set-up costs more than it
+    saves, measured 1050 against 930 ns a call at N = 1): :func:`plant_env` env by env. The two give the same
+    bits."""
     x = plant[0]
+    if (
+        x.shape[0] >= 4
+        and lim[1] == 1.0
+        and ofs.shape[0] == 1
+        and dist.shape[2] == 1
+        and ref.shape[2] == 1
+        and a.shape[0] == 1
+    ):
+        n_fast = _lockstep(plant, a, dist, ref, ofs[0], lim, active, diverged, reward)
+        if n_fast >= 0:
+            return n_fast
     n_div = 0
     single = ofs.shape[0] == 1
     for i in range(x.shape[0]):
