@@ -138,3 +138,42 @@ def test_no_cache_location_degrades_to_compiling_in_memory(tmp_path: Path) -> No
         [sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True, check=True
     ).stdout
     assert out.startswith("1 [0. 0.]"), out
+
+
+# ---------------------------------------------------------------------------------------------- the kernels' cache
+def test_kernel_cache_stamp_covers_every_inlined_source() -> None:
+    """A package kernel's cache is stamped with the contents of every file a kernel compiles in (numba alone stamps
+    a kernel's own file only: a change of dynamics.py would leave the old compiled plant in use)."""
+    import hashlib
+    from pathlib import Path
+
+    from afsmc_gym.kernels import jit as kjit
+    from afsmc_gym.kernels.loop import closed_loop
+    from afsmc_gym.kernels.plant import plant_step
+
+    package = Path(kjit.__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for name in kjit.KERNEL_SOURCES:
+        digest.update(name.encode())
+        digest.update((package / name).read_bytes())
+    assert kjit.sources_stamp() == digest.hexdigest()
+    for kernel in (plant_step, closed_loop):
+        locator = kernel._cache._impl.locator
+        assert isinstance(locator, kjit._KernelSourcesStamp)
+        assert locator.get_source_stamp()[1] == kjit.sources_stamp()
+    # every file that a kernel module imports numba code from is in the stamp
+    for name in kjit.KERNEL_SOURCES:
+        assert (package / name).is_file(), name
+    imported = {"dynamics.py"} | {
+        f"kernels/{p.name}" for p in (package / "kernels").glob("*.py") if p.name != "__init__.py"
+    }
+    assert imported <= set(kjit.KERNEL_SOURCES)
+
+
+def test_kernel_cache_locators_decline_files_outside_the_package(tmp_path) -> None:
+    from afsmc_gym.kernels import jit as kjit
+
+    def f(x: float) -> float:
+        return x
+
+    assert kjit._InTree.from_function(f, str(tmp_path / "elsewhere.py")) is None
