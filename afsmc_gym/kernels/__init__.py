@@ -7,10 +7,10 @@
 Every kernel works on contiguous float64 arrays with an explicit batch axis and is compiled on first use, with
 ``cache=True`` so that a fresh process loads the compiled code from ``__pycache__`` (or numba's user-wide cache
 for a read-only install) instead of recompiling; with no cache location at all the kernels compile in memory,
-in every process (:mod:`afsmc_gym.kernels.jit`). numba checks a cached kernel against the time stamp of its own
-file only, not those of the functions it inlines (the plant's :mod:`afsmc_gym.dynamics` in
-:mod:`~afsmc_gym.kernels.plant` and :mod:`~afsmc_gym.kernels.loop`, the plant and the controllers in the loop):
-a change there needs a change of the kernels' files too, or a cleared ``__pycache__``.
+in every process (:mod:`afsmc_gym.kernels.jit`). numba alone checks a cached kernel against its own file only,
+not against the files whose functions it inlines (the plant's :mod:`afsmc_gym.dynamics` in
+:mod:`~afsmc_gym.kernels.plant` and :mod:`~afsmc_gym.kernels.loop`, the plant and the controllers in the loop);
+:mod:`afsmc_gym.kernels.jit` stamps every kernel's cache with the contents of all of them.
 """
 
 from __future__ import annotations

@@ -22,11 +22,10 @@ signals, else column ``i`` for env ``i``); the plant coefficients ``a`` are (1, 
 noise ``noise`` is (N, steps, 4), or empty for none.
 
 The plant is :func:`~afsmc_gym.kernels.plant.plant_env` (the plant kernel's per-env path, with
-:func:`~afsmc_gym.dynamics.sincos` for ``sin q2``, ``cos q2``), inlined here. numba's on-disk cache of
-:func:`closed_loop` is checked against this file's time stamp only, not against those of the functions it inlines
-(:mod:`afsmc_gym.kernels.plant`, :mod:`afsmc_gym.kernels.controllers`, :mod:`afsmc_gym.dynamics`): a change of
-arithmetic there must come with a change of this file (or a cleared ``__pycache__``), or an old cache keeps the
-old numbers here.
+:func:`~afsmc_gym.dynamics.sincos` for ``sin q2``, ``cos q2``), inlined here. numba alone would check the on-disk
+cache of :func:`closed_loop` against this file only, not against the files it inlines (:mod:`afsmc_gym.kernels.plant`,
+:mod:`afsmc_gym.kernels.controllers`, :mod:`afsmc_gym.dynamics`); :mod:`afsmc_gym.kernels.jit` stamps it with all of
+them, so a change of any recompiles it.
 """
 
 from __future__ import annotations
