@@ -182,7 +182,7 @@ def _residual_config(n_envs: int = 2, horizon: float = 0.2) -> Any:
 def test_adapter_equals_dummy_vec_env_over_the_single_envs() -> None:
     """Observations (scaled, float32), float32 rewards, dones, ``TimeLimit.truncated`` and terminal observations
     of the native training env equal ``make_vec_env``'s over :func:`make_agent_env`, bit for bit."""
-    cfg = _residual_config(n_envs=3)
+    cfg = _residual_config(n_envs=3, horizon=0.1)  # 20 agent steps of 5 ms an episode
     assert native_vector_applies(cfg)
     dummy = make_vec_env(lambda: make_agent_env(cfg, cfg.train_horizon, training=True), n_envs=3, seed=7)
     native = make_training_vec_env(cfg, 7)
