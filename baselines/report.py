@@ -254,16 +254,23 @@ def seed_mean(runs: Sequence[Curve]) -> tuple[np.ndarray, np.ndarray, dict[str, 
     return steps, wall, values
 
 
+#: How much lower (relative) an IAE must be to count as beating a controller's: above floating-point noise. A
+#: residual agent at its zero initialisation reproduces its base controller, and the periodic evaluations of a
+#: training and the controllers' lines can come from builds of the same arithmetic that differ in the last bits
+#: (the plant's sine and cosine moved indices by up to 2e-13 relative at 20 s).
+BEATS_RTOL = 1e-9
+
+
 def crossover(
     steps: np.ndarray, iae: Mapping[str, np.ndarray], target: Mapping[str, float], wall: np.ndarray | None = None
 ) -> tuple[float, float] | None:
-    """The first evaluation at which the IAE of every joint is below ``target[joint]``: ``(steps, wall)``
-    there, or None if it never is (NaN counts as not below)."""
+    """The first evaluation at which the IAE of every joint is below ``target[joint]`` by more than
+    :data:`BEATS_RTOL` relative: ``(steps, wall)`` there, or None if it never is (NaN counts as not below)."""
     ok = np.ones(len(steps), dtype=bool)
     for j in JOINTS:
         v = np.asarray(iae[j], dtype=np.float64)
         with np.errstate(invalid="ignore"):
-            ok &= np.isfinite(v) & (v < target[j])
+            ok &= np.isfinite(v) & (v < target[j] * (1.0 - BEATS_RTOL))
     hit = np.flatnonzero(ok)
     if not hit.size:
         return None
@@ -489,7 +496,8 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(table, paper_table(), meta)
     text += (
         "\n### Crossover: how much data RL needs to beat the controllers\n\n"
-        "The env steps (agent steps of 10 ms, summed over parallel envs) and the wall time of training on this "
+        "The env steps (agent steps at the config's agent period, 10 ms, or 5 ms for the residual PPO on "
+        "VUFSW-fit; summed over parallel envs) and the wall time of training on this "
         "machine (two trainings at a time on 2 cores, one torch thread each) at which the seed mean of the periodic "
         "20 s paper-scenario evaluation first has a lower IAE than the controller on both joints. The periodic "
         "evaluation scores the policy of that moment, not the selected best model.\n\n"

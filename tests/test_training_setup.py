@@ -176,6 +176,10 @@ def test_crossover_on_a_synthetic_curve() -> None:
     hit = crossover(steps, iae, {"rod1": 0.6, "rod2": 0.6})  # the NaN at 20 counts as not below
     assert hit is not None and hit[0] == 30.0 and math.isnan(hit[1])  # no wall times given
     assert crossover(steps, iae, {"rod1": 0.1, "rod2": 0.6}) is None
+    # an agent equal to the controller up to floating-point noise (a zero residual on its base) does not beat it
+    noise = {j: np.array([0.4 * (1 - 1e-13), 0.3]) for j in ("rod1", "rod2")}
+    hit = crossover(np.array([0.0, 10.0]), noise, {"rod1": 0.4, "rod2": 0.4})
+    assert hit is not None and hit[0] == 10.0
 
 
 def test_seed_mean_and_the_crossover_table() -> None:

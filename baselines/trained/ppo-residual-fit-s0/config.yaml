@@ -9,7 +9,7 @@ residual:
   residual_scale:
   - 20.0
   - 10.0
-  agent_period: 0.01
+  agent_period: 0.005
   zero_init: true
 obs_scale:
 - 0.1
@@ -24,8 +24,8 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 1000000
-eval_freq: 20000
+n_timesteps: 2000000
+eval_freq: 40000
 checkpoint_freq: 250000
 train_horizon: 5.0
 n_envs: 8
@@ -35,11 +35,11 @@ n_val_episodes: 3
 actor_warmup: 0
 hyperparams:
   learning_rate: 0.0003
-  n_steps: 256
-  batch_size: 128
+  n_steps: 512
+  batch_size: 256
   n_epochs: 10
-  gamma: 0.98
-  gae_lambda: 0.95
+  gamma: 0.99
+  gae_lambda: 0.975
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
@@ -50,17 +50,17 @@ hyperparams:
 actuator: null
 run:
   name: PPO-residual-fit-s0
-  run_name: ppo-residual-fit-s0
+  run_name: ppo-residual-fit-p5ms-s0
   seed: 0
-  timesteps: 1000000
-  command: python -m baselines.train --algo ppo --residual vufsw-fit --seed 0 --name
-    ppo-residual-fit-s0 --out runs/benchmark --no-progress
+  timesteps: 2000000
+  command: python -m baselines.train --algo ppo --residual vufsw-fit --config baselines/tries/ppo_residual_fit_p5ms.yaml
+    --seed 0 --out /work/bench/runs/tries --name ppo-residual-fit-p5ms-s0 --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T09:03:44+0000
-  wall_time_s: 471.5
-  finished: 2026-12-15T09:11:38+0000
+  started: 2026-12-15T10:50:48+0000
+  wall_time_s: 909.2
+  finished: 2026-12-15T11:06:39+0000

@@ -9,7 +9,7 @@ residual:
   residual_scale:
   - 20.0
   - 10.0
-  agent_period: 0.01
+  agent_period: 0.005
   zero_init: true
 obs_scale:
 - 0.1
@@ -24,8 +24,8 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 1000000
-eval_freq: 20000
+n_timesteps: 2000000
+eval_freq: 40000
 checkpoint_freq: 250000
 train_horizon: 5.0
 n_envs: 8
@@ -35,11 +35,11 @@ n_val_episodes: 3
 actor_warmup: 0
 hyperparams:
   learning_rate: 0.0003
-  n_steps: 256
-  batch_size: 128
+  n_steps: 512
+  batch_size: 256
   n_epochs: 10
-  gamma: 0.98
-  gae_lambda: 0.95
+  gamma: 0.99
+  gae_lambda: 0.975
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
@@ -52,15 +52,15 @@ run:
   name: PPO-residual-fit-s2
   run_name: ppo-residual-fit-s2
   seed: 2
-  timesteps: 1000000
-  command: python -m baselines.train --algo ppo --residual vufsw-fit --seed 2 --name
-    ppo-residual-fit-s2 --out runs/benchmark --no-progress
+  timesteps: 2000000
+  command: python -m baselines.train --algo ppo --residual vufsw-fit --seed 2 --out
+    /work/bench/runs/benchmark --name ppo-residual-fit-s2 --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T09:19:38+0000
-  wall_time_s: 468.2
-  finished: 2026-12-15T09:27:29+0000
+  started: 2026-12-15T11:19:36+0000
+  wall_time_s: 658.2
+  finished: 2026-12-15T11:30:36+0000

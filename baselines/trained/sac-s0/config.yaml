@@ -20,7 +20,7 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 100000
+n_timesteps: 300000
 eval_freq: 5000
 checkpoint_freq: 25000
 train_horizon: 10.0
@@ -48,19 +48,20 @@ hyperparams:
     net_arch:
     - 64
     - 64
+actuator: null
 run:
   name: SAC-s0
-  run_name: sac-s0
+  run_name: sac-long-s0
   seed: 0
-  timesteps: 100000
-  command: python -m baselines.train --algo sac --seed 0 --name sac-s0 --out /work/bench/runs/benchmark
-    --no-progress
+  timesteps: 300000
+  command: python -m baselines.train --algo sac --timesteps 300000 --seed 0 --out
+    runs/tries --name sac-long-s0 --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T06:21:16+0000
-  wall_time_s: 1184.6
-  finished: 2026-12-15T06:41:02+0000
+  started: 2026-12-15T08:52:39+0000
+  wall_time_s: 3299.6
+  finished: 2026-12-15T09:47:40+0000

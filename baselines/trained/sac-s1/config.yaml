@@ -20,7 +20,7 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 100000
+n_timesteps: 300000
 eval_freq: 5000
 checkpoint_freq: 25000
 train_horizon: 10.0
@@ -48,12 +48,13 @@ hyperparams:
     net_arch:
     - 64
     - 64
+actuator: null
 run:
   name: SAC-s1
   run_name: sac-s1
   seed: 1
-  timesteps: 100000
-  command: python -m baselines.train --algo sac --seed 1 --name sac-s1 --out /work/bench/runs/benchmark
+  timesteps: 300000
+  command: python -m baselines.train --algo sac --seed 1 --name sac-s1 --out runs/benchmark
     --no-progress
   versions:
     stable_baselines3: 2.9.2
@@ -61,6 +62,6 @@ run:
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T07:04:27+0000
-  wall_time_s: 875.4
-  finished: 2026-12-15T07:19:03+0000
+  started: 2026-12-15T11:17:42+0000
+  wall_time_s: 2548.6
+  finished: 2026-12-15T12:00:12+0000

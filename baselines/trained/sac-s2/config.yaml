@@ -20,7 +20,7 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 100000
+n_timesteps: 300000
 eval_freq: 5000
 checkpoint_freq: 25000
 train_horizon: 10.0
@@ -53,7 +53,7 @@ run:
   name: SAC-s2
   run_name: sac-s2
   seed: 2
-  timesteps: 100000
+  timesteps: 300000
   command: python -m baselines.train --algo sac --seed 2 --name sac-s2 --out runs/benchmark
     --no-progress
   versions:
@@ -62,6 +62,6 @@ run:
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T08:08:03+0000
-  wall_time_s: 771.4
-  finished: 2026-12-15T08:20:56+0000
+  started: 2026-12-15T11:17:47+0000
+  wall_time_s: 2565.1
+  finished: 2026-12-15T12:00:35+0000

@@ -20,7 +20,7 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 100000
+n_timesteps: 300000
 eval_freq: 5000
 checkpoint_freq: 25000
 train_horizon: 10.0
@@ -52,19 +52,20 @@ hyperparams:
     net_arch:
     - 64
     - 64
+actuator: null
 run:
   name: TD3-s0
-  run_name: td3-s0
+  run_name: td3-long-s0
   seed: 0
-  timesteps: 100000
-  command: python -m baselines.train --algo td3 --seed 0 --name td3-s0 --out /work/bench/runs/benchmark
-    --no-progress
+  timesteps: 300000
+  command: python -m baselines.train --algo td3 --timesteps 300000 --seed 0 --out
+    runs/tries --name td3-long-s0 --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T06:41:06+0000
-  wall_time_s: 860.1
-  finished: 2026-12-15T06:55:28+0000
+  started: 2026-12-15T08:59:02+0000
+  wall_time_s: 1687.4
+  finished: 2026-12-15T09:27:12+0000

@@ -20,7 +20,7 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 100000
+n_timesteps: 300000
 eval_freq: 5000
 checkpoint_freq: 25000
 train_horizon: 10.0
@@ -52,12 +52,13 @@ hyperparams:
     net_arch:
     - 64
     - 64
+actuator: null
 run:
   name: TD3-s2
   run_name: td3-s2
   seed: 2
-  timesteps: 100000
-  command: python -m baselines.train --algo td3 --seed 2 --name td3-s2 --out /work/bench/runs/benchmark
+  timesteps: 300000
+  command: python -m baselines.train --algo td3 --seed 2 --name td3-s2 --out runs/benchmark
     --no-progress
   versions:
     stable_baselines3: 2.9.2
@@ -65,6 +66,6 @@ run:
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T07:10:08+0000
-  wall_time_s: 513.1
-  finished: 2026-12-15T07:18:43+0000
+  started: 2026-12-15T10:32:51+0000
+  wall_time_s: 2651.2
+  finished: 2026-12-15T11:17:43+0000
