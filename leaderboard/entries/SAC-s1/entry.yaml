@@ -1,0 +1,3 @@
+kind: agent
+path: baselines/trained/sac-s1
+description: plain SAC, training seed 1

@@ -1,3 +1,0 @@
-kind: agent
-path: baselines/trained/sac-s2
-description: plain SAC, training seed 2
