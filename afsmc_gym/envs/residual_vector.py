@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.residual import TwoLinkTrackingResidualEnv
-from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv, _autoreset_mode
+from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv, _autoreset_mode, batch_actions
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
 from afsmc_gym.observation import DE, DYD, YD, E
 
@@ -171,18 +171,7 @@ class TwoLinkTrackingResidualVectorEnv(VectorEnv[FloatArray, FloatArray, FloatAr
 
     # ------------------------------------------------------------------ step
     def _check_action(self, actions: Any) -> FloatArray:
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(
-                f"actions must be an array of shape ({self.num_envs}, 2) in [-1, 1], got {actions!r}"
-            ) from None
-        if a.shape != (self.num_envs, 2):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 2) in [-1, 1], got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            bad = sorted(set(np.argwhere(~np.isfinite(a))[:, 0].tolist()))
-            raise ValueError(f"actions must be finite; envs {bad} have non-finite values")
-        return a
+        return batch_actions(actions, self.num_envs, "in [-1, 1]", "values")
 
     def step(  # type: ignore[override]
         self, actions: FloatArray

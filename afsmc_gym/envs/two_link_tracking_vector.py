@@ -42,6 +42,21 @@ def _autoreset_mode(mode: Any, same_step: bool = False) -> AutoresetMode:
     return found  # type: ignore[return-value]
 
 
+def batch_actions(actions: Any, num_envs: int, unit: str, what: str) -> FloatArray:
+    """``actions`` as a float64 array of shape ``(num_envs, 2)``, or a ``TypeError`` / ``ValueError`` that names the
+    shape expected (``unit`` describes the values, e.g. "in N*m") and the envs whose ``what`` are not finite."""
+    try:
+        u = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"actions must be an array of shape ({num_envs}, 2) {unit}, got {actions!r}") from None
+    if u.shape != (num_envs, 2):
+        raise ValueError(f"actions must have shape ({num_envs}, 2) {unit}, got shape {u.shape}")
+    if not np.all(np.isfinite(u)):
+        bad = np.argwhere(~np.isfinite(u))[:, 0]
+        raise ValueError(f"actions must be finite; envs {sorted(set(bad.tolist()))} have non-finite {what}")
+    return u
+
+
 class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     """``num_envs`` copies of :class:`~afsmc_gym.envs.TwoLinkTrackingEnv` stepped together.
 
@@ -285,16 +300,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         return out
 
     def _check_action(self, actions: Any) -> FloatArray:
-        try:
-            u = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"actions must be an array of shape ({self.num_envs}, 2), got {actions!r}") from None
-        if u.shape != (self.num_envs, 2):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 2) in N*m, got shape {u.shape}")
-        if not np.all(np.isfinite(u)):
-            bad = np.argwhere(~np.isfinite(u))[:, 0]
-            raise ValueError(f"actions must be finite; envs {sorted(set(bad.tolist()))} have non-finite torques")
-        return u
+        return batch_actions(actions, self.num_envs, "in N*m", "torques")
 
     def step(  # type: ignore[override]
         self, actions: FloatArray
