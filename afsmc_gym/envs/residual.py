@@ -22,8 +22,10 @@ from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
 __all__ = [
     "RESIDUAL_ENV_ID",
     "RESIDUAL_OBS_NAMES",
+    "InnerPlantState",
     "TwoLinkTrackingResidualEnv",
     "register_residual",
+    "residual_observation",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -49,7 +51,32 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
     return float(arr[0]), float(arr[1])
 
 
-class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
+def residual_observation(inner_obs: FloatArray, u_base: FloatArray, lam: FloatArray) -> FloatArray:
+    """The residual agent's observation (:data:`RESIDUAL_OBS_NAMES`) from the inner env's observation ``(..., 14)``,
+    the base torque ``(..., 2)`` and the base controller's ``lambda`` (2,): ``[e, de, de + lambda e, u_base, y_d,
+    dy_d]``, shape ``(..., 12)``; one env or a batch."""
+    e, de = inner_obs[..., E], inner_obs[..., DE]
+    s = de + lam * e
+    return np.concatenate((e, de, s, u_base, inner_obs[..., YD], inner_obs[..., DYD]), axis=-1)
+
+
+class InnerPlantState:
+    """``state`` and ``time`` of an env built around an inner plant env (``inner``): the inner env's."""
+
+    inner: Any
+
+    @property
+    def state(self) -> Any:
+        """The plant state ``[q1, dq1, q2, dq2]``: shape ``(4,)``, or ``(num_envs, 4)`` for a vector env."""
+        return self.inner.state
+
+    @property
+    def time(self) -> Any:
+        """The simulated time in seconds: a float, or one per env ``(num_envs,)`` for a vector env."""
+        return self.inner.time
+
+
+class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np.float32]]):
     r"""
     ## Description
 
@@ -185,22 +212,8 @@ class TwoLinkTrackingResidualEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         self._needs_reset = True
         self._period = AgentPeriod(1)  # the compiled agent period's arrays (see _step_compiled)
 
-    # ------------------------------------------------------------------ contracts
-    @property
-    def state(self) -> FloatArray:
-        """The plant state ``[q1, dq1, q2, dq2]`` (float64, shape (4,))."""
-        return self.inner.state
-
-    @property
-    def time(self) -> float:
-        """The simulated time in seconds."""
-        return self.inner.time
-
     def _agent_obs(self) -> FloatArray:
-        o = self._inner_obs
-        e, de = o[E], o[DE]
-        s = de + self._lam * e
-        return np.concatenate((e, de, s, self._u_base, o[YD], o[DYD]))
+        return residual_observation(self._inner_obs, self._u_base, self._lam)
 
     def reset(
         self, *, seed: int | None = None, options: Mapping[str, Any] | None = None

@@ -14,17 +14,16 @@ from numpy.typing import NDArray
 
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.controllers import FuzzySMCController, make_controller
-from afsmc_gym.envs.residual import TwoLinkTrackingResidualEnv
+from afsmc_gym.envs.residual import InnerPlantState, TwoLinkTrackingResidualEnv, residual_observation
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv, _autoreset_mode, batch_actions
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
-from afsmc_gym.observation import DE, DYD, YD, E
 
 __all__ = ["TwoLinkTrackingResidualVectorEnv"]
 
 FloatArray = NDArray[np.float64]
 
 
-class TwoLinkTrackingResidualVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
+class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, FloatArray, FloatArray]):
     """``num_envs`` copies of :class:`~afsmc_gym.envs.residual.TwoLinkTrackingResidualEnv` stepped together.
 
     Same keyword arguments, spaces, rewards and ``info`` keys (batched, one row per env) as the single env, and
@@ -106,22 +105,8 @@ class TwoLinkTrackingResidualVectorEnv(VectorEnv[FloatArray, FloatArray, FloatAr
         self._reset_called = False
         self._period = AgentPeriod(n)  # the compiled agent period's arrays
 
-    # ------------------------------------------------------------------ contracts
-    @property
-    def state(self) -> FloatArray:
-        """The plant states, shape ``(num_envs, 4)``, rows ``[q1, dq1, q2, dq2]``."""
-        return self.inner.state
-
-    @property
-    def time(self) -> FloatArray:
-        """The simulated time of each env in seconds, shape ``(num_envs,)``."""
-        return self.inner.time
-
     def _agent_obs(self) -> FloatArray:
-        o = self.inner._obs
-        e, de = o[:, E], o[:, DE]
-        s = de + self._lam * e
-        return np.concatenate((e, de, s, self._u_base, o[:, YD], o[:, DYD]), axis=1)
+        return residual_observation(self.inner._obs, self._u_base, self._lam)
 
     # ------------------------------------------------------------------ reset
     def _inner_seeds(self, idx: Sequence[int], seeds: Sequence[int | None]) -> list[int | None]:

@@ -170,6 +170,11 @@ class AgentPeriod:
         self._out = np.empty((0, 1, 6))
         self._rec_obs = np.empty((0, 0, 14))
         self._rec_u = np.empty((0, 0, 2))
+        # closed_loop's arguments after ``rsum``, in order (no marks, no recording)
+        self._rest = (
+            self._peak, self.status, self.when, self._marks, self._out, self._rec_obs, self._rec_u, self._scratch,
+            self._idx, self._reward,
+        )  # fmt: skip
 
     def run(
         self,
@@ -192,27 +197,4 @@ class AgentPeriod:
             np.copyto(self.status, np.where(active, RUNNING, HELD))
         self.when[:] = -1
         self.rsum[:] = 0.0
-        closed_loop(
-            kind,
-            ctrl,
-            plant,
-            a,
-            dist,
-            ref,
-            lim,
-            self._noise,
-            extra,
-            self.rsum,
-            self._peak,
-            self.status,
-            self.when,
-            self._marks,
-            self._out,
-            self._rec_obs,
-            self._rec_u,
-            self._scratch,
-            self._idx,
-            self._reward,
-            0,
-            steps,
-        )
+        closed_loop(kind, ctrl, plant, a, dist, ref, lim, self._noise, extra, self.rsum, *self._rest, 0, steps)
