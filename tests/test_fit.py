@@ -238,30 +238,13 @@ def test_robustness_and_residual_env_take_the_preset() -> None:
 
 
 # ---------------------------------------------------------------------- regression
-#: VUFSW-fit (M = (20, 7.3), section 5 otherwise) on the paper's scenario, recorded 2026-12-15 with the code of
-#: this commit. Tolerance 1e-6 relative, as tests/test_regression.py says. Ours / paper (Tables 2-3): 20 s rod1
-#: 1.01 / 1.16 / 0.98, rod2 0.98 / 1.20 / 1.00; 100 s rod1 1.07 / 1.27 / 1.04, rod2 1.09 / 1.42 / 1.10 (IAE /
-#: ITAE / ISV); distance to the paper x1.1108 (the published VUFSW: x2.92).
-REFERENCE_FIT = {
-    "20": {
-        "rod1": {"IAE": 0.3977955145848905, "ITAE": 0.4485141621448467, "ISV": 2898.0701919582307},
-        "rod2": {"IAE": 0.280250387688206, "ITAE": 0.38010084399636773, "ISV": 436.4628035472063},
-    },
-    "100": {
-        "rod1": {"IAE": 0.5436926462681685, "ITAE": 9.193296598802869, "ISV": 9015.62116333819},
-        "rod2": {"IAE": 0.41955166115437525, "ITAE": 8.711726159829656, "ISV": 1385.1244650465658},
-    },
-}
-
-
-def test_vufsw_fit_regression_and_distance() -> None:
+def test_vufsw_fit_distance_to_the_paper() -> None:
+    """VUFSW-fit (M = (20, 7.3), section 5 otherwise) on the paper's scenario: distance x1.1108 to Tables 2-3 (the
+    published VUFSW: x2.92). Ours / paper: 20 s rod1 1.01 / 1.16 / 0.98, rod2 0.98 / 1.20 / 1.00; 100 s rod1
+    1.07 / 1.27 / 1.04, rod2 1.09 / 1.42 / 1.10 (IAE / ITAE / ISV). Its indices are regression references of
+    tests/test_regression.py (1e-9)."""
     ev = evaluate(["VUFSW-fit"], horizons=(20.0, 100.0), record=False, jobs=1, progress=False)
-    got = ev.rollouts["VUFSW-fit"].indices
-    for h, joints in REFERENCE_FIT.items():
-        for j, idx in joints.items():
-            for i, v in idx.items():
-                assert got[h][j][i] == pytest.approx(v, rel=1e-6), (h, j, i)
-    assert paper_distance(got, "VUFSW-fit") == pytest.approx(1.1108, abs=5e-4)
+    assert paper_distance(ev.rollouts["VUFSW-fit"].indices, "VUFSW-fit") == pytest.approx(1.1108, abs=5e-4)
 
 
 @pytest.mark.slow
