@@ -122,12 +122,6 @@ def _evaluate(args: argparse.Namespace) -> int:
     # every input and output is checked here, before any run starts
     check_output_dir(args.out, "--out")
     configs = load_configs(args.config) if args.config else None
-    for name, cfg in (configs or {}).items():
-        if cfg.dt != args.control_period:
-            note(
-                f"--control-period {args.control_period:g} overrides dt: {cfg.dt:g} of section {name} in "
-                f"{args.config} (the controllers' dt follows the control period)"
-            )
     specs = resolve_specs(args.policy, args.agent, configs)
     if args.agent and not sb3_available():
         raise ImportError(

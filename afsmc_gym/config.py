@@ -6,12 +6,15 @@ equal) and :func:`paper_yaml` regenerates it.
 
 YAML layout: one mapping per controller, keyed by its name::
 
-    CSW:   {dt: 0.001, lam: [5.0, 5.0], ..., eta: [13.0, 6.0], k0: 0.0, csw_omega_hat: false}
+    CSW:   {lam: [5.0, 5.0], gamma1: 1.0, ..., eta: [13.0, 6.0], k0: 0.0, csw_omega_hat: false}
     FSW:   {...}
     VUFSW: {...}
 
 A controller section may omit keys (their defaults apply); unknown keys, wrong lengths, negative gains or
-bounds and non-finite values raise ``ValueError`` naming the key. Numbers written like ``1e6`` (which PyYAML
+bounds and non-finite values raise ``ValueError`` naming the key. The time step is not a setting of the laws: a
+controller integrates its adaptation laws at the control period of the env it runs in, which whoever builds it
+passes (``make_controller(name, dt=...)``; the harness, the envs and the runners pass the env's period), so a
+``dt`` key is refused with that explanation. Numbers written like ``1e6`` (which PyYAML
 reads as a string) are converted explicitly.
 
 Every reading of the paper that DESIGN.md lists has a named switch here:
@@ -32,7 +35,7 @@ the
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
@@ -103,9 +106,6 @@ class ControllerConfig:
     Fields are validated and normalised (numbers to ``float``, sequences to tuples) on construction.
     """
 
-    #: Control period in s over which the adaptation laws are integrated (explicit Euler); it must equal the
-    #: env's control period.
-    dt: float = 0.001
     #: Sliding-surface slopes lambda_i of ``s_i = de_i + lambda_i e_i`` (2.5), one per joint.
     lam: Pair = (5.0, 5.0)
     #: Adaptation gain gamma_1 of the equivalent-control parameters theta_e (4.18), (4.29).
@@ -130,7 +130,7 @@ class ControllerConfig:
     _vectors: ClassVar[dict[str, int]] = {}
     _bools: ClassVar[tuple[str, ...]] = ("projection",)
     _ints: ClassVar[tuple[str, ...]] = ("eq_sets",)
-    _positive: ClassVar[tuple[str, ...]] = ("dt", "lam", "eq_universe")
+    _positive: ClassVar[tuple[str, ...]] = ("lam", "eq_universe")
     _nonnegative: ClassVar[tuple[str, ...]] = ("gamma1", "gamma", "Me")
 
     def __post_init__(self) -> None:
@@ -173,11 +173,21 @@ class ControllerConfig:
         """Build from a mapping; unknown keys raise ``ValueError`` naming them and listing the valid ones."""
         if not isinstance(values, Mapping):
             raise ValueError(f"a {cls.__name__} must be built from a mapping, got {values!r}")
+        cls._check_keys(values)
+        return cls(**dict(values))
+
+    @classmethod
+    def _check_keys(cls, keys: Iterable[str]) -> None:
         valid = cls.field_names()
-        unknown = [k for k in values if k not in valid]
+        unknown = [k for k in keys if k not in valid]
+        if "dt" in unknown:
+            raise ValueError(
+                f"dt is not a {cls.__name__} key: a controller integrates its laws at the control period of the env "
+                "it runs in, set by whoever builds it (make_controller(name, dt=...); the harness and the envs pass "
+                "their control period); remove dt from the controller's settings"
+            )
         if unknown:
             raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; valid keys are {valid}")
-        return cls(**dict(values))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML-ready values (tuples become lists)."""
@@ -189,11 +199,8 @@ class ControllerConfig:
 
     def replace(self, **changes: Any) -> ControllerConfig:
         """A validated copy with some fields changed (unknown keys raise ``ValueError``)."""
+        self._check_keys(changes)
         merged = self.to_dict()
-        valid = self.field_names()
-        unknown = [k for k in changes if k not in valid]
-        if unknown:
-            raise ValueError(f"unknown {type(self).__name__} key(s) {unknown}; valid keys are {valid}")
         merged.update(changes)
         return type(self)(**merged)
 

@@ -3,7 +3,6 @@
 # Generated from afsmc_gym.config.preset_yaml(); the preset in afsmc_gym/config.py is the source of truth
 # (tests/test_config.py checks that this file equals it). Load with afsmc_gym.config.load_configs.
 VUFSW-fit:
-  dt: 0.001
   lam: [5.0, 5.0]
   gamma1: 1.0
   gamma: 1.0

@@ -44,7 +44,12 @@ def projected_euler_step(theta: ArrayLike, g: ArrayLike, bound: ArrayLike, dt: f
 
 
 def dense_step(
-    config: ControllerConfig, state: dict[str, FloatArray], obs: FloatArray, bounds: dict[str, FloatArray] | None = None
+    config: ControllerConfig,
+    state: dict[str, FloatArray],
+    obs: FloatArray,
+    bounds: dict[str, FloatArray] | None = None,
+    *,
+    dt: float,
 ) -> tuple[FloatArray, dict[str, FloatArray], dict[str, FloatArray]]:
     """The control law and one Euler step of the adaptation laws for observations ``obs`` (N, 14) from the
     estimates ``state`` (``internals()``): ``(u (N, 2), new state, parts)`` with parts ``s``, ``u_eq``, ``u_sw``,
@@ -54,7 +59,6 @@ def dense_step(
     if hasattr(c, "M"):
         b["M"] = np.array(c.M)  # type: ignore[attr-defined]
     b.update(bounds or {})
-    dt = c.dt
     xi_basis = equivalent_control_basis(c.eq_universe, c.eq_sets)
     s = obs[:, 6:8] + np.array(c.lam) * obs[:, 4:6]
     xi = xi_basis(obs[:, 0:4])  # (N, 81)

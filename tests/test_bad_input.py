@@ -180,12 +180,15 @@ def test_robustness_notes_overridden_file_values(tmp_path: Path, capsys: pytest.
     assert "--seed" not in err  # the same value overrides nothing
 
 
-def test_evaluate_notes_overridden_dt(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_evaluate_refuses_a_controller_dt(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A controller's step is the env's control period, not a config value: a dt key is refused, with why."""
     cfg = tmp_path / "c.yaml"
     cfg.write_text("CSW: {dt: 0.002}\n", encoding="utf-8")
     args = ["evaluate", "--config", str(cfg), "--policy", "CSW", "--horizons", "0.05", "--out", str(tmp_path / "o")]
-    assert main([*args, "--no-figures", "--no-progress", "--no-discover"]) == 0
-    assert "--control-period 0.001 overrides dt: 0.002 of section CSW" in capsys.readouterr().err
+    assert main([*args, "--no-figures", "--no-progress", "--no-discover"]) != 0
+    err = capsys.readouterr().err
+    assert "dt is not a CSWConfig key" in err and "control period" in err
+    assert not (tmp_path / "o").exists()
 
 
 # ---------------------------------------------------------------------- non-finite controller internals
@@ -265,3 +268,9 @@ def test_existing_run_name_is_refused_before_training(tmp_path: Path, capsys: py
     err = capsys.readouterr().err
     assert "python -m baselines.train: error: run folder" in err and "exists already" in err
     assert (tmp_path / "runs" / "mine" / "best_model.zip").read_text() == "precious"
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-3, math.nan, math.inf, True, "1e-3"])
+def test_controller_dt_must_be_a_positive_number(dt: Any) -> None:
+    with pytest.raises(ValueError, match=r"dt must be a (finite )?number of seconds > 0, got"):
+        make_controller("VUFSW", dt=dt)

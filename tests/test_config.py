@@ -27,7 +27,7 @@ def test_defaults_are_section_5() -> None:
     v = VUFSWConfig()
     assert v.lam == (5.0, 5.0) and v.gamma1 == 1.0 and v.gamma3 == 8.0 and v.gamma == 1.0
     assert v.Me == (2.0, 1.0) and v.M == (2.0, 2.0) and v.beta0 == (5.0, 1.0)
-    assert v.vu_lambda == 0.95 and v.vu_k == 1.0 and v.dt == 0.001
+    assert v.vu_lambda == 0.95 and v.vu_k == 1.0
     assert v.theta_s0 == (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0) and v.theta_e0 == 0.0
     f = FSWConfig()
     assert f.gamma2 == 8.0 and f.Ms == (50.0, 20.0) and f.fsw_contracted_input is False
@@ -65,7 +65,7 @@ def test_unknown_key_names_it_and_lists_valid_ones() -> None:
         (CSWConfig, {"eta": [-1.0, 6.0]}, "eta must be >= 0"),
         (VUFSWConfig, {"gamma3": -8.0}, "gamma3 must be >= 0"),
         (FSWConfig, {"Ms": [50.0, -1.0]}, "Ms must be >= 0"),
-        (CSWConfig, {"dt": 0.0}, "dt must be > 0"),
+        (CSWConfig, {"dt": 0.001}, "dt is not a CSWConfig key: a controller integrates its laws at the control"),
         (CSWConfig, {"lam": [5.0, 0.0]}, "lam must be > 0"),
         (CSWConfig, {"gamma1": math.nan}, "gamma1 must be finite"),
         (VUFSWConfig, {"beta0": [math.inf, 1.0]}, "beta0 must be finite"),

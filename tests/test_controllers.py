@@ -68,7 +68,7 @@ def test_make_controller_errors() -> None:
 # ---------------------------------------------------------------------------- laws by hand
 def hand_law(ctrl: FuzzySMCController, obs: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The control law and one Euler step of the adaptation law, computed densely (tests/oracle.py)."""
-    u, new, _ = dense_step(ctrl.config, ctrl.internals(), np.reshape(obs, (-1, 14)))
+    u, new, _ = dense_step(ctrl.config, ctrl.internals(), np.reshape(obs, (-1, 14)), dt=ctrl.dt)
     return u, new
 
 

@@ -126,7 +126,7 @@ def test_determinism_serial_and_parallel() -> None:
 
 def test_controller_dt_follows_the_control_period() -> None:
     ev = evaluate(["CSW"], horizons=(0.2,), control_period=2e-3)
-    assert ev.rollouts["CSW"].meta["config"]["dt"] == 2e-3
+    assert ev.rollouts["CSW"].meta["dt"] == 2e-3 and "dt" not in ev.rollouts["CSW"].meta["config"]
     assert ev.rollouts["CSW"].control_period == 2e-3
     with pytest.raises(ValueError, match="control period"):
         ControllerSpec("CSW", overrides={"dt": 1e-4})

@@ -93,7 +93,7 @@ def test_one_step_equals_the_dense_oracle(case: tuple[str, dict, int, int, str, 
         ctrl._beta[:] = sign * m * factor
     obs = rng.normal(scale=scale, size=(n, 14))
     before = ctrl.internals()
-    u_ref, new, parts = dense_step(c, before, obs, bounds)
+    u_ref, new, parts = dense_step(c, before, obs, bounds, dt=ctrl.dt)
     u = ctrl.act(obs)
     assert_allclose(u, u_ref, **TOL)
     for i, key in enumerate(("s", "u_eq", "u_sw", "u_c")):

@@ -14,6 +14,7 @@ from typing import Any
 
 from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, base_controller_name, config_from_dict, default_config
 from afsmc_gym.controllers.base import (
+    DEFAULT_DT,
     ControllerHistory,
     FuzzySMCController,
     sliding_surface,
@@ -45,6 +46,7 @@ def make_controller(
     name: str,
     config: ControllerConfig | Mapping[str, Any] | None = None,
     *,
+    dt: float = DEFAULT_DT,
     record: bool = False,
     history: ControllerHistory | None = None,
     num_envs: int | None = None,
@@ -55,7 +57,8 @@ def make_controller(
     ``config`` is that controller's config object, a mapping of fields (overrides of its defaults), or None (its
     defaults: the paper's section 5, or the preset's values for "VUFSW-fit"); ``overrides`` replace single fields
     (``make_controller("vufsw", M=(5.0, 5.0))``). Unknown names or keys raise ``ValueError`` listing the valid
-    ones. ``record=True`` (or a ``history``) records internals per step.
+    ones. ``dt`` is the step (s) of the adaptation laws: the control period of the env the controller runs in
+    (default 1 ms, the paper's). ``record=True`` (or a ``history``) records internals per step.
     """
     key = base_controller_name(name)
     cls = CONFIG_CLASSES[key]
@@ -71,4 +74,4 @@ def make_controller(
         raise ValueError(f"config must be a {cls.__name__}, a mapping or None, got {config!r}")
     if overrides:
         cfg = cfg.replace(**overrides)
-    return CONTROLLERS[key](cfg, record=record, history=history, num_envs=num_envs)  # type: ignore[arg-type]
+    return CONTROLLERS[key](cfg, dt=dt, record=record, history=history, num_envs=num_envs)  # type: ignore[arg-type]

@@ -41,6 +41,7 @@ re-initialised at the new size.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, NoReturn
@@ -54,6 +55,7 @@ from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.observation import OBS_DIM
 
 __all__ = [
+    "DEFAULT_DT",
     "GUARD_OBSERVATION",
     "ControllerHistory",
     "FuzzySMCController",
@@ -63,6 +65,8 @@ __all__ = [
 #: Observations larger than this in magnitude (1000x the env's divergence band) make a controller step a
 #: transaction: its state is saved first and restored if a torque or an estimate comes out non-finite.
 GUARD_OBSERVATION = 1e6
+#: The step (s) of a controller's adaptation laws when its builder gives none: the paper's 1 ms control period.
+DEFAULT_DT = 1e-3
 
 FloatArray = NDArray[np.float64]
 
@@ -170,10 +174,15 @@ class FuzzySMCController(ABC):
         self,
         config: ControllerConfig | None = None,
         *,
+        dt: float = DEFAULT_DT,
         record: bool = False,
         history: ControllerHistory | None = None,
         num_envs: int | None = None,
     ) -> None:
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
+            raise ValueError(f"dt must be a number of seconds > 0, got {dt!r}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number of seconds > 0, got {dt!r}")
         if config is None:
             config = self.config_class()
         if not isinstance(config, self.config_class):
@@ -183,7 +192,8 @@ class FuzzySMCController(ABC):
             history if history is not None else (ControllerHistory() if record else None)
         )
         c = config
-        self.dt = float(c.dt)
+        #: The step (s) of the explicit-Euler adaptation laws: the control period of the env it runs in.
+        self.dt = float(dt)
         self.basis: ProductBasis = equivalent_control_basis(c.eq_universe, c.eq_sets)
         self._n_rules = self.basis.n_rules
         self._params = self._parameters()
@@ -206,7 +216,7 @@ class FuzzySMCController(ABC):
         p[kc.P_LAM1], p[kc.P_LAM2] = c.lam
         p[kc.P_GAMMA1] = c.gamma1
         p[kc.P_GAMMA] = c.gamma
-        p[kc.P_DT] = c.dt
+        p[kc.P_DT] = self.dt
         p[kc.P_PROJ] = float(c.projection)
         p[kc.P_EQ_LO], p[kc.P_EQ_HI], p[kc.P_EQ_W], p[kc.P_EQ_N] = part.lo, part.hi, part.width, part.n
         p[kc.P_OMEGA] = float(self.uses_omega_hat)

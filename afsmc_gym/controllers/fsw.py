@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from afsmc_gym.config import FSWConfig
-from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory, FloatArray, FuzzySMCController
 from afsmc_gym.fuzzy import switching_partition
 from afsmc_gym.kernels import controllers as kc
 
@@ -40,6 +40,7 @@ class FSWController(FuzzySMCController):
         self,
         config: FSWConfig | None = None,
         *,
+        dt: float = DEFAULT_DT,
         record: bool = False,
         history: ControllerHistory | None = None,
         num_envs: int | None = None,
@@ -47,7 +48,7 @@ class FSWController(FuzzySMCController):
         if config is not None and not isinstance(config, FSWConfig):
             raise ValueError(f"{type(self).__name__} needs a FSWConfig, got {type(config).__name__}")
         self.partition = switching_partition((config or FSWConfig()).sw_universe, len((config or FSWConfig()).theta_s0))
-        super().__init__(config, record=record, history=history, num_envs=num_envs)
+        super().__init__(config, dt=dt, record=record, history=history, num_envs=num_envs)
 
     def _parameters(self) -> FloatArray:
         p = super()._parameters()

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from afsmc_gym.config import VUFSWConfig
-from afsmc_gym.controllers.base import ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory, FloatArray, FuzzySMCController
 from afsmc_gym.fuzzy import switching_partition
 from afsmc_gym.kernels import controllers as kc
 
@@ -41,6 +41,7 @@ class VUFSWController(FuzzySMCController):
         self,
         config: VUFSWConfig | None = None,
         *,
+        dt: float = DEFAULT_DT,
         record: bool = False,
         history: ControllerHistory | None = None,
         num_envs: int | None = None,
@@ -50,7 +51,7 @@ class VUFSWController(FuzzySMCController):
         cfg = config or VUFSWConfig()
         self.partition = switching_partition(cfg.sw_universe, len(cfg.theta_s0))
         self._ts = np.array(cfg.theta_s0)
-        super().__init__(config, record=record, history=history, num_envs=num_envs)
+        super().__init__(config, dt=dt, record=record, history=history, num_envs=num_envs)
 
     def _parameters(self) -> FloatArray:
         p = super()._parameters()

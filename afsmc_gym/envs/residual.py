@@ -199,8 +199,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
             render_mode=render_mode, control_period=self.plant_step, substeps=1, **task_kwargs
         )
         self.residual_scale = np.array(_pair("residual_scale", residual_scale), dtype=np.float64)
-        overrides: dict[str, Any] = {"dt": self.plant_step}
-        self.controller: FuzzySMCController = make_controller(base_controller, controller_config, **overrides)
+        self.controller: FuzzySMCController = make_controller(base_controller, controller_config, dt=self.plant_step)
         self.base_controller = canonical_name(base_controller)
         lam = self.controller.config.lam
         self._lam = np.array(lam, dtype=np.float64)

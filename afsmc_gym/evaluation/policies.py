@@ -154,7 +154,7 @@ def build(
 
     controller = make_controller(spec.name, spec.config, **dict(spec.overrides), dt=control_period)
     lam = tuple(float(v) for v in controller.config.lam)
-    meta = {"config": controller.config.to_dict()}
+    meta = {"config": controller.config.to_dict(), "dt": controller.dt}
     return BuiltPolicy(spec.display, controller, env, True, lam=(lam[0], lam[1]), meta=meta)
 
 

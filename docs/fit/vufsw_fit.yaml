@@ -1,7 +1,6 @@
 # VUFSW with the bound on beta fitted by `afsmc-gym fit`: best cell (20, 7.3) of the fine grid,
 # distance to the paper's VUFSW rows x1.1108. Everything else is the paper's section 5.
 VUFSW-fit:
-  dt: 0.001
   lam: [5.0, 5.0]
   gamma1: 1.0
   gamma: 1.0

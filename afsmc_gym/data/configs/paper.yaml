@@ -2,7 +2,6 @@
 # the dataclass defaults in afsmc_gym/config.py are the source of truth;
 # tests/test_config.py checks that this file equals them).
 CSW:
-  dt: 0.001
   lam: [5.0, 5.0]
   gamma1: 1.0
   gamma: 1.0
@@ -16,7 +15,6 @@ CSW:
   k0: 0.0
   csw_omega_hat: false
 FSW:
-  dt: 0.001
   lam: [5.0, 5.0]
   gamma1: 1.0
   gamma: 1.0
@@ -34,7 +32,6 @@ FSW:
   Ms: [50.0, 20.0]
   fsw_contracted_input: false
 VUFSW:
-  dt: 0.001
   lam: [5.0, 5.0]
   gamma1: 1.0
   gamma: 1.0
