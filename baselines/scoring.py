@@ -1,9 +1,10 @@
 """Roll a policy out to the end of an episode and read the paper's indices on the 1 ms grid at given times.
 
 The evaluation harness (``afsmc_gym.evaluation``) is the reference scorer; this module is what training
-(periodic evaluation) and the benchmark report use, following the same protocol: reset with a seed, call
-``predict(obs, episode_start=...)`` until truncation, read ``info["IAE"]``, ``info["ITAE"]``,
-``info["ISV"]`` (per joint) when ``info["time"]`` reaches each horizon.
+(periodic evaluation) and the benchmark report use, on the harness's episode loop
+(:func:`afsmc_gym.evaluation.rollout.episode`: reset with a seed, ``predict(obs, episode_start=...)`` until the
+episode ends), reading ``info["IAE"]``, ``info["ITAE"]``, ``info["ISV"]`` (per joint) when ``info["time"]``
+reaches each horizon.
 """
 
 from __future__ import annotations
@@ -12,9 +13,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
-from afsmc_gym.evaluation.rollout import PolicyPredictor
+from afsmc_gym.evaluation.rollout import PolicyPredictor, episode
 
 __all__ = ["INDEX_NAMES", "JOINTS", "PredictFn", "rollout_indices"]
 
@@ -39,25 +39,22 @@ def rollout_indices(
     indices read at each horizon (s), which must not exceed the env's. An episode that ends early (divergence)
     raises ``RuntimeError`` if ``strict``, else gives NaN indices for the horizons not reached.
     """
-    obs, info = env.reset(seed=seed)
     targets = sorted(float(h) for h in horizons)
     out: dict[str, dict[str, dict[str, float]]] = {}
     total = 0.0
-    start = np.ones(1, dtype=bool)
-    state = None
-    while True:
-        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-        start = np.zeros(1, dtype=bool)
-        obs, reward, terminated, truncated, info = env.step(action)
-        total += float(reward)
+    terminated = False
+    info: dict[str, Any] = {}
+    for st in episode(policy, env, seed=seed):
+        info, terminated = st.info, st.terminated
+        if st.k == 0:
+            continue
+        total += st.reward
         t = float(info["time"])
         while targets and t >= targets[0] - 1e-9:
             h = targets.pop(0)
             out[f"{h:g}"] = {
                 joint: {name: float(info[name][j]) for name in INDEX_NAMES} for j, joint in enumerate(JOINTS)
             }
-        if terminated or truncated:
-            break
     if (terminated or targets) and not strict:
         nan = float("nan")
         for h in targets:

@@ -1,5 +1,10 @@
 """One closed-loop run of a policy on the tracking env, kept as a data object: :class:`Rollout`.
 
+:func:`episode` is the one episode loop of every policy kind (controllers from Python, SB3 agents, residual agents):
+``reset``, then SB3's ``predict`` and ``env.step`` until the episode ends, yielding after every step. The harness
+(:func:`simulate`), the robustness runner's agents (:func:`afsmc_gym.robustness.runner.run_agent`) and the training
+package's periodic evaluation (``baselines.scoring.rollout_indices``) are that loop plus what each records.
+
 :func:`simulate` steps a policy with SB3's predict protocol on a ``TwoLinkTracking`` env and records the plant
 state and the applied torque at every control step into preallocated arrays; the paper's indices are read from
 the env's running integrals (``info["IAE"]``, ``info["ITAE"]``, ``info["ISV"]``, integrated on the plant's fine
@@ -13,9 +18,9 @@ state): the same numbers as the Python loop, bit for bit, without a return to Py
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -28,7 +33,7 @@ from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["PolicyPredictor", "Rollout", "horizon_steps", "simulate"]
+__all__ = ["EpisodeStep", "PolicyPredictor", "Rollout", "episode", "horizon_steps", "simulate"]
 
 FloatArray = NDArray[np.float64]
 
@@ -49,6 +54,51 @@ class PolicyPredictor(Protocol):
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]: ...
+
+
+class EpisodeStep(NamedTuple):
+    """What :func:`episode` yields: after ``k`` steps (``k = 0``: the reset), the env's observation, the step's
+    reward (0 at the reset), its ``terminated`` and ``truncated`` flags and its ``info``."""
+
+    k: int
+    obs: Any
+    reward: float
+    terminated: bool
+    truncated: bool
+    info: dict[str, Any]
+
+
+def episode(
+    policy: PolicyPredictor,
+    env: gym.Env[Any, Any],
+    *,
+    seed: int | None = None,
+    options: Mapping[str, Any] | None = None,
+    observe: Callable[[int, Any], Any] | None = None,
+) -> Iterator[EpisodeStep]:
+    """One deterministic episode of ``policy`` on ``env``: ``env.reset(seed=seed, options=options)``, then
+    ``policy.predict(obs, state=state, episode_start=start, deterministic=True)`` (``start = [True]`` at the first
+    step, None after; the recurrent ``state`` carried over) and ``env.step(action)`` until the episode terminates or
+    is truncated. Yields an :class:`EpisodeStep` for the reset (``k = 0``) and after every step; the caller may stop
+    early. ``observe(k, obs)``, if given, is what the policy sees after ``k`` steps instead of ``obs`` (measurement
+    noise, say)."""
+    obs, info = env.reset(seed=seed, options=None if options is None else dict(options))
+    yield EpisodeStep(0, obs, 0.0, False, False, info)
+    predict = policy.predict
+    step = env.step
+    state: Any = None
+    start: np.ndarray | None = np.ones(1, dtype=bool)
+    k = 0
+    while True:
+        action, state = predict(
+            obs if observe is None else observe(k, obs), state=state, episode_start=start, deterministic=True
+        )
+        start = None
+        obs, reward, terminated, truncated, info = step(action)
+        k += 1
+        yield EpisodeStep(k, obs, float(reward), bool(terminated), bool(truncated), info)
+        if terminated or truncated:
+            return
 
 
 @dataclass
@@ -255,7 +305,6 @@ def simulate(
     if isinstance(base, TwoLinkTrackingEnv) and _compiled_loop_applies(policy, env, step_unwrapped):
         target.reset(seed=seed)
         return _simulate_compiled(policy, base, marks, name=name, record=record, lam=lam, progress=progress)
-    obs, info = target.reset(seed=seed)
     # The raw observation [x, e, de, yd, dyd, ddyd] holds the whole trace: record it when the env is stepped
     # unwrapped (cheapest), else the plant state (the reference is then evaluated afterwards).
     raw = step_unwrapped or raw_observation
@@ -263,37 +312,32 @@ def simulate(
     rec_n = n if record else 0
     trace = np.empty((rec_n + 1 if record else 0, width))
     u = np.empty((rec_n, 2))
-    if record:
-        trace[0] = obs if raw else base.state
     indices: dict[str, Indices] = {}
     mark_iter = iter(marks.items())
     next_mark, next_key = next(mark_iter)
-    predict = policy.predict
-    step = target.step
-    state: Any = None
-    start: np.ndarray | None = np.ones(1, dtype=bool)
     diverged_at: float | None = None
     done = 0
-    k = 0
-    for k in range(n):
-        action, state = predict(obs, state=state, episode_start=start, deterministic=True)
-        start = None
-        obs, _, terminated, truncated, info = step(action)
-        if terminated:
+    steps = 0  # the steps made without a divergence
+    for st in episode(policy, target, seed=seed):
+        if st.k == 0:
+            if record:
+                trace[0] = st.obs if raw else base.state
+            continue
+        if st.terminated:
             diverged_at = base.time
             break
+        steps = st.k
         if record:
-            u[k] = info["u"]
-            trace[k + 1] = obs if raw else base.state
-        if k + 1 == next_mark:
-            indices[next_key] = _indices_from(info)
+            u[steps - 1] = st.info["u"]
+            trace[steps] = st.obs if raw else base.state
+        if steps == next_mark:
+            indices[next_key] = _indices_from(st.info)
             next_mark, next_key = next(mark_iter, (-1, ""))
-        if progress is not None and k - done >= PROGRESS_CHUNK - 1:
-            progress(k + 1 - done)
-            done = k + 1
-        if truncated:
+        if progress is not None and steps - done >= PROGRESS_CHUNK:
+            progress(steps - done)
+            done = steps
+        if steps == n:
             break
-    steps = k if diverged_at is not None else k + 1
     if progress is not None and steps > done:
         progress(steps - done)
     for key in marks.values():

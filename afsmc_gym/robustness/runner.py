@@ -40,7 +40,7 @@ from afsmc_gym.config import ControllerConfig, load_configs
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
 from afsmc_gym.evaluation.indices import INDICES
-from afsmc_gym.evaluation.rollout import PolicyPredictor
+from afsmc_gym.evaluation.rollout import PolicyPredictor, episode
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
@@ -430,6 +430,17 @@ class _NoisyInner:
         return self._noisy(obs), r, terminated, truncated, info
 
 
+def _noisy_observation(noise: MeasurementNoise, scale: FloatArray | None) -> Callable[[int, Any], Any]:
+    """The plain observation after ``k`` steps plus the measurement noise of sample ``k`` (in physical units,
+    divided by the agent's ``ScaleObservation`` scale if it has one), in the observation's dtype."""
+
+    def observe(k: int, obs: Any) -> Any:
+        full = noisy_observation(np.zeros((1, OBS_DIM)), noise.sample(k))[0]
+        return (np.asarray(obs, dtype=np.float64) + (full if scale is None else full / scale)).astype(obs.dtype)
+
+    return observe
+
+
 def run_agent(
     agent: Any,
     scenarios: Sequence[Scenario],
@@ -480,30 +491,18 @@ def run_agent(
             continue
         noise = MeasurementNoise(np.array(s.measurement_std), [s.noise_seed])
         hook = _NoisyInner(inner, noise) if noisy and nested else contextlib.nullcontext()
+        observe = _noisy_observation(noise, scale) if noisy and plain else None
         with hook:
-            obs, info = env.reset(seed=config.seed, options=s.reset_options())
-            state: Any = None
-            start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
             peak = np.zeros(2)
-            k = 0
-            while True:
-                seen = obs
-                if noisy and plain:
-                    full = noisy_observation(np.zeros((1, OBS_DIM)), noise.sample(k))[0]
-                    seen = (np.asarray(obs, dtype=np.float64) + (full if scale is None else full / scale)).astype(
-                        obs.dtype
-                    )
-                action, state = agent.predict(seen, state=state, episode_start=start, deterministic=True)
-                start = None
-                obs, _, terminated, truncated, info = env.step(action)
-                k += 1
+            info: dict[str, Any] = {}
+            for st in episode(agent, env, seed=config.seed, options=s.reset_options(), observe=observe):
+                info = st.info
+                if st.k == 0:
+                    continue
                 peak = np.maximum(peak, np.abs(np.asarray(info["u"], dtype=np.float64)))
-                if terminated:
+                if st.terminated:
                     status[row] = DIVERGED
                     runs.diverged_at[row] = float(info.get("time", math.nan))
-                    break
-                if truncated:
-                    break
         runs.peak_torque[row] = peak
         if status[row] == OK:
             for i in INDICES:
