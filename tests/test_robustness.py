@@ -41,7 +41,7 @@ from afsmc_gym.robustness import (
 from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.robustness.noise import noisy_observation
 from afsmc_gym.robustness.scenarios import HeldSine, MixedDisturbance
-from afsmc_gym.robustness.summary import summary_markdown
+from afsmc_gym.robustness.tables import summary_markdown
 
 CONTROLLERS = ("CSW", "FSW", "VUFSW")
 ROOT = Path(__file__).resolve().parents[1]
@@ -441,7 +441,7 @@ def test_summary_and_files(tmp_path: Path) -> None:
 
 
 def test_interrupted_write_leaves_previous_results_intact(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from afsmc_gym.robustness import summary as summary_mod
+    from afsmc_gym.robustness import files as files_mod
 
     cfg = small_config(policies=["CSW"], sweeps=None)
     result = run_benchmark(cfg, generate_scenarios(cfg), jobs=1)
@@ -449,7 +449,7 @@ def test_interrupted_write_leaves_previous_results_intact(tmp_path: Path, monkey
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
 
     calls = {"n": 0}
-    real_csv = summary_mod._csv
+    real_csv = files_mod._csv
 
     def dying_csv(rows: Any) -> str:  # the second CSV (runs.csv) dies half-way through its write
         calls["n"] += 1
@@ -457,7 +457,7 @@ def test_interrupted_write_leaves_previous_results_intact(tmp_path: Path, monkey
             raise KeyboardInterrupt
         return real_csv(rows)
 
-    monkeypatch.setattr(summary_mod, "_csv", dying_csv)
+    monkeypatch.setattr(files_mod, "_csv", dying_csv)
     other = run_benchmark(cfg.replace(seed=99), generate_scenarios(cfg.replace(seed=99)), jobs=1)
     with pytest.raises(KeyboardInterrupt):
         write_results(other, tmp_path, figures=False)
@@ -733,7 +733,7 @@ def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
 
 def test_results_round_trip_and_replot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """results.json holds everything: loading it back gives the same summary and the same pages."""
-    from afsmc_gym.robustness.summary import load_results, run_rows, write_docs
+    from afsmc_gym.robustness.files import load_results, run_rows, write_docs
 
     cfg = small_config(policies=["CSW", "VUFSW"])
     scen = generate_scenarios(cfg)

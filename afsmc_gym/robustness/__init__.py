@@ -12,7 +12,11 @@
   :class:`MeasurementNoise` (seeded noise on the observation the policy sees).
 - :mod:`~afsmc_gym.robustness.runner`: :func:`run_benchmark`, :func:`run_controllers` (side by side on one
   vector env, :func:`run_batches`), :func:`run_controller`, :func:`run_batch`, :func:`run_agent`.
-- :mod:`~afsmc_gym.robustness.summary`: :func:`summarize`, Markdown tables, plots, :func:`write_results`.
+- :mod:`~afsmc_gym.robustness.stats`: :func:`summarize`, :func:`sweep_table`, :func:`findings`.
+- :mod:`~afsmc_gym.robustness.tables`: the Markdown tables, :func:`monte_carlo_markdown`, :func:`summary_markdown`.
+- :mod:`~afsmc_gym.robustness.plots`: :func:`plot_sweeps`, :func:`plot_monte_carlo`.
+- :mod:`~afsmc_gym.robustness.files`: :func:`run_rows`, :func:`write_results`, :func:`load_results`,
+  :func:`write_docs`.
 - :mod:`~afsmc_gym.robustness.cli`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
 """
 
@@ -24,7 +28,9 @@ from afsmc_gym.robustness.config import (
     RobustnessConfig,
     load_config,
 )
+from afsmc_gym.robustness.files import FIGURES, load_results, run_rows, write_docs, write_results
 from afsmc_gym.robustness.noise import MeasurementNoise, NoiseSignal, noisy_observation
+from afsmc_gym.robustness.plots import plot_monte_carlo, plot_sweeps
 from afsmc_gym.robustness.runner import (
     BenchmarkResult,
     PolicyRuns,
@@ -42,10 +48,12 @@ from afsmc_gym.robustness.scenarios import (
     generate_scenarios,
     nominal_scenario,
 )
-from afsmc_gym.robustness.summary import summarize, summary_markdown, write_results
+from afsmc_gym.robustness.stats import findings, summarize, sweep_table
+from afsmc_gym.robustness.tables import monte_carlo_markdown, summary_markdown
 
 __all__ = [
     "DISTURBANCE_SHAPES",
+    "FIGURES",
     "PLANT_FIELDS",
     "SWEEP_FACTORS",
     "BenchmarkResult",
@@ -57,17 +65,25 @@ __all__ = [
     "RobustnessConfig",
     "Scenario",
     "batch_signals",
+    "findings",
     "generate_scenarios",
     "load_config",
+    "load_results",
+    "monte_carlo_markdown",
     "noisy_observation",
     "nominal_scenario",
+    "plot_monte_carlo",
+    "plot_sweeps",
     "run_agent",
     "run_batch",
     "run_batches",
     "run_benchmark",
     "run_controller",
     "run_controllers",
+    "run_rows",
     "summarize",
     "summary_markdown",
+    "sweep_table",
+    "write_docs",
     "write_results",
 ]

@@ -114,9 +114,11 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.backend != "ray":
         raise ValueError(f"--address {args.address} needs --backend ray")
     from afsmc_gym.robustness.config import RobustnessConfig, load_config
+    from afsmc_gym.robustness.files import write_docs, write_results
     from afsmc_gym.robustness.runner import run_benchmark
     from afsmc_gym.robustness.scenarios import generate_scenarios
-    from afsmc_gym.robustness.summary import monte_carlo_markdown, summarize, write_docs, write_results
+    from afsmc_gym.robustness.stats import summarize
+    from afsmc_gym.robustness.tables import monte_carlo_markdown
 
     # every output is checked before any run starts
     if not (args.from_results and args.docs):
@@ -127,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     argv = argv[1:] if argv[:1] == ["robustness"] else argv
     command = " ".join(["python -m afsmc_gym.robustness", *argv])
     if args.from_results:
-        from afsmc_gym.robustness.summary import load_results
+        from afsmc_gym.robustness.files import load_results
 
         result = load_results(args.from_results)
         if args.docs:
