@@ -21,7 +21,10 @@ from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
 from afsmc_gym.evaluation import evaluate
 from afsmc_gym.evaluation.indices import INDICES
+from afsmc_gym.evaluation.results import strict
 from afsmc_gym.robustness import (
+    DISTURBANCE_SHAPES,
+    SWEEP_FACTORS,
     MeasurementNoise,
     NoiseSignal,
     RobustnessConfig,
@@ -213,6 +216,25 @@ def test_same_seed_same_scenarios_other_seed_other_scenarios() -> None:
     d = [s.to_row() for s in generate_scenarios(small_config(seed=5, sweeps=None))]
     strip = [{k: v for k, v in r.items() if k != "id"} for r in mc]
     assert strip == [{k: v for k, v in r.items() if k != "id"} for r in d if r["group"] == "monte_carlo"]
+
+
+def test_scenario_from_row_inverts_to_row() -> None:
+    """Every kind of scenario comes back from its record, directly and through results.json's strict JSON."""
+    cfg = RobustnessConfig.from_dict({"seed": 3, "monte_carlo": {"n": 200}})
+    scen = generate_scenarios(cfg)
+    # the set covers every kind: the nominal one, each sweep factor, each disturbance shape, measurement noise
+    assert {s.group for s in scen} == {"nominal", "sweep", "monte_carlo"}
+    assert {s.factor for s in scen if s.group == "sweep"} == set(SWEEP_FACTORS)
+    assert {s.disturbance_shape for s in scen if s.group == "sweep"} == set(DISTURBANCE_SHAPES)
+    assert {s.disturbance_shape for s in scen if s.group == "monte_carlo"} == set(cfg.monte_carlo.disturbance_shapes)
+    assert any(s.noise_q > 0 and s.noise_dq > 0 for s in scen)
+    for s in scen:
+        assert Scenario.from_row(s.to_row()) == s
+        assert Scenario.from_row(json.loads(json.dumps(strict(s.to_row())))) == s
+    # a number that does not exist is null (schema 2) or NaN (schema 1): NaN either way
+    for missing in (None, math.nan):
+        back = Scenario.from_row({**scen[0].to_row(), "step_time": missing})
+        assert math.isnan(back.step_time)
 
 
 def test_scenarios_fall_on_the_plant_grid_and_within_ranges() -> None:

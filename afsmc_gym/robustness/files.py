@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -131,16 +130,10 @@ def write_results(result: BenchmarkResult, out: str | Path, *, figures: bool = T
     return paths
 
 
-def _num(v: Any) -> float:
-    """A number of a results file: ``null`` (schema 2) and ``NaN`` (schema 1) are both NaN."""
-    return math.nan if v is None else float(v)
-
-
 def load_results(path: str | Path) -> BenchmarkResult:
     """A :class:`BenchmarkResult` back from a ``results.json`` (or the folder holding it) written by
     :func:`write_results`: to summarise or plot again without running anything. Reads schema version 2
     (strict JSON, ``null`` for a number that does not exist) and version 1 (bare ``NaN``)."""
-    from afsmc_gym.dynamics import PlantParams
     from afsmc_gym.robustness.config import RobustnessConfig
     from afsmc_gym.robustness.scenarios import Scenario
 
@@ -159,27 +152,7 @@ def load_results(path: str | Path) -> BenchmarkResult:
     try:
         meta = data["meta"]
         config = RobustnessConfig.from_dict(meta["config"])
-        scenarios = [
-            Scenario(
-                id=int(r["id"]),
-                group=r["group"],
-                factor=r["factor"],
-                level=r["level"],
-                params=PlantParams.from_dict({k[6:]: v for k, v in r.items() if k.startswith("plant_")}),
-                disturbance_shape=r["disturbance_shape"],
-                disturbance_amplitude=_num(r["disturbance_amplitude"]),
-                disturbance_period=_num(r["disturbance_period"]),
-                step_time=_num(r["step_time"]),
-                disturbance_seed=int(r["disturbance_seed"]),
-                reference_amplitude=_num(r["reference_amplitude"]),
-                reference_frequency=_num(r["reference_frequency"]),
-                initial_state=(_num(r["q1_0"]), _num(r["dq1_0"]), _num(r["q2_0"]), _num(r["dq2_0"])),
-                noise_q=_num(r["noise_q"]),
-                noise_dq=_num(r["noise_dq"]),
-                noise_seed=int(r["noise_seed"]),
-            )
-            for r in data["scenarios"]
-        ]
+        scenarios = [Scenario.from_row(r) for r in data["scenarios"]]
         rows: dict[str, list[dict[str, Any]]] = {name: [] for name in meta["policies"]}
         for r in data["runs"]:
             rows[r["policy"]].append(r)

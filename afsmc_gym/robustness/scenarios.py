@@ -50,6 +50,11 @@ PIECEWISE_SHAPES: frozenset[str] = frozenset({"square", "sine", "noise", "step",
 _SHAPE_CODE = {"square": 0, "sine": 1, "noise": 2, "step": 3, "none": 4}
 
 
+def _num(v: Any) -> float:
+    """A number of a results file: ``null`` (schema 2) and ``NaN`` (schema 1) are both NaN."""
+    return math.nan if v is None else float(v)
+
+
 def _seed(*entropy: int) -> int:
     return int(np.random.SeedSequence([int(e) for e in entropy]).generate_state(1)[0])
 
@@ -129,6 +134,32 @@ class Scenario:
             noise_seed=self.noise_seed,
         )
         return row
+
+    @classmethod
+    def from_row(cls, row: dict[str, Any]) -> Scenario:
+        """The inverse of :meth:`to_row`: a scenario back from its flat record (as read from ``results.json``).
+
+        A number written as ``null`` (schema 2) or ``NaN`` (schema 1) is NaN; a missing field raises
+        ``KeyError``, an unknown plant field ``ValueError``.
+        """
+        return cls(
+            id=int(row["id"]),
+            group=row["group"],
+            factor=row["factor"],
+            level=row["level"],
+            params=PlantParams.from_dict({k[6:]: v for k, v in row.items() if k.startswith("plant_")}),
+            disturbance_shape=row["disturbance_shape"],
+            disturbance_amplitude=_num(row["disturbance_amplitude"]),
+            disturbance_period=_num(row["disturbance_period"]),
+            step_time=_num(row["step_time"]),
+            disturbance_seed=int(row["disturbance_seed"]),
+            reference_amplitude=_num(row["reference_amplitude"]),
+            reference_frequency=_num(row["reference_frequency"]),
+            initial_state=(_num(row["q1_0"]), _num(row["dq1_0"]), _num(row["q2_0"]), _num(row["dq2_0"])),
+            noise_q=_num(row["noise_q"]),
+            noise_dq=_num(row["noise_dq"]),
+            noise_seed=int(row["noise_seed"]),
+        )
 
 
 def _snap(t: float, h: float, minimum: int = 0) -> float:
