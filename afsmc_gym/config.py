@@ -14,15 +14,13 @@ A controller section may omit keys (their defaults apply); unknown keys, wrong l
 bounds and non-finite values raise ``ValueError`` naming the key. Numbers written like ``1e6`` (which PyYAML
 reads as a string) are converted explicitly.
 
-Every reading of the paper that DESIGN.md lists has a named switch here:
+Every reading of the paper that ``docs/readings.md`` lists has a named switch here:
 
-- ``fsw_contracted_input`` (FSW): evaluate FSW's switching basis at ``s / alpha(s)`` as (4.11) literally
-writes;
+- ``fsw_contracted_input`` (FSW): evaluate FSW's switching basis at ``s / alpha(s)`` as (4.11) literally writes;
   default False (fixed universe, alpha = 1).
 - ``k0`` and ``csw_omega_hat`` (CSW): the extra ``k0 s_i`` term and the ``omega_hat`` compensation of the
   reconstructed law of ref. [21]; defaults 0 and False.
-- ``projection`` (all): apply the projection operators of (4.18)/(4.29); default True (False: raw laws, for
-the
+- ``projection`` (all): apply the projection operators of (4.18)/(4.29); default True (False: raw laws, for the
   sensitivity study only).
 - The bounds ``Me``, ``Ms``, ``M`` and the initial values ``beta0`` (beta_1(0) = 5 > M_1 = 2 is the published
   default and is kept) are plain fields, so that the bound sweep of the reproduction report is a config

@@ -1,7 +1,7 @@
-"""DAFSMC with a classical switching term (CSW): the comparison controller of the paper's section 5, ref.
-[21].
+"""DAFSMC with a classical switching term (CSW): the comparison controller of the paper's section 5, ref. [21].
 
-Boulkroune et al. [21] (the paper does not print its law). Reading (DESIGN.md), with r_i = 2:
+Boulkroune et al. [21] (the paper does not print its law). Reading (``docs/readings.md``, "CSW: the law of ref.
+[21]"), with r_i = 2:
 
     s_i   = de_i + lambda_i e_i                                                            (2.5)
     u_i   = theta_ei' xi(x) + eta_i sign(s_i) [+ k0 s_i] [+ omega_hat_i]                   (4.2) with (4.9)

@@ -1,8 +1,8 @@
 """The paper's performance indices as a data object: :class:`IndexTable`.
 
-Layout (the ``results.json`` contract, DESIGN.md): horizon in seconds as a string (``"20"``, ``"100"``) ->
-policy name (``"CSW"``, ``"FSW"``, ``"VUFSW"`` or an agent's name) -> joint (``"rod1"``, ``"rod2"``) -> index
-(``"IAE"``, ``"ITAE"``, ``"ISV"``) -> float, with
+Layout (the ``results.json`` contract, docs/readings.md, "The results.json contract"): horizon in seconds as a
+string (``"20"``, ``"100"``) -> policy name (``"CSW"``, ``"FSW"``, ``"VUFSW"``, ``"VUFSW-fit"`` or an agent's name)
+-> joint (``"rod1"``, ``"rod2"``) -> index (``"IAE"``, ``"ITAE"``, ``"ISV"``) -> float, with
 
     IAE_i = int_0^T |e_i| dt,   ITAE_i = int_0^T t |e_i| dt,   ISV_i = int_0^T u_i^2 dt
 
