@@ -21,7 +21,10 @@ from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
 from afsmc_gym.evaluation import evaluate
 from afsmc_gym.evaluation.indices import INDICES
+from afsmc_gym.evaluation.results import strict
 from afsmc_gym.robustness import (
+    DISTURBANCE_SHAPES,
+    SWEEP_FACTORS,
     MeasurementNoise,
     NoiseSignal,
     RobustnessConfig,
@@ -41,7 +44,7 @@ from afsmc_gym.robustness import (
 from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.robustness.noise import noisy_observation
 from afsmc_gym.robustness.scenarios import HeldSine, MixedDisturbance
-from afsmc_gym.robustness.summary import summary_markdown
+from afsmc_gym.robustness.tables import summary_markdown
 
 CONTROLLERS = ("CSW", "FSW", "VUFSW")
 ROOT = Path(__file__).resolve().parents[1]
@@ -213,6 +216,25 @@ def test_same_seed_same_scenarios_other_seed_other_scenarios() -> None:
     d = [s.to_row() for s in generate_scenarios(small_config(seed=5, sweeps=None))]
     strip = [{k: v for k, v in r.items() if k != "id"} for r in mc]
     assert strip == [{k: v for k, v in r.items() if k != "id"} for r in d if r["group"] == "monte_carlo"]
+
+
+def test_scenario_from_row_inverts_to_row() -> None:
+    """Every kind of scenario comes back from its record, directly and through results.json's strict JSON."""
+    cfg = RobustnessConfig.from_dict({"seed": 3, "monte_carlo": {"n": 200}})
+    scen = generate_scenarios(cfg)
+    # the set covers every kind: the nominal one, each sweep factor, each disturbance shape, measurement noise
+    assert {s.group for s in scen} == {"nominal", "sweep", "monte_carlo"}
+    assert {s.factor for s in scen if s.group == "sweep"} == set(SWEEP_FACTORS)
+    assert {s.disturbance_shape for s in scen if s.group == "sweep"} == set(DISTURBANCE_SHAPES)
+    assert {s.disturbance_shape for s in scen if s.group == "monte_carlo"} == set(cfg.monte_carlo.disturbance_shapes)
+    assert any(s.noise_q > 0 and s.noise_dq > 0 for s in scen)
+    for s in scen:
+        assert Scenario.from_row(s.to_row()) == s
+        assert Scenario.from_row(json.loads(json.dumps(strict(s.to_row())))) == s
+    # a number that does not exist is null (schema 2) or NaN (schema 1): NaN either way
+    for missing in (None, math.nan):
+        back = Scenario.from_row({**scen[0].to_row(), "step_time": missing})
+        assert math.isnan(back.step_time)
 
 
 def test_scenarios_fall_on_the_plant_grid_and_within_ranges() -> None:
@@ -441,7 +463,7 @@ def test_summary_and_files(tmp_path: Path) -> None:
 
 
 def test_interrupted_write_leaves_previous_results_intact(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from afsmc_gym.robustness import summary as summary_mod
+    from afsmc_gym.robustness import files as files_mod
 
     cfg = small_config(policies=["CSW"], sweeps=None)
     result = run_benchmark(cfg, generate_scenarios(cfg), jobs=1)
@@ -449,7 +471,7 @@ def test_interrupted_write_leaves_previous_results_intact(tmp_path: Path, monkey
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
 
     calls = {"n": 0}
-    real_csv = summary_mod._csv
+    real_csv = files_mod._csv
 
     def dying_csv(rows: Any) -> str:  # the second CSV (runs.csv) dies half-way through its write
         calls["n"] += 1
@@ -457,7 +479,7 @@ def test_interrupted_write_leaves_previous_results_intact(tmp_path: Path, monkey
             raise KeyboardInterrupt
         return real_csv(rows)
 
-    monkeypatch.setattr(summary_mod, "_csv", dying_csv)
+    monkeypatch.setattr(files_mod, "_csv", dying_csv)
     other = run_benchmark(cfg.replace(seed=99), generate_scenarios(cfg.replace(seed=99)), jobs=1)
     with pytest.raises(KeyboardInterrupt):
         write_results(other, tmp_path, figures=False)
@@ -733,7 +755,7 @@ def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
 
 def test_results_round_trip_and_replot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """results.json holds everything: loading it back gives the same summary and the same pages."""
-    from afsmc_gym.robustness.summary import load_results, run_rows, write_docs
+    from afsmc_gym.robustness.files import load_results, run_rows, write_docs
 
     cfg = small_config(policies=["CSW", "VUFSW"])
     scen = generate_scenarios(cfg)
