@@ -2,8 +2,8 @@
 
 With r_i = 2 and ``s_i = de_i + lambda_i e_i`` (2.5):
 
-    u_i = theta_ei' xi(x) + theta_si' xi_s(s_i) + omega_hat_i                              (4.13), u_ci =
-    omega_hat_i d theta_ei / dt  = Proj_{||theta_ei|| <= M_ei}(gamma1 s_i xi(x))                       (4.18)
+    u_i = theta_ei' xi(x) + theta_si' xi_s(s_i) + omega_hat_i                              (4.13), u_ci = omega_hat_i
+    d theta_ei / dt  = Proj_{||theta_ei|| <= M_ei}(gamma1 s_i xi(x))                       (4.18)
     d theta_si / dt  = Proj_{||theta_si|| <= M_si}(gamma2 s_i xi_s(s_i))                   (4.18)
     d omega_hat_i/dt = gamma s_i                                                           (4.18)
 
