@@ -6,11 +6,21 @@
   (checked by writing a probe file, which also works for root, for whom permission bits say nothing).
 - :func:`check_input_dir`: a folder that must exist.
 - :func:`cleanup_on_failure`: remove a folder that a failed command made, so that no half-made folder stays.
+
+And the checks that the configs, the envs and the wrappers share, so that each rule is written once:
+
+- :func:`check_number`: a real number (or an integer) from a config value or a keyword argument, with the sign,
+  finiteness and string rules of the caller as parameters; ``TypeError`` (or the caller's exception) for a value
+  of the wrong type, ``ValueError`` for a bad value, both naming the value and what was expected.
+- :func:`whole_steps`: a duration as a whole number of periods (a horizon in control periods, an agent period in
+  plant steps, a delay in control periods), or ``ValueError`` naming the duration, the period and the minimum;
+  :func:`is_whole_multiple` is its test, for callers that warn instead of raising.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import shutil
 import tempfile
@@ -18,9 +28,20 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
-__all__ = ["CLI_ERRORS", "check_input_dir", "check_output_dir", "cleanup_on_failure", "read_yaml"]
+__all__ = [
+    "CLI_ERRORS",
+    "WHOLE_TOLERANCE",
+    "check_input_dir",
+    "check_number",
+    "check_output_dir",
+    "cleanup_on_failure",
+    "is_whole_multiple",
+    "read_yaml",
+    "whole_steps",
+]
 
 #: The exceptions that bad input raises: the commands print them as ``<prog>: error: ...`` and exit 2.
 CLI_ERRORS = (
@@ -119,3 +140,83 @@ def cleanup_on_failure(path: str | Path) -> Iterator[Path]:
         if top is not None and top.is_dir():
             shutil.rmtree(top, ignore_errors=True)
         raise
+
+
+# ---------------------------------------------------------------------- numbers and whole numbers of steps
+#: Relative tolerance of :func:`is_whole_multiple`: ``t / p`` is whole if within ``1e-9 * max(1, |t / p|)`` of
+#: an integer (the rounding of ``t / p`` grows with the quotient, so an absolute bound would reject long horizons).
+WHOLE_TOLERANCE = 1e-9
+
+
+def check_number(
+    value: Any,
+    name: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    minimum: float | None = None,
+    finite: bool = True,
+    integer: bool = False,
+    whole_floats: bool = False,
+    allow_str: bool = True,
+    type_error: type[Exception] = TypeError,
+) -> Any:
+    """``value`` as a ``float`` (an ``int`` with ``integer=True``), checked; ``name`` names it in the errors.
+
+    A value of the wrong type (a bool, ``None``, a list, a non-numeric string; a float with ``integer=True``
+    unless ``whole_floats`` and it is whole) raises ``type_error`` (``TypeError``; the controller and
+    robustness configs pass ``ValueError``), e.g. ``max_torque must be a real number, got [1, 2]``. A bad value
+    raises ``ValueError`` naming the rule it breaks: ``dt must be > 0, got 0.0`` (``positive``),
+    ``gamma must be >= 0, got -1.0`` (``nonnegative``), ``seed must be an integer >= 0, got -1`` (``minimum``),
+    ``k0 must be finite, got nan`` (``finite``, the default). ``allow_str`` reads numeric strings as numbers
+    (PyYAML reads ``1e-3`` as a string); without it a string is of the wrong type.
+    """
+    kind = "an integer" if integer else "a real number"
+    if isinstance(value, (bool, np.bool_)) or (isinstance(value, (str, bytes)) and not allow_str):
+        raise type_error(f"{name} must be {kind}, got {value!r}")
+    if integer and isinstance(value, (int, np.integer)):
+        out: Any = int(value)
+    else:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise type_error(f"{name} must be {kind}, got {value!r}") from None
+        if integer:
+            if not (whole_floats and x.is_integer()):
+                raise type_error(f"{name} must be {kind}, got {value!r}")
+            out = int(x)
+        else:
+            out = x
+    if finite and not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    prefix = "an integer " if integer else ""
+    if positive and not out > 0:
+        raise ValueError(f"{name} must be {prefix}> 0, got {value!r}")
+    if nonnegative and not out >= 0:
+        raise ValueError(f"{name} must be {prefix}>= 0, got {value!r}")
+    if minimum is not None and not out >= minimum:
+        raise ValueError(f"{name} must be {prefix}>= {minimum}, got {value!r}")
+    return out
+
+
+def is_whole_multiple(duration: float, period: float) -> bool:
+    """Whether ``duration / period`` is a whole number, to :data:`WHOLE_TOLERANCE` relative to the quotient."""
+    n = duration / period
+    return abs(n - round(n)) <= WHOLE_TOLERANCE * max(1.0, abs(n))
+
+
+def whole_steps(duration: float, period: float, *, what: str, unit: str = "control periods", minimum: int = 1) -> int:
+    """``duration`` (s) as the whole number ``>= minimum`` of periods of ``period`` s that it is.
+
+    ``what`` names the duration ("horizon", "agent_period", "action delay") and ``unit`` the periods ("control
+    periods", "plant steps"): otherwise ``ValueError``, e.g. ``horizon (0.0105 s) must be a whole number of
+    control periods (0.001 s), at least 1; it is 10.5 of them``. Whole is :func:`is_whole_multiple`.
+    """
+    n = duration / period
+    k = round(n)
+    if k < minimum or not is_whole_multiple(duration, period):
+        raise ValueError(
+            f"{what} ({duration!r} s) must be a whole number of {unit} ({period!r} s), at least {minimum}; "
+            f"it is {n:.10g} of them"
+        )
+    return int(k)

@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from afsmc_gym.checks import is_whole_multiple
+
 __all__ = [
     "BLOCK",
     "CallableReference",
@@ -79,11 +81,6 @@ def _grid(values: ArrayLike, b: int) -> FloatArray:
     """Values at ``b`` times queried as shape ``(b, 1)``, as ``(b, R, 2)``."""
     arr = np.asarray(values, dtype=np.float64)
     return arr.reshape(b, -1, 2)
-
-
-def _is_multiple(x: float, h: float) -> bool:
-    n = x / h
-    return abs(n - round(n)) <= 1e-9 * max(1.0, abs(n))
 
 
 class Signal(ABC):
@@ -181,7 +178,9 @@ class SquareWave(Signal):
 
     def edges_aligned(self, h: float) -> bool:
         return all(
-            _is_multiple(float(p), h) and _is_multiple(float(p) * self.duty, h) and _is_multiple(float(s), h)
+            is_whole_multiple(float(p), h)
+            and is_whole_multiple(float(p) * self.duty, h)
+            and is_whole_multiple(float(s), h)
             for p, s in zip(*(x.ravel() for x in np.broadcast_arrays(self.period, self.shift)), strict=True)
         )
 
@@ -205,7 +204,7 @@ class Step(Signal):
         return np.where(_times(t) >= self.time, self.amplitude, 0.0 * self.amplitude)
 
     def edges_aligned(self, h: float) -> bool:
-        return all(_is_multiple(float(x), h) for x in self.time.ravel())
+        return all(is_whole_multiple(float(x), h) for x in self.time.ravel())
 
     def __repr__(self) -> str:
         return f"Step(amplitude={self.amplitude.tolist()}, time={self.time.tolist()})"
@@ -325,7 +324,7 @@ class NoiseSignal(Signal):
         return np.asarray(self.amplitude * (2.0 * u - 1.0), dtype=np.float64).reshape(tt.size, n, 2)
 
     def edges_aligned(self, h: float) -> bool:
-        return all(_is_multiple(float(p), h) for p in self.interval.ravel())
+        return all(is_whole_multiple(float(p), h) for p in self.interval.ravel())
 
     def __repr__(self) -> str:
         return (

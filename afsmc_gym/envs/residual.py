@@ -12,6 +12,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 from numpy.typing import NDArray
 
+from afsmc_gym.checks import whole_steps
 from afsmc_gym.config import ControllerConfig, canonical_name
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.task import TaskSpec
@@ -180,10 +181,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
             raise ValueError(f"plant_step must be finite and > 0, got {plant_step!r}")
         if not (math.isfinite(self.agent_period) and self.agent_period > 0):
             raise ValueError(f"agent_period must be finite and > 0, got {agent_period!r}")
-        n = self.agent_period / self.plant_step
-        if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
-            raise ValueError(f"agent_period ({agent_period} s) must be a whole number of plant steps ({plant_step} s)")
-        self.inner_steps = round(n)
+        self.inner_steps = whole_steps(self.agent_period, self.plant_step, what="agent_period", unit="plant steps")
         # The task at the agent's period (plant step as substep): it validates the horizon against the agent period.
         self.spec_task = TaskSpec.build(control_period=self.agent_period, substeps=self.inner_steps, **task_kwargs)
         self.control_period = self.spec_task.control_period

@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import logger, spaces
 from numpy.typing import ArrayLike, NDArray
 
+from afsmc_gym.checks import whole_steps
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import (
@@ -134,11 +135,7 @@ class TaskSpec:
             raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
         if horizon is not None:
             horizon = _positive("horizon", horizon)
-            n = horizon / control_period
-            if abs(n - round(n)) > 1e-9 * max(1.0, n):
-                raise ValueError(
-                    f"horizon ({horizon} s) must be a whole number of control periods ({control_period} s)"
-                )
+            whole_steps(horizon, control_period, what="horizon")
         if isinstance(disturbance, str):
             if disturbance != "paper":
                 raise ValueError(f"disturbance must be a Signal, a mapping, None or 'paper', got {disturbance!r}")

@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from afsmc_gym.checks import whole_steps
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.evaluation.indices import INDICES, JOINTS, Indices, horizon_key
 from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
@@ -162,12 +163,7 @@ def horizon_steps(horizons: Sequence[float], control_period: float) -> dict[int,
     """Control steps at which each horizon ends -> its key; a horizon must be a whole number of periods."""
     out: dict[int, str] = {}
     for h in horizons:
-        key = horizon_key(h)
-        n = float(h) / control_period
-        steps = round(n)
-        if steps < 1 or abs(n - steps) > 1e-9 * max(1.0, n):
-            raise ValueError(f"horizon {h!r} s must be a positive whole number of control periods ({control_period} s)")
-        out[steps] = key
+        out[whole_steps(float(h), control_period, what="horizon")] = horizon_key(h)
     return dict(sorted(out.items()))
 
 

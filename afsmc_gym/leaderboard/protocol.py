@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from afsmc_gym.checks import is_whole_multiple
 from afsmc_gym.dynamics import PlantParams
 
 __all__ = [
@@ -166,8 +167,7 @@ class Protocol:
         for a in self.axes:
             if a.name.endswith("delay"):
                 for v in (*a.points, *a.random):
-                    k = v / self.delay_unit
-                    if abs(k - round(k)) > 1e-9:
+                    if not is_whole_multiple(v, self.delay_unit):
                         raise ValueError(f"axis {a.name}: {v} s is not a multiple of delay_unit {self.delay_unit} s")
         if self.random_points < 0:
             raise ValueError(f"random_points must be >= 0, got {self.random_points}")

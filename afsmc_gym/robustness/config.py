@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from afsmc_gym.checks import whole_steps
 from afsmc_gym.config import real_number as _number
 from afsmc_gym.evaluation.policies import CONTROLLER_NAMES
 
@@ -273,11 +274,7 @@ class RobustnessConfig:
                 _unknown("sweeps", v, list(SWEEP_FACTORS))
                 kw[key] = {str(f): _sweep_levels(str(f), lv) for f, lv in v.items()}
         cfg = cls(**kw)
-        n = cfg.horizon / cfg.control_period
-        if abs(n - round(n)) > 1e-9 * max(1.0, n):
-            raise ValueError(
-                f"horizon ({cfg.horizon} s) must be a whole number of control periods ({cfg.control_period} s)"
-            )
+        whole_steps(cfg.horizon, cfg.control_period, what="horizon")
         if not cfg.policies and not cfg.agents:
             raise ValueError("the robustness config names no policy: give policies or agents")
         return cfg

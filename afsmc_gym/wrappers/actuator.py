@@ -49,6 +49,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.signals import BLOCK
 
 __all__ = [
@@ -83,8 +84,10 @@ def _steps(name: str, value: Any, n: int) -> IntArray:
     arr = np.asarray(value)
     if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype.kind == "f"):
         raise TypeError(f"{name} must be an integer number of control periods (or one per env), got {value!r}")
-    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr) & (arr == np.round(arr))):
-        raise ValueError(f"{name} must be whole numbers of control periods, got {arr.tolist()}")
+    if arr.dtype.kind == "f":
+        what = f"{name} (whole numbers of control periods)"
+        ints = [check_number(x, what, integer=True, whole_floats=True, type_error=ValueError) for x in arr.flat]
+        arr = np.array(ints, dtype=np.int64).reshape(arr.shape)
     arr = arr.astype(np.int64)
     if arr.ndim == 0:
         arr = np.full(n, int(arr), dtype=np.int64)
@@ -290,11 +293,7 @@ def effect_period(env: gym.Env[Any, Any]) -> float:
 
 def periods(seconds: float, period: float, *, name: str = "delay") -> int:
     """``seconds`` as a whole number of control periods of ``period`` s (raises if it is not one)."""
-    n = seconds / period
-    k = round(n)
-    if k < 0 or abs(n - k) > 1e-9 * max(1.0, n):
-        raise ValueError(f"{name} of {seconds!r} s is not a whole number (>= 0) of control periods of {period!r} s")
-    return int(k)
+    return whole_steps(seconds, period, what=name, minimum=0)
 
 
 class _PortWrapper(gym.Wrapper[Any, Any, Any, Any]):

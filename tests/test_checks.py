@@ -1,0 +1,131 @@
+"""The shared checks of :mod:`afsmc_gym.checks`: numbers (:func:`check_number`) and whole numbers of steps
+(:func:`whole_steps`, :func:`is_whole_multiple`). The file and folder checks are in ``test_bad_input.py``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from afsmc_gym.checks import check_number, is_whole_multiple, whole_steps
+
+
+# ---------------------------------------------------------------------- check_number
+@pytest.mark.parametrize(
+    ("value", "kwargs", "expected"),
+    [
+        (1, {}, 1.0),
+        (2.5, {}, 2.5),
+        (np.float32(0.5), {}, 0.5),
+        (np.int64(3), {}, 3.0),
+        ("1e-3", {}, 1e-3),  # PyYAML reads 1e-3 as a string
+        (0.0, {"nonnegative": True}, 0.0),
+        (1e-9, {"positive": True}, 1e-9),
+        (math.inf, {"finite": False, "positive": True}, math.inf),
+        (3, {"integer": True, "minimum": 2}, 3),
+        (np.int32(0), {"integer": True, "minimum": 0}, 0),
+        (4.0, {"integer": True, "whole_floats": True}, 4),
+    ],
+)
+def test_check_number_accepts(value: Any, kwargs: dict[str, Any], expected: float) -> None:
+    out = check_number(value, "x", **kwargs)
+    assert out == expected
+    assert type(out) is (int if kwargs.get("integer") else float)
+
+
+@pytest.mark.parametrize(
+    ("value", "kwargs", "exc", "match"),
+    [
+        # the wrong type: TypeError, or the caller's exception
+        ("fast", {}, TypeError, r"^x must be a real number, got 'fast'$"),
+        (True, {}, TypeError, r"^x must be a real number, got True$"),
+        (None, {}, TypeError, r"^x must be a real number, got None$"),
+        ([1, 2], {}, TypeError, r"^x must be a real number, got \[1, 2\]$"),
+        ("1.5", {"allow_str": False}, TypeError, r"^x must be a real number, got '1.5'$"),
+        ("fast", {"type_error": ValueError}, ValueError, r"^x must be a real number, got 'fast'$"),
+        (2.0, {"integer": True}, TypeError, r"^x must be an integer, got 2.0$"),
+        (2.5, {"integer": True, "whole_floats": True}, TypeError, r"^x must be an integer, got 2.5$"),
+        (np.bool_(True), {"integer": True}, TypeError, r"^x must be an integer, got "),
+        # a bad value: ValueError naming the rule it breaks
+        (math.nan, {}, ValueError, r"^x must be finite, got nan$"),
+        ("inf", {}, ValueError, r"^x must be finite, got 'inf'$"),
+        (0.0, {"positive": True}, ValueError, r"^x must be > 0, got 0.0$"),
+        (-1.0, {"nonnegative": True}, ValueError, r"^x must be >= 0, got -1.0$"),
+        (-math.inf, {"finite": False, "nonnegative": True}, ValueError, r"^x must be >= 0, got -inf$"),
+        (1, {"integer": True, "minimum": 2}, ValueError, r"^x must be an integer >= 2, got 1$"),
+        (-1, {"integer": True, "positive": True}, ValueError, r"^x must be an integer > 0, got -1$"),
+    ],
+)
+def test_check_number_rejects_naming_value_and_expectation(
+    value: Any, kwargs: dict[str, Any], exc: type[Exception], match: str
+) -> None:
+    with pytest.raises(exc, match=match):
+        check_number(value, "x", **kwargs)
+
+
+def test_check_number_type_errors_are_not_value_errors() -> None:
+    """The env's keyword arguments pin TypeError for a wrong type and ValueError for a bad value."""
+    with pytest.raises(TypeError) as info:
+        check_number("fast", "control_period", positive=True)
+    assert not isinstance(info.value, ValueError)
+    with pytest.raises(ValueError) as info2:
+        check_number(-1.0, "control_period", positive=True)
+    assert not isinstance(info2.value, TypeError)
+
+
+# ---------------------------------------------------------------------- whole_steps
+@pytest.mark.parametrize(
+    ("duration", "period", "minimum", "expected"),
+    [
+        (0.02, 1e-3, 1, 20),  # 0.02 / 1e-3 = 20.000000000000004
+        (0.02, 0.01, 1, 2),
+        (100.0, 1e-3, 1, 100_000),
+        (0.3, 0.1, 1, 3),  # 2.9999999999999996
+        (0.0, 0.01, 0, 0),  # a zero delay
+        (1e-2, 1e-4, 1, 100),
+    ],
+)
+def test_whole_steps_counts(duration: float, period: float, minimum: int, expected: int) -> None:
+    k = whole_steps(duration, period, what="horizon", minimum=minimum)
+    assert k == expected
+    assert type(k) is int
+    assert is_whole_multiple(duration, period)
+
+
+@pytest.mark.parametrize(
+    ("duration", "period", "minimum", "match"),
+    [
+        (
+            0.0105,
+            1e-3,
+            1,
+            r"^horizon \(0\.0105 s\) must be a whole number of control periods \(0\.001 s\), at least 1; "
+            r"it is 10\.5 of them$",
+        ),
+        (0.0, 1e-3, 1, r"^horizon \(0\.0 s\) must be a whole number of control periods \(0\.001 s\), at least 1;"),
+        (0.0004, 1e-3, 1, r"at least 1; it is 0\.4 of them$"),
+        (-0.01, 1e-2, 0, r"at least 0; it is -1 of them$"),
+        (0.02 + 1e-10, 1e-3, 1, r"whole number of control periods"),  # 1e-7 steps off: more than 1e-9 * 20
+    ],
+)
+def test_whole_steps_rejects_naming_value_period_and_expectation(
+    duration: float, period: float, minimum: int, match: str
+) -> None:
+    with pytest.raises(ValueError, match=match):
+        whole_steps(duration, period, what="horizon", minimum=minimum)
+
+
+def test_whole_steps_names_what_and_unit() -> None:
+    match = r"^agent_period \(0\.0105 s\) must be a whole number of plant steps \(0\.001 s\)"
+    with pytest.raises(ValueError, match=match):
+        whole_steps(0.0105, 1e-3, what="agent_period", unit="plant steps")
+
+
+def test_whole_tolerance_is_relative_to_the_quotient() -> None:
+    """1e-9 of the count (at least 1e-9 of a step): long horizons keep their rounding, a stray step does not pass."""
+    assert is_whole_multiple(1e4, 1e-4)  # 1e8 steps; the division's rounding is far above 1e-9 of one step
+    assert is_whole_multiple(1e-3 + 1e-13, 1e-3)
+    assert not is_whole_multiple(1e-3 + 1e-11, 1e-3)
+    assert not is_whole_multiple(1.0 + 1e-3, 1e-3 * 2)
