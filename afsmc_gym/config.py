@@ -32,13 +32,14 @@ Every reading of the paper that ``docs/readings.md`` lists has a named switch he
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
 
 import yaml
+
+from afsmc_gym.checks import check_number
 
 __all__ = [
     "CONFIG_CLASSES",
@@ -68,33 +69,21 @@ def real_number(where: str, value: Any) -> float:
     """A finite real number from a config value; ``where`` names it in the error (e.g. ``"VUFSWConfig.M"``).
 
     Strings are converted explicitly: PyYAML reads ``1e6`` (no dot, no sign in the exponent) as a string.
+    Every bad value, of the wrong type too, raises ``ValueError`` (:func:`~afsmc_gym.checks.check_number`).
     """
-    if isinstance(value, bool):
-        raise ValueError(f"{where} must be a real number, got {value!r}")
-    if isinstance(value, str):
-        try:
-            value = float(value)
-        except ValueError:
-            raise ValueError(f"{where} must be a real number, got the string {value!r}") from None
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where} must be a real number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{where} must be finite, got {value!r}")
-    return out
+    return float(check_number(value, where, type_error=ValueError))
 
 
-def _to_float(cls_name: str, key: str, value: Any) -> float:
-    return real_number(f"{cls_name}.{key}", value)
+def _to_float(cls_name: str, key: str, value: Any, **rules: bool) -> float:
+    return float(check_number(value, f"{cls_name}.{key}", type_error=ValueError, **rules))
 
 
-def _to_vector(cls_name: str, key: str, value: Any, length: int) -> tuple[float, ...]:
+def _to_vector(cls_name: str, key: str, value: Any, length: int, **rules: bool) -> tuple[float, ...]:
     if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
         raise ValueError(f"{cls_name}.{key} must be a list of {length} numbers, got {value!r}")
     if len(value) != length:
         raise ValueError(f"{cls_name}.{key} must have length {length}, got {len(value)}: {list(value)!r}")
-    return tuple(_to_float(cls_name, key, v) for v in value)
+    return tuple(_to_float(cls_name, key, v, **rules) for v in value)
 
 
 @dataclass(frozen=True)
@@ -141,20 +130,15 @@ class ControllerConfig:
                     raise ValueError(f"{cls}.{key} must be true or false, got {value!r}")
                 continue
             if key in self._ints:
-                if isinstance(value, bool) or not isinstance(value, int) or value < 2:
-                    raise ValueError(f"{cls}.{key} must be an integer >= 2, got {value!r}")
+                check_number(value, f"{cls}.{key}", integer=True, minimum=2, allow_str=False, type_error=ValueError)
                 continue
+            rules = {"positive": key in self._positive, "nonnegative": key in self._nonnegative}
             if key in self._pairs:
-                norm: Any = _to_vector(cls, key, value, 2)
+                norm: Any = _to_vector(cls, key, value, 2, **rules)
             elif key in self._vectors:
-                norm = _to_vector(cls, key, value, self._vectors[key])
+                norm = _to_vector(cls, key, value, self._vectors[key], **rules)
             else:
-                norm = _to_float(cls, key, value)
-            vals = norm if isinstance(norm, tuple) else (norm,)
-            if key in self._positive and any(v <= 0 for v in vals):
-                raise ValueError(f"{cls}.{key} must be > 0, got {value!r}")
-            if key in self._nonnegative and any(v < 0 for v in vals):
-                raise ValueError(f"{cls}.{key} must be >= 0, got {value!r}")
+                norm = _to_float(cls, key, value, **rules)
             object.__setattr__(self, key, norm)
         self._check_extra()
 

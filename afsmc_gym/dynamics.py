@@ -33,6 +33,8 @@ import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
+from afsmc_gym.checks import check_number
+
 __all__ = [
     "PlantParams",
     "accelerations",
@@ -69,15 +71,13 @@ class PlantParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise TypeError(f"PlantParams.{f.name} must be a real number, got {value!r}")
-            if not math.isfinite(float(value)):
-                raise ValueError(f"PlantParams.{f.name} must be finite, got {value!r}")
-            if f.name in ("m1", "me", "l1", "I1", "Ie") and value <= 0:
-                raise ValueError(f"PlantParams.{f.name} must be > 0, got {value!r}")
-            if f.name in ("lc1", "lce", "payload", "payload_distance") and value < 0:
-                raise ValueError(f"PlantParams.{f.name} must be >= 0, got {value!r}")
+            check_number(
+                getattr(self, f.name),
+                f"PlantParams.{f.name}",
+                positive=f.name in ("m1", "me", "l1", "I1", "Ie"),
+                nonnegative=f.name in ("lc1", "lce", "payload", "payload_distance"),
+                allow_str=False,
+            )
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> PlantParams:

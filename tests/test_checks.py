@@ -129,3 +129,30 @@ def test_whole_tolerance_is_relative_to_the_quotient() -> None:
     assert is_whole_multiple(1e-3 + 1e-13, 1e-3)
     assert not is_whole_multiple(1e-3 + 1e-11, 1e-3)
     assert not is_whole_multiple(1.0 + 1e-3, 1e-3 * 2)
+
+
+# ---------------------------------------------------------------------- the callers keep their semantics
+def test_callers_keep_their_exception_types_and_string_rules() -> None:
+    """TypeError for a wrong type in the env and the plant, ValueError everywhere in the YAML configs and the
+    leaderboard; numeric strings are numbers in the configs and the env's keywords, not in the dataclasses."""
+    from afsmc_gym.config import CSWConfig
+    from afsmc_gym.dynamics import PlantParams
+    from afsmc_gym.envs.task import TaskSpec
+    from afsmc_gym.leaderboard.protocol import Perturbation
+    from afsmc_gym.robustness.config import RobustnessConfig
+
+    assert CSWConfig.from_dict({"k0": "2e-3"}).k0 == 2e-3
+    assert TaskSpec.build(control_period="1e-3").control_period == 1e-3
+    with pytest.raises(TypeError, match=r"PlantParams\.m1 must be a real number, got '1\.5'"):
+        PlantParams(m1="1.5")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"Perturbation\.payload must be a real number, got '0\.1'"):
+        Perturbation(payload="0.1")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"Perturbation\.link2_scale must be > 0, got 0\.0"):
+        Perturbation(link2_scale=0.0)
+    with pytest.raises(ValueError, match=r"CSWConfig\.eq_sets must be an integer, got 3\.0"):
+        CSWConfig.from_dict({"eq_sets": 3.0})
+    with pytest.raises(TypeError, match=r"substeps must be an integer, got 2\.0"):
+        TaskSpec.build(substeps=2.0)
+    with pytest.raises(ValueError, match=r"seed must be an integer >= 0, got -1"):
+        RobustnessConfig.from_dict({"seed": -1, "policies": ["CSW"]})
+    assert RobustnessConfig.from_dict({"seed": 3.0, "policies": ["CSW"]}).seed == 3

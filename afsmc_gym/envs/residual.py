@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -12,7 +11,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import whole_steps
+from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.config import ControllerConfig, canonical_name
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.task import TaskSpec
@@ -175,12 +174,8 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
                     f"{key} is fixed by the residual env (the plant steps at plant_step); got {key}="
                     f"{task_kwargs[key]!r}"
                 )
-        self.plant_step = float(plant_step)
-        self.agent_period = float(agent_period)
-        if not (math.isfinite(self.plant_step) and self.plant_step > 0):
-            raise ValueError(f"plant_step must be finite and > 0, got {plant_step!r}")
-        if not (math.isfinite(self.agent_period) and self.agent_period > 0):
-            raise ValueError(f"agent_period must be finite and > 0, got {agent_period!r}")
+        self.plant_step = float(check_number(plant_step, "plant_step", positive=True))
+        self.agent_period = float(check_number(agent_period, "agent_period", positive=True))
         self.inner_steps = whole_steps(self.agent_period, self.plant_step, what="agent_period", unit="plant steps")
         # The task at the agent's period (plant step as substep): it validates the horizon against the agent period.
         self.spec_task = TaskSpec.build(control_period=self.agent_period, substeps=self.inner_steps, **task_kwargs)

@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import logger, spaces
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import whole_steps
+from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import (
@@ -31,39 +31,24 @@ PAPER_INITIAL_STATE = (1.0, 0.0, 1.0, 0.0)
 RESET_OPTION_KEYS = frozenset({"state", "params", "disturbance", "reference"})
 
 
-def _real(name: str, value: Any) -> float:
-    """``value`` as a float; anything that is not a real number (a bool, a non-numeric string, a list, None)
-    raises ``TypeError`` naming ``name``. A numeric string ("1e-3", as PyYAML reads it) is converted."""
-    if isinstance(value, bool):
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
-
-
 def _reals(name: str, value: Any, length: int, what: str) -> tuple[float, ...]:
-    """``length`` real numbers (see :func:`_real`), or ``TypeError`` / ``ValueError`` naming ``name``."""
+    """``length`` real numbers, or ``TypeError`` / ``ValueError`` naming ``name``: anything that is not a real
+    number (a bool, a non-numeric string, a list, None) raises ``TypeError``; a numeric string ("1e-3", as
+    PyYAML reads it) is converted; non-finite values pass (the callers check them)."""
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)):
         raise TypeError(f"{name} must be a sequence of {length} real numbers ({what}), got {value!r}")
     items = list(np.asarray(value, dtype=object).ravel()) if isinstance(value, np.ndarray) else list(value)
     if len(items) != length or (isinstance(value, np.ndarray) and value.ndim != 1):
         raise ValueError(f"{name} must have shape ({length},) ({what}), got {value!r}")
-    return tuple(_real(f"{name}[{i}]", v) for i, v in enumerate(items))
+    return tuple(float(check_number(v, f"{name}[{i}]", finite=False)) for i, v in enumerate(items))
 
 
 def _positive(name: str, value: Any) -> float:
-    v = _real(name, value)
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return v
+    return float(check_number(value, name, positive=True))
 
 
 def _nonnegative(name: str, value: Any) -> float:
-    v = _real(name, value)
-    if not math.isfinite(v) or v < 0:
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return v
+    return float(check_number(value, name, nonnegative=True))
 
 
 def as_params(value: PlantParams | Mapping[str, Any] | None) -> PlantParams:
@@ -129,10 +114,7 @@ class TaskSpec:
     ) -> TaskSpec:
         """Validate the env's keyword arguments; every bad value raises an error that names it."""
         control_period = _positive("control_period", control_period)
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)):
-            raise TypeError(f"substeps must be an integer >= 1, got {substeps!r}")
-        if substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        check_number(substeps, "substeps", integer=True, minimum=1, allow_str=False)
         if horizon is not None:
             horizon = _positive("horizon", horizon)
             whole_steps(horizon, control_period, what="horizon")

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from afsmc_gym.checks import is_whole_multiple
+from afsmc_gym.checks import check_number, is_whole_multiple
 from afsmc_gym.dynamics import PlantParams
 
 __all__ = [
@@ -62,11 +62,11 @@ class Perturbation:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"Perturbation.{f.name} must be a finite number >= 0, got {v!r}")
-        if self.link2_scale <= 0:
-            raise ValueError(f"Perturbation.link2_scale must be > 0, got {self.link2_scale!r}")
+            name = f"Perturbation.{f.name}"
+            positive = f.name == "link2_scale"
+            check_number(
+                getattr(self, f.name), name, positive=positive, nonnegative=True, allow_str=False, type_error=ValueError
+            )
 
     def params(self) -> PlantParams:
         """The plant of this point."""

@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from afsmc_gym.checks import whole_steps
+from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.config import real_number as _number
 from afsmc_gym.evaluation.policies import CONTROLLER_NAMES
 
@@ -62,14 +62,11 @@ Range = tuple[float, float]
 
 
 def _integer(where: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise ValueError(f"{where} must be an integer, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{where} must be >= {minimum}, got {value!r}")
-    return int(value)
+    """An integer >= ``minimum`` (a whole float such as ``3.0`` counts), else ``ValueError`` naming ``where``."""
+    out = check_number(
+        value, where, integer=True, minimum=minimum, whole_floats=True, allow_str=False, type_error=ValueError
+    )
+    return int(out)
 
 
 def _range(where: str, value: Any, *, lo: float | None = None, hi: float | None = None) -> Range:
@@ -237,10 +234,7 @@ class RobustnessConfig:
             elif key == "substeps":
                 kw[key] = _integer("substeps", v, 1)
             elif key in ("horizon", "control_period", "torque_bound"):
-                x = _number(key, v)
-                if x <= 0:
-                    raise ValueError(f"{key} must be > 0, got {v!r}")
-                kw[key] = x
+                kw[key] = float(check_number(v, key, positive=True, type_error=ValueError))
             elif key == "policies":
                 if isinstance(v, str) or not isinstance(v, Sequence):
                     raise ValueError(f"policies must be a list of controller names, got {v!r}")
