@@ -272,5 +272,5 @@ def test_existing_run_name_is_refused_before_training(tmp_path: Path, capsys: py
 
 @pytest.mark.parametrize("dt", [0.0, -1e-3, math.nan, math.inf, True, "1e-3"])
 def test_controller_dt_must_be_a_positive_number(dt: Any) -> None:
-    with pytest.raises(ValueError, match=r"dt must be a (finite )?number of seconds > 0, got"):
+    with pytest.raises(ValueError, match=r"dt \(the control period, s\) must be (a real number|finite|> 0), got"):
         make_controller("VUFSW", dt=dt)

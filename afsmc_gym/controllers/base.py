@@ -41,7 +41,6 @@ re-initialised at the new size.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, NoReturn
@@ -49,6 +48,7 @@ from typing import Any, ClassVar, NoReturn
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from afsmc_gym.checks import check_number
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.fuzzy import ProductBasis, equivalent_control_basis
 from afsmc_gym.kernels import controllers as kc
@@ -179,10 +179,7 @@ class FuzzySMCController(ABC):
         history: ControllerHistory | None = None,
         num_envs: int | None = None,
     ) -> None:
-        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
-            raise ValueError(f"dt must be a number of seconds > 0, got {dt!r}")
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+        dt = check_number(dt, "dt (the control period, s)", positive=True, allow_str=False, type_error=ValueError)
         if config is None:
             config = self.config_class()
         if not isinstance(config, self.config_class):
