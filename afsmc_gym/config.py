@@ -39,6 +39,8 @@ from typing import Any, ClassVar
 
 import yaml
 
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, canonical_name
+
 __all__ = [
     "CONFIG_CLASSES",
     "POLICY_NAMES",
@@ -312,28 +314,14 @@ VUFSW_FIT = Preset(
 #: Presets by canonical name.
 PRESETS: dict[str, Preset] = {VUFSW_FIT.name: VUFSW_FIT}
 
-#: Every controller policy name, in table order: the paper's three, then the presets.
-POLICY_NAMES: tuple[str, ...] = (*CONFIG_CLASSES, *PRESETS)
-
-
-def _canonical_name(name: str) -> str:
-    if not isinstance(name, str):
-        raise ValueError(f"a controller name must be a string, got {name!r}")
-    for key in POLICY_NAMES:
-        if key.lower() == name.lower():
-            return key
-    raise ValueError(f"unknown controller {name!r}; valid names are {list(POLICY_NAMES)} (case-insensitive)")
-
-
-def canonical_name(name: str) -> str:
-    """The canonical spelling of a controller policy name ("vufsw-FIT" -> "VUFSW-fit"); unknown names raise
-    ``ValueError`` listing the valid ones."""
-    return _canonical_name(name)
+#: Every controller policy name, in table order (:data:`afsmc_gym.vocabulary.CONTROLLER_NAMES`, the names of
+#: :data:`CONFIG_CLASSES` and then of :data:`PRESETS`).
+POLICY_NAMES: tuple[str, ...] = CONTROLLER_NAMES
 
 
 def base_controller_name(name: str) -> str:
     """The controller class behind a policy name: "VUFSW-fit" -> "VUFSW"; "csw" -> "CSW"."""
-    key = _canonical_name(name)
+    key = canonical_name(name)
     return PRESETS[key].controller if key in PRESETS else key
 
 
@@ -349,13 +337,13 @@ def paper_row(name: str) -> str:
 def default_config(name: str) -> ControllerConfig:
     """The configuration of controller ``name`` ("CSW", "FSW", "VUFSW": the paper's, section 5; "VUFSW-fit":
     the fitted preset; case-insensitive)."""
-    key = _canonical_name(name)
+    key = canonical_name(name)
     return PRESETS[key].config() if key in PRESETS else CONFIG_CLASSES[key]()
 
 
 def config_from_dict(name: str, values: Mapping[str, Any] | None = None) -> ControllerConfig:
     """The config of controller ``name`` from a mapping of overrides of its defaults (:func:`default_config`)."""
-    key = _canonical_name(name)
+    key = canonical_name(name)
     if key not in PRESETS:
         return CONFIG_CLASSES[key].from_dict(values or {})
     base = PRESETS[key].config()
@@ -378,7 +366,7 @@ def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
         raise ValueError(f"{path}: the top level must map controller names to sections, got {type(data).__name__}")
     out: dict[str, ControllerConfig] = {}
     for key, section in data.items():
-        name = _canonical_name(str(key))
+        name = canonical_name(str(key))
         if section is not None and not isinstance(section, Mapping):
             raise ValueError(f"{path}: section {key!r} must be a mapping of parameters, got {section!r}")
         try:
@@ -403,7 +391,7 @@ def paper_yaml() -> str:
 def preset_yaml(name: str) -> str:
     """The full config of a preset as YAML text, with where its values came from (the content of
     ``configs/vufsw_fit.yaml`` for "VUFSW-fit")."""
-    key = _canonical_name(name)
+    key = canonical_name(name)
     if key not in PRESETS:
         raise ValueError(f"{key} is not a preset; presets are {list(PRESETS)}")
     preset = PRESETS[key]

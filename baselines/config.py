@@ -89,7 +89,7 @@ class ResidualSettings:
             scale = (scale, scale)
         if not isinstance(scale, (list, tuple)) or len(scale) != 2:
             raise ValueError(f"{where}.residual_scale must be two numbers, got {scale!r}")
-        from afsmc_gym.config import canonical_name
+        from afsmc_gym.vocabulary import canonical_name
 
         try:
             base = canonical_name(str(d.get("base_controller", cls.base_controller)))

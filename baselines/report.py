@@ -39,6 +39,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS
+
 __all__ = [
     "Curve",
     "collect",
@@ -53,10 +55,7 @@ __all__ = [
     "targets",
 ]
 
-JOINTS = ("rod1", "rod2")
-INDICES = ("IAE", "ITAE", "ISV")
 HORIZONS = ("20", "100")
-CONTROLLERS = ("CSW", "FSW", "VUFSW", "VUFSW-fit")
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
 #: Table order of the agent groups.
 GROUP_ORDER = (
@@ -109,7 +108,7 @@ def score(trained: Path, jobs: int = 1) -> Table:
     from afsmc_gym.evaluation.policies import AgentSpec
 
     agents = [AgentSpec(str(p)) for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
-    ev = evaluate([*CONTROLLERS, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
+    ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
     return ev.to_dict()
 
 
@@ -125,7 +124,7 @@ def _fmt(v: float) -> str:
 
 
 def _order(g: str) -> tuple[int, str]:
-    order = [*CONTROLLERS, *GROUP_ORDER]
+    order = [*CONTROLLER_NAMES, *GROUP_ORDER]
     return (order.index(g) if g in order else len(order), g)
 
 
@@ -133,7 +132,7 @@ def _stats(table: Table, horizon: str) -> dict[str, tuple[dict[tuple[str, str], 
     groups: dict[str, dict[tuple[str, str], list[float]]] = defaultdict(lambda: defaultdict(list))
     counts: dict[str, int] = defaultdict(int)
     for policy, joints in table[horizon].items():
-        g = policy if policy in CONTROLLERS else group_of(policy)
+        g = policy if policy in CONTROLLER_NAMES else group_of(policy)
         counts[g] += 1
         for j in JOINTS:
             for i in INDICES:
@@ -168,7 +167,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         for g, (vals, n) in stats.items():
             cells = [_cell(np.asarray(vals[(j, i)]), n) for j in JOINTS for i in INDICES]
             lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
-        for c in CONTROLLERS:
+        for c in CONTROLLER_NAMES:
             if c in paper.get(h, {}):
                 row = [_fmt(paper[h][c][j][i]) for j in JOINTS for i in INDICES]
                 lines.append(f"| paper {c} (Table {2 if h == '20' else 3}) | | " + " | ".join(row) + " |")
@@ -181,7 +180,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
             rule,
         ]
         for g, (vals, _) in stats.items():
-            if g in CONTROLLERS:
+            if g in CONTROLLER_NAMES:
                 continue
             ref = table[h][reference_of(g)]
             cells = []
@@ -197,9 +196,9 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "Per agent (seed):",
         "",
         "| agent | steps | wall time | "
-        + " | ".join(f"{h} s {j} {i}" for h in HORIZONS for j in JOINTS for i in ("IAE", "ITAE", "ISV"))
+        + " | ".join(f"{h} s {j} {i}" for h in HORIZONS for j in JOINTS for i in INDICES)
         + " |",
-        "|---|---|---|" + "---|" * (len(HORIZONS) * len(JOINTS) * 3),
+        "|---|---|---|" + "---|" * (len(HORIZONS) * len(JOINTS) * len(INDICES)),
     ]
     for name, m in meta.items():
         row = [_fmt(table[h][name][j][i]) for h in HORIZONS for j in JOINTS for i in INDICES]
@@ -280,12 +279,12 @@ def crossover(
 
 def crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon: str = "20") -> str:
     """Markdown: per group, where its seed mean first beats each controller's IAE on both joints."""
-    head = "| group | n | budget (steps) | " + " | ".join(f"beats {c}" for c in CONTROLLERS) + " |"
-    lines = [head, "|---|---|---|" + "---|" * len(CONTROLLERS)]
+    head = "| group | n | budget (steps) | " + " | ".join(f"beats {c}" for c in CONTROLLER_NAMES) + " |"
+    lines = [head, "|---|---|---|" + "---|" * len(CONTROLLER_NAMES)]
     for g, runs in curves.items():
         steps, wall, values = seed_mean(runs)
         cells = []
-        for c in CONTROLLERS:
+        for c in CONTROLLER_NAMES:
             target = {j: table[horizon][c][j]["IAE"] for j in JOINTS}
             hit = crossover(steps, {j: values[f"IAE_{j}"] for j in JOINTS}, target, wall)
             if hit is None:
@@ -339,7 +338,7 @@ def learning_curves(curves: Mapping[str, Sequence[Curve]], table: Table, path: P
                 ax.plot(x[keep], mean[keep], color=color, label=f"{g} (n={len(runs)})")
                 if len(runs) > 1:
                     ax.fill_between(x[keep], lo[keep], hi[keep], color=color, alpha=0.2)
-            for c in CONTROLLERS:
+            for c in CONTROLLER_NAMES:
                 color, ls = _CONTROLLER_STYLE[c]
                 ax.axhline(table["20"][c][j]["IAE"], color=color, ls=ls, lw=1.0, label=c)
             ax.set_xscale("log")
@@ -365,7 +364,7 @@ def _mean(table: Table, h: str, names: Sequence[str], j: str, i: str) -> float:
 
 def targets(table: Table) -> list[tuple[str, bool, str]]:
     """The benchmark's targets: ``(statement, met, detail)`` each."""
-    names = [n for n in table["20"] if n not in CONTROLLERS]
+    names = [n for n in table["20"] if n not in CONTROLLER_NAMES]
     by_group: dict[str, list[str]] = defaultdict(list)
     for n in names:
         by_group[group_of(n)].append(n)

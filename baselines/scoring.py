@@ -14,20 +14,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from afsmc_gym.evaluation.rollout import PolicyPredictor
+from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
 
-__all__ = ["INDEX_NAMES", "JOINTS", "PredictFn", "rollout_indices"]
-
-INDEX_NAMES = ("IAE", "ITAE", "ISV")
-JOINTS = ("rod1", "rod2")
-
-
-#: SB3's ``PolicyPredictor`` protocol, as the evaluation harness defines it.
-PredictFn = PolicyPredictor
+__all__ = ["rollout_indices"]
 
 
 def rollout_indices(
-    policy: PredictFn,
+    policy: PolicyPredictor,
     env: gym.Env[Any, Any],
     horizons: Sequence[float] = (20.0,),
     seed: int = 0,
@@ -53,15 +46,13 @@ def rollout_indices(
         t = float(info["time"])
         while targets and t >= targets[0] - 1e-9:
             h = targets.pop(0)
-            out[f"{h:g}"] = {
-                joint: {name: float(info[name][j]) for name in INDEX_NAMES} for j, joint in enumerate(JOINTS)
-            }
+            out[f"{h:g}"] = {joint: {name: float(info[name][j]) for name in INDICES} for j, joint in enumerate(JOINTS)}
         if terminated or truncated:
             break
     if (terminated or targets) and not strict:
         nan = float("nan")
         for h in targets:
-            out[f"{h:g}"] = {joint: dict.fromkeys(INDEX_NAMES, nan) for joint in JOINTS}
+            out[f"{h:g}"] = {joint: dict.fromkeys(INDICES, nan) for joint in JOINTS}
     elif terminated or targets:
         raise RuntimeError(
             f"the episode ended at t = {info['time']:.3f} s (diverged={info.get('diverged')}) before the "

@@ -43,16 +43,16 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.utils import set_random_seed
 
 from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
-from afsmc_gym.config import canonical_name
+from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
 from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
 from baselines.envs import make_agent_env, make_training_vec_env
-from baselines.scoring import INDEX_NAMES, JOINTS, rollout_indices
+from baselines.scoring import rollout_indices
 
 __all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
 
 PROG = "python -m baselines.train"
-EVAL_COLUMNS = ["timesteps", "wall_s", "return", "val_return"] + [f"{i}_{j}" for j in JOINTS for i in INDEX_NAMES]
+EVAL_COLUMNS = ["timesteps", "wall_s", "return", "val_return"] + [f"{i}_{j}" for j in JOINTS for i in INDICES]
 
 
 @dataclass

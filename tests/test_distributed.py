@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from afsmc_gym.evaluation.indices import INDICES
 from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark
 from afsmc_gym.robustness import cli as rcli
+from afsmc_gym.vocabulary import INDICES
 
 ray = pytest.importorskip("ray")
 

@@ -13,8 +13,6 @@ import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.evaluation import (
-    INDICES,
-    JOINTS,
     AgentSpec,
     ControllerSpec,
     IndexTable,
@@ -26,6 +24,7 @@ from afsmc_gym.evaluation import (
     write_results,
 )
 from afsmc_gym.evaluation import results as results_mod
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 
 class ConstantTorque:

@@ -17,7 +17,6 @@ from afsmc_gym.config import (
     VUFSW_FIT,
     VUFSWConfig,
     base_controller_name,
-    canonical_name,
     config_from_dict,
     default_config,
     load_configs,
@@ -28,9 +27,9 @@ from afsmc_gym.controllers import make_controller
 from afsmc_gym.envs.residual import register_residual
 from afsmc_gym.evaluation import ControllerSpec, evaluate, paper_table
 from afsmc_gym.evaluation.fit import GridResult, bound_grid, grid_distance, refine_around
-from afsmc_gym.evaluation.indices import INDICES, JOINTS
 from afsmc_gym.evaluation.report import paper_distance
 from afsmc_gym.robustness import RobustnessConfig
+from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -19,9 +19,9 @@ from afsmc_gym.config import CONFIG_CLASSES, load_configs
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
-from afsmc_gym.evaluation.results import atomic_write, write_json
-
-CONTROLLERS = ("CSW", "FSW", "VUFSW")
+from afsmc_gym.evaluation.results import write_json
+from afsmc_gym.vocabulary import PAPER_CONTROLLERS as CONTROLLERS
+from afsmc_gym.vocabulary import atomic_write
 
 
 # ---------------------------------------------------------------------- long runs

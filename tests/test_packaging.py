@@ -3,6 +3,7 @@ and the built wheel, installed into a fresh venv outside the clone, runs the thr
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -86,3 +87,7 @@ def test_wheel_installs_and_runs_outside_a_clone(tmp_path: Path) -> None:
     train = [str(py), "-m", "baselines.train", "--algo", "sac", "--timesteps", "64", "--eval-freq", "64"]
     _run([*train, "--out", "runs", "--name", "tiny", "--no-progress"], work, env)
     assert (work / "runs" / "tiny" / "best_model.zip").is_file()
+    # the harness finds baselines' loader through the entry point the wheel declares
+    ev = [cli, "evaluate", "--policy", "CSW", "--agent", "runs/tiny", "--horizons", "0.05", "--out", "ev-agent"]
+    _run([*ev, "--no-figures", "--no-progress", "--no-discover"], work, env)
+    assert len(json.loads((work / "ev-agent" / "results.json").read_text())["0.05"]) == 2

@@ -50,8 +50,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from afsmc_gym.evaluation import JOINTS, evaluate, paper_table
-from afsmc_gym.evaluation.indices import INDICES
+from afsmc_gym.evaluation import evaluate, paper_table
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 RTOL = 1e-9
 #: How far apart the two sines' references may be, in units of a one-ulp change of ``q1(0)`` (see the docstring).

@@ -18,10 +18,9 @@ from afsmc_gym.envs.residual import (
     TwoLinkTrackingResidualEnv,
     register_residual,
 )
+from afsmc_gym.vocabulary import INDICES
 
 register_residual()
-
-INDICES = ("IAE", "ITAE", "ISV")
 
 
 def vufsw_indices(horizon: float) -> dict[str, np.ndarray]:

@@ -20,7 +20,6 @@ from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
 from afsmc_gym.evaluation import evaluate
-from afsmc_gym.evaluation.indices import INDICES
 from afsmc_gym.robustness import (
     MeasurementNoise,
     NoiseSignal,
@@ -42,8 +41,9 @@ from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.robustness.noise import noisy_observation
 from afsmc_gym.robustness.scenarios import HeldSine, MixedDisturbance
 from afsmc_gym.robustness.summary import summary_markdown
+from afsmc_gym.vocabulary import INDICES
+from afsmc_gym.vocabulary import PAPER_CONTROLLERS as CONTROLLERS
 
-CONTROLLERS = ("CSW", "FSW", "VUFSW")
 ROOT = Path(__file__).resolve().parents[1]
 
 #: A small config: short runs, a handful of Monte-Carlo scenarios, two short sweeps.

@@ -30,8 +30,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.evaluation.indices import INDICES, JOINTS, horizon_key
+from afsmc_gym.evaluation.indices import horizon_key
 from afsmc_gym.evaluation.paper import paper_table
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -17,9 +17,10 @@ from typing import Any
 import numpy as np
 
 from afsmc_gym.evaluation.fit import QUICK_HORIZONS, FitStudy, GridResult, run_fit_study
-from afsmc_gym.evaluation.indices import INDICES, JOINTS, Indices
+from afsmc_gym.evaluation.indices import Indices
 from afsmc_gym.evaluation.paper import paper_table
-from afsmc_gym.evaluation.results import atomic_write, write_json
+from afsmc_gym.evaluation.results import write_json
+from afsmc_gym.vocabulary import INDICES, JOINTS, atomic_write
 
 __all__ = ["FitChecks", "fit_checks", "fit_markdown", "write_fit"]
 

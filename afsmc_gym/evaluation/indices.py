@@ -24,19 +24,15 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from afsmc_gym.evaluation.paper import paper_table
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["INDICES", "JOINTS", "SCHEMA_VERSION", "IndexTable", "Indices", "horizon_key", "is_horizon_key"]
+__all__ = ["SCHEMA_VERSION", "IndexTable", "Indices", "horizon_key", "is_horizon_key"]
 
 #: The version of the ``results.json`` layout that :meth:`IndexTable.to_json` writes.
 SCHEMA_VERSION = 2
-
-#: Joint keys of the tables ("rod1" is joint 1).
-JOINTS: tuple[str, str] = ("rod1", "rod2")
-#: Index keys, in the paper's column order.
-INDICES: tuple[str, str, str] = ("IAE", "ITAE", "ISV")
 
 #: joint -> index -> value, for one policy at one horizon.
 Indices = dict[str, dict[str, float]]

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from afsmc_gym.vocabulary import INDICES, JOINTS
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -103,8 +105,6 @@ def plot_quantity(
 def plot_ratios(table: IndexTable, reference: IndexTable) -> Figure:
     """Bars of ``table / reference`` per index and joint, one panel per horizon (log scale; 1 = the paper)."""
     from matplotlib.figure import Figure
-
-    from afsmc_gym.evaluation.indices import INDICES, JOINTS
 
     ratios = table.ratios(reference)
     hs = ratios.horizons

@@ -3,6 +3,14 @@
 Specs are small picklable descriptions, so that runs can go to worker processes; :func:`build` turns one into a
 policy and the env to run it on. A controller's ``dt`` is always set to the env's control period (the
 adaptation laws are integrated over the control period).
+
+Agents are loaded by an :class:`~afsmc_gym.vocabulary.AgentLoader`, found without importing any training package
+by name: one given to :func:`register_agent_loader` in this process, or else one that an installed distribution
+declares in the entry-point group :data:`AGENT_LOADER_GROUP`. The repository declares its SB3 loader there
+(pyproject.toml)::
+
+    [project.entry-points."afsmc_gym.agent_loaders"]
+    sb3 = "baselines.agents:load_agent"
 """
 
 from __future__ import annotations
@@ -10,31 +18,40 @@ from __future__ import annotations
 import importlib.util
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
-from afsmc_gym.config import CONFIG_CLASSES, POLICY_NAMES, ControllerConfig, base_controller_name
-from afsmc_gym.evaluation.rollout import PolicyPredictor
+from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, base_controller_name
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, AgentLoader, PolicyPredictor, TrainedAgent, canonical_name
 
 __all__ = [
-    "CONTROLLER_NAMES",
+    "AGENT_LOADER_GROUP",
+    "SB3_LOADER",
     "AgentSpec",
     "BuiltPolicy",
     "ControllerSpec",
     "PolicyObject",
     "PolicySpec",
+    "agent_loader",
+    "agent_loader_names",
     "build",
     "discover_agents",
     "load_agent",
+    "register_agent_loader",
     "resolve_specs",
     "sb3_available",
+    "unregister_agent_loader",
 ]
 
-#: The controllers the harness runs by default, in table order: the paper's three (section 5) and the fitted
-#: preset "VUFSW-fit" (:data:`afsmc_gym.config.VUFSW_FIT`).
-CONTROLLER_NAMES: tuple[str, ...] = POLICY_NAMES
+#: The entry-point group in which a distribution declares its agent loaders (``name = "module:function"``).
+AGENT_LOADER_GROUP = "afsmc_gym.agent_loaders"
+#: The name of the repository's loader (``baselines.agents:load_agent``), the one that needs stable-baselines3.
+SB3_LOADER = "sb3"
+#: The loaders registered in this process by :func:`register_agent_loader`, in registration order.
+_REGISTERED: dict[str, AgentLoader] = {}
 
 
 @dataclass(frozen=True)
@@ -49,9 +66,7 @@ class ControllerSpec:
     label: str | None = None
 
     def __post_init__(self) -> None:
-        canonical = {n.lower(): n for n in CONTROLLER_NAMES}.get(str(self.name).lower())
-        if canonical is None:
-            raise ValueError(f"unknown policy {self.name!r}; valid names are {list(CONTROLLER_NAMES)}")
+        canonical = canonical_name(self.name, "policy")
         object.__setattr__(self, "name", canonical)
         if "dt" in self.overrides:
             raise ValueError(
@@ -69,8 +84,8 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class AgentSpec:
-    """A trained SB3 agent, loaded by :func:`baselines.agents.load_agent` from ``path``; reported under the
-    agent's own name unless ``label`` is given. An ``optional`` agent (one found by :func:`discover_agents`)
+    """A trained agent, loaded from ``path`` by :func:`load_agent`; reported under the agent's own name unless
+    ``label`` is given. An ``optional`` agent (one found by :func:`discover_agents`)
     that fails to load or run is skipped with a warning instead of failing the evaluation."""
 
     path: str
@@ -115,24 +130,80 @@ def sb3_available() -> bool:
     return importlib.util.find_spec("stable_baselines3") is not None
 
 
-def load_agent(path: str) -> Any:
-    """A trained agent from a run folder or a model zip (``baselines.agents.load_agent``), with errors that say
-    what is missing: the path, stable-baselines3, or the repository's ``baselines`` package."""
+def register_agent_loader(name: str, loader: AgentLoader) -> None:
+    """Make ``loader`` the agent loader ``name`` in this process, ahead of (and in place of a namesake among) the
+    entry points of :data:`AGENT_LOADER_GROUP`. The registration does not reach worker processes that are
+    spawned rather than forked."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"an agent loader's name must be a non-empty string, got {name!r}")
+    if not callable(loader):
+        raise TypeError(f"agent loader {name!r} must be callable (path -> agent), got {loader!r}")
+    _REGISTERED.pop(name, None)
+    _REGISTERED[name] = loader
+
+
+def unregister_agent_loader(name: str) -> None:
+    """Forget the loader that :func:`register_agent_loader` registered as ``name`` (none: nothing happens)."""
+    _REGISTERED.pop(name, None)
+
+
+def _entry_points() -> dict[str, EntryPoint]:
+    found: dict[str, EntryPoint] = {}
+    for ep in entry_points(group=AGENT_LOADER_GROUP):
+        found.setdefault(ep.name, ep)
+    return found
+
+
+def agent_loader_names() -> list[str]:
+    """The agent loaders there are, in the order :func:`load_agent` prefers them: the registered ones (latest
+    first), then the entry points of :data:`AGENT_LOADER_GROUP` by name."""
+    registered = list(reversed(_REGISTERED))
+    return registered + sorted(set(_entry_points()) - set(registered))
+
+
+def agent_loader(name: str) -> AgentLoader:
+    """The agent loader ``name``: the registered one, or else the entry point's target, imported.
+
+    An unknown name raises ``ValueError`` naming the known ones; an entry point whose target does not import
+    raises ``ImportError`` naming it.
+    """
+    if name in _REGISTERED:
+        return _REGISTERED[name]
+    ep = _entry_points().get(name)
+    if ep is None:
+        raise ValueError(f"no agent loader {name!r}; there are {agent_loader_names()} (group {AGENT_LOADER_GROUP!r})")
+    try:
+        loader: AgentLoader = ep.load()
+    except ImportError as exc:
+        raise ImportError(
+            f"the agent loader {name!r} = {ep.value!r} of the entry-point group {AGENT_LOADER_GROUP!r} does not "
+            f"import: {exc}"
+        ) from exc
+    return loader
+
+
+def load_agent(path: str, loader: str | None = None) -> TrainedAgent:
+    """The trained agent at ``path`` (a run folder or a model zip), loaded by the agent loader ``loader``
+    (default: the first of :func:`agent_loader_names`), with errors that say what is missing: the path,
+    stable-baselines3 (for the repository's loader :data:`SB3_LOADER`), or any loader at all."""
     if not Path(path).exists():
         raise FileNotFoundError(f"agent path {path!r} does not exist")
-    if not sb3_available():
+    names = agent_loader_names()
+    name = loader if loader is not None else (names[0] if names else None)
+    if name in (None, SB3_LOADER) and not sb3_available():
         raise ImportError(
             f"scoring the agent at {path!r} needs stable-baselines3, which is not installed: "
             "pip install -e '.[rl]' (or make install)"
         )
-    try:
-        from baselines.agents import load_agent
-    except ImportError as exc:
+    if name is None:
         raise ImportError(
-            f"scoring the agent at {path!r} needs the repository's baselines package "
-            f"(baselines.agents.load_agent): {exc}"
-        ) from exc
-    return load_agent(path)
+            f"scoring the agent at {path!r} needs an agent loader, and the entry-point group "
+            f"{AGENT_LOADER_GROUP!r} has none: install the repository with its training package "
+            f"(pip install -e '.[rl]' in the clone, again after pyproject.toml changes; it declares "
+            f"{SB3_LOADER} = baselines.agents:load_agent), or call "
+            "afsmc_gym.evaluation.register_agent_loader(name, loader)"
+        )
+    return agent_loader(name)(str(path))
 
 
 def build(
@@ -171,7 +242,7 @@ def resolve_specs(
     agents: Sequence[str] = (),
     configs: Mapping[str, ControllerConfig] | None = None,
 ) -> list[PolicySpec]:
-    """Specs for controller ``names`` (default: the four of :data:`CONTROLLER_NAMES`, in table order) and agent paths.
+    """Specs for controller ``names`` (default: all of ``CONTROLLER_NAMES``, in table order) and agent paths.
 
     Unknown names raise ``ValueError`` naming the valid ones; a missing agent path raises
     ``FileNotFoundError`` (checked here, before any run starts). ``configs`` maps a controller name to its

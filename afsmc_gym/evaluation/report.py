@@ -19,10 +19,11 @@ from pathlib import Path
 from typing import Any
 
 from afsmc_gym.evaluation.harness import Evaluation, default_jobs, evaluate
-from afsmc_gym.evaluation.indices import INDICES, JOINTS, IndexTable, Indices
+from afsmc_gym.evaluation.indices import IndexTable, Indices
 from afsmc_gym.evaluation.paper import paper_table
-from afsmc_gym.evaluation.policies import CONTROLLER_NAMES, ControllerSpec
-from afsmc_gym.evaluation.results import atomic_write, write_figures
+from afsmc_gym.evaluation.policies import ControllerSpec
+from afsmc_gym.evaluation.results import write_figures
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS, atomic_write
 
 __all__ = ["ABLATIONS", "Variant", "build_report", "paper_distance"]
 

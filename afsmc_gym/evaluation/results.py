@@ -1,53 +1,26 @@
 """Writing an evaluation to disk: ``results.json``, ``results.csv``, ``results.md`` and Figures 1-4 (PNG).
 
-Every file is written atomically: into a temporary file in the same folder, then moved over the target with
-:func:`os.replace`, so a failure (or a reader) never sees a half-written file and the previous version stays
-intact until the new one is complete.
+Every file is written atomically (:func:`afsmc_gym.vocabulary.atomic_write`): into a temporary file in the same
+folder, then moved over the target with :func:`os.replace`, so a failure (or a reader) never sees a half-written
+file and the previous version stays intact until the new one is complete.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
 from afsmc_gym.evaluation.plotting import FIGURES
+from afsmc_gym.vocabulary import atomic_write
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from afsmc_gym.evaluation.harness import Evaluation
 
-__all__ = ["atomic_write", "strict", "write_figures", "write_json", "write_results"]
-
-
-def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], *, binary: bool = False) -> Path:
-    """Call ``write(fh)`` on a temporary file beside ``path``, then move it onto ``path``.
-
-    If ``write`` raises, the temporary file is removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        fh: IO[Any] = os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="")
-        with fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+__all__ = ["strict", "write_figures", "write_json", "write_results"]
 
 
 def strict(data: Any) -> Any:

@@ -15,20 +15,21 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
-from afsmc_gym.evaluation.indices import INDICES, JOINTS, Indices, horizon_key
+from afsmc_gym.evaluation.indices import Indices, horizon_key
 from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
+from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["PolicyPredictor", "Rollout", "horizon_steps", "simulate"]
+__all__ = ["Rollout", "horizon_steps", "simulate"]
 
 FloatArray = NDArray[np.float64]
 
@@ -37,18 +38,6 @@ PROGRESS_CHUNK = 1024
 
 #: Wrappers of ``gym.make`` that change neither observations nor actions: the compiled loop may skip them.
 PASSIVE_WRAPPERS = frozenset({"OrderEnforcing", "PassiveEnvChecker"})
-
-
-class PolicyPredictor(Protocol):
-    """SB3's ``PolicyPredictor`` protocol (``stable_baselines3.common.type_aliases``)."""
-
-    def predict(
-        self,
-        observation: Any,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]: ...
 
 
 @dataclass

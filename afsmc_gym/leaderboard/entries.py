@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from afsmc_gym.config import POLICY_NAMES
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, canonical_name
 
 __all__ = ["ENTRIES_DIR", "Entry", "add_agent_entry", "load_entries", "load_entry", "write_entry"]
 
@@ -42,10 +42,13 @@ class Entry:
         if not _NAME.match(self.name):
             raise ValueError(f"entry name {self.name!r} must be letters, digits and ._+- (no spaces or slashes)")
         if self.kind == "controller":
-            canonical = {n.lower(): n for n in POLICY_NAMES}.get(str(self.preset).lower())
+            try:
+                canonical: str | None = canonical_name(self.preset)
+            except ValueError:
+                canonical = None
             if canonical is None or self.path is not None:
                 raise ValueError(
-                    f"entry {self.name!r}: a controller needs preset one of {list(POLICY_NAMES)} and no path, "
+                    f"entry {self.name!r}: a controller needs preset one of {list(CONTROLLER_NAMES)} and no path, "
                     f"got preset={self.preset!r}, path={self.path!r}"
                 )
             object.__setattr__(self, "preset", canonical)

@@ -7,7 +7,7 @@ Layout (``configs/robustness.yaml`` writes every key with its default)::
     control_period: 0.001     # s; substeps: plant RK4 steps per control period
     torque_bound: 50.0        # N*m: a run "exceeds the torque bound" if |u_i| ever goes above it
     policies: [CSW, FSW, VUFSW]
-    agents: []                # paths of trained agents (baselines.agents.load_agent)
+    agents: []                # paths of trained agents (afsmc_gym.evaluation.policies.load_agent)
     monte_carlo: {n: 1000, plant_relative: 0.2, ...}   # all factors at once (null: none)
     sweeps: {m1: [-0.5, ..., 0.5], payload: [...], ...} # one factor at a time, levels per factor
 
@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from afsmc_gym.config import real_number as _number
-from afsmc_gym.evaluation.policies import CONTROLLER_NAMES
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, canonical_name
 
 __all__ = [
     "DISTURBANCE_SHAPES",
@@ -207,7 +207,7 @@ class RobustnessConfig:
     torque_bound: float = 50.0
     #: Controllers to evaluate ("CSW", "FSW", "VUFSW", "VUFSW-fit").
     policies: tuple[str, ...] = CONTROLLER_NAMES
-    #: Trained agents to evaluate (paths for baselines.agents.load_agent).
+    #: Trained agents to evaluate (paths for afsmc_gym.evaluation.policies.load_agent).
     agents: tuple[str, ...] = ()
     #: Monte-Carlo scenarios an agent runs (the first ones; the rest are skipped): agents step one scenario at a
     #: time, about 0.5-1 s each for 20 s. None: all.
@@ -243,12 +243,10 @@ class RobustnessConfig:
             elif key == "policies":
                 if isinstance(v, str) or not isinstance(v, Sequence):
                     raise ValueError(f"policies must be a list of controller names, got {v!r}")
-                canon = {n.lower(): n for n in CONTROLLER_NAMES}
-                names = []
-                for p in v:
-                    if not isinstance(p, str) or p.lower() not in canon:
-                        raise ValueError(f"unknown policy {p!r} in policies; valid names are {list(CONTROLLER_NAMES)}")
-                    names.append(canon[p.lower()])
+                try:
+                    names = [canonical_name(p, "policy") for p in v]
+                except ValueError as exc:
+                    raise ValueError(f"policies: {exc}") from None
                 if len(set(names)) != len(names):
                     raise ValueError(f"policies lists a controller twice: {names}")
                 kw[key] = tuple(names)

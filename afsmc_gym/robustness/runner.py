@@ -10,8 +10,8 @@
   (:func:`afsmc_gym.evaluation.closed_loop.run_closed_loop`: the numbers of :func:`run_batches`, bit for bit,
   without a return to Python at every step), splitting the scenarios into batches of at most ``batch_size``;
   :func:`run_controller` does it for one.
-- :func:`run_agent` runs a trained agent (``baselines.agents.load_agent``) on its own env, wrappers included,
-  one scenario after another, the scenario set through ``reset(options=...)``.
+- :func:`run_agent` runs a trained agent (:func:`afsmc_gym.evaluation.policies.load_agent`) on its own env,
+  wrappers included, one scenario after another, the scenario set through ``reset(options=...)``.
 - :func:`run_benchmark` runs every policy of a config, controllers in worker processes.
 
 A run that diverges (the env terminates it: an angle or a rate out of bounds, or a non-finite state) or whose
@@ -39,12 +39,11 @@ from numpy.typing import NDArray
 from afsmc_gym.config import ControllerConfig, load_configs
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
-from afsmc_gym.evaluation.indices import INDICES
-from afsmc_gym.evaluation.rollout import PolicyPredictor
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
+from afsmc_gym.vocabulary import INDICES, PolicyPredictor
 
 __all__ = [
     "BenchmarkResult",
@@ -439,8 +438,9 @@ def run_agent(
     skip: Collection[int] = (),
     progress: Callable[[int], None] | None = None,
 ) -> PolicyRuns:
-    """Run a trained agent (a path for ``baselines.agents.load_agent``, or a loaded agent with ``predict`` and
-    ``make_env(horizon)``) on each scenario in turn, on its own env with its wrappers.
+    """Run a trained agent (a path for :func:`afsmc_gym.evaluation.policies.load_agent`, or a loaded
+    :class:`~afsmc_gym.vocabulary.TrainedAgent`: ``predict`` and ``make_env(horizon)``) on each scenario in
+    turn, on its own env with its wrappers.
 
     The scenario's plant, disturbance, reference and initial state go in through ``reset(options=...)``.
     Measurement noise: for an agent that sees the plain 14-entry ``TwoLinkTracking`` observation it is added

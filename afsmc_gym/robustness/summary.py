@@ -6,7 +6,7 @@ and the nominal value; per policy the share of runs that diverged and the share 
 exceeded the config's ``torque_bound``. A diverged run has no index (NaN): it counts in the divergence share
 and is left out of the quantiles, and the worst case of a policy with diverged runs is shown as "diverged".
 
-:func:`write_results` writes, each file atomically (:func:`afsmc_gym.evaluation.results.atomic_write`):
+:func:`write_results` writes, each file atomically (:func:`afsmc_gym.vocabulary.atomic_write`):
 ``scenarios.csv`` (one row per scenario), ``runs.csv`` (one row per scenario and policy), ``results.json``
 (config, scenarios, runs and summary), ``summary.md`` and the figures ``robustness_sweeps.png`` and
 ``robustness_monte_carlo.png``.
@@ -25,10 +25,11 @@ from typing import IO, TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from afsmc_gym.evaluation.indices import INDICES, JOINTS, SCHEMA_VERSION, check_schema_version
-from afsmc_gym.evaluation.results import atomic_write, strict, write_json
+from afsmc_gym.evaluation.indices import SCHEMA_VERSION, check_schema_version
+from afsmc_gym.evaluation.results import strict, write_json
 from afsmc_gym.robustness.config import SWEEP_FACTORS
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult, PolicyRuns
+from afsmc_gym.vocabulary import INDICES, JOINTS, atomic_write
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

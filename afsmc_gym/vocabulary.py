@@ -1,0 +1,126 @@
+"""The names every part of the benchmark speaks in, defined once: controllers, joints, indices, the predict
+protocol, and the atomic file write.
+
+This module imports nothing from the rest of the package, so that any module (the env, the harness, the
+robustness and leaderboard runners, the training package ``baselines``) can import it without a cycle.
+
+- :data:`CONTROLLER_NAMES`: the controller policies in table order, the paper's three (section 5) and then the
+  presets; :func:`canonical_name` spells one canonically, case-insensitively. The configurations behind the
+  names live in :mod:`afsmc_gym.config` (``CONFIG_CLASSES`` for :data:`PAPER_CONTROLLERS`, ``PRESETS`` for
+  :data:`PRESET_NAMES`).
+- :data:`JOINTS` and :data:`INDICES`: the keys of every table of indices (``results.json``, the training
+  evaluations, the robustness runs).
+- :class:`PolicyPredictor`: SB3's ``predict`` protocol, which the controllers and the agents implement;
+  :class:`TrainedAgent`, a predictor that also rebuilds its own env, and :class:`AgentLoader`, what turns a path
+  into one (registered in the entry-point group ``afsmc_gym.agent_loaders``, see
+  :func:`afsmc_gym.evaluation.policies.load_agent`).
+- :func:`atomic_write`: every file the package writes goes through it.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+    import numpy as np
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "INDICES",
+    "JOINTS",
+    "PAPER_CONTROLLERS",
+    "PRESET_NAMES",
+    "AgentLoader",
+    "PolicyPredictor",
+    "TrainedAgent",
+    "atomic_write",
+    "canonical_name",
+]
+
+#: The paper's controllers (section 5), in table order; each has a config class in ``afsmc_gym.config``.
+PAPER_CONTROLLERS: tuple[str, ...] = ("CSW", "FSW", "VUFSW")
+#: Named configurations of a paper controller (``afsmc_gym.config.PRESETS``): "VUFSW-fit" is VUFSW with the
+#: bound on beta fitted to Tables 2-3.
+PRESET_NAMES: tuple[str, ...] = ("VUFSW-fit",)
+#: Every controller policy name, in table order: the paper's three, then the presets.
+CONTROLLER_NAMES: tuple[str, ...] = (*PAPER_CONTROLLERS, *PRESET_NAMES)
+
+#: Joint keys of the tables ("rod1" is joint 1).
+JOINTS: tuple[str, str] = ("rod1", "rod2")
+#: Index keys, in the paper's column order: IAE_i = int |e_i| dt, ITAE_i = int t |e_i| dt, ISV_i = int u_i^2 dt.
+INDICES: tuple[str, str, str] = ("IAE", "ITAE", "ISV")
+
+
+def canonical_name(name: object, what: str = "controller") -> str:
+    """The canonical spelling of a controller policy name ("vufsw-FIT" -> "VUFSW-fit").
+
+    A name that is not a string, or not one of :data:`CONTROLLER_NAMES` (case-insensitive), raises ``ValueError``
+    listing the valid ones; ``what`` names the thing in the message ("controller", "policy").
+    """
+    if not isinstance(name, str):
+        raise ValueError(f"a {what} name must be a string, got {name!r}")
+    for key in CONTROLLER_NAMES:
+        if key.lower() == name.lower():
+            return key
+    raise ValueError(f"unknown {what} {name!r}; valid names are {list(CONTROLLER_NAMES)} (case-insensitive)")
+
+
+class PolicyPredictor(Protocol):
+    """SB3's ``PolicyPredictor`` protocol (``stable_baselines3.common.type_aliases``)."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]: ...
+
+
+class TrainedAgent(PolicyPredictor, Protocol):
+    """What the harness, the robustness runner and the leaderboard need of a trained agent: SB3's ``predict``
+    on the observation of its own env, that env (wrappers included) truncated at ``horizon`` seconds, and the
+    ``name`` it is reported under (e.g. ``"SAC-residual-s0"``)."""
+
+    name: str
+
+    def make_env(self, horizon: float) -> gym.Env[Any, Any]: ...
+
+
+class AgentLoader(Protocol):
+    """A callable that loads the trained agent stored at ``path`` (a run folder or a model file), e.g.
+    ``baselines.agents.load_agent``; a missing path raises ``FileNotFoundError``, an unreadable one
+    ``ValueError``."""
+
+    def __call__(self, path: str, /) -> TrainedAgent: ...
+
+
+def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], *, binary: bool = False) -> Path:
+    """Call ``write(fh)`` on a temporary file beside ``path``, then move it onto ``path`` (:func:`os.replace`).
+
+    A failure (or a reader) never sees a half-written file: if ``write`` raises, the temporary file is removed
+    and ``path`` is left as it was. Text files are UTF-8 with the newlines as written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        fh: IO[Any] = os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="")
+        with fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
