@@ -114,7 +114,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         discover_agents,
         evaluate,
         resolve_specs,
-        sb3_available,
+        sb3_missing,
         write_results,
     )
     from afsmc_gym.evaluation.policies import AgentSpec
@@ -129,7 +129,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                 f"{args.config} (the controllers' dt follows the control period)"
             )
     specs = resolve_specs(args.policy, args.agent, configs)
-    if args.agent and not sb3_available():
+    if args.agent and sb3_missing():
         raise ImportError(
             "scoring SB3 agents (--agent) needs stable-baselines3, which is not installed: pip install -e '.[rl]'"
         )
@@ -144,7 +144,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             where = Path(agents_dir).resolve()
             why = "it does not exist" if not where.is_dir() else "it has no agent sub-folders"
             note(f"found no agents to score: looked in {where} ({why}); --agent PATH scores one")
-        elif not sb3_available():
+        elif sb3_missing():
             note(f"{len(found)} agent(s) under {agents_dir} not scored: stable-baselines3 is not installed")
         else:
             given = {Path(a).resolve() for a in args.agent}

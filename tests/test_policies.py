@@ -3,6 +3,7 @@ its errors, and that the installed harness runs without the training package ``b
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -15,6 +16,7 @@ import gymnasium as gym
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
+from afsmc_gym.cli import main
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.evaluation import (
     AGENT_LOADER_GROUP,
@@ -91,6 +93,11 @@ def test_a_registered_loader_needs_no_stable_baselines3(
     monkeypatch.setattr(policies, "sb3_available", lambda: False)
     agent = load_agent(str(tmp_path))
     assert agent.name == "fake-agent" and fake_loader == [str(tmp_path)]
+    assert not policies.sb3_missing()
+    out = tmp_path / "out"
+    args = ["evaluate", "--out", str(out), "--policy", "CSW", "--agent", str(tmp_path), "--horizons", "0.05"]
+    assert main([*args, "--jobs", "1", "--no-figures", "--no-progress", "--no-discover"]) == 0
+    assert list(json.loads((out / "results.json").read_text())["0.05"]) == ["CSW", "fake-agent"]
 
 
 def test_the_robustness_runner_loads_through_the_registered_loader(tmp_path: Path, fake_loader: list[str]) -> None:
@@ -133,6 +140,7 @@ def test_missing_path_and_missing_sb3_keep_their_errors(
     with pytest.raises(FileNotFoundError, match="ghost"):
         load_agent(str(tmp_path / "ghost"))
     monkeypatch.setattr(policies, "sb3_available", lambda: False)
+    assert policies.sb3_missing()
     with pytest.raises(ImportError, match=r"needs stable-baselines3.*pip install -e '\.\[rl\]'"):
         load_agent(str(tmp_path))
 

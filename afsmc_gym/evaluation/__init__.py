@@ -23,6 +23,7 @@ from afsmc_gym.evaluation.policies import (
     register_agent_loader,
     resolve_specs,
     sb3_available,
+    sb3_missing,
     unregister_agent_loader,
 )
 from afsmc_gym.evaluation.results import write_figures, write_results
@@ -54,6 +55,7 @@ __all__ = [
     "resolve_specs",
     "run_spec",
     "sb3_available",
+    "sb3_missing",
     "simulate",
     "unregister_agent_loader",
     "write_figures",

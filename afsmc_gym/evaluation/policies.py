@@ -43,6 +43,7 @@ __all__ = [
     "register_agent_loader",
     "resolve_specs",
     "sb3_available",
+    "sb3_missing",
     "unregister_agent_loader",
 ]
 
@@ -182,15 +183,26 @@ def agent_loader(name: str) -> AgentLoader:
     return loader
 
 
+def _chosen_loader(loader: str | None) -> str | None:
+    names = agent_loader_names()
+    return loader if loader is not None else (names[0] if names else None)
+
+
+def sb3_missing(loader: str | None = None) -> bool:
+    """True when loading an agent by ``loader`` (default: the one :func:`load_agent` would use) needs
+    stable-baselines3 and it is not installed: the loader is the repository's :data:`SB3_LOADER`, or there is
+    none (the repository's is what to install)."""
+    return _chosen_loader(loader) in (None, SB3_LOADER) and not sb3_available()
+
+
 def load_agent(path: str, loader: str | None = None) -> TrainedAgent:
     """The trained agent at ``path`` (a run folder or a model zip), loaded by the agent loader ``loader``
     (default: the first of :func:`agent_loader_names`), with errors that say what is missing: the path,
     stable-baselines3 (for the repository's loader :data:`SB3_LOADER`), or any loader at all."""
     if not Path(path).exists():
         raise FileNotFoundError(f"agent path {path!r} does not exist")
-    names = agent_loader_names()
-    name = loader if loader is not None else (names[0] if names else None)
-    if name in (None, SB3_LOADER) and not sb3_available():
+    name = _chosen_loader(loader)
+    if sb3_missing(name):
         raise ImportError(
             f"scoring the agent at {path!r} needs stable-baselines3, which is not installed: "
             "pip install -e '.[rl]' (or make install)"
