@@ -1,6 +1,6 @@
 """The result files of a robustness benchmark, written and read back.
 
-:func:`write_results` writes, each file atomically (:func:`afsmc_gym.evaluation.results.atomic_write`):
+:func:`write_results` writes, each file atomically (:func:`afsmc_gym.vocabulary.atomic_write`):
 ``scenarios.csv`` (one row per scenario), ``runs.csv`` (one row per scenario and policy), ``results.json``
 (config, scenarios, runs and summary), ``summary.md`` and the figures ``robustness_sweeps.png`` and
 ``robustness_monte_carlo.png``. :func:`load_results` reads ``results.json`` back; :func:`write_docs` writes the
@@ -19,12 +19,13 @@ from typing import IO, TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from afsmc_gym.evaluation.indices import INDICES, JOINTS, SCHEMA_VERSION, check_schema_version
-from afsmc_gym.evaluation.results import atomic_write, strict, write_json
+from afsmc_gym.evaluation.indices import SCHEMA_VERSION, check_schema_version
+from afsmc_gym.evaluation.results import strict, write_json
 from afsmc_gym.robustness.plots import plot_monte_carlo, plot_sweeps
 from afsmc_gym.robustness.runner import BenchmarkResult, PolicyRuns
 from afsmc_gym.robustness.stats import summarize
 from afsmc_gym.robustness.tables import summary_markdown
+from afsmc_gym.vocabulary import INDICES, JOINTS, atomic_write
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from afsmc_gym.evaluation.indices import JOINTS
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult
 from afsmc_gym.robustness.stats import _select, sweep_table
+from afsmc_gym.vocabulary import JOINTS
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

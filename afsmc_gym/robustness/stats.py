@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from afsmc_gym.evaluation.indices import INDICES, JOINTS
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult, PolicyRuns
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 __all__ = ["findings", "summarize", "sweep_table"]
 

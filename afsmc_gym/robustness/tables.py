@@ -6,10 +6,10 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from afsmc_gym.evaluation.indices import INDICES, JOINTS
 from afsmc_gym.robustness.config import SWEEP_FACTORS
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult
 from afsmc_gym.robustness.stats import findings, summarize, sweep_table
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 __all__ = ["monte_carlo_markdown", "summary_markdown"]
 
