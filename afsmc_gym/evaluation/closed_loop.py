@@ -89,9 +89,19 @@ def _env_major(table: FloatArray) -> FloatArray:
     ``R`` is large). Same shape and values; shared signals (``R = 1``) are returned as they are."""
     if table.shape[2] == 1:
         return table
-    out = np.empty((table.shape[2], table.shape[0], table.shape[1]))
-    out[...] = table.transpose(2, 0, 1)
+    m, s, r = table.shape
+    out = np.empty((r, m, s))
+    # the (M 6, R) -> (R, M 6) transpose in slabs of _SLAB rows: a slab's source and destination stay in the cache
+    # (numpy's one-pass strided copy is about twice as slow at R = 500)
+    src = table.reshape(m * s, r)
+    dst = out.reshape(r, m * s)
+    for a in range(0, m * s, _SLAB):
+        dst[:, a : a + _SLAB] = src[a : a + _SLAB].T
     return out.transpose(1, 2, 0)
+
+
+#: Rows of the signal table transposed at a time by :func:`_env_major`.
+_SLAB = 256
 
 
 def run_closed_loop(
