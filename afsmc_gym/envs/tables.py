@@ -160,18 +160,23 @@ class SignalTable:
         if i + n < self.block:  # views of one block
             ref, dist = self._block(b)
             return dist[i : i + n], ref[i : i + n + 1]
+        dist, ref = (np.concatenate(p) for p in self.series_pieces(k0, n))
+        dist.flags.writeable = ref.flags.writeable = False
+        return dist, ref
+
+    def series_pieces(self, k0: int, n: int) -> tuple[list[FloatArray], list[FloatArray]]:
+        """:meth:`series` as the consecutive block slices that make it up: ``(dist, ref)``, the slices of each
+        part in step order (read-only views; concatenated they are :meth:`series`)."""
         parts: list[list[FloatArray]] = [[], []]
         for part, count in ((0, n + 1), (1, n)):
-            k = k0
-            end = k0 + count
+            k = int(k0)
+            end = k + count
             while k < end:
                 b, i = divmod(k, self.block)
                 take = min(self.block - i, end - k)
                 parts[part].append(self._block(b)[part][i : i + take])
                 k += take
-        ref, dist = (np.concatenate(p) for p in parts)
-        dist.flags.writeable = ref.flags.writeable = False
-        return dist, ref
+        return parts[1], parts[0]
 
     def column(self, k: int, part: int) -> FloatArray:
         """The ``(6, rows)`` column of step ``k`` for every env at once (a read-only view)."""

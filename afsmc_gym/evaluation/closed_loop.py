@@ -82,21 +82,28 @@ class LoopResult:
     u: FloatArray | None = None
 
 
-def _env_major(table: FloatArray) -> FloatArray:
-    """A signal table ``(M, 6, R)`` with its entries laid out env-major (an ``(R, M, 6)`` array seen through its
-    transpose): the kernel runs env after env through the chunk's steps, and in the table's own layout each step
-    of one env reads 6 entries ``8 R`` bytes apart, rows ``48 R`` bytes apart (a cache miss per entry when
-    ``R`` is large). Same shape and values; shared signals (``R = 1``) are returned as they are."""
-    if table.shape[2] == 1:
-        return table
-    m, s, r = table.shape
-    out = np.empty((r, m, s))
-    # the (M 6, R) -> (R, M 6) transpose in slabs of _SLAB rows: a slab's source and destination stay in the cache
-    # (numpy's one-pass strided copy is about twice as slow at R = 500)
-    src = table.reshape(m * s, r)
-    dst = out.reshape(r, m * s)
-    for a in range(0, m * s, _SLAB):
-        dst[:, a : a + _SLAB] = src[a : a + _SLAB].T
+def _env_major(pieces: Sequence[FloatArray]) -> FloatArray:
+    """A signal table ``(M, 6, R)``, given as the consecutive slices ``(m_j, 6, R)`` that make it up
+    (:meth:`~afsmc_gym.envs.tables.SignalTable.series_pieces`), with its entries laid out env-major (an ``(R, M,
+    6)`` array seen through its transpose): the kernel runs env after env through the chunk's steps, and in the
+    table's own layout each step of one env reads 6 entries ``8 R`` bytes apart, rows ``48 R`` bytes apart (a
+    cache miss per entry when ``R`` is large). Same shape and values as the slices concatenated; shared signals
+    (``R = 1``) are concatenated as they are."""
+    r = pieces[0].shape[2]
+    if r == 1:
+        return pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
+    m = sum(p.shape[0] for p in pieces)
+    out = np.empty((r, m, 6))
+    j = 0
+    for piece in pieces:
+        # each slice's (m_j 6, R) -> (R, m_j 6) transpose straight into its place, in slabs of _SLAB rows: a slab's
+        # source and destination stay in the cache (numpy's one-pass strided copy is about twice as slow at R = 500)
+        take = piece.shape[0]
+        src = piece.reshape(take * 6, r)
+        dst = out[:, j : j + take].reshape(r, take * 6)
+        for a in range(0, take * 6, _SLAB):
+            dst[:, a : a + _SLAB] = src[a : a + _SLAB].T
+        j += take
     return out.transpose(1, 2, 0)
 
 
@@ -166,7 +173,7 @@ def run_closed_loop(
         m = min(chunk, steps - s0)
         if noise is not None:
             m = min(m, BLOCK - s0 % BLOCK)
-        dist, ref = (_env_major(t) for t in table.series(k_start + s0 * substeps, m * substeps))
+        dist, ref = (_env_major(t) for t in table.series_pieces(k_start + s0 * substeps, m * substeps))
         nz = noise(s0, m) if noise is not None else no_noise
         for p, ((c, plant), r) in enumerate(zip(pairs, res, strict=True)):
             if not (r.status == RUNNING).any():

@@ -54,27 +54,32 @@ class MeasurementNoise:
         self.std = np.array(arr)
         self.num_envs = n
         self._noisy = np.flatnonzero(np.any(self.std > 0, axis=1))
-        self._block = -1
-        # (BLOCK, N, 4), the std folded in: a step reads one contiguous (N, 4) slab.
+        # the std folded in, one block each: (BLOCK, N, 4) for sample (a step reads one contiguous (N, 4) slab)
+        # and (N, BLOCK, 4) for series (a chunk of steps of one env is contiguous); refilled in place
         self._table = np.zeros((0, n, 4))
+        self._env_table = np.zeros((n, 0, 4))
+        self._blocks = [-1, -1]
 
     @property
     def active(self) -> bool:
         """Whether any env has noise."""
         return bool(self._noisy.size)
 
+    def _fill(self, which: int, b: int, out: FloatArray) -> None:
+        """Block ``b`` of every noisy env into ``out`` ``(N, BLOCK, 4)`` (a view of the table ``which``)."""
+        if self._blocks[which] != b:
+            for env in self._noisy.tolist():
+                np.multiply(_block_normal(int(self.seeds[env]), b, BLOCK, 4), self.std[env], out=out[env])
+            self._blocks[which] = b
+
     def sample(self, k: int) -> FloatArray:
         """The noise ``(N, 4)`` on the state measured at control step ``k`` (a new array)."""
         if not self._noisy.size:
             return np.zeros((self.num_envs, 4))
         b, i = divmod(int(k), BLOCK)
-        if b != self._block:
-            if self._table.shape[0] != BLOCK:
-                self._table = np.zeros((BLOCK, self.num_envs, 4))
-            table = self._table  # refilled in place (the samples handed out are copies)
-            for env in self._noisy.tolist():
-                table[:, env] = _block_normal(int(self.seeds[env]), b, BLOCK, 4) * self.std[env]
-            self._block = b
+        if self._table.shape[0] != BLOCK:
+            self._table = np.zeros((BLOCK, self.num_envs, 4))
+        self._fill(0, b, self._table.transpose(1, 0, 2))
         return self._table[i].copy()
 
     def series(self, k0: int, n: int) -> FloatArray:
@@ -84,9 +89,11 @@ class MeasurementNoise:
             raise ValueError(f"steps {k0}..{k0 + n - 1} straddle a noise block of {BLOCK} steps")
         if not self._noisy.size:
             return np.zeros((self.num_envs, n, 4))
-        self.sample(k0)  # fills the block
+        if self._env_table.shape[1] != BLOCK:
+            self._env_table = np.zeros((self.num_envs, BLOCK, 4))
+        self._fill(1, k0 // BLOCK, self._env_table)
         i = k0 % BLOCK
-        return np.ascontiguousarray(self._table[i : i + n].transpose(1, 0, 2))
+        return self._env_table[:, i : i + n].copy()
 
 
 def noisy_observation(obs: FloatArray, noise: FloatArray) -> FloatArray:
