@@ -148,6 +148,29 @@ def test_step_before_reset_and_bad_action() -> None:
         env.step(np.array([np.nan, 0.0]))
 
 
+def _first_step(action: object) -> tuple:
+    env = TwoLinkTrackingResidualEnv(horizon=1.0)
+    env.reset(seed=1)
+    return env.step(action)
+
+
+def test_action_forms_give_the_same_step() -> None:
+    """A list, a tuple, an int array, float64 and float32 arrays of the same values: the same step (clipped to
+    [-1, 1] the same way); a value that does not convert is a TypeError that names the action."""
+    ref = _first_step(np.array([0.5, -1.0]))
+    np.testing.assert_array_equal(ref[4]["residual"], [2.5, -5.0])
+    for action in ([0.5, -2], (0.5, -2.0), np.array([0.5, -2.0]), np.array([0.5, -7.0], dtype=np.float32)):
+        out = _first_step(action)
+        np.testing.assert_array_equal(out[0], ref[0])
+        assert out[1:4] == ref[1:4]
+        np.testing.assert_array_equal(out[4]["residual"], ref[4]["residual"])
+    np.testing.assert_array_equal(_first_step(np.array([1, -1]))[4]["residual"], [5.0, -5.0])
+    env = TwoLinkTrackingResidualEnv(horizon=1.0)
+    env.reset(seed=1)
+    with pytest.raises(TypeError, match="'x'"):
+        env.step([0.5, "x"])
+
+
 def test_registered_and_makeable() -> None:
     env = gym.make(RESIDUAL_ENV_ID, agent_period=0.005)
     assert env.unwrapped.inner_steps == 5

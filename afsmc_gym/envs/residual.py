@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -192,11 +193,13 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         self.inner = TwoLinkTrackingEnv(
             render_mode=render_mode, control_period=self.plant_step, substeps=1, **task_kwargs
         )
-        self.residual_scale = np.array(_pair("residual_scale", residual_scale), dtype=np.float64)
+        self._scale = _pair("residual_scale", residual_scale)
+        self.residual_scale = np.array(self._scale, dtype=np.float64)
         self.controller: FuzzySMCController = make_controller(base_controller, controller_config, dt=self.plant_step)
         self.base_controller = canonical_name(base_controller)
         lam = self.controller.config.lam
         self._lam = np.array(lam, dtype=np.float64)
+        self._lam_pair = (float(self._lam[0]), float(self._lam[1]))
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)  # type: ignore[assignment]
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(RESIDUAL_OBS_NAMES),), dtype=np.float64)
@@ -204,6 +207,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         self._u_base: FloatArray = np.zeros(2)
         self._needs_reset = True
         self._period = AgentPeriod(1)  # the compiled agent period's arrays (see _step_compiled)
+        self._extra = np.zeros((1, 2))  # the residual torque, as the kernel takes it
 
     def _agent_obs(self) -> FloatArray:
         return residual_observation(self._inner_obs, self._u_base, self._lam)
@@ -227,18 +231,30 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         info = dict(info, u_base=self._u_base.copy(), residual=np.zeros(2))
         return self._agent_obs(), info
 
+    def _check_action(self, action: Any) -> tuple[float, float]:
+        """The action as two Python floats clipped to [-1, 1]; a clear error for anything else."""
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+            a1, a2 = action.tolist()  # the common case, without a conversion
+        else:
+            try:
+                a = np.asarray(action, dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                raise TypeError(f"action must be an array of 2 values in [-1, 1], got {action!r}") from None
+            if a.shape != (2,):
+                raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
+            a1, a2 = float(a[0]), float(a[1])
+        if not (math.isfinite(a1) and math.isfinite(a2)):
+            raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
+        return min(max(a1, -1.0), 1.0), min(max(a2, -1.0), 1.0)
+
     def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise RuntimeError("call reset() before step(), and again after an episode ends")
-        try:
-            a = np.asarray(action, dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
-            raise TypeError(f"action must be an array of 2 values in [-1, 1], got {action!r}") from None
-        if a.shape != (2,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
-        residual = self.residual_scale * np.clip(a, -1.0, 1.0)
+        a1, a2 = self._check_action(action)
+        r1, r2 = self._scale[0] * a1, self._scale[1] * a2  # residual_scale * clip(a, -1, 1)
         if self._compiled_applies():
-            return self._step_compiled(residual)
+            return self._step_compiled(r1, r2)
+        residual = np.array((r1, r2))
         total = 0.0
         terminated = truncated = False
         info: dict[str, Any] = {}
@@ -269,11 +285,13 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
             and self.render_mode != "human"
         )
 
-    def _step_compiled(self, residual: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+    def _step_compiled(self, r1: float, r2: float) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
         """The agent period as one call of the closed-loop kernel (:func:`afsmc_gym.kernels.loop.closed_loop`):
-        the base controller and the inner plant for ``inner_steps`` plant steps with ``residual`` added to the
-        controller's torque. The same numbers as the Python loop of :meth:`step`, bit for bit (the same kernels,
-        the same order of operations; ``tests/test_residual.py``), at about a fifth of its cost."""
+        the base controller and the inner plant for ``inner_steps`` plant steps with the residual ``(r1, r2)``
+        added to the controller's torque. The same numbers as the Python loop of :meth:`step`, bit for bit (the
+        same kernels, the same order of operations; ``tests/test_residual.py``), at about a fifth of its cost. The
+        arithmetic around the kernel is on Python floats: on 2-element arrays numpy's per-call cost is several
+        times the arithmetic's."""
         inner = self.inner
         steps = self.inner_steps
         if inner.max_steps is not None:
@@ -281,20 +299,15 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         k0 = int(inner._kk[0])
         dist, ref = inner._table.series(k0, steps)
         period = self._period
-        period.run(
-            self.controller.kind,
-            self.controller.kernel_state(),
-            inner._plant,
-            inner._a,
-            dist,
-            ref,
-            inner._lim,
-            residual.reshape(1, 2),
-            steps,
-        )
+        extra = self._extra
+        extra[0, 0] = r1
+        extra[0, 1] = r2
+        ctrl = self.controller.kernel_state()
+        period.run(self.controller.kind, ctrl, inner._plant, inner._a, dist, ref, inner._lim, extra, steps)
         status = int(period.status[0])
-        parts = self.controller.kernel_state()[6][0]  # (4, 2): s, u_eq, u_sw, u_c of the last controller step
-        u_base = parts[1] + parts[2] + parts[3]
+        # s, u_eq, u_sw, u_c of the last controller step: the base torque is u_eq + u_sw + u_c
+        _, (q1, q2), (w1, w2), (c1, c2) = ctrl[6][0].tolist()
+        ub1, ub2 = q1 + w1 + c1, q2 + w2 + c2
         total = float(period.rsum[0])
         if status == NON_FINITE_TORQUE:
             self._needs_reset = True
@@ -306,7 +319,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         done = steps if status == RUNNING else int(period.when[0]) - k0
         inner._steps += done + (status == DIVERGED)
         lim = inner.spec_task.max_torque
-        saturated = bool(np.any(np.abs(u_base + residual) > lim))
+        saturated = abs(ub1 + r1) > lim or abs(ub2 + r2) > lim
         terminated = status == DIVERGED
         truncated = not terminated and inner.max_steps is not None and inner._steps >= inner.max_steps
         if terminated:
@@ -315,9 +328,17 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         if terminated or truncated:
             self._needs_reset = True
             inner._needs_reset = True
-        self._inner_obs, self._u_base = inner._obs[0].copy(), u_base
-        info = dict(inner._info(saturated, terminated), u_base=u_base.copy(), residual=residual)
-        return self._agent_obs(), total / self.inner_steps, terminated, truncated, info
+        o = inner._obs[0]
+        self._inner_obs = o.copy()
+        self._u_base = np.array((ub1, ub2))
+        _, _, _, _, e1, e2, de1, de2, yd1, yd2, dyd1, dyd2, _, _ = o.tolist()
+        lam1, lam2 = self._lam_pair
+        # residual_observation's [e, de, de + lambda e, u_base, y_d, dy_d], on floats (the same arithmetic)
+        obs = np.array((e1, e2, de1, de2, de1 + lam1 * e1, de2 + lam2 * e2, ub1, ub2, yd1, yd2, dyd1, dyd2))
+        info = inner._info(saturated, terminated)
+        info["u_base"] = np.array((ub1, ub2))
+        info["residual"] = np.array((r1, r2))
+        return obs, total / self.inner_steps, terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
         return self.inner.render()

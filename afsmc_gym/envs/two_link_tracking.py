@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.envs.info import StepInfo
 from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
@@ -258,17 +259,17 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
     def _info(self, saturated: bool, diverged: bool) -> dict[str, Any]:
         vals = self._buf.reshape(12).copy()
-        return {
-            "time": self.time,
-            "e": vals[0:2],
-            "u": vals[2:4],
-            "disturbance": vals[4:6],
-            "IAE": vals[6:8],
-            "ITAE": vals[8:10],
-            "ISV": vals[10:12],
-            "saturated": saturated,
-            "diverged": diverged,
-        }
+        return StepInfo(
+            time=self.time,
+            e=vals[0:2],
+            u=vals[2:4],
+            disturbance=vals[4:6],
+            IAE=vals[6:8],
+            ITAE=vals[8:10],
+            ISV=vals[10:12],
+            saturated=saturated,
+            diverged=diverged,
+        )
 
     # ------------------------------------------------------------------ contracts
     @property

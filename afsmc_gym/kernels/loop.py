@@ -192,9 +192,9 @@ class AgentPeriod:
         """``steps`` control steps of the envs ``active`` (all if None) with ``extra`` (N, 2) added to the
         controller's torque; the arguments as :func:`closed_loop`'s."""
         if active is None:
-            self.status[:] = RUNNING
+            self.status.fill(RUNNING)
         else:
             np.copyto(self.status, np.where(active, RUNNING, HELD))
-        self.when[:] = -1
-        self.rsum[:] = 0.0
+        self.when.fill(-1)
+        self.rsum.fill(0.0)
         closed_loop(kind, ctrl, plant, a, dist, ref, lim, self._noise, extra, self.rsum, *self._rest, 0, steps)
