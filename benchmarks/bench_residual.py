@@ -1,6 +1,6 @@
 """PPO's training rate on the residual env against Pendulum-v1, measured side by side in one process.
 
-    python benchmarks/bench_residual.py [--steps 20480] [--repeats 2]
+    python benchmarks/bench_residual.py [--steps 20480] [--repeats 3]
 
 SB3's PPO with its defaults (MlpPolicy, n_steps 2048, one env, one torch thread) learns for ``--steps`` agent
 steps on ``Pendulum-v1`` and on ``TwoLinkTrackingResidual-v0`` (VUFSW at 1 ms under a residual held for 10 ms),
@@ -81,7 +81,7 @@ def step_us(env_id: str, steps: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20480)
-    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     torch.set_num_threads(1)
     ids = ("Pendulum-v1", "TwoLinkTrackingResidual-v0")
