@@ -10,7 +10,7 @@ from gymnasium.envs.registration import register, registry
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 
-__version__ = "0.5.0"
+__version__ = "0.5.1"
 __all__ = [
     "PlantParams",
     "TwoLinkTrackingEnv",

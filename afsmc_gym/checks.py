@@ -12,6 +12,8 @@ And the checks that the configs, the envs and the wrappers share, so that each r
 - :func:`check_number`: a real number (or an integer) from a config value or a keyword argument, with the sign,
   finiteness and string rules of the caller as parameters; ``TypeError`` (or the caller's exception) for a value
   of the wrong type, ``ValueError`` for a bad value, both naming the value and what was expected.
+- :func:`action_pair`: a single env's action of two values as two finite Python floats (with a fast path for a float
+  array of shape ``(2,)``), or ``TypeError`` / ``ValueError`` naming the action and what was expected.
 - :func:`whole_steps`: a duration as a whole number of periods (a horizon in control periods, an agent period in
   plant steps, a delay in control periods), or ``ValueError`` naming the duration, the period and the minimum;
   :func:`is_whole_multiple` is its test, for callers that warn instead of raising.
@@ -34,6 +36,7 @@ import yaml
 __all__ = [
     "CLI_ERRORS",
     "WHOLE_TOLERANCE",
+    "action_pair",
     "check_input_dir",
     "check_number",
     "check_output_dir",
@@ -220,3 +223,23 @@ def whole_steps(duration: float, period: float, *, what: str, unit: str = "contr
             f"it is {n:.10g} of them"
         )
     return int(k)
+
+
+def action_pair(action: Any, expected: str) -> tuple[float, float]:
+    """``action`` as two finite Python floats: a float array of shape ``(2,)`` read as it is (the single envs' step,
+    where a numpy conversion would cost more than the arithmetic), anything else converted to float64 first.
+    ``TypeError`` if it does not convert, ``ValueError`` for another shape or a non-finite value, each naming the
+    action and ``expected`` (e.g. ``"2 torques [u1, u2] in N*m"``)."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+        a1, a2 = action.tolist()
+    else:
+        try:
+            arr = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"action must be an array of {expected}, got {action!r}") from None
+        if arr.shape != (2,):
+            raise ValueError(f"action must have shape (2,), {expected}; got shape {arr.shape}: {action!r}")
+        a1, a2 = float(arr[0]), float(arr[1])
+    if not (math.isfinite(a1) and math.isfinite(a2)):
+        raise ValueError(f"action must be finite, {expected}; got {[a1, a2]}")
+    return a1, a2

@@ -1,5 +1,5 @@
-"""The shared checks of :mod:`afsmc_gym.checks`: numbers (:func:`check_number`) and whole numbers of steps
-(:func:`whole_steps`, :func:`is_whole_multiple`). The file and folder checks are in ``test_bad_input.py``."""
+"""The shared checks of :mod:`afsmc_gym.checks`: numbers (:func:`check_number`), whole numbers of steps
+(:func:`whole_steps`, :func:`is_whole_multiple`) and the single envs' actions (:func:`action_pair`). The file and folder checks are in ``test_bad_input.py``."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from afsmc_gym.checks import check_number, is_whole_multiple, whole_steps
+from afsmc_gym.checks import action_pair, check_number, is_whole_multiple, whole_steps
 
 
 # ---------------------------------------------------------------------- check_number
@@ -156,3 +156,43 @@ def test_callers_keep_their_exception_types_and_string_rules() -> None:
     with pytest.raises(ValueError, match=r"seed must be an integer >= 0, got -1"):
         RobustnessConfig.from_dict({"seed": -1, "policies": ["CSW"]})
     assert RobustnessConfig.from_dict({"seed": 3.0, "policies": ["CSW"]}).seed == 3
+
+
+# ---------------------------------------------------------------------- action_pair
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.array([0.25, -3.0]),
+        np.array([0.25, -3.0], dtype=np.float32),  # both exact in float32: the same floats
+        [0.25, -3],
+        (0.25, -3.0),
+        np.array([0.25, -3.0], dtype=np.float64).reshape(2, 1)[:, 0],  # a strided view
+    ],
+)
+def test_action_pair_reads_every_form_the_same(action: Any) -> None:
+    got = action_pair(action, "2 torques")
+    assert got == (0.25, -3.0) and all(type(v) is float for v in got)
+
+
+def test_action_pair_keeps_float32_values_exactly() -> None:
+    a = np.array([0.1, -0.7], dtype=np.float32)
+    assert action_pair(a, "x") == (float(a[0]), float(a[1]))
+
+
+@pytest.mark.parametrize(
+    ("action", "error", "match"),
+    [
+        ([0.5, "x"], TypeError, r"^action must be an array of 2 torques, got \[0.5, 'x'\]$"),
+        ({"u": 1}, TypeError, r"got \{'u': 1\}$"),
+        (None, ValueError, r"got shape \(\): None$"),  # numpy reads None as a NaN scalar
+        (np.zeros(3), ValueError, r"^action must have shape \(2,\), 2 torques; got shape \(3,\)"),
+        (np.zeros((1, 2)), ValueError, r"got shape \(1, 2\)"),
+        (1.0, ValueError, r"got shape \(\)"),
+        (np.array([np.nan, 0.0]), ValueError, r"^action must be finite, 2 torques; got \[nan, 0.0\]$"),
+        (np.array([0.0, np.inf], dtype=np.float32), ValueError, r"must be finite.*inf"),
+        ([0, -np.inf], ValueError, r"must be finite"),
+    ],
+)
+def test_action_pair_names_a_bad_action(action: Any, error: type, match: str) -> None:
+    with pytest.raises(error, match=match):
+        action_pair(action, "2 torques")

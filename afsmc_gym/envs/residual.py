@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -12,7 +11,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import check_number, whole_steps
+from afsmc_gym.checks import action_pair, check_number, whole_steps
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.task import TaskSpec
@@ -233,18 +232,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
 
     def _check_action(self, action: Any) -> tuple[float, float]:
         """The action as two Python floats clipped to [-1, 1]; a clear error for anything else."""
-        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
-            a1, a2 = action.tolist()  # the common case, without a conversion
-        else:
-            try:
-                a = np.asarray(action, dtype=np.float64).reshape(-1)
-            except (TypeError, ValueError):
-                raise TypeError(f"action must be an array of 2 values in [-1, 1], got {action!r}") from None
-            if a.shape != (2,):
-                raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
-            a1, a2 = float(a[0]), float(a[1])
-        if not (math.isfinite(a1) and math.isfinite(a2)):
-            raise ValueError(f"action must be 2 finite values in [-1, 1], got {action!r}")
+        a1, a2 = action_pair(action, "2 finite values in [-1, 1]")
         return min(max(a1, -1.0), 1.0), min(max(a2, -1.0), 1.0)
 
     def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -10,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from afsmc_gym.checks import action_pair
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.info import StepInfo
 from afsmc_gym.envs.rendering import ArmRenderer
@@ -206,18 +206,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
     # ------------------------------------------------------------------ stepping
     def _check_action(self, action: Any) -> tuple[float, float, bool]:
-        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
-            u1, u2 = action.tolist()  # the common case, without a conversion
-        else:
-            try:
-                a = np.asarray(action, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise TypeError(f"action must be an array of 2 torques (N*m), got {action!r}") from None
-            if a.shape != (2,):
-                raise ValueError(f"action must have shape (2,) [u1, u2] in N*m, got shape {a.shape}: {action!r}")
-            u1, u2 = float(a[0]), float(a[1])
-        if not (math.isfinite(u1) and math.isfinite(u2)):
-            raise ValueError(f"action must be finite, got {[u1, u2]}")
+        u1, u2 = action_pair(action, "2 torques [u1, u2] in N*m")
         lim = self.spec_task.max_torque
         saturated = abs(u1) > lim or abs(u2) > lim
         if saturated:
