@@ -1,5 +1,6 @@
 """The shared checks of :mod:`afsmc_gym.checks`: numbers (:func:`check_number`), whole numbers of steps
-(:func:`whole_steps`, :func:`is_whole_multiple`) and the single envs' actions (:func:`action_pair`). The file and folder checks are in ``test_bad_input.py``."""
+(:func:`whole_steps`, :func:`is_whole_multiple`) and the single envs' actions (:func:`action_pair`). The file and
+folder checks are in ``test_bad_input.py``."""
 
 from __future__ import annotations
 
