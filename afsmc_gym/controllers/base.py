@@ -59,6 +59,7 @@ __all__ = [
     "GUARD_OBSERVATION",
     "ControllerHistory",
     "FuzzySMCController",
+    "read_only",
     "sliding_surface",
 ]
 
@@ -143,6 +144,13 @@ class ControllerHistory:
         return self.as_arrays()[key]
 
 
+def read_only(arr: FloatArray) -> FloatArray:
+    """A read-only view of ``arr`` (what the controllers' estimate properties return)."""
+    view = arr.view()
+    view.flags.writeable = False
+    return view
+
+
 class FuzzySMCController(ABC):
     """Base class: sliding surface, equivalent-control fuzzy system and its law, state, SB3 predict protocol.
 
@@ -153,14 +161,15 @@ class FuzzySMCController(ABC):
       ``(N, 14)`` gives ``(N, 2)``. Where ``episode_start[i]`` is true, env i's adaptive state is reset first.
       Each call advances the adaptive state by one control period.
     - ``act(obs)``: the same without ``episode_start``; returns the actions.
-    - ``reset(num_envs=None)``: every estimate back to its initial value; the batch size is ``num_envs`` or,
-    if
+    - ``reset(num_envs=None)``: every estimate back to its initial value; the batch size is ``num_envs`` or, if
       None, the size of the next call. Also clears the attached history.
     - ``reset_envs(mask_or_indices)``: reset some environments only.
     - ``history``: a :class:`ControllerHistory` or None (no recording, no cost).
     - ``theta_e`` ``(N, 2, 81)``, ``omega_hat`` ``(N, 2)`` (and ``theta_s`` / ``beta`` in subclasses): the
-    current
-      estimates (read-only views); :meth:`internals` returns copies of all of them.
+      current estimates (read-only views); :meth:`internals` returns copies of all of them.
+    - A law's subclass sets ``config_class``, ``name`` and ``kind``, derives what it needs from its config in
+      :meth:`_configure` and adds its switching state; the constructor, ``(config=None, *, dt=1e-3,
+      record=False, history=None, num_envs=None)``, is this class's.
     """
 
     config_class: ClassVar[type[ControllerConfig]] = ControllerConfig
@@ -185,6 +194,7 @@ class FuzzySMCController(ABC):
         if not isinstance(config, self.config_class):
             raise ValueError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}")
         self.config = config
+        self._configure()
         self.history: ControllerHistory | None = (
             history if history is not None else (ControllerHistory() if record else None)
         )
@@ -204,6 +214,11 @@ class FuzzySMCController(ABC):
         self._scratch = np.zeros(32)
         self._scratch_idx = np.zeros(16, dtype=np.int64)
         self.reset(num_envs)
+
+    def _configure(self) -> None:
+        """What a law derives from its (checked) ``config`` before the kernel's parameters are built (its switching
+        partition, its compensation switch); the base law derives nothing."""
+        return None
 
     def _parameters(self) -> FloatArray:
         """The kernel's parameter vector (layout ``P_*`` of :mod:`afsmc_gym.kernels.controllers`)."""
@@ -235,16 +250,12 @@ class FuzzySMCController(ABC):
     @property
     def theta_e(self) -> FloatArray:
         """Equivalent-control consequents ``theta_ei``, shape ``(N, 2, 81)`` (read-only view)."""
-        v = self._theta_e.view()
-        v.flags.writeable = False
-        return v
+        return read_only(self._theta_e)
 
     @property
     def omega_hat(self) -> FloatArray:
         """Compensation estimates ``omega_hat_i``, shape ``(N, 2)`` (read-only view)."""
-        v = self._omega_hat.view()
-        v.flags.writeable = False
-        return v
+        return read_only(self._omega_hat)
 
     def internals(self) -> dict[str, FloatArray]:
         """Copies of all current estimates."""

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from afsmc_gym.config import CSWConfig
-from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.controllers.base import FloatArray, FuzzySMCController
 from afsmc_gym.kernels import controllers as kc
 
 __all__ = ["CSWController"]
@@ -36,19 +36,8 @@ class CSWController(FuzzySMCController):
     kind = kc.CSW
     config: CSWConfig
 
-    def __init__(
-        self,
-        config: CSWConfig | None = None,
-        *,
-        dt: float = DEFAULT_DT,
-        record: bool = False,
-        history: ControllerHistory | None = None,
-        num_envs: int | None = None,
-    ) -> None:
-        if config is not None and not isinstance(config, CSWConfig):
-            raise ValueError(f"{type(self).__name__} needs a CSWConfig, got {type(config).__name__}")
-        self.uses_omega_hat = bool((config or CSWConfig()).csw_omega_hat)
-        super().__init__(config, dt=dt, record=record, history=history, num_envs=num_envs)
+    def _configure(self) -> None:
+        self.uses_omega_hat = bool(self.config.csw_omega_hat)
 
     def _parameters(self) -> FloatArray:
         p = super()._parameters()

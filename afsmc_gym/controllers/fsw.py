@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from afsmc_gym.config import FSWConfig
-from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.controllers.base import FloatArray, FuzzySMCController, read_only
 from afsmc_gym.fuzzy import switching_partition
 from afsmc_gym.kernels import controllers as kc
 
@@ -36,19 +36,8 @@ class FSWController(FuzzySMCController):
     kind = kc.FSW
     config: FSWConfig
 
-    def __init__(
-        self,
-        config: FSWConfig | None = None,
-        *,
-        dt: float = DEFAULT_DT,
-        record: bool = False,
-        history: ControllerHistory | None = None,
-        num_envs: int | None = None,
-    ) -> None:
-        if config is not None and not isinstance(config, FSWConfig):
-            raise ValueError(f"{type(self).__name__} needs a FSWConfig, got {type(config).__name__}")
-        self.partition = switching_partition((config or FSWConfig()).sw_universe, len((config or FSWConfig()).theta_s0))
-        super().__init__(config, dt=dt, record=record, history=history, num_envs=num_envs)
+    def _configure(self) -> None:
+        self.partition = switching_partition(self.config.sw_universe, len(self.config.theta_s0))
 
     def _parameters(self) -> FloatArray:
         p = super()._parameters()
@@ -68,9 +57,7 @@ class FSWController(FuzzySMCController):
     @property
     def theta_s(self) -> FloatArray:
         """Switching consequents ``theta_si``, shape ``(N, 2, 7)`` (read-only view)."""
-        v = self._theta_s.view()
-        v.flags.writeable = False
-        return v
+        return read_only(self._theta_s)
 
     def internals(self) -> dict[str, FloatArray]:
         return {**super().internals(), "theta_s": self._theta_s.copy()}

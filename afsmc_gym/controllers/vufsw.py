@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from afsmc_gym.config import VUFSWConfig
-from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory, FloatArray, FuzzySMCController
+from afsmc_gym.controllers.base import FloatArray, FuzzySMCController, read_only
 from afsmc_gym.fuzzy import switching_partition
 from afsmc_gym.kernels import controllers as kc
 
@@ -37,21 +37,9 @@ class VUFSWController(FuzzySMCController):
     kind = kc.VUFSW
     config: VUFSWConfig
 
-    def __init__(
-        self,
-        config: VUFSWConfig | None = None,
-        *,
-        dt: float = DEFAULT_DT,
-        record: bool = False,
-        history: ControllerHistory | None = None,
-        num_envs: int | None = None,
-    ) -> None:
-        if config is not None and not isinstance(config, VUFSWConfig):
-            raise ValueError(f"{type(self).__name__} needs a VUFSWConfig, got {type(config).__name__}")
-        cfg = config or VUFSWConfig()
-        self.partition = switching_partition(cfg.sw_universe, len(cfg.theta_s0))
-        self._ts = np.array(cfg.theta_s0)
-        super().__init__(config, dt=dt, record=record, history=history, num_envs=num_envs)
+    def _configure(self) -> None:
+        self.partition = switching_partition(self.config.sw_universe, len(self.config.theta_s0))
+        self._ts = np.array(self.config.theta_s0)
 
     def _parameters(self) -> FloatArray:
         p = super()._parameters()
@@ -70,16 +58,12 @@ class VUFSWController(FuzzySMCController):
     @property
     def beta(self) -> FloatArray:
         """Output scaling factors ``beta_i``, shape ``(N, 2)`` (read-only view)."""
-        v = self._beta.view()
-        v.flags.writeable = False
-        return v
+        return read_only(self._beta)
 
     @property
     def theta_s(self) -> FloatArray:
         """The fixed switching consequents ``theta_si``, shape ``(7,)`` (the same for both joints)."""
-        v = self._ts.view()
-        v.flags.writeable = False
-        return v
+        return read_only(self._ts)
 
     def internals(self) -> dict[str, FloatArray]:
         return {**super().internals(), "beta": self._beta.copy()}

@@ -285,16 +285,15 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         if inner.max_steps is not None:
             steps = min(steps, inner.max_steps - inner._steps)
         k0 = int(inner._kk[0])
-        dist, ref = inner._table.series(k0, steps)
+        signals = inner._table.series(k0, steps)
         period = self._period
         extra = self._extra
         extra[0, 0] = r1
         extra[0, 1] = r2
-        ctrl = self.controller.kernel_state()
-        period.run(self.controller.kind, ctrl, inner._plant, inner._a, dist, ref, inner._lim, extra, steps)
+        period.run(self.controller, inner._plant, inner._a, inner._lim, signals, extra, steps)
         status = int(period.status[0])
         # s, u_eq, u_sw, u_c of the last controller step: the base torque is u_eq + u_sw + u_c
-        _, (q1, q2), (w1, w2), (c1, c2) = ctrl[6][0].tolist()
+        _, (q1, q2), (w1, w2), (c1, c2) = self.controller.kernel_state()[6][0].tolist()
         ub1, ub2 = q1 + w1 + c1, q2 + w2 + c2
         total = float(period.rsum[0])
         if status == NON_FINITE_TORQUE:

@@ -171,16 +171,15 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
         steps = self.inner_steps
         k0 = inner._k.copy()
         if not active.any():
-            dist = ref = np.zeros((steps + 1, 6, 1))  # nothing is integrated
+            nothing = np.zeros((steps + 1, 6, 1))  # nothing is integrated
+            signals = (nothing, nothing)
         elif np.all(k0[active] == k0[active][0]):
-            dist, ref = inner._table.series(int(k0[active][0]), steps)
+            signals = inner._table.series(int(k0[active][0]), steps)
         else:
-            dist, ref = inner._table.gather_window(k0, steps)
+            signals = inner._table.gather_window(k0, steps)
         period = self._period
         plant = (inner._xs, inner._u, inner._k, inner._e, inner._iae, inner._itae, inner._isv, inner._d, inner._obs)
-        period.run(
-            ctrl.kind, ctrl.kernel_state(), plant, inner._coefficients(), dist, ref, inner._lim, residual, steps, active
-        )
+        period.run(ctrl, plant, inner._coefficients(), inner._lim, signals, residual, steps, active)
         status, when, rsum = period.status, period.when, period.rsum
         if np.any(status == NON_FINITE_TORQUE):
             bad = np.flatnonzero(status == NON_FINITE_TORQUE).tolist()

@@ -31,6 +31,7 @@ them, so a change of any recompiles it.
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,7 +40,7 @@ from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, ControllerState, contr
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
 
-__all__ = ["HELD", "RUNNING", "AgentPeriod", "closed_loop"]
+__all__ = ["HELD", "RUNNING", "AgentPeriod", "KernelController", "closed_loop"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -150,6 +151,16 @@ def closed_loop(
                 rec_u[i, j, 1] = u[i, 1]
 
 
+class KernelController(Protocol):
+    """What :class:`AgentPeriod` needs of a controller (:class:`~afsmc_gym.controllers.FuzzySMCController` is one):
+    its law's kernel ``kind`` and its state as the kernels take it."""
+
+    @property
+    def kind(self) -> int: ...
+
+    def kernel_state(self) -> ControllerState: ...
+
+
 class AgentPeriod:
     """:func:`closed_loop` for one agent period of N envs with a held extra torque, no measurement noise and no
     recording (the residual envs' step): its scratch and output arrays allocated once.
@@ -178,23 +189,26 @@ class AgentPeriod:
 
     def run(
         self,
-        kind: int,
-        ctrl: ControllerState,
+        controller: KernelController,
         plant: PlantArrays,
         a: FloatArray,
-        dist: FloatArray,
-        ref: FloatArray,
         lim: FloatArray,
+        signals: tuple[FloatArray, FloatArray],
         extra: FloatArray,
         steps: int,
         active: NDArray[np.bool_] | None = None,
     ) -> None:
-        """``steps`` control steps of the envs ``active`` (all if None) with ``extra`` (N, 2) added to the
-        controller's torque; the arguments as :func:`closed_loop`'s."""
+        """``steps`` control steps of ``controller`` (its state for N envs) on ``plant`` for the envs ``active``
+        (all if None), with ``extra`` (N, 2) added to the controller's torque; ``signals`` is ``(dist, ref)``, and
+        the arrays are as :func:`closed_loop` takes them."""
         if active is None:
             self.status.fill(RUNNING)
         else:
             np.copyto(self.status, np.where(active, RUNNING, HELD))
         self.when.fill(-1)
         self.rsum.fill(0.0)
-        closed_loop(kind, ctrl, plant, a, dist, ref, lim, self._noise, extra, self.rsum, *self._rest, 0, steps)
+        dist, ref = signals
+        closed_loop(
+            controller.kind, controller.kernel_state(), plant, a, dist, ref, lim, self._noise, extra, self.rsum,
+            *self._rest, 0, steps,
+        )  # fmt: skip
