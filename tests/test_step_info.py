@@ -57,6 +57,17 @@ def test_deepcopy_keeps_aliasing_like_copy_deepcopy() -> None:
     assert pair[1] is pair[0]["IAE"]
 
 
+@pytest.mark.parametrize("hooked", [False, True])
+def test_every_info_of_the_residual_env_is_a_step_info(hooked: bool) -> None:
+    """reset's, the compiled agent period's and the Python loop's (a hook on the inner env turns it on)."""
+    env = TwoLinkTrackingResidualEnv(horizon=1.0)
+    if hooked:
+        env.inner.step = env.inner.step  # type: ignore[method-assign]
+    _, info = env.reset(seed=0)
+    assert type(info) is StepInfo
+    assert type(env.step(np.zeros(2, dtype=np.float32))[4]) is StepInfo
+
+
 def test_pickles_as_a_plain_dict() -> None:
     info = _step_info(TwoLinkTrackingResidualEnv)
     back = pickle.loads(pickle.dumps(info))

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from afsmc_gym.checks import action_pair, check_number, whole_steps
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.controllers import FuzzySMCController, make_controller
+from afsmc_gym.envs.info import StepInfo
 from afsmc_gym.envs.task import TaskSpec
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
@@ -227,7 +228,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         self._inner_obs = obs
         self._u_base = np.zeros(2)
         self._needs_reset = False
-        info = dict(info, u_base=self._u_base.copy(), residual=np.zeros(2))
+        info = StepInfo(info, u_base=self._u_base.copy(), residual=np.zeros(2))
         return self._agent_obs(), info
 
     def _check_action(self, action: Any) -> tuple[float, float]:
@@ -257,7 +258,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         self._inner_obs, self._u_base = obs, u_base
         if terminated or truncated:
             self._needs_reset = True
-        info = dict(info, u_base=np.array(u_base, dtype=np.float64), residual=residual)
+        info = StepInfo(info, u_base=np.array(u_base, dtype=np.float64), residual=residual)
         return self._agent_obs(), total / self.inner_steps, terminated, truncated, info
 
     def _compiled_applies(self) -> bool:
