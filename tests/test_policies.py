@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
@@ -182,3 +183,66 @@ def test_the_harness_runs_without_the_training_package(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("ok")
     assert (tmp_path / "out" / "results.json").is_file()
+
+
+# ---------------------------------------------------------------------- worker processes
+@pytest.fixture
+def spawned_workers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The harness's and the robustness runner's pools start their workers by ``spawn`` (as on macOS and Windows):
+    a worker imports the package afresh and has none of this process's registrations."""
+    import multiprocessing as mp
+
+    from afsmc_gym.evaluation import harness
+    from afsmc_gym.robustness import runner
+
+    ctx = mp.get_context("spawn")
+    monkeypatch.setattr(harness, "mp_context", lambda: ctx)
+    monkeypatch.setattr(runner, "mp_context", lambda: ctx)
+
+
+@pytest.mark.slow
+def test_registered_loaders_reach_spawned_workers(tmp_path: Path, no_entry_points: None, spawned_workers: None) -> None:
+    """A loader registered here (a class, so it pickles by reference) scores the agent in spawned workers of the
+    harness and of the robustness runner, with the numbers of one process."""
+    register_agent_loader("mine", ControllerAgent)
+    policies_ = ["CSW", AgentSpec(str(tmp_path))]
+    two = evaluate(policies_, horizons=(0.05,), record=False, jobs=2)
+    one = evaluate(policies_, horizons=(0.05,), record=False, jobs=1)
+    assert two.table.policies == ["CSW", "fake-agent"]
+    assert two.table.values == one.table.values
+    cfg = RobustnessConfig.from_dict({"horizon": 0.05, "monte_carlo": {"n": 2}, "sweeps": None, "policies": ["CSW"]})
+    from afsmc_gym.robustness import run_benchmark
+
+    result = run_benchmark(cfg, generate_scenarios(cfg), jobs=2, agents=[str(tmp_path)])
+    assert list(result.runs) == ["CSW", "fake-agent"]
+    alone = run_agent(str(tmp_path), generate_scenarios(cfg), cfg)
+    for key, values in alone.indices.items():
+        np.testing.assert_array_equal(result.runs["fake-agent"].indices[key], values)
+
+
+def test_a_loader_that_cannot_reach_spawned_workers_is_named(
+    tmp_path: Path, no_entry_points: None, spawned_workers: None
+) -> None:
+    register_agent_loader("local", lambda path: ControllerAgent(path))
+    with pytest.raises(ValueError, match=r"agent loader 'local' .* cannot reach 'spawn' worker processes.*jobs=1"):
+        evaluate(["CSW", AgentSpec(str(tmp_path))], horizons=(0.05,), record=False, jobs=2)
+    # without agents to load nothing is sent, so nothing has to pickle
+    assert evaluate(["CSW", "FSW"], horizons=(0.05,), record=False, jobs=2).table.policies == ["CSW", "FSW"]
+
+
+def test_what_workers_are_sent() -> None:
+    from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
+
+    if sys.platform.startswith("linux"):
+        assert mp_context().get_start_method() == "fork"
+    register_agent_loader("mine", ControllerAgent)
+    register_agent_loader("local", lambda path: ControllerAgent(path))
+    assert loaders_for_workers("fork") == {}  # a forked worker inherits them
+    assert list(loaders_for_workers(None)) == ["mine", "local"]  # Ray: cloudpickle sends lambdas too
+    with pytest.raises(ValueError, match="'local'"):
+        loaders_for_workers("forkserver")
+    sent = loaders_for_workers(None)
+    unregister_agent_loader("mine")
+    unregister_agent_loader("local")
+    adopt_loaders(sent)
+    assert agent_loader_names()[:2] == ["local", "mine"]  # the same preference: the latest first

@@ -267,9 +267,9 @@ def bound_grid(
     if len(args) == 1:
         results = [_run_chunk(args[0])]
     else:
-        from afsmc_gym.evaluation.harness import _mp_context
+        from afsmc_gym.workers import mp_context
 
-        with ProcessPoolExecutor(max_workers=len(args), mp_context=_mp_context()) as pool:
+        with ProcessPoolExecutor(max_workers=len(args), mp_context=mp_context()) as pool:
             results = list(pool.map(_run_chunk, args))
     elapsed = time.perf_counter() - t0
     shape = (v1.size, v2.size)

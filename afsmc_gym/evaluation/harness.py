@@ -11,7 +11,6 @@ same as with ``jobs=1``: each run is the same deterministic computation wherever
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import sys
 import time
@@ -24,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 from afsmc_gym.evaluation.indices import IndexTable, horizon_key
 from afsmc_gym.evaluation.policies import AgentSpec, ControllerSpec, PolicySpec, build
 from afsmc_gym.evaluation.rollout import Rollout, horizon_steps, simulate
+from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -98,9 +98,10 @@ def run_spec(
 _COUNTER: Any = None
 
 
-def _init_worker(counter: Any) -> None:
+def _init_worker(counter: Any, loaders: dict[str, Any]) -> None:
     global _COUNTER
     _COUNTER = counter
+    adopt_loaders(loaders)
 
 
 def _tick(n: int) -> None:
@@ -121,11 +122,6 @@ def _run_guarded(spec: PolicySpec, kwargs: dict[str, Any], progress: Callable[[i
 
 def _run_in_worker(spec: PolicySpec, kwargs: dict[str, Any]) -> Rollout | None:
     return _run_guarded(spec, kwargs, _tick if _COUNTER is not None else None)
-
-
-def _mp_context() -> Any:
-    methods = mp.get_all_start_methods()
-    return mp.get_context("fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn")
 
 
 def _unique(names: list[str]) -> list[str]:
@@ -185,9 +181,11 @@ def evaluate(
         tick = bar.update if bar is not None else None
         results = [_run_guarded(spec, kwargs, tick) for spec in specs]
     else:
-        ctx = _mp_context()
+        ctx = mp_context()
         counter = ctx.Value("q", 0)
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=(counter,)) as ex:
+        agents = any(isinstance(s, AgentSpec) for s in specs)
+        init = (counter, loaders_for_workers(ctx.get_start_method()) if agents else {})
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=init) as ex:
             futures: list[Future[Rollout | None]] = [ex.submit(_run_in_worker, s, kwargs) for s in specs]
             if progress:
                 bar = _make_bar(total)

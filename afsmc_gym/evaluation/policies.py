@@ -41,6 +41,7 @@ __all__ = [
     "discover_agents",
     "load_agent",
     "register_agent_loader",
+    "registered_agent_loaders",
     "resolve_specs",
     "sb3_available",
     "sb3_missing",
@@ -133,14 +134,19 @@ def sb3_available() -> bool:
 
 def register_agent_loader(name: str, loader: AgentLoader) -> None:
     """Make ``loader`` the agent loader ``name`` in this process, ahead of (and in place of a namesake among) the
-    entry points of :data:`AGENT_LOADER_GROUP`. The registration does not reach worker processes that are
-    spawned rather than forked."""
+    entry points of :data:`AGENT_LOADER_GROUP`. The harness's and the robustness runner's worker processes get
+    it too: forked ones inherit it, spawned ones and Ray workers are sent it (:mod:`afsmc_gym.workers`)."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"an agent loader's name must be a non-empty string, got {name!r}")
     if not callable(loader):
         raise TypeError(f"agent loader {name!r} must be callable (path -> agent), got {loader!r}")
     _REGISTERED.pop(name, None)
     _REGISTERED[name] = loader
+
+
+def registered_agent_loaders() -> dict[str, AgentLoader]:
+    """The loaders :func:`register_agent_loader` registered in this process, in registration order (a copy)."""
+    return dict(_REGISTERED)
 
 
 def unregister_agent_loader(name: str) -> None:

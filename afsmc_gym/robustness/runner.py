@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import multiprocessing as mp
 import os
 import sys
 import time
@@ -45,6 +44,7 @@ from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
 from afsmc_gym.vocabulary import INDICES, PolicyPredictor
+from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
 
 __all__ = [
     "BenchmarkResult",
@@ -540,8 +540,9 @@ def _task(
     return run_controllers(names, scenarios, config, controller_configs=configs, batch_size=BATCH_SCENARIOS)
 
 
-def _agent_task(args: tuple[Any, list[Scenario], RobustnessConfig, set[int]]) -> PolicyRuns:
-    agent, scenarios, config, skip = args
+def _agent_task(args: tuple[Any, list[Scenario], RobustnessConfig, set[int], dict[str, Any]]) -> PolicyRuns:
+    agent, scenarios, config, skip, loaders = args
+    adopt_loaders(loaders)
     return run_agent(agent, scenarios, config, skip=skip)
 
 
@@ -552,11 +553,6 @@ def _agent_skips(config: RobustnessConfig, scenarios: Sequence[Scenario]) -> set
         return set()
     mc = [s.id for s in scenarios if s.group == "monte_carlo"]
     return set(mc[limit:])
-
-
-def _mp_context() -> Any:
-    methods = mp.get_all_start_methods()
-    return mp.get_context("fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn")
 
 
 def _chunks(items: Sequence[Scenario], parts: int) -> list[list[Scenario]]:
@@ -607,8 +603,11 @@ def run_benchmark(
         agent_runs = [run_agent(a, scenarios, config, skip=skip, progress=tick) for a in all_agents]
     else:
         tasks = [(names, c, config, configs) for c in _chunks(list(scenarios), jobs)] if names else []
-        atasks = [(a, list(scenarios), config, skip) for a in all_agents]
-        pool = executor(jobs) if executor else ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context())
+        ctx = None if executor else mp_context()
+        # the agent loaders registered here, for workers that were not forked from this process (spawned, Ray)
+        loaders = loaders_for_workers(ctx.get_start_method() if ctx else None) if all_agents else {}
+        atasks = [(a, list(scenarios), config, skip, loaders) for a in all_agents]
+        pool = executor(jobs) if executor else ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
         with pool as ex:
             afut = [ex.submit(_agent_task, t) for t in atasks]  # the longest tasks first
             results = list(ex.map(_task, tasks))

@@ -1,0 +1,59 @@
+"""The local worker processes of the harness, the bound fit and the robustness runner.
+
+- :func:`mp_context`: the one multiprocessing context of their pools: ``fork`` on Linux (a worker inherits the
+  parent's imports and its loaded kernels), ``spawn`` elsewhere.
+- :func:`loaders_for_workers` and :func:`adopt_loaders`: the agent loaders registered in the parent at run time
+  (:func:`afsmc_gym.evaluation.policies.register_agent_loader`), which a worker that was not forked from it does
+  not have: a spawned process imports the package afresh, and a Ray worker runs on its own. The pools send them
+  along with the work, and the worker registers them before it loads an agent.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import pickle
+import sys
+from multiprocessing.context import BaseContext
+
+from afsmc_gym.vocabulary import AgentLoader
+
+__all__ = ["adopt_loaders", "loaders_for_workers", "mp_context"]
+
+
+def mp_context() -> BaseContext:
+    """The context of the local process pools: ``fork`` on Linux, ``spawn`` elsewhere."""
+    methods = mp.get_all_start_methods()
+    return mp.get_context("fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn")
+
+
+def loaders_for_workers(start_method: str | None) -> dict[str, AgentLoader]:
+    """The agent loaders registered in this process (in their order) that workers started by ``start_method``
+    need to be sent: none for ``"fork"`` (they inherit them); all for ``"spawn"`` and ``"forkserver"``, each of
+    which must pickle (a module-level function does, a lambda or a local function does not: ``ValueError`` naming
+    it); all for ``None``, a Ray cluster, which sends them with cloudpickle."""
+    from afsmc_gym.evaluation.policies import registered_agent_loaders  # (the harness imports this module)
+
+    if start_method == "fork":
+        return {}
+    loaders = registered_agent_loaders()
+    if start_method is not None:
+        for name, loader in loaders.items():
+            try:
+                pickle.dumps(loader)
+            except Exception as exc:
+                raise ValueError(
+                    f"the agent loader {name!r} ({loader!r}) cannot reach {start_method!r} worker processes: it does "
+                    f"not pickle ({type(exc).__name__}: {exc}); register a module-level function, or run with "
+                    "jobs=1"
+                ) from None
+    return loaders
+
+
+def adopt_loaders(loaders: dict[str, AgentLoader]) -> None:
+    """Register, in this (worker) process and in their order, the loaders :func:`loaders_for_workers` gave."""
+    from afsmc_gym.evaluation.policies import register_agent_loader, registered_agent_loaders
+
+    have = registered_agent_loaders()
+    for name, loader in loaders.items():
+        if have.get(name) is not loader:
+            register_agent_loader(name, loader)
