@@ -109,3 +109,34 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     assert all(a[a.index("--timesteps") + 1] == "500" for a in distributed.jobs("out", 500))
     given = distributed.jobs("o", None, ["--algo ppo --seed 9"])
     assert given == [["--algo", "ppo", "--seed", "9", "--out", "o", "--no-progress"]]
+
+
+def test_a_registered_loader_reaches_the_ray_workers(local_ray: RayExecutor, tmp_path: Path) -> None:
+    """An agent loader registered at run time, a lambda (Ray sends it with cloudpickle), loads the agent in the Ray
+    worker; the numbers are those of one process."""
+    from types import SimpleNamespace
+
+    import gymnasium as gym
+
+    from afsmc_gym.controllers import make_controller
+    from afsmc_gym.evaluation import policies, register_agent_loader, unregister_agent_loader
+    from afsmc_gym.robustness import run_agent
+
+    def agent(path: str) -> Any:
+        ctrl = make_controller("CSW")
+        return SimpleNamespace(
+            name="lambda-agent", predict=ctrl.predict, make_env=lambda h: gym.make("TwoLinkTracking-v0", horizon=h)
+        )
+
+    register_agent_loader("lambda", lambda path: agent(path))
+    try:
+        assert policies.agent_loader_names()[0] == "lambda"
+        config = RobustnessConfig.from_dict({**TINY, "horizon": 0.05, "sweeps": None, "policies": ["CSW"]})
+        scenarios = generate_scenarios(config)
+        remote = run_benchmark(config, scenarios, jobs=2, agents=[str(tmp_path)], executor=lambda n: RayExecutor())
+        alone = run_agent(str(tmp_path), scenarios, config)
+    finally:
+        unregister_agent_loader("lambda")
+    assert list(remote.runs) == ["CSW", "lambda-agent"]
+    for i in INDICES:
+        assert np.array_equal(remote.runs["lambda-agent"].indices[i], alone.indices[i], equal_nan=True)

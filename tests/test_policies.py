@@ -230,19 +230,23 @@ def test_a_loader_that_cannot_reach_spawned_workers_is_named(
     assert evaluate(["CSW", "FSW"], horizons=(0.05,), record=False, jobs=2).table.policies == ["CSW", "FSW"]
 
 
-def test_what_workers_are_sent() -> None:
+def test_what_workers_are_sent(no_entry_points: None) -> None:
+    """The registered loader that load_agent would use here, and only to workers that were not forked."""
     from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
 
     if sys.platform.startswith("linux"):
         assert mp_context().get_start_method() == "fork"
-    register_agent_loader("mine", ControllerAgent)
+    assert loaders_for_workers("spawn") == {}  # nothing registered
     register_agent_loader("local", lambda path: ControllerAgent(path))
-    assert loaders_for_workers("fork") == {}  # a forked worker inherits them
-    assert list(loaders_for_workers(None)) == ["mine", "local"]  # Ray: cloudpickle sends lambdas too
+    register_agent_loader("mine", ControllerAgent)
+    assert loaders_for_workers("fork") == {}  # a forked worker inherits the registrations
+    assert loaders_for_workers("spawn") == {"mine": ControllerAgent}  # the latest only: the one load_agent uses
+    register_agent_loader("local", lambda path: ControllerAgent(path))
+    assert list(loaders_for_workers(None)) == ["local"]  # Ray: cloudpickle sends lambdas too
     with pytest.raises(ValueError, match="'local'"):
         loaders_for_workers("forkserver")
     sent = loaders_for_workers(None)
-    unregister_agent_loader("mine")
     unregister_agent_loader("local")
+    assert agent_loader_names() == ["mine"]
     adopt_loaders(sent)
-    assert agent_loader_names()[:2] == ["local", "mine"]  # the same preference: the latest first
+    assert agent_loader_names() == ["local", "mine"]

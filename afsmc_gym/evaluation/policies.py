@@ -135,7 +135,7 @@ def sb3_available() -> bool:
 def register_agent_loader(name: str, loader: AgentLoader) -> None:
     """Make ``loader`` the agent loader ``name`` in this process, ahead of (and in place of a namesake among) the
     entry points of :data:`AGENT_LOADER_GROUP`. The harness's and the robustness runner's worker processes get
-    it too: forked ones inherit it, spawned ones and Ray workers are sent it (:mod:`afsmc_gym.workers`)."""
+    the one in use too: forked ones inherit it, spawned ones and Ray workers are sent it (:mod:`afsmc_gym.workers`)."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"an agent loader's name must be a non-empty string, got {name!r}")
     if not callable(loader):
