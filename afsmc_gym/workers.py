@@ -52,7 +52,8 @@ def loaders_for_workers(start_method: str | None) -> dict[str, AgentLoader]:
 
 
 def adopt_loaders(loaders: dict[str, AgentLoader]) -> None:
-    """Register, in this (worker) process, the loaders :func:`loaders_for_workers` gave (then the one used)."""
+    """Register, in this (worker) process, the loader that :func:`loaders_for_workers` gave, so that it is the one
+    :func:`~afsmc_gym.evaluation.policies.load_agent` uses here too (already registered: nothing changes)."""
     from afsmc_gym.evaluation.policies import register_agent_loader, registered_agent_loaders
 
     have = registered_agent_loaders()
