@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 
-.PHONY: install run report test pytest lint format check-codestyle type bench clean sync-configs
+.PHONY: install run report test pytest lint format check-codestyle type bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -48,12 +48,6 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_evaluation.py
 	$(PY) benchmarks/bench_residual.py
 	$(PY) benchmarks/bench_robustness.py --monte-carlo --jobs 2 --no-steps
-
-## Copy the human-edited configs/*.yaml into the package (afsmc_gym/data/configs/), which an installed wheel reads;
-## tests/test_packaging.py fails until the two are equal byte for byte.
-sync-configs:
-	rm -f afsmc_gym/data/configs/*.yaml
-	cp configs/*.yaml afsmc_gym/data/configs/
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -287,7 +287,7 @@ def default_config_path(algo: str, residual: str | None = None) -> Path:
     """``configs/<algo>.yaml``; for a residual agent ``configs/<algo>_residual.yaml``, or on the fitted preset
     ``configs/<algo>_residual_fit.yaml`` where that file exists (the set-up made for the VUFSW-fit base). From the
     clone's ``configs/`` if there is one, else the copy packaged in ``afsmc_gym/data/configs/`` (an installed
-    wheel; ``make sync-configs`` copies ``configs/`` there and a test holds the two equal byte for byte)."""
+    wheel; ``configs/`` in the repository is a link to it)."""
     names = [f"{algo.lower()}.yaml"]
     if residual:
         names = [f"{algo.lower()}_residual.yaml"]

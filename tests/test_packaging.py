@@ -1,4 +1,4 @@
-"""The package is self-sufficient: the configs it reads are inside it (equal to the human-edited ``configs/``),
+"""The package is self-sufficient: the configs it reads are inside it (``configs/`` is a link to them),
 and the built wheel, installed into a fresh venv outside the clone, runs the three commands with their defaults."""
 
 from __future__ import annotations
@@ -15,16 +15,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_packaged_configs_equal_the_repository_configs() -> None:
-    """``configs/`` is the documented, edited copy; ``make sync-configs`` copies it into the package."""
-    packaged = resources.files("afsmc_gym").joinpath("data", "configs")
-    repo = sorted(p.name for p in (ROOT / "configs").glob("*.yaml"))
-    inside = sorted(p.name for p in packaged.iterdir() if p.name.endswith(".yaml"))
-    assert inside == repo, "configs/ and afsmc_gym/data/configs/ differ in their files: run `make sync-configs`"
-    for name in repo:
-        assert packaged.joinpath(name).read_bytes() == (ROOT / "configs" / name).read_bytes(), (
-            f"afsmc_gym/data/configs/{name} differs from configs/{name}: run `make sync-configs`"
-        )
+def test_repository_configs_are_the_packaged_copy() -> None:
+    """One copy of every config: ``configs/`` at the top is a link to ``afsmc_gym/data/configs/``, which an
+    installed wheel reads through ``importlib.resources``."""
+    link = ROOT / "configs"
+    assert link.is_symlink(), "configs/ must be a link to afsmc_gym/data/configs/, not a second copy"
+    packaged = Path(str(resources.files("afsmc_gym").joinpath("data", "configs")))
+    assert link.resolve() == packaged.resolve()
+    assert sorted(p.name for p in packaged.glob("*.yaml")), "the package carries no configs"
 
 
 def test_training_config_falls_back_to_the_packaged_copy(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
