@@ -11,6 +11,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -c constraints.txt torch==2.13.0
 	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed]"
+	$(PY) -m afsmc_gym.cli warmup
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -1,5 +1,6 @@
 """Command line: ``afsmc-gym evaluate`` (Tables 2-3 and Figures 1-4), ``afsmc-gym report`` (docs/reproduction.md),
-``afsmc-gym fit`` (the VUFSW-fit preset), ``afsmc-gym robustness`` and ``afsmc-gym leaderboard``.
+``afsmc-gym fit`` (the VUFSW-fit preset), ``afsmc-gym robustness``, ``afsmc-gym leaderboard`` and ``afsmc-gym warmup``
+(compile the kernels into the cache).
 
 Also runnable as ``python -m afsmc_gym.cli``. ``evaluate`` runs the controllers (CSW, FSW, VUFSW and the fitted
 VUFSW-fit unless ``--policy`` picks some) and the SB3 agents given by ``--agent PATH`` or found under
@@ -97,6 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
     ft.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs)")
     ft.add_argument("--quick", action="store_true", help="3 x 3 grids over 2 s: to check the machinery only")
     ft.add_argument("--no-progress", action="store_true", help="print nothing while the grids run")
+    wu = sub.add_parser("warmup", help="compile every kernel into numba's cache (the install step runs it)")
+    wu.add_argument("--quiet", action="store_true", help="print nothing")
     from afsmc_gym.robustness.cli import add_subparser as add_robustness
 
     add_robustness(sub)
@@ -193,6 +196,15 @@ def _fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warmup(args: argparse.Namespace) -> int:
+    from afsmc_gym.kernels.warmup import warmup
+
+    seconds = warmup(verbose=not args.quiet)
+    if not args.quiet:
+        print(f"afsmc-gym warmup: {len(seconds)} kernels in {sum(seconds.values()):.1f} s", file=sys.stderr)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``afsmc-gym`` / ``python -m afsmc_gym.cli``; returns the exit status.
 
@@ -206,6 +218,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _evaluate(args)
         if args.command == "fit":
             return _fit(args)
+        if args.command == "warmup":
+            return _warmup(args)
         if args.command == "robustness":
             from afsmc_gym.robustness.cli import run as run_robustness
 

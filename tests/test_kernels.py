@@ -149,7 +149,7 @@ def test_kernel_cache_stamp_covers_every_inlined_source() -> None:
 
     from afsmc_gym.kernels import jit as kjit
     from afsmc_gym.kernels.loop import closed_loop
-    from afsmc_gym.kernels.plant import plant_step
+    from afsmc_gym.kernels.plant import plant_envs, plant_lockstep
 
     package = Path(kjit.__file__).resolve().parents[1]
     digest = hashlib.sha256()
@@ -157,7 +157,7 @@ def test_kernel_cache_stamp_covers_every_inlined_source() -> None:
         digest.update(name.encode())
         digest.update((package / name).read_bytes())
     assert kjit.sources_stamp() == digest.hexdigest()
-    for kernel in (plant_step, closed_loop):
+    for kernel in (plant_envs, plant_lockstep, closed_loop):
         locator = kernel._cache._impl.locator
         assert isinstance(locator, kjit._KernelSourcesStamp)
         assert locator.get_source_stamp()[1] == kjit.sources_stamp()

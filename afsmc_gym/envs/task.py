@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.kernels.plant import limit_vector
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import (
     Reference,
@@ -153,6 +154,20 @@ class TaskSpec:
     def plant_step(self) -> float:
         """The plant's integration step ``h = control_period / substeps`` (s)."""
         return self.control_period / self.substeps
+
+    def kernel_limits(self) -> NDArray[np.float64]:
+        """The plant kernels' limit vector (:func:`afsmc_gym.kernels.plant.limit_vector`): ``[h, substeps,
+        max_angle, max_velocity, error_weight, torque_weight, control_period, max_torque]``."""
+        return limit_vector(
+            self.plant_step,
+            self.substeps,
+            self.max_angle,
+            self.max_velocity,
+            self.error_weight,
+            self.torque_weight,
+            self.control_period,
+            self.max_torque,
+        )
 
     @property
     def max_steps(self) -> int | None:

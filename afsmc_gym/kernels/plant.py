@@ -1,6 +1,6 @@
 """The plant step of ``TwoLinkTracking``: RK4 on (5.1)-(5.3) and the paper's indices, compiled, for N envs.
 
-One kernel, :func:`plant_step`, behind both the single env (N = 1) and the native vector env, so that the two
+One entry point, :func:`plant_step`, behind both the single env (N = 1) and the native vector env, so that the two
 compute the same numbers because they run the same code. Per env ``i`` that is integrated (``active[i]``), for
 each of the ``substeps`` plant steps of length ``h`` (plant step ``k``, the torque ``u`` held):
 
@@ -22,32 +22,39 @@ Signals: ``dist`` and ``ref`` have shape ``(M, 6, R)``, with ``R = 1`` (shared b
 ``k_i + j + 1`` at row ``ofs + j + 1`` of ``ref``, where ``ofs`` is ``ofs[0]`` (``ofs`` of length 1, every env
 in lockstep) or ``ofs[i]``. Plant coefficients ``a`` have shape ``(1, 4)`` (shared) or ``(N, 4)``.
 
-Two paths, the same bits: :func:`plant_env` integrates one env (the general path, which the closed loop
-:mod:`afsmc_gym.kernels.loop` calls too), and :func:`plant_step` runs it env by env, except in the common case of
-one plant step per period (``substeps = 1``), envs in lockstep (``ofs`` of length 1), shared signals (``R = 1``)
-and shared coefficients (``a`` of shape ``(1, 4)``) with C-contiguous arrays and ``N >= 4``, where
-:func:`_lockstep` steps every env in one branch-free loop that LLVM vectorises (4 envs per AVX2 instruction). Both call
-:func:`~afsmc_gym.dynamics.rk4_components` and the helpers below, so the arithmetic is written once;
-``tests/test_vector_env.py`` checks the two paths equal bit for bit.
+Two kernels, the same bits: :func:`plant_envs` runs :func:`plant_env` (one env: the general path, which the closed
+loop :mod:`afsmc_gym.kernels.loop` inlines too) env by env, and :func:`plant_lockstep` covers the common case of one
+plant step per period (``substeps = 1``), envs in lockstep (``ofs`` of length 1), shared signals (``R = 1``) and
+shared coefficients (``a`` of shape ``(1, 4)``) with C-contiguous arrays and ``N >= 4``, in one branch-free loop
+that LLVM vectorises (4 envs per AVX2 instruction). :func:`plant_step` picks one in Python, so each compiles when a
+call first needs it: the single env's first step compiles :func:`plant_envs` alone (about 1 s; the one kernel
+that held both paths, with the physics inlined as ``register_jitable`` overloads, took 20-25 s). Both inline the
+twins of :mod:`afsmc_gym.dynamics`' numpy forms (:func:`afsmc_gym.kernels.jit.twin`) and the helpers below, so
+the arithmetic is written once; ``tests/test_vector_env.py`` checks the two paths equal bit for bit.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Protocol
 
 import numpy as np
-from numba import types
-from numba.extending import overload
 from numpy.typing import NDArray
 
-from afsmc_gym.dynamics import rk4_components as rk4
+from afsmc_gym import dynamics
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
-from afsmc_gym.kernels.jit import jit
+from afsmc_gym.kernels.jit import jit, twin
 
-if TYPE_CHECKING:
-    from afsmc_gym.envs.task import TaskSpec
-
-__all__ = ["PlantArrays", "plant_env", "plant_limits", "plant_step", "rk4"]
+__all__ = [
+    "N_LIMITS",
+    "PlantArrays",
+    "limit_vector",
+    "plant_env",
+    "plant_envs",
+    "plant_limits",
+    "plant_lockstep",
+    "plant_step",
+    "rk4",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -60,31 +67,55 @@ PlantArrays = tuple[
 ]
 
 
-def plant_limits(task: TaskSpec) -> FloatArray:
-    """The ``lim`` vector of the plant kernel for a task: ``[h, substeps, max_angle, max_velocity, error_weight,
-    torque_weight, control_period, max_torque]``."""
+#: The layout of the plant kernels' limit vector ``lim``.
+L_H, L_SUBSTEPS, L_MAX_ANGLE, L_MAX_VELOCITY, L_ERROR_WEIGHT, L_TORQUE_WEIGHT, L_PERIOD, L_MAX_TORQUE = range(8)
+#: The length of ``lim``.
+N_LIMITS = 8
+
+# The compiled twins of the plant's numpy forms (:func:`afsmc_gym.kernels.jit.twin`): RK4 by components, its
+# accelerations and their sine and cosine, inlined where they are called.
+twin(dynamics.sincos)
+twin(dynamics._accel)
+#: :func:`afsmc_gym.dynamics.rk4_components`, compiled (from compiled code only).
+rk4 = twin(dynamics.rk4_components)
+
+
+def limit_vector(
+    h: float,
+    substeps: int,
+    max_angle: float,
+    max_velocity: float,
+    error_weight: float,
+    torque_weight: float,
+    control_period: float,
+    max_torque: float,
+) -> FloatArray:
+    """The plant kernels' ``lim`` vector (float64, layout ``L_*``): ``[h, substeps, max_angle, max_velocity,
+    error_weight, torque_weight, control_period, max_torque]``."""
     return np.array(
-        [
-            task.plant_step,
-            task.substeps,
-            task.max_angle,
-            task.max_velocity,
-            task.error_weight,
-            task.torque_weight,
-            task.control_period,
-            task.max_torque,
-        ]
+        [h, substeps, max_angle, max_velocity, error_weight, torque_weight, control_period, max_torque],
+        dtype=np.float64,
     )
 
 
-@jit(cache=True, inline="always")
+class _HasKernelLimits(Protocol):
+    def kernel_limits(self) -> FloatArray: ...
+
+
+def plant_limits(task: _HasKernelLimits) -> FloatArray:
+    """``task.kernel_limits()`` (:meth:`afsmc_gym.envs.task.TaskSpec.kernel_limits`): kept for the callers of
+    0.5; the task computes its own limit vector."""
+    return task.kernel_limits()
+
+
+@jit(inline="always")
 def _within(n1: float, n2: float, n3: float, n4: float, lim_q: float, lim_v: float) -> bool:
     """Whether the state ``(q1, dq1, q2, dq2)`` is within ``|q| <= lim_q``, ``|dq| <= lim_v`` (NaN fails every
     comparison, so a non-finite state is not). Without short-circuits: a select in the vectorised loop."""
     return (abs(n1) <= lim_q) & (abs(n3) <= lim_q) & (abs(n2) <= lim_v) & (abs(n4) <= lim_v)
 
 
-@jit(cache=True, inline="always")
+@jit(inline="always")
 def _trapezoid(w: float, t0: float, t1: float, e0: float, e1: float) -> tuple[float, float]:
     """One plant step of the trapezoid rule with ``w = h/2``: ``(w (|e0| + |e1|), w (t0 |e0| + t1 |e1|))``, the
     increments of IAE and ITAE from the error ``e0`` at ``t0`` to ``e1`` at ``t1``."""
@@ -93,13 +124,13 @@ def _trapezoid(w: float, t0: float, t1: float, e0: float, e1: float) -> tuple[fl
     return w * (b + c), w * (t0 * b + t1 * c)
 
 
-@jit(cache=True, inline="always")
+@jit(inline="always")
 def _reward(we: float, wu: float, period: float, di1: float, di2: float, s1: float, s2: float) -> float:
     """``-(w_e (dIAE_1 + dIAE_2) + w_u (dISV_1 + dISV_2)) / control_period``."""
     return -(we * (di1 + di2) + wu * (s1 + s2)) / period
 
 
-@jit(cache=True, inline="always")
+@jit(inline="always")
 def _observe(
     obs: FloatArray, i: int, q1: float, v1: float, q2: float, v2: float, ref: FloatArray, r: int, rcol: int
 ) -> None:
@@ -117,7 +148,7 @@ def _observe(
         obs[i, 8 + m] = ref[r, m, rcol]
 
 
-@jit(cache=True, inline="always", error_model="numpy")
+@jit(inline="always", error_model="numpy")
 def plant_env(
     i: int,
     plant: PlantArrays,
@@ -219,7 +250,7 @@ def plant_env(
 
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
-def _lockstep_c(
+def plant_lockstep(
     plant: PlantArrays,
     a: FloatArray,
     dist: FloatArray,
@@ -312,29 +343,34 @@ def _lockstep_c(
     return n_div
 
 
-def _lockstep(*args: Any) -> int:
-    """:func:`_lockstep_c` (same arguments) where the plant's arrays are C-contiguous, else ``-1`` (not taken):
-    chosen when :func:`plant_step` is compiled for the arrays' types (``reshape`` needs contiguous arrays)."""
-    raise NotImplementedError("compiled only (numba overload)")
-
-
-@overload(_lockstep, jit_options={"error_model": "numpy", "_nrt": False})  # type: ignore[typeddict-unknown-key]
-def _lockstep_for_layouts(*args: Any) -> Any:
-    """The implementation of :func:`_lockstep` for the arguments' types."""
-    if all(isinstance(t, types.Array) and t.layout == "C" for t in args[0]):
-
-        def fast(*args: Any) -> Any:
-            return _lockstep_c(*args)
-
-        return fast
-
-    def not_taken(*args: Any) -> Any:
-        return -1
-
-    return not_taken
-
-
 @jit(**KERNEL_OPTIONS, error_model="numpy")
+def plant_envs(
+    plant: PlantArrays,
+    a: FloatArray,
+    dist: FloatArray,
+    ref: FloatArray,
+    ofs: NDArray[np.int64],
+    lim: FloatArray,
+    active: NDArray[np.bool_],
+    diverged: NDArray[np.bool_],
+    reward: FloatArray,
+) -> int:
+    """:func:`plant_step` by :func:`plant_env`, env after env: every case (any ``substeps``, per-env offsets,
+    signals and plants, any layout). Returns the number of envs that diverged."""
+    x = plant[0]
+    n_div = 0
+    single = ofs.shape[0] == 1
+    for i in range(x.shape[0]):
+        if not active[i]:
+            diverged[i] = False
+            reward[i] = 0.0
+            continue
+        div = plant_env(i, plant, a, dist, ref, ofs[0] if single else ofs[i], lim, reward)
+        diverged[i] = div
+        n_div += div
+    return n_div
+
+
 def plant_step(
     plant: PlantArrays,
     a: FloatArray,
@@ -349,34 +385,21 @@ def plant_step(
     """One control period of the envs ``active`` (N,) of ``plant`` (:data:`PlantArrays`, advanced in place; the
     observation rows of the envs that advanced without diverging are written); ``diverged`` (N,) and ``reward``
     (N,) are written. The layout of the signal tables, ``ofs`` and ``lim``: module docstring and
-    :func:`plant_env`. Returns the number of envs that diverged. Compiled without reference counting (it
-    allocates nothing; see :mod:`afsmc_gym.kernels.controllers`).
+    :func:`plant_env`. Returns the number of envs that diverged.
 
-    ``substeps = 1``, lockstep, shared signals and coefficients, C-contiguous arrays and ``N >= 4``: the
-    vectorised :func:`_lockstep_c`; anything else (``substeps > 1``, per-env offsets, signals or plants, other
-    layouts, fewer envs than one AVX2 vector: the single env, where the fast path's set-up costs more than it
-    saves, measured 1050 against 930 ns a call at N = 1): :func:`plant_env` env by env. The two give the same
-    bits."""
-    x = plant[0]
+    ``N >= 4``, ``substeps = 1``, lockstep, shared signals and coefficients and C-contiguous plant arrays: the
+    vectorised :func:`plant_lockstep`; anything else (fewer envs than one AVX2 vector: the single env, where the
+    fast path's set-up costs more than it saves, measured 1050 against 930 ns a call at N = 1): :func:`plant_envs`.
+    The two give the same bits. The choice is made here, in Python, so that each kernel compiles only when a
+    call needs it (the single env never compiles :func:`plant_lockstep`)."""
     if (
-        x.shape[0] >= 4
+        plant[0].shape[0] >= 4
         and lim[1] == 1.0
         and ofs.shape[0] == 1
         and dist.shape[2] == 1
         and ref.shape[2] == 1
         and a.shape[0] == 1
+        and all(arr.flags.c_contiguous for arr in plant)
     ):
-        n_fast = _lockstep(plant, a, dist, ref, ofs[0], lim, active, diverged, reward)
-        if n_fast >= 0:
-            return n_fast
-    n_div = 0
-    single = ofs.shape[0] == 1
-    for i in range(x.shape[0]):
-        if not active[i]:
-            diverged[i] = False
-            reward[i] = 0.0
-            continue
-        div = plant_env(i, plant, a, dist, ref, ofs[0] if single else ofs[i], lim, reward)
-        diverged[i] = div
-        n_div += div
-    return n_div
+        return plant_lockstep(plant, a, dist, ref, int(ofs[0]), lim, active, diverged, reward)  # type: ignore[no-any-return]
+    return plant_envs(plant, a, dist, ref, ofs, lim, active, diverged, reward)  # type: ignore[no-any-return]

@@ -28,7 +28,7 @@ import sys
 import time
 from collections.abc import Callable, Collection, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -607,6 +607,10 @@ def run_benchmark(
         # the agent loaders registered here, for workers that were not forked from this process (spawned, Ray)
         loaders = loaders_for_workers(ctx.get_start_method() if ctx else None) if all_agents else {}
         atasks = [(a, list(scenarios), config, skip, loaders) for a in all_agents]
+        if ctx is not None and tasks:
+            # the first task's kernels compiled (or loaded) here, on two steps (one would make other array layouts):
+            # forked workers inherit them, spawned ones load them from the cache this fills, instead of compiling
+            _task((tasks[0][0], tasks[0][1], replace(config, horizon=2 * config.control_period), configs))
         pool = executor(jobs) if executor else ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
         with pool as ex:
             afut = [ex.submit(_agent_task, t) for t in atasks]  # the longest tasks first
