@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.kernels.jit import jit
+from afsmc_gym.observation import DE, STATE, E
 
 __all__ = [
     "CSW",
@@ -72,6 +73,9 @@ __all__ = [
     "controller_step",
     "first_non_finite",
 ]
+
+# The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
+_X0, _E0, _DE0 = STATE.start, E.start, DE.start
 
 #: Controller kinds.
 CSW, FSW, VUFSW = 0, 1, 2
@@ -184,10 +188,10 @@ def controller_env(
     hi = p[P_EQ_HI]
     width = p[P_EQ_W]
     n = int(p[P_EQ_N])
-    k0, f0 = _active(o[0], lo, hi, width, n)
-    k1, f1 = _active(o[1], lo, hi, width, n)
-    k2, f2 = _active(o[2], lo, hi, width, n)
-    k3, f3 = _active(o[3], lo, hi, width, n)
+    k0, f0 = _active(o[_X0], lo, hi, width, n)
+    k1, f1 = _active(o[_X0 + 1], lo, hi, width, n)
+    k2, f2 = _active(o[_X0 + 2], lo, hi, width, n)
+    k3, f3 = _active(o[_X0 + 3], lo, hi, width, n)
     st2 = n
     st1 = n * n
     st0 = n * st1
@@ -217,7 +221,7 @@ def controller_env(
             n2_0 += r0[m] * r0[m]
             n2_1 += r1[m] * r1[m]
     for j in range(2):
-        s = o[6 + j] + p[P_LAM1 + j] * o[4 + j]
+        s = o[_DE0 + j] + p[P_LAM1 + j] * o[_E0 + j]
         row = th[j]
         # ---- equivalent control and its projected law
         ue = 0.0

@@ -13,12 +13,13 @@ change of :mod:`afsmc_gym.dynamics` alone would leave the old compiled plant in 
 below give the package's kernels a source stamp that covers every file a kernel can inline (:data:`KERNEL_SOURCES`,
 by content): a change of any of them recompiles every kernel.
 
-**What CPU.** numba compiles for the host CPU by default (here AVX-512). Without ``fastmath`` numba emits no fused
-multiply-add and the kernels' arithmetic is element by element, so the vector width changes the speed, not the
-bits (measured: the same bits for the generic x86-64 target and the host's). numba keys every cache entry by the
-CPU name and features it was compiled for (``magic_tuple``), so code for two targets never mixes in one cache.
-``AFSMC_GYM_CPU=generic`` (before the first compilation of the process) compiles for the generic x86-64 target
-instead: :func:`set_cpu_target`.
+**What CPU.** numba compiles for the host CPU (here AVX-512). Without ``fastmath`` it emits no fused multiply-add,
+and the kernels' arithmetic is element by element, so the target changes the speed, not the bits: compiled for
+numba's generic x86-64 target (``NUMBA_CPU_NAME=generic``, SSE2) the regression references come out bit for bit
+the same (``docs/performance.md``). What does differ between x86-64 machines is the C library's ``exp``, ``sin``
+and ``cos`` (glibc picks an FMA or a plain variant by CPU): the kernels' ``exp`` (the variable universe) and
+numpy's ``sin``/``cos`` of the reference signal. numba keys every cache entry by the CPU name and features it
+was compiled for, so code for two targets never mixes in one cache.
 
 **The first compilation** of a kernel in a process (not a load from the cache) logs one line, once per process:
 ``afsmc-gym: compiling kernels once (cached in ...)`` (logger ``afsmc_gym.kernels``, level WARNING, so that it
@@ -48,7 +49,7 @@ from typing import Any, TypeVar
 import numba
 from numba.core import caching, event
 
-__all__ = ["KERNEL_SOURCES", "cpu_target", "jit", "set_cpu_target", "twin", "user_cache_dir"]
+__all__ = ["KERNEL_SOURCES", "jit", "twin", "user_cache_dir"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -65,6 +66,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "kernels/loop.py",
     "kernels/plant.py",
     "kernels/warmup.py",
+    "observation.py",
 )
 
 
@@ -124,48 +126,6 @@ class _UserWide(_KernelSourcesStamp, caching.UserWideCacheLocator):
 # the same order, and decline every file outside the package.
 if _UserProvided not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes[0:0] = [_UserProvided, _InTree, _UserWide]
-
-
-# ---------------------------------------------------------------------------------------------------- CPU target
-#: ``AFSMC_GYM_CPU`` values: numba's default (the host CPU) and the generic x86-64 target.
-CPU_TARGETS = ("host", "generic")
-
-
-def _codegen_started() -> bool:
-    """Whether numba's CPU code generator exists in this process (its target machine is then fixed)."""
-    from numba.core.registry import cpu_target as target
-
-    return "_toplevel_target_context" in vars(target)
-
-
-def set_cpu_target(name: str) -> None:
-    """Compile this process's numba code for ``name`` (:data:`CPU_TARGETS`): ``"host"`` (numba's default) or
-    ``"generic"`` (``NUMBA_CPU_NAME=generic``, no CPU features: SSE2). numba's settings are process-wide, so this
-    applies to every numba function of the process, and only before its first compilation (the code generator
-    is created then, and numba's cache keys read the setting live): later, a change raises ``RuntimeError``."""
-    if name not in CPU_TARGETS:
-        raise ValueError(f"the CPU target must be one of {CPU_TARGETS}, got {name!r}")
-    want = (None, None) if name == "host" else ("generic", "")
-    if (numba.config.CPU_NAME, numba.config.CPU_FEATURES) == want:
-        return
-    if _codegen_started():
-        raise RuntimeError(
-            f"numba has compiled for CPU {numba.config.CPU_NAME or 'host'} already in this process; the CPU target "
-            f"{name!r} must be set before the first compilation (set AFSMC_GYM_CPU or NUMBA_CPU_NAME before start)"
-        )
-    numba.config.CPU_NAME, numba.config.CPU_FEATURES = want
-
-
-def cpu_target() -> str:
-    """The CPU numba compiles for in this process: ``"host"``, ``"generic"``, or numba's own ``NUMBA_CPU_NAME``."""
-    name = numba.config.CPU_NAME
-    if name is None:
-        return "host"
-    return "generic" if name == "generic" and not numba.config.CPU_FEATURES else str(name)
-
-
-if os.environ.get("AFSMC_GYM_CPU"):
-    set_cpu_target(os.environ["AFSMC_GYM_CPU"])
 
 
 # ---------------------------------------------------------------------------------------------- first compilation

@@ -39,11 +39,15 @@ from numpy.typing import NDArray
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, ControllerState, controller_env
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
+from afsmc_gym.observation import DE, OBS_DIM, STATE, E
 
 __all__ = ["HELD", "RUNNING", "AgentPeriod", "KernelController", "closed_loop"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+# The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
+_X0, _E0, _DE0 = STATE.start, E.start, DE.start
 
 #: ``status`` values: still running, ended by a non-finite torque, ended by a plant divergence.
 RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
@@ -95,25 +99,25 @@ def closed_loop(
     record = rec_obs.shape[0] > 0
     add = extra.shape[0] > 0
     sums = rsum.shape[0] > 0
-    seen = scratch[0:14]
-    uc = scratch[14:16]
-    w = scratch[16:48]
+    seen = scratch[0:OBS_DIM]
+    uc = scratch[OBS_DIM : OBS_DIM + 2]
+    w = scratch[OBS_DIM + 2 : OBS_DIM + 34]
     for i in range(n):
         if status[i] != RUNNING:
             continue
         o = obs[i]
         th, om, ts, bt, bnd, pt = theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], parts[i]
         for j in range(steps):
-            for m in range(14):
+            for m in range(OBS_DIM):
                 seen[m] = o[m]
             if noise.shape[0] > 0:
                 nz = noise[i, j]
                 for m in range(4):
-                    seen[m] = seen[m] + nz[m]
-                seen[4] = seen[4] - nz[0]
-                seen[5] = seen[5] - nz[2]
-                seen[6] = seen[6] - nz[1]
-                seen[7] = seen[7] - nz[3]
+                    seen[_X0 + m] = seen[_X0 + m] + nz[m]
+                seen[_E0] = seen[_E0] - nz[0]
+                seen[_E0 + 1] = seen[_E0 + 1] - nz[2]
+                seen[_DE0] = seen[_DE0] - nz[1]
+                seen[_DE0 + 1] = seen[_DE0 + 1] - nz[3]
             controller_env(kind, seen, p, th, om, ts, bt, bnd, uc, pt, w, idx)
             if not (math.isfinite(uc[0]) and math.isfinite(uc[1])):
                 status[i] = NON_FINITE_TORQUE
@@ -145,7 +149,7 @@ def closed_loop(
                     row[4] = isv[i, 0]
                     row[5] = isv[i, 1]
             if record:
-                for m in range(14):
+                for m in range(OBS_DIM):
                     rec_obs[i, j, m] = o[m]
                 rec_u[i, j, 0] = u[i, 0]
                 rec_u[i, j, 1] = u[i, 1]
@@ -179,7 +183,7 @@ class AgentPeriod:
         self._noise = np.empty((0, 0, 4))
         self._marks = np.empty(0, dtype=np.int64)
         self._out = np.empty((0, 1, 6))
-        self._rec_obs = np.empty((0, 0, 14))
+        self._rec_obs = np.empty((0, 0, OBS_DIM))
         self._rec_u = np.empty((0, 0, 2))
         # closed_loop's arguments after ``rsum``, in order (no marks, no recording)
         self._rest = (

@@ -40,7 +40,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym import dynamics
+from afsmc_gym import dynamics, observation
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
 from afsmc_gym.kernels.jit import jit, twin
 
@@ -66,6 +66,10 @@ PlantArrays = tuple[
     FloatArray, FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
 ]
 
+
+# The observation's layout (:mod:`afsmc_gym.observation`), as the compile-time constants the kernels index with.
+_X0, _E0, _DE0, _YD0 = observation.STATE.start, observation.E.start, observation.DE.start, observation.YD.start
+_N_REF = observation.OBS_DIM - _YD0  # y_d, dy_d, ddy_d: the 6 rows of the reference table, in its order
 
 #: The layout of the plant kernels' limit vector ``lim``.
 L_H, L_SUBSTEPS, L_MAX_ANGLE, L_MAX_VELOCITY, L_ERROR_WEIGHT, L_TORQUE_WEIGHT, L_PERIOD, L_MAX_TORQUE = range(8)
@@ -136,16 +140,16 @@ def _observe(
 ) -> None:
     """Row ``i`` of the observations from the state and the reference row ``r`` (column ``rcol``):
     ``[x, y_d - y, dy_d - dy, y_d, dy_d, ddy_d]``."""
-    obs[i, 0] = q1
-    obs[i, 1] = v1
-    obs[i, 2] = q2
-    obs[i, 3] = v2
-    obs[i, 4] = ref[r, 0, rcol] - q1
-    obs[i, 5] = ref[r, 1, rcol] - q2
-    obs[i, 6] = ref[r, 2, rcol] - v1
-    obs[i, 7] = ref[r, 3, rcol] - v2
-    for m in range(6):
-        obs[i, 8 + m] = ref[r, m, rcol]
+    obs[i, _X0] = q1
+    obs[i, _X0 + 1] = v1
+    obs[i, _X0 + 2] = q2
+    obs[i, _X0 + 3] = v2
+    obs[i, _E0] = ref[r, 0, rcol] - q1
+    obs[i, _E0 + 1] = ref[r, 1, rcol] - q2
+    obs[i, _DE0] = ref[r, 2, rcol] - v1
+    obs[i, _DE0 + 1] = ref[r, 3, rcol] - v2
+    for m in range(_N_REF):
+        obs[i, _YD0 + m] = ref[r, m, rcol]
 
 
 @jit(inline="always", error_model="numpy")
