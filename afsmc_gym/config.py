@@ -1,4 +1,4 @@
-"""Typed, frozen configurations of the three controllers, loaded from YAML.
+"""Typed, frozen configurations of the three controllers and of the model-based references, loaded from YAML.
 
 The dataclass defaults are the single source of truth for the paper's parameters (section 5);
 ``configs/paper.yaml`` in the repository writes the same values out (``tests/test_config.py`` holds the two
@@ -25,6 +25,10 @@ Every reading of the paper that ``docs/readings.md`` lists has a named switch he
   reconstructed law of ref. [21]; defaults 0 and False.
 - ``projection`` (all): apply the projection operators of (4.18)/(4.29); default True (False: raw laws, for the
   sensitivity study only).
+- The references (``PD``, ``CTC``, ``NMPC``, ``CTC-oracle``; :data:`REFERENCE_CONFIG_CLASSES`) have configs of
+  their own (:class:`PDConfig`, :class:`CTCConfig`, :class:`NMPCConfig`, :class:`CTCOracleConfig`), with the
+  plain forms ``CTC-plain`` and ``NMPC-plain`` as presets (:data:`REFERENCE_PRESETS`); ``configs/references.yaml``
+  writes them out (:func:`references_yaml`).
 - The bounds ``Me``, ``Ms``, ``M`` and the initial values ``beta0`` (beta_1(0) = 5 > M_1 = 2 is the published
   default and is kept) are plain fields, so that the bound sweep of the reproduction report is a config
   change.
@@ -35,25 +39,36 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import yaml
 
 from afsmc_gym.checks import check_number
+from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, canonical_name
 
 __all__ = [
     "CONFIG_CLASSES",
+    "NOMINAL_MODEL",
     "POLICY_NAMES",
     "PRESETS",
+    "REFERENCE_CONFIG_CLASSES",
+    "REFERENCE_PRESETS",
     "VUFSW_FIT",
     "CSWConfig",
+    "CTCConfig",
+    "CTCOracleConfig",
+    "ConfigBase",
     "ControllerConfig",
     "FSWConfig",
+    "NMPCConfig",
+    "PDConfig",
     "Preset",
+    "ReferenceConfig",
     "VUFSWConfig",
     "base_controller_name",
     "canonical_name",
+    "config_class",
     "config_from_dict",
     "default_config",
     "load_configs",
@@ -61,6 +76,7 @@ __all__ = [
     "paper_yaml",
     "preset_yaml",
     "real_number",
+    "references_yaml",
 ]
 
 Pair = tuple[float, float]
@@ -88,7 +104,97 @@ def _to_vector(cls_name: str, key: str, value: Any, length: int, **rules: bool) 
 
 
 @dataclass(frozen=True)
-class ControllerConfig:
+class ConfigBase:
+    """The validation every controller config shares: numbers to ``float``, sequences to tuples of the declared
+    length, booleans, integers, choices, signs; unknown keys refused by name. A config declares its fields and
+    the class variables below that say how each is checked."""
+
+    name: ClassVar[str] = "base"
+    _pairs: ClassVar[tuple[str, ...]] = ()
+    _vectors: ClassVar[dict[str, int]] = {}
+    _bools: ClassVar[tuple[str, ...]] = ()
+    _ints: ClassVar[tuple[str, ...]] = ()
+    #: The least value of each integer field (2 when not listed).
+    _int_minimum: ClassVar[dict[str, int]] = {}
+    #: String fields and their valid values.
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {}
+    _positive: ClassVar[tuple[str, ...]] = ()
+    _nonnegative: ClassVar[tuple[str, ...]] = ()
+
+    def __post_init__(self) -> None:
+        cls = type(self).__name__
+        for f in fields(self):
+            key = f.name
+            value = getattr(self, key)
+            if key in self._bools:
+                if not isinstance(value, bool):
+                    raise ValueError(f"{cls}.{key} must be true or false, got {value!r}")
+                continue
+            if key in self._choices:
+                if not isinstance(value, str) or value not in self._choices[key]:
+                    raise ValueError(f"{cls}.{key} must be one of {list(self._choices[key])}, got {value!r}")
+                continue
+            if key in self._ints:
+                least = self._int_minimum.get(key, 2)
+                check_number(value, f"{cls}.{key}", integer=True, minimum=least, allow_str=False, type_error=ValueError)
+                continue
+            rules = {"positive": key in self._positive, "nonnegative": key in self._nonnegative}
+            if key in self._pairs:
+                norm: Any = _to_vector(cls, key, value, 2, **rules)
+            elif key in self._vectors:
+                norm = _to_vector(cls, key, value, self._vectors[key], **rules)
+            else:
+                norm = _to_float(cls, key, value, **rules)
+            object.__setattr__(self, key, norm)
+        self._check_extra()
+
+    def _check_extra(self) -> None:
+        """Cross-field checks of subclasses."""
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        """The valid keys of this config, in declaration order."""
+        return [f.name for f in fields(cls)]
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> Self:
+        """Build from a mapping; unknown keys raise ``ValueError`` naming them and listing the valid ones."""
+        if not isinstance(values, Mapping):
+            raise ValueError(f"a {cls.__name__} must be built from a mapping, got {values!r}")
+        cls._check_keys(values)
+        return cls(**dict(values))
+
+    @classmethod
+    def _check_keys(cls, keys: Iterable[str]) -> None:
+        valid = cls.field_names()
+        unknown = [k for k in keys if k not in valid]
+        if "dt" in unknown:
+            raise ValueError(
+                f"dt is not a {cls.__name__} key: a controller integrates its laws at the control period of the env "
+                "it runs in, set by whoever builds it (make_controller(name, dt=...); the harness and the envs pass "
+                "their control period); remove dt from the controller's settings"
+            )
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; valid keys are {valid}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain YAML-ready values (tuples become lists)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with some fields changed (unknown keys raise ``ValueError``)."""
+        self._check_keys(changes)
+        merged = self.to_dict()
+        merged.update(changes)
+        return type(self)(**merged)
+
+
+@dataclass(frozen=True)
+class ControllerConfig(ConfigBase):
     """Parameters shared by the three controllers (section 5); the defaults are the paper's.
 
     Fields are validated and normalised (numbers to ``float``, sequences to tuples) on construction.
@@ -120,72 +226,6 @@ class ControllerConfig:
     _ints: ClassVar[tuple[str, ...]] = ("eq_sets",)
     _positive: ClassVar[tuple[str, ...]] = ("lam", "eq_universe")
     _nonnegative: ClassVar[tuple[str, ...]] = ("gamma1", "gamma", "Me")
-
-    def __post_init__(self) -> None:
-        cls = type(self).__name__
-        for f in fields(self):
-            key = f.name
-            value = getattr(self, key)
-            if key in self._bools:
-                if not isinstance(value, bool):
-                    raise ValueError(f"{cls}.{key} must be true or false, got {value!r}")
-                continue
-            if key in self._ints:
-                check_number(value, f"{cls}.{key}", integer=True, minimum=2, allow_str=False, type_error=ValueError)
-                continue
-            rules = {"positive": key in self._positive, "nonnegative": key in self._nonnegative}
-            if key in self._pairs:
-                norm: Any = _to_vector(cls, key, value, 2, **rules)
-            elif key in self._vectors:
-                norm = _to_vector(cls, key, value, self._vectors[key], **rules)
-            else:
-                norm = _to_float(cls, key, value, **rules)
-            object.__setattr__(self, key, norm)
-        self._check_extra()
-
-    def _check_extra(self) -> None:
-        """Cross-field checks of subclasses."""
-
-    @classmethod
-    def field_names(cls) -> list[str]:
-        """The valid keys of this config, in declaration order."""
-        return [f.name for f in fields(cls)]
-
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any]) -> ControllerConfig:
-        """Build from a mapping; unknown keys raise ``ValueError`` naming them and listing the valid ones."""
-        if not isinstance(values, Mapping):
-            raise ValueError(f"a {cls.__name__} must be built from a mapping, got {values!r}")
-        cls._check_keys(values)
-        return cls(**dict(values))
-
-    @classmethod
-    def _check_keys(cls, keys: Iterable[str]) -> None:
-        valid = cls.field_names()
-        unknown = [k for k in keys if k not in valid]
-        if "dt" in unknown:
-            raise ValueError(
-                f"dt is not a {cls.__name__} key: a controller integrates its laws at the control period of the env "
-                "it runs in, set by whoever builds it (make_controller(name, dt=...); the harness and the envs pass "
-                "their control period); remove dt from the controller's settings"
-            )
-        if unknown:
-            raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; valid keys are {valid}")
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain YAML-ready values (tuples become lists)."""
-        out: dict[str, Any] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            out[f.name] = list(v) if isinstance(v, tuple) else v
-        return out
-
-    def replace(self, **changes: Any) -> ControllerConfig:
-        """A validated copy with some fields changed (unknown keys raise ``ValueError``)."""
-        self._check_keys(changes)
-        merged = self.to_dict()
-        merged.update(changes)
-        return type(self)(**merged)
 
 
 @dataclass(frozen=True)
@@ -266,6 +306,123 @@ class VUFSWConfig(_SwitchingFuzzyConfig):
 
 CONFIG_CLASSES: dict[str, type[ControllerConfig]] = {"CSW": CSWConfig, "FSW": FSWConfig, "VUFSW": VUFSWConfig}
 
+#: The coefficients a1..a4 (5.3) of the paper's plant (section 5): the nominal model of every reference.
+NOMINAL_MODEL: tuple[float, float, float, float] = tuple(float(v) for v in PlantParams().coefficients())  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class ReferenceConfig(ConfigBase):
+    """Fields shared by the model-based references (:mod:`afsmc_gym.controllers.references`): the nominal model
+    they are designed on. It is the paper's plant and stays so on whatever plant the controller runs: under a
+    perturbed plant a reference knows only the nominal model, like the paper's controllers know nothing."""
+
+    #: Nominal model coefficients ``[a1, a2, a3, a4]`` of (5.3) (default: the paper's plant, section 5).
+    model: tuple[float, ...] = NOMINAL_MODEL
+
+    _vectors: ClassVar[dict[str, int]] = {"model": 4}
+
+
+@dataclass(frozen=True)
+class PDConfig(ReferenceConfig):
+    """Joint-space PD ``u = K_P e + K_D de`` with ``K_P = M_n(q_lin) wn^2``, ``K_D = M_n(q_lin) 2 zeta wn``: the
+    linearisation of the nominal model at rest at ``q2 = q2_lin`` (``qdd = M_n^{-1} u``) then has the error
+    dynamics ``dde + 2 zeta wn de + wn^2 e = 0`` on both joints."""
+
+    #: Natural frequency wn (rad/s) of the linearised closed loop: the trade-off knob (higher: less error, more ISV).
+    wn: float = 10.0
+    #: Damping ratio zeta (1: critically damped).
+    zeta: float = 1.0
+    #: The joint-2 angle (rad) at which the nominal model is linearised (the mass matrix depends on q2 only).
+    q2_lin: float = 0.0
+
+    name: ClassVar[str] = "PD"
+    _positive: ClassVar[tuple[str, ...]] = ("wn", "zeta")
+
+
+@dataclass(frozen=True)
+class CTCConfig(ReferenceConfig):
+    """Computed torque with the nominal model: ``u = M_n(q) (ddy_d + K_D de + K_P e + K_I int e - d_hat) +
+    C_n(q, dq) dq``, every pole of the error dynamics at ``-wn``, and a disturbance observer for ``d_hat``."""
+
+    #: Natural frequency wn (rad/s): every pole of the linear error dynamics at -wn (the trade-off knob).
+    wn: float = 10.0
+    #: Integral action on the error (gains of (s + wn)^3 instead of (s + wn)^2).
+    integral: bool = False
+    #: Bandwidth L (rad/s) of the disturbance observer's first-order filter (0: no observer).
+    observer_bandwidth: float = 200.0
+    #: The torque bound (N*m) the env applies (its max_torque): the observer models the clipped torque.
+    torque_limit: float = 100.0
+
+    name: ClassVar[str] = "CTC"
+    _bools: ClassVar[tuple[str, ...]] = ("integral",)
+    _positive: ClassVar[tuple[str, ...]] = ("wn", "torque_limit")
+    _nonnegative: ClassVar[tuple[str, ...]] = ("observer_bandwidth",)
+
+
+@dataclass(frozen=True)
+class CTCOracleConfig(ConfigBase):
+    """Computed torque with the scenario's true plant and the disturbance of the coming control period
+    (a reference that is not a fair entry): ``u = M(q) (ddy_d + 2 wn de + wn^2 e - D) + C(q, dq) dq``."""
+
+    #: Natural frequency wn (rad/s): both poles of the error dynamics at -wn.
+    wn: float = 10.0
+
+    name: ClassVar[str] = "CTC-oracle"
+    _positive: ClassVar[tuple[str, ...]] = ("wn",)
+
+
+@dataclass(frozen=True)
+class NMPCConfig(ReferenceConfig):
+    """Nonlinear MPC on the nominal model (RK4, the torque held over each of its periods), CasADi; see
+    :mod:`afsmc_gym.controllers.nmpc` for the problem it solves."""
+
+    #: The MPC's control period (s): it solves and acts every ``period`` and holds its torque in between.
+    period: float = 0.01
+    #: Prediction horizon, in MPC periods.
+    horizon: int = 20
+    #: RK4 steps of the prediction model per MPC period.
+    model_substeps: int = 1
+    #: Weights of the squared position errors e_1^2, e_2^2 in the stage cost.
+    q: Pair = (1.0e4, 1.0e4)
+    #: Weights of the squared velocity errors de_1^2, de_2^2 in the stage cost.
+    qd: Pair = (1.0e1, 1.0e1)
+    #: Weight of the squared torque u_1^2 + u_2^2 in the stage cost: the trade-off knob (higher: less ISV).
+    r: float = 1.0e-2
+    #: Multiplier of the stage weights q, qd on the terminal state.
+    terminal: float = 10.0
+    #: Torque bounds |u_i| <= u_max (N*m), the env's max_torque.
+    u_max: float = 100.0
+    #: Offset-free MPC: estimate the acceleration disturbance (an augmented state, held over the horizon) with an
+    #: observer of bandwidth ``observer_bandwidth`` (False: the plain NMPC, no estimate).
+    observer: bool = True
+    #: Bandwidth L (rad/s) of the disturbance observer's first-order filter.
+    observer_bandwidth: float = 100.0
+    #: Solver set-up: "sqp-qrqp" (sqpmethod with the qrqp QP solver), "sqp-osqp", "ipopt".
+    solver: str = "sqp-qrqp"
+    #: Iteration limit of the solver per solve (SQP iterations or Ipopt iterations).
+    max_iter: int = 3
+    #: Compile the solver's functions to C with gcc (CasADi code generation) before the first solve.
+    codegen: bool = False
+
+    name: ClassVar[str] = "NMPC"
+    _pairs: ClassVar[tuple[str, ...]] = ("q", "qd")
+    _bools: ClassVar[tuple[str, ...]] = ("observer", "codegen")
+    _ints: ClassVar[tuple[str, ...]] = ("horizon", "model_substeps", "max_iter")
+    _int_minimum: ClassVar[dict[str, int]] = {"horizon": 1, "model_substeps": 1, "max_iter": 1}
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {"solver": ("sqp-qrqp", "sqp-osqp", "ipopt")}
+    _positive: ClassVar[tuple[str, ...]] = ("period", "u_max")
+    _nonnegative: ClassVar[tuple[str, ...]] = ("q", "qd", "r", "terminal", "observer_bandwidth")
+
+
+#: The model-based references' config classes by canonical name (:data:`afsmc_gym.vocabulary.REFERENCE_NAMES`
+#: without the presets).
+REFERENCE_CONFIG_CLASSES: dict[str, type[ConfigBase]] = {
+    "PD": PDConfig,
+    "CTC": CTCConfig,
+    "NMPC": NMPCConfig,
+    "CTC-oracle": CTCOracleConfig,
+}
+
 
 @dataclass(frozen=True)
 class Preset:
@@ -277,9 +434,9 @@ class Preset:
     values: Mapping[str, Any]
     source: str
 
-    def config(self) -> ControllerConfig:
-        """The preset's full config: section 5 with :attr:`values` changed."""
-        return CONFIG_CLASSES[self.controller].from_dict(dict(self.values))
+    def config(self) -> Any:
+        """The preset's full config: the controller's defaults (section 5's) with :attr:`values` changed."""
+        return config_class(self.controller).from_dict(dict(self.values))
 
 
 #: VUFSW with the bound on beta fitted to Tables 2-3. Section 5 prints M_1 = M_2 = 2 and beta(0) = diag(5, 1):
@@ -302,6 +459,31 @@ VUFSW_FIT = Preset(
 #: Presets by canonical name.
 PRESETS: dict[str, Preset] = {VUFSW_FIT.name: VUFSW_FIT}
 
+#: The plain forms of the references, as labelled variants: computed torque without integral action or
+#: disturbance observer, NMPC without the disturbance estimate.
+REFERENCE_PRESETS: dict[str, Preset] = {
+    "CTC-plain": Preset(
+        name="CTC-plain",
+        controller="CTC",
+        values={"integral": False, "observer_bandwidth": 0.0},
+        source="the plain computed-torque law: no integral action, no disturbance observer",
+    ),
+    "NMPC-plain": Preset(
+        name="NMPC-plain",
+        controller="NMPC",
+        values={"observer": False},
+        source="the plain NMPC: no disturbance estimate (not offset-free)",
+    ),
+}
+_ALL_PRESETS: dict[str, Preset] = {**PRESETS, **REFERENCE_PRESETS}
+
+
+def config_class(name: str) -> type[ConfigBase]:
+    """The config class of controller ``name`` (a paper controller, a reference, or a preset of either)."""
+    key = base_controller_name(name)
+    return CONFIG_CLASSES[key] if key in CONFIG_CLASSES else REFERENCE_CONFIG_CLASSES[key]
+
+
 #: Every controller policy name, in table order (:data:`afsmc_gym.vocabulary.CONTROLLER_NAMES`, the names of
 #: :data:`CONFIG_CLASSES` and then of :data:`PRESETS`).
 POLICY_NAMES: tuple[str, ...] = CONTROLLER_NAMES
@@ -310,7 +492,7 @@ POLICY_NAMES: tuple[str, ...] = CONTROLLER_NAMES
 def base_controller_name(name: str) -> str:
     """The controller class behind a policy name: "VUFSW-fit" -> "VUFSW"; "csw" -> "CSW"."""
     key = canonical_name(name)
-    return PRESETS[key].controller if key in PRESETS else key
+    return _ALL_PRESETS[key].controller if key in _ALL_PRESETS else key
 
 
 def paper_row(name: str) -> str:
@@ -322,19 +504,19 @@ def paper_row(name: str) -> str:
         return name
 
 
-def default_config(name: str) -> ControllerConfig:
+def default_config(name: str) -> Any:
     """The configuration of controller ``name`` ("CSW", "FSW", "VUFSW": the paper's, section 5; "VUFSW-fit":
-    the fitted preset; case-insensitive)."""
+    the fitted preset; a reference's defaults, "CTC-plain" and "NMPC-plain" their plain forms; case-insensitive)."""
     key = canonical_name(name)
-    return PRESETS[key].config() if key in PRESETS else CONFIG_CLASSES[key]()
+    return _ALL_PRESETS[key].config() if key in _ALL_PRESETS else config_class(key)()
 
 
-def config_from_dict(name: str, values: Mapping[str, Any] | None = None) -> ControllerConfig:
+def config_from_dict(name: str, values: Mapping[str, Any] | None = None) -> Any:
     """The config of controller ``name`` from a mapping of overrides of its defaults (:func:`default_config`)."""
     key = canonical_name(name)
-    if key not in PRESETS:
-        return CONFIG_CLASSES[key].from_dict(values or {})
-    base = PRESETS[key].config()
+    if key not in _ALL_PRESETS:
+        return config_class(key).from_dict(values or {})
+    base = _ALL_PRESETS[key].config()
     return base.replace(**dict(values)) if values else base
 
 
@@ -391,3 +573,17 @@ def preset_yaml(name: str) -> str:
         "# (tests/test_config.py checks that this file equals it). Load with afsmc_gym.config.load_configs.\n"
     )
     return header + yaml.safe_dump({key: preset.config().to_dict()}, sort_keys=False, default_flow_style=None)
+
+
+def references_yaml() -> str:
+    """The configurations of the model-based references and their plain forms as YAML text (the content of
+    ``configs/references.yaml``)."""
+    header = (
+        "# The model-based references beside the paper's controllers (docs/references.md): their defaults and the\n"
+        "# plain forms CTC-plain and NMPC-plain (generated from afsmc_gym.config.references_yaml(); the dataclasses\n"
+        "# in afsmc_gym/config.py are the source of truth; tests/test_references.py checks that this file equals\n"
+        "# them). model = [a1, a2, a3, a4] of (5.3) is the paper's plant: the nominal model, kept on every plant.\n"
+    )
+    names = ["PD", "CTC", "CTC-plain", "NMPC", "NMPC-plain", "CTC-oracle"]
+    body = {name: default_config(name).to_dict() for name in names}
+    return header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None)

@@ -7,7 +7,8 @@ robustness and leaderboard runners, the training package ``baselines``) can impo
 - :data:`CONTROLLER_NAMES`: the controller policies in table order, the paper's three (section 5) and then the
   presets; :func:`canonical_name` spells one canonically, case-insensitively. The configurations behind the
   names live in :mod:`afsmc_gym.config` (``CONFIG_CLASSES`` for :data:`PAPER_CONTROLLERS`, ``PRESETS`` for
-  :data:`PRESET_NAMES`).
+  :data:`PRESET_NAMES`). :data:`REFERENCE_NAMES` are the model-based references (PD, computed torque, NMPC),
+  accepted by name too (:data:`KNOWN_CONTROLLER_NAMES`); :data:`ORACLE_NAMES` are never ranked.
 - :data:`JOINTS` and :data:`INDICES`: the keys of every table of indices (``results.json``, the training
   evaluations, the robustness runs).
 - :class:`PolicyPredictor`: SB3's ``predict`` protocol, which the controllers and the agents implement;
@@ -33,8 +34,11 @@ __all__ = [
     "CONTROLLER_NAMES",
     "INDICES",
     "JOINTS",
+    "KNOWN_CONTROLLER_NAMES",
+    "ORACLE_NAMES",
     "PAPER_CONTROLLERS",
     "PRESET_NAMES",
+    "REFERENCE_NAMES",
     "AgentLoader",
     "PolicyPredictor",
     "TrainedAgent",
@@ -47,8 +51,17 @@ PAPER_CONTROLLERS: tuple[str, ...] = ("CSW", "FSW", "VUFSW")
 #: Named configurations of a paper controller (``afsmc_gym.config.PRESETS``): "VUFSW-fit" is VUFSW with the
 #: bound on beta fitted to Tables 2-3.
 PRESET_NAMES: tuple[str, ...] = ("VUFSW-fit",)
-#: Every controller policy name, in table order: the paper's three, then the presets.
+#: Every controller policy name, in table order: the paper's three, then the presets (the default evaluation).
 CONTROLLER_NAMES: tuple[str, ...] = (*PAPER_CONTROLLERS, *PRESET_NAMES)
+#: The model-based references beside the paper's controllers (``afsmc_gym.config.REFERENCE_CONFIG_CLASSES``,
+#: ``REFERENCE_PRESETS``): joint-space PD, computed torque with the nominal model and its plain form, nonlinear MPC
+#: and its plain form, and the computed torque that knows the true plant and previews the disturbance.
+REFERENCE_NAMES: tuple[str, ...] = ("PD", "CTC", "CTC-plain", "NMPC", "NMPC-plain", "CTC-oracle")
+#: References that know what no controller may know (the scenario's plant, the disturbance ahead): labelled
+#: everywhere as references, never ranked.
+ORACLE_NAMES: tuple[str, ...] = ("CTC-oracle",)
+#: Every name :func:`canonical_name` accepts: the controllers, then the references.
+KNOWN_CONTROLLER_NAMES: tuple[str, ...] = (*CONTROLLER_NAMES, *REFERENCE_NAMES)
 
 #: Joint keys of the tables ("rod1" is joint 1).
 JOINTS: tuple[str, str] = ("rod1", "rod2")
@@ -59,15 +72,15 @@ INDICES: tuple[str, str, str] = ("IAE", "ITAE", "ISV")
 def canonical_name(name: object, what: str = "controller") -> str:
     """The canonical spelling of a controller policy name ("vufsw-FIT" -> "VUFSW-fit").
 
-    A name that is not a string, or not one of :data:`CONTROLLER_NAMES` (case-insensitive), raises ``ValueError``
+    A name that is not a string, or not one of :data:`KNOWN_CONTROLLER_NAMES` (case-insensitive), raises ``ValueError``
     listing the valid ones; ``what`` names the thing in the message ("controller", "policy").
     """
     if not isinstance(name, str):
         raise ValueError(f"a {what} name must be a string, got {name!r}")
-    for key in CONTROLLER_NAMES:
+    for key in KNOWN_CONTROLLER_NAMES:
         if key.lower() == name.lower():
             return key
-    raise ValueError(f"unknown {what} {name!r}; valid names are {list(CONTROLLER_NAMES)} (case-insensitive)")
+    raise ValueError(f"unknown {what} {name!r}; valid names are {list(KNOWN_CONTROLLER_NAMES)} (case-insensitive)")
 
 
 class PolicyPredictor(Protocol):

@@ -178,6 +178,8 @@ class FuzzySMCController(ABC):
     kind: ClassVar[int] = -1
     #: Whether the compensation term omega_hat is part of the control law.
     uses_omega_hat: bool = True
+    #: A fair entry sees only the observation (every controller here; the oracle reference does not).
+    fair: ClassVar[bool] = True
 
     def __init__(
         self,

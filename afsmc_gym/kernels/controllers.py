@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.kernels.jit import jit
+from afsmc_gym.kernels.references import REFERENCE_KIND0, reference_env
 
 __all__ = [
     "CSW",
@@ -177,6 +178,9 @@ def controller_env(
     ``ts`` (2, n_s) FSW's ``theta_s``, ``beta`` (2,) VUFSW's ``beta``, ``bnd`` (3, 2) the bounds Me, Ms, M;
     writes the torque ``u`` (2,) and ``parts`` (4, 2) = ``s, u_eq, u_sw, u_c``, and advances the state in place.
     ``w`` (32,) and ``idx`` (16,) are scratch."""
+    if kind >= REFERENCE_KIND0:  # the model-based references: afsmc_gym.kernels.references
+        reference_env(kind, o, p, om, ts, u, parts)
+        return
     dt = p[P_DT]
     proj = p[P_PROJ] != 0.0
     # ---- the 16 active rules of the product basis (4.9)

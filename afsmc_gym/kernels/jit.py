@@ -38,6 +38,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "kernels/jit.py",
     "kernels/loop.py",
     "kernels/plant.py",
+    "kernels/references.py",
 )
 
 

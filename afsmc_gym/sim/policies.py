@@ -24,8 +24,15 @@ from typing import Any
 
 import gymnasium as gym
 
-from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, base_controller_name
-from afsmc_gym.vocabulary import CONTROLLER_NAMES, AgentLoader, PolicyPredictor, TrainedAgent, canonical_name
+from afsmc_gym.config import ControllerConfig, config_class
+from afsmc_gym.vocabulary import (
+    CONTROLLER_NAMES,
+    ORACLE_NAMES,
+    AgentLoader,
+    PolicyPredictor,
+    TrainedAgent,
+    canonical_name,
+)
 
 __all__ = [
     "AGENT_LOADER_GROUP",
@@ -75,7 +82,7 @@ class ControllerSpec:
                 "a controller's dt is set by the harness to the env's control period; "
                 "set control_period instead of overriding dt"
             )
-        cls = CONFIG_CLASSES[base_controller_name(canonical)]
+        cls = config_class(canonical)
         if self.config is not None and not isinstance(self.config, cls):
             raise ValueError(f"{canonical} needs a {cls.__name__}, got {type(self.config).__name__}")
 
@@ -241,9 +248,14 @@ def build(
         return BuiltPolicy(spec.name, spec.policy, env, raw_observation=True)
     from afsmc_gym.controllers import make_controller
 
-    controller = make_controller(spec.name, spec.config, **dict(spec.overrides), dt=control_period)
-    lam = tuple(float(v) for v in controller.config.lam)
+    # an oracle reference (ORACLE_NAMES: not a fair entry) is built from the env it reads; every other controller
+    # sees only the observation
+    scenario = {"env": env} if spec.name in ORACLE_NAMES else {}
+    controller = make_controller(spec.name, spec.config, **dict(spec.overrides), dt=control_period, **scenario)
+    lam = tuple(float(v) for v in getattr(controller.config, "lam", (5.0, 5.0)))
     meta = {"config": controller.config.to_dict(), "dt": controller.dt}
+    if not getattr(controller, "fair", True):
+        meta["fair"] = False  # a reference that knows the scenario: labelled, never ranked
     return BuiltPolicy(spec.display, controller, env, True, lam=(lam[0], lam[1]), meta=meta)
 
 

@@ -166,11 +166,11 @@ def _indices_from(info: Mapping[str, Any]) -> Indices:
 
 
 def _compiled_loop_applies(policy: Any, env: gym.Env[Any, Any], step_unwrapped: bool) -> bool:
-    """A paper controller without a history, on the env itself or through passive wrappers only (the plant env:
-    :func:`simulate` checks that)."""
-    from afsmc_gym.controllers.base import FuzzySMCController
+    """A compiled controller (a paper controller or a kernel reference) without a history, on the env itself or
+    through passive wrappers only (the plant env: :func:`simulate` checks that)."""
+    from afsmc_gym.controllers import COMPILED_CONTROLLER_TYPES
 
-    if not isinstance(policy, FuzzySMCController) or policy.history is not None:
+    if not isinstance(policy, COMPILED_CONTROLLER_TYPES) or policy.history is not None:
         return False
     e: Any = env
     while not step_unwrapped and isinstance(e, gym.Wrapper):
