@@ -397,8 +397,10 @@ class NMPCConfig(ReferenceConfig):
     observer: bool = True
     #: Bandwidth L (rad/s) of the disturbance observer's first-order filter.
     observer_bandwidth: float = 100.0
-    #: Solver set-up: "sqp-qrqp" (sqpmethod with the qrqp QP solver), "sqp-osqp", "ipopt".
-    solver: str = "sqp-qrqp"
+    #: Solver set-up: "gn-active" (Gauss-Newton SQP, its box QPs by an active-set method in numpy), "gn-qrqp" and
+    #: "gn-osqp" (the same QPs by qrqp, OSQP), "sqp-qrqp" and "sqp-osqp" (CasADi's sqpmethod, exact Hessian),
+    #: "ipopt" (afsmc_gym.controllers.nmpc).
+    solver: str = "gn-active"
     #: Iteration limit of the solver per solve (SQP iterations or Ipopt iterations).
     max_iter: int = 3
     #: Compile the solver's functions to C with gcc (CasADi code generation) before the first solve.
@@ -409,7 +411,9 @@ class NMPCConfig(ReferenceConfig):
     _bools: ClassVar[tuple[str, ...]] = ("observer", "codegen")
     _ints: ClassVar[tuple[str, ...]] = ("horizon", "model_substeps", "max_iter")
     _int_minimum: ClassVar[dict[str, int]] = {"horizon": 1, "model_substeps": 1, "max_iter": 1}
-    _choices: ClassVar[dict[str, tuple[str, ...]]] = {"solver": ("sqp-qrqp", "sqp-osqp", "ipopt")}
+    _choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        "solver": ("gn-active", "gn-qrqp", "gn-osqp", "sqp-qrqp", "sqp-osqp", "ipopt")
+    }
     _positive: ClassVar[tuple[str, ...]] = ("period", "u_max")
     _nonnegative: ClassVar[tuple[str, ...]] = ("q", "qd", "r", "terminal", "observer_bandwidth")
 
