@@ -7,10 +7,10 @@ Importing the package registers ``TwoLinkTracking-v0`` (single env and native ve
 
 from gymnasium.envs.registration import register, registry
 
+from afsmc_gym._version import __version__
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 
-__version__ = "0.5.1"
 __all__ = [
     "PlantParams",
     "TwoLinkTrackingEnv",

@@ -39,7 +39,7 @@ from typing import Any, ClassVar
 
 import yaml
 
-from afsmc_gym.checks import check_number
+from afsmc_gym.validation import check_number
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, canonical_name
 
 __all__ = [
@@ -70,7 +70,7 @@ def real_number(where: str, value: Any) -> float:
     """A finite real number from a config value; ``where`` names it in the error (e.g. ``"VUFSWConfig.M"``).
 
     Strings are converted explicitly: PyYAML reads ``1e6`` (no dot, no sign in the exponent) as a string.
-    Every bad value, of the wrong type too, raises ``ValueError`` (:func:`~afsmc_gym.checks.check_number`).
+    Every bad value, of the wrong type too, raises ``ValueError`` (:func:`~afsmc_gym.validation.check_number`).
     """
     return float(check_number(value, where, type_error=ValueError))
 
@@ -345,7 +345,7 @@ def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
     Controllers absent from the file are absent from the result; unknown sections and malformed YAML raise
     ``ValueError`` (naming the file, and the line of a syntax error); a missing file ``FileNotFoundError``.
     """
-    from afsmc_gym.checks import read_yaml
+    from afsmc_gym.validation import read_yaml
 
     data = read_yaml(path, "controller config")  # a malformed file names its line
     if data is None:

@@ -59,9 +59,7 @@ class RayExecutor:
             if address:
                 ray.init(address=address, log_to_driver=False)
             else:
-                import afsmc_gym
-
-                root = str(Path(afsmc_gym.__file__).resolve().parents[1])
+                root = str(Path(__file__).resolve().parents[1])  # the folder that holds afsmc_gym
                 path = os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])
                 ray.init(
                     num_cpus=num_cpus,

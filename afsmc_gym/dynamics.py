@@ -33,7 +33,7 @@ import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import check_number
+from afsmc_gym.validation import check_number
 
 __all__ = [
     "PlantParams",

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import is_whole_multiple
+from afsmc_gym.validation import is_whole_multiple
 
 __all__ = [
     "BLOCK",

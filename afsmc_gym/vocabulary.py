@@ -13,7 +13,7 @@ robustness and leaderboard runners, the training package ``baselines``) can impo
 - :class:`PolicyPredictor`: SB3's ``predict`` protocol, which the controllers and the agents implement;
   :class:`TrainedAgent`, a predictor that also rebuilds its own env, and :class:`AgentLoader`, what turns a path
   into one (registered in the entry-point group ``afsmc_gym.agent_loaders``, see
-  :func:`afsmc_gym.evaluation.policies.load_agent`).
+  :func:`afsmc_gym.sim.policies.load_agent`).
 - :func:`atomic_write`: every file the package writes goes through it.
 """
 

@@ -273,7 +273,7 @@ def load_train_config(path: str | Path) -> TrainConfig:
     Extra keys written by the training command beside the config proper (``run``: seed, command line,
     versions, ...) are ignored here; everything else must be a :class:`TrainConfig` field.
     """
-    from afsmc_gym.checks import read_yaml
+    from afsmc_gym.validation import read_yaml
 
     path = Path(path)
     data = read_yaml(path, "training config")  # a malformed file names its line

@@ -8,7 +8,7 @@ Usage::
 ``--collect DIR`` first copies each finished run of ``DIR`` (``best_model.zip``, ``config.yaml``,
 ``evaluations.csv``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1`` on the published VUFSW,
 ``sac-residual-fit-s2`` on VUFSW-fit). Then every agent under ``--trained`` is scored by
-:func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
+:func:`afsmc_gym.sim.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
 and the command writes
 
 - ``<trained>/results.json`` (the harness layout);
@@ -104,8 +104,8 @@ def reference_of(group: str) -> str:
 
 def score(trained: Path, jobs: int = 1) -> Table:
     """The harness's table for the controllers and every agent under ``trained``."""
-    from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.sim import evaluate
+    from afsmc_gym.sim.policies import AgentSpec
 
     agents = [AgentSpec(str(p)) for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
@@ -462,7 +462,7 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
 
 
 def _paper_vufsw() -> dict[str, dict[str, dict[str, float]]]:
-    from afsmc_gym.evaluation.paper import paper_table
+    from afsmc_gym.sim.paper_tables import paper_table
 
     p = paper_table()
     return {h: p[h]["VUFSW"] for h in HORIZONS}
@@ -480,9 +480,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.collect:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
-    from afsmc_gym.evaluation.indices import IndexTable
-    from afsmc_gym.evaluation.paper import paper_table
-    from afsmc_gym.evaluation.results import write_json
+    from afsmc_gym.io import write_json
+    from afsmc_gym.sim.indices import IndexTable
+    from afsmc_gym.sim.paper_tables import paper_table
 
     table = score(trained, jobs=args.jobs)
     write_json(trained / "results.json", IndexTable.from_dict(table).to_json())  # schema 2: strict JSON

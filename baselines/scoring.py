@@ -1,8 +1,8 @@
 """Roll a policy out to the end of an episode and read the paper's indices on the 1 ms grid at given times.
 
-The evaluation harness (``afsmc_gym.evaluation``) is the reference scorer; this module is what training
+The evaluation harness (``afsmc_gym.sim``) is the reference scorer; this module is what training
 (periodic evaluation) and the benchmark report use, on the harness's episode loop
-(:func:`afsmc_gym.evaluation.rollout.episode`: reset with a seed, ``predict(obs, episode_start=...)`` until the
+(:func:`afsmc_gym.sim.rollout.episode`: reset with a seed, ``predict(obs, episode_start=...)`` until the
 episode ends), reading ``info["IAE"]``, ``info["ITAE"]``, ``info["ISV"]`` (per joint) when ``info["time"]``
 reaches each horizon.
 """
@@ -14,7 +14,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from afsmc_gym.evaluation.rollout import episode
+from afsmc_gym.sim.rollout import episode
 from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
 
 __all__ = ["rollout_indices"]

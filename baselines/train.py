@@ -42,7 +42,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.utils import set_random_seed
 
-from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
+from afsmc_gym.validation import CLI_ERRORS, check_output_dir, cleanup_on_failure
 from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
 from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config

@@ -7,7 +7,7 @@ for a batch of ``--num-envs`` envs (one kernel call; also per env), next to one 
 (``dynamics.rk4_components`` run by Python on floats) and one ``TwoLinkTracking-v0`` step
 (``env.unwrapped.step``), and the wall time of a closed loop over the paper's 100 s at 1 ms: ``act`` and
 ``env.step`` from Python, and the compiled closed loop the harness runs
-(:func:`afsmc_gym.evaluation.harness.run_spec`, :mod:`afsmc_gym.kernels.loop`). Observations are those of a real
+(:func:`afsmc_gym.sim.harness.run_spec`, :mod:`afsmc_gym.kernels.loop`). Observations are those of a real
 closed-loop run, so the projections are as active as in use. Best of ``--repeats``; the machines are shared and
 noisy, read the ratios.
 """
@@ -23,8 +23,8 @@ import numpy as np
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.dynamics import PlantParams, rk4_components
-from afsmc_gym.evaluation.harness import run_spec
-from afsmc_gym.evaluation.policies import ControllerSpec
+from afsmc_gym.sim.harness import run_spec
+from afsmc_gym.sim.policies import ControllerSpec
 
 
 def recorded_observations(name: str, steps: int) -> list[np.ndarray]:

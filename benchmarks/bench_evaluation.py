@@ -22,7 +22,7 @@ import numpy as np
 
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.controllers import make_controller
-from afsmc_gym.evaluation import evaluate
+from afsmc_gym.sim import evaluate
 
 
 def best_of(repeats: int, fn: object) -> float:

@@ -2,7 +2,7 @@
 
 An editable install carries the entry points of the pyproject.toml it was installed from, which may predate the
 group ``afsmc_gym.agent_loaders``; the tests run the tree's code, so they register the tree's loader
-(:func:`afsmc_gym.evaluation.register_agent_loader`) rather than depend on the install's metadata.
+(:func:`afsmc_gym.agents.register_agent_loader`) rather than depend on the install's metadata.
 ``tests/test_policies.py`` checks the declaration and the look-up by entry point, the wheel test (slow) a real
 install.
 """
@@ -14,8 +14,8 @@ from typing import Any
 
 import pytest
 
-from afsmc_gym.evaluation import register_agent_loader, unregister_agent_loader
-from afsmc_gym.evaluation.policies import SB3_LOADER
+from afsmc_gym.sim import register_agent_loader, unregister_agent_loader
+from afsmc_gym.sim.policies import SB3_LOADER
 
 
 def _sb3_load_agent(path: str) -> Any:

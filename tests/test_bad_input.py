@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the envs)
-from afsmc_gym import checks
+from afsmc_gym import validation as checks
 from afsmc_gym.cli import main
 from afsmc_gym.config import load_configs
 from afsmc_gym.controllers import make_controller

@@ -150,8 +150,8 @@ class _Zero:
 @pytest.mark.slow
 @pytest.mark.parametrize(("algo", "residual"), CASES)
 def test_train_save_load_and_score_by_the_harness(algo: str, residual: str | None, tmp_path: Path) -> None:
-    from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.sim import evaluate
+    from afsmc_gym.sim.policies import AgentSpec
 
     run_dir = train_tiny(algo, residual, tmp_path)
     for name in ("best_model.zip", "final_model.zip", "config.yaml", "evaluations.csv"):

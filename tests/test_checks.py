@@ -1,4 +1,4 @@
-"""The shared checks of :mod:`afsmc_gym.checks`: numbers (:func:`check_number`), whole numbers of steps
+"""The shared checks of :mod:`afsmc_gym.validation`: numbers (:func:`check_number`), whole numbers of steps
 (:func:`whole_steps`, :func:`is_whole_multiple`) and the single envs' actions (:func:`action_pair`). The file and
 folder checks are in ``test_bad_input.py``."""
 
@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from afsmc_gym.checks import action_pair, check_number, is_whole_multiple, whole_steps
+from afsmc_gym.validation import action_pair, check_number, is_whole_multiple, whole_steps
 
 
 # ---------------------------------------------------------------------- check_number

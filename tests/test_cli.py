@@ -102,11 +102,10 @@ def test_scores_a_trained_agent(tmp_path: Path, capsys: pytest.CaptureFixture[st
 def test_missing_stable_baselines3_is_a_clear_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import afsmc_gym.evaluation as evaluation
-    from afsmc_gym.evaluation import policies
+    import afsmc_gym.sim as evaluation
+    from afsmc_gym import agents
 
-    monkeypatch.setattr(evaluation, "sb3_available", lambda: False)
-    monkeypatch.setattr(policies, "sb3_available", lambda: False)
+    monkeypatch.setattr(agents, "sb3_available", lambda: False)
     agent = tmp_path / "agent"
     agent.mkdir()
     rc = main(["evaluate", "--out", str(tmp_path / "out"), "--agent", str(agent), "--no-progress"])
@@ -132,3 +131,31 @@ def test_robustness_is_a_subcommand_of_the_main_cli(capsys: pytest.CaptureFixtur
         main(["robustness", "--horizon", "-1"])
     assert exc.value.code == 2
     assert "--horizon" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "discovers", "scored"),
+    [
+        (["--policy", "CSW"], False, ["CSW"]),
+        (["--policy", "CSW", "--discover"], True, ["CSW"]),
+        ([], True, ["CSW", "FSW", "VUFSW", "VUFSW-fit"]),
+    ],
+)
+def test_explicit_policies_mean_exactly_those(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, extra: list[str], discovers: bool, scored: list[str]
+) -> None:
+    """Discovery of agents only when no policy is named, or with --discover (the stand-in finds none)."""
+    import afsmc_gym.sim as sim
+
+    looked: list[str] = []
+    monkeypatch.setattr(sim, "discover_agents", lambda folder: looked.append(str(folder)) or [])
+    out = tmp_path / "out"
+    argv = ["evaluate", "--out", str(out), "--horizons", "0.02", "--no-figures", "--no-progress", "--jobs", "1"]
+    assert main([*argv, *extra]) == 0
+    assert bool(looked) is discovers
+    assert sorted(json.loads((out / "results.json").read_text())["0.02"]) == sorted(scored)
+
+
+def test_discover_and_no_discover_contradict(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--out", str(tmp_path / "o"), "--discover", "--no-discover"]) == 2
+    assert "--discover and --no-discover contradict" in capsys.readouterr().err

@@ -10,9 +10,9 @@ import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.controllers import make_controller
-from afsmc_gym.evaluation.rollout import simulate
 from afsmc_gym.robustness import RobustnessConfig, generate_scenarios
 from afsmc_gym.robustness.runner import run_batches, run_compiled
+from afsmc_gym.sim.rollout import simulate
 
 
 class PythonLoop:

@@ -119,8 +119,8 @@ def test_a_registered_loader_reaches_the_ray_workers(local_ray: RayExecutor, tmp
     import gymnasium as gym
 
     from afsmc_gym.controllers import make_controller
-    from afsmc_gym.evaluation import policies, register_agent_loader, unregister_agent_loader
     from afsmc_gym.robustness import run_agent
+    from afsmc_gym.sim import policies, register_agent_loader, unregister_agent_loader
 
     def agent(path: str) -> Any:
         ctrl = make_controller("CSW")

@@ -1,4 +1,4 @@
-"""Tests of the evaluation harness (afsmc_gym.evaluation): indices, schema, determinism, files."""
+"""Tests of the evaluation harness (afsmc_gym.sim): indices, schema, determinism, files."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
-from afsmc_gym.evaluation import (
+from afsmc_gym.paper import results as results_mod
+from afsmc_gym.paper.results import write_results
+from afsmc_gym.sim import (
     AgentSpec,
     ControllerSpec,
     IndexTable,
@@ -21,9 +23,7 @@ from afsmc_gym.evaluation import (
     paper_table,
     resolve_specs,
     simulate,
-    write_results,
 )
-from afsmc_gym.evaluation import results as results_mod
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
 
@@ -216,7 +216,9 @@ def test_figures_are_written(tmp_path: Path) -> None:
     for stem in ("fig1_tracking", "fig2_tracking_error", "fig3_sliding_surface", "fig4_torque"):
         png = paths[stem]
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 1000
-    fig = ev.rollouts["CSW"].plot("torque")
+    from afsmc_gym.paper.plotting import plot_quantity
+
+    fig = plot_quantity([ev.rollouts["CSW"]], "torque")
     assert len(fig.axes) == 2
     with pytest.raises(ValueError, match="valid ones"):
-        ev.plot("energy")
+        plot_quantity(list(ev.rollouts.values()), "energy")

@@ -1,4 +1,4 @@
-"""The bound fit (afsmc_gym.evaluation.fit) and the VUFSW-fit preset: the distance, the batched grid against the
+"""The bound fit (afsmc_gym.paper.fit) and the VUFSW-fit preset: the distance, the batched grid against the
 harness, per-env bounds, the preset wherever a controller name goes, and its regression values."""
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ from afsmc_gym.config import (
 )
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.envs.residual import register_residual
-from afsmc_gym.evaluation import ControllerSpec, evaluate, paper_table
-from afsmc_gym.evaluation.fit import GridResult, bound_grid, grid_distance, refine_around
-from afsmc_gym.evaluation.report import paper_distance
+from afsmc_gym.paper.fit import GridResult, bound_grid, grid_distance, refine_around
+from afsmc_gym.paper.report import paper_distance
 from afsmc_gym.robustness import RobustnessConfig
+from afsmc_gym.sim import ControllerSpec, evaluate, paper_table
 from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
 
 ROOT = Path(__file__).resolve().parents[1]

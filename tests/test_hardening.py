@@ -19,7 +19,7 @@ from afsmc_gym.config import CONFIG_CLASSES, load_configs
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
-from afsmc_gym.evaluation.results import write_json
+from afsmc_gym.paper.results import write_json
 from afsmc_gym.vocabulary import PAPER_CONTROLLERS as CONTROLLERS
 from afsmc_gym.vocabulary import atomic_write
 
@@ -215,7 +215,7 @@ def test_controller_config_files_are_validated(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------- policy names, model paths, CLI
 def test_policy_names_and_model_paths_are_validated(tmp_path: Path) -> None:
-    from afsmc_gym.evaluation import resolve_specs
+    from afsmc_gym.sim import resolve_specs
 
     with pytest.raises(ValueError, match="LQR"):
         resolve_specs(["CSW", "LQR"])

@@ -1,4 +1,4 @@
-"""Tests of afsmc_gym.evaluation.policies: how the harness finds agent loaders (registered, or by entry point),
+"""Tests of afsmc_gym.sim.policies: how the harness finds agent loaders (registered, or by entry point),
 its errors, and that the installed harness runs without the training package ``baselines``."""
 
 from __future__ import annotations
@@ -17,9 +17,11 @@ import numpy as np
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
+from afsmc_gym import agents
 from afsmc_gym.cli import main
 from afsmc_gym.controllers import make_controller
-from afsmc_gym.evaluation import (
+from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_agent
+from afsmc_gym.sim import (
     AGENT_LOADER_GROUP,
     AgentSpec,
     agent_loader_names,
@@ -29,7 +31,6 @@ from afsmc_gym.evaluation import (
     register_agent_loader,
     unregister_agent_loader,
 )
-from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_agent
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,13 +54,13 @@ class ControllerAgent:
 @pytest.fixture(autouse=True)
 def no_registrations(monkeypatch: pytest.MonkeyPatch) -> None:
     """Without the loader that tests/conftest.py registers for the other tests."""
-    monkeypatch.setattr(policies, "_REGISTERED", {})
+    monkeypatch.setattr(agents, "_REGISTERED", {})
 
 
 @pytest.fixture
 def no_entry_points(monkeypatch: pytest.MonkeyPatch) -> None:
     """As if no installed distribution declared an agent loader."""
-    monkeypatch.setattr(policies, "entry_points", lambda group: [])
+    monkeypatch.setattr(agents, "entry_points", lambda group: [])
 
 
 @pytest.fixture
@@ -91,10 +92,10 @@ def test_a_registered_loader_scores_the_agent(tmp_path: Path, fake_loader: list[
 def test_a_registered_loader_needs_no_stable_baselines3(
     tmp_path: Path, fake_loader: list[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(policies, "sb3_available", lambda: False)
+    monkeypatch.setattr(agents, "sb3_available", lambda: False)
     agent = load_agent(str(tmp_path))
     assert agent.name == "fake-agent" and fake_loader == [str(tmp_path)]
-    assert not policies.sb3_missing()
+    assert not agents.sb3_missing()
     out = tmp_path / "out"
     args = ["evaluate", "--out", str(out), "--policy", "CSW", "--agent", str(tmp_path), "--horizons", "0.05"]
     assert main([*args, "--jobs", "1", "--no-figures", "--no-progress", "--no-discover"]) == 0
@@ -108,28 +109,28 @@ def test_the_robustness_runner_loads_through_the_registered_loader(tmp_path: Pat
 
 
 def test_registered_loaders_come_before_the_entry_points(monkeypatch: pytest.MonkeyPatch) -> None:
-    ep = EntryPoint(name="sb3", value="afsmc_gym.evaluation.policies:discover_agents", group=AGENT_LOADER_GROUP)
-    monkeypatch.setattr(policies, "entry_points", lambda group: [ep] if group == AGENT_LOADER_GROUP else [])
+    ep = EntryPoint(name="sb3", value="afsmc_gym.sim.policies:discover_agents", group=AGENT_LOADER_GROUP)
+    monkeypatch.setattr(agents, "entry_points", lambda group: [ep] if group == AGENT_LOADER_GROUP else [])
     assert agent_loader_names() == ["sb3"]
     register_agent_loader("mine", ControllerAgent)
     try:
         assert agent_loader_names() == ["mine", "sb3"]
-        assert policies.agent_loader("sb3") is policies.discover_agents  # the entry point's target, imported
+        assert agents.agent_loader("sb3") is policies.discover_agents  # the entry point's target, imported
     finally:
         unregister_agent_loader("mine")
     with pytest.raises(ValueError, match=r"no agent loader 'other'; there are \['sb3'\]"):
-        policies.agent_loader("other")
+        agents.agent_loader("other")
 
 
 def test_an_entry_point_that_does_not_import_is_named(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     ep = EntryPoint(name="broken", value="no_such_module_here:load", group=AGENT_LOADER_GROUP)
-    monkeypatch.setattr(policies, "entry_points", lambda group: [ep])
+    monkeypatch.setattr(agents, "entry_points", lambda group: [ep])
     with pytest.raises(ImportError, match=r"'broken' = 'no_such_module_here:load' of the entry-point group"):
         load_agent(str(tmp_path))
 
 
 def test_no_loader_is_an_import_error_naming_the_group(tmp_path: Path, no_entry_points: None) -> None:
-    if not policies.sb3_available():
+    if not agents.sb3_available():
         pytest.skip("without stable-baselines3 the error asks for it first")
     with pytest.raises(ImportError, match=r"entry-point group 'afsmc_gym.agent_loaders' has none.*pip install -e"):
         load_agent(str(tmp_path))
@@ -140,8 +141,8 @@ def test_missing_path_and_missing_sb3_keep_their_errors(
 ) -> None:
     with pytest.raises(FileNotFoundError, match="ghost"):
         load_agent(str(tmp_path / "ghost"))
-    monkeypatch.setattr(policies, "sb3_available", lambda: False)
-    assert policies.sb3_missing()
+    monkeypatch.setattr(agents, "sb3_available", lambda: False)
+    assert agents.sb3_missing()
     with pytest.raises(ImportError, match=r"needs stable-baselines3.*pip install -e '\.\[rl\]'"):
         load_agent(str(tmp_path))
 
@@ -152,17 +153,17 @@ def test_the_repository_declares_its_sb3_loader() -> None:
     tomllib = pytest.importorskip("tomllib")  # Python 3.11
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     declared = meta["project"]["entry-points"][AGENT_LOADER_GROUP]
-    assert declared == {policies.SB3_LOADER: "baselines.agents:load_agent"}
+    assert declared == {agents.SB3_LOADER: "baselines.agents:load_agent"}
     from baselines.agents import load_agent as sb3_load_agent
 
-    ep = EntryPoint(name=policies.SB3_LOADER, value=declared[policies.SB3_LOADER], group=AGENT_LOADER_GROUP)
+    ep = EntryPoint(name=agents.SB3_LOADER, value=declared[agents.SB3_LOADER], group=AGENT_LOADER_GROUP)
     assert ep.load() is sb3_load_agent
 
 
 BLOCKED = """
 import sys
 sys.modules["baselines"] = None  # "import baselines" (and any baselines.x) raises ImportError
-import afsmc_gym.evaluation as evaluation
+import afsmc_gym.sim as evaluation
 from afsmc_gym.cli import main
 
 out = sys.argv[1]
@@ -192,8 +193,8 @@ def spawned_workers(monkeypatch: pytest.MonkeyPatch) -> None:
     a worker imports the package afresh and has none of this process's registrations."""
     import multiprocessing as mp
 
-    from afsmc_gym.evaluation import harness
     from afsmc_gym.robustness import runner
+    from afsmc_gym.sim import harness
 
     ctx = mp.get_context("spawn")
     monkeypatch.setattr(harness, "mp_context", lambda: ctx)
@@ -232,7 +233,7 @@ def test_a_loader_that_cannot_reach_spawned_workers_is_named(
 
 def test_what_workers_are_sent(no_entry_points: None) -> None:
     """The registered loader that load_agent would use here, and only to workers that were not forked."""
-    from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
+    from afsmc_gym.parallel import adopt_loaders, loaders_for_workers, mp_context
 
     if sys.platform.startswith("linux"):
         assert mp_context().get_start_method() == "fork"

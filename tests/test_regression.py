@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from afsmc_gym.evaluation import evaluate, paper_table
+from afsmc_gym.sim import evaluate, paper_table
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
 RTOL = 1e-9

@@ -10,10 +10,10 @@ from typing import Any
 
 import pytest
 
-from afsmc_gym.evaluation import evaluate, write_results
-from afsmc_gym.evaluation.indices import SCHEMA_VERSION, IndexTable, is_horizon_key
-from afsmc_gym.evaluation.paper import paper_table
-from afsmc_gym.evaluation.results import strict, write_json
+from afsmc_gym.paper.results import strict, write_json, write_results
+from afsmc_gym.sim import evaluate
+from afsmc_gym.sim.indices import SCHEMA_VERSION, IndexTable, is_horizon_key
+from afsmc_gym.sim.paper_tables import paper_table
 
 ROOT = Path(__file__).resolve().parents[1]
 

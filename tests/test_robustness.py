@@ -19,8 +19,7 @@ from afsmc_gym.controllers import make_controller
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
-from afsmc_gym.evaluation import evaluate
-from afsmc_gym.evaluation.results import strict
+from afsmc_gym.paper.results import strict
 from afsmc_gym.robustness import (
     DISTURBANCE_SHAPES,
     SWEEP_FACTORS,
@@ -44,6 +43,7 @@ from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.robustness.noise import noisy_observation
 from afsmc_gym.robustness.scenarios import HeldSine, MixedDisturbance
 from afsmc_gym.robustness.tables import summary_markdown
+from afsmc_gym.sim import evaluate
 from afsmc_gym.vocabulary import INDICES
 from afsmc_gym.vocabulary import PAPER_CONTROLLERS as CONTROLLERS
 

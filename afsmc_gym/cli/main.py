@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from afsmc_gym.argtypes import positive_float, positive_int
-from afsmc_gym.checks import CLI_ERRORS
+from afsmc_gym.validation import CLI_ERRORS
 
 __all__ = ["build_parser", "main"]
 
@@ -30,7 +30,7 @@ def note(message: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``afsmc-gym`` argument parser."""
-    from afsmc_gym import __version__
+    from afsmc_gym._version import __version__
 
     parser = argparse.ArgumentParser(prog="afsmc-gym", description=__doc__.split("\n\n")[0])
     parser.add_argument("--version", action="version", version=f"afsmc-gym {__version__}")
@@ -42,7 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         metavar="NAME",
-        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable; default: all four)",
+        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable). With no --policy and no --agent: "
+        "every controller and the agents found under --agents-dir; with either, exactly the policies named",
     )
     ev.add_argument(
         "--agent", action="append", default=[], metavar="PATH", help="an SB3 agent run folder or zip (repeatable)"
@@ -54,6 +55,11 @@ def build_parser() -> argparse.ArgumentParser:
         f"(default: {DEFAULT_AGENTS_DIR}, relative to the current folder; a folder given here must exist)",
     )
     ev.add_argument("--no-discover", action="store_true", help="do not look for agents in --agents-dir")
+    ev.add_argument(
+        "--discover",
+        action="store_true",
+        help="look for agents in --agents-dir even when --policy or --agent names the policies",
+    )
     ev.add_argument(
         "--horizons",
         nargs="+",
@@ -107,29 +113,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from afsmc_gym.checks import check_input_dir, check_output_dir, cleanup_on_failure
     from afsmc_gym.config import load_configs
-    from afsmc_gym.evaluation import (
-        default_jobs,
-        discover_agents,
-        evaluate,
-        resolve_specs,
-        sb3_missing,
-        write_results,
-    )
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.paper.results import write_results
+    from afsmc_gym.sim import default_jobs, discover_agents, evaluate, resolve_specs, sb3_missing
+    from afsmc_gym.sim.policies import AgentSpec
+    from afsmc_gym.validation import check_input_dir, check_output_dir, cleanup_on_failure
 
     # every input and output is checked here, before any run starts
     check_output_dir(args.out, "--out")
     configs = load_configs(args.config) if args.config else None
-    specs = resolve_specs(args.policy, args.agent, configs)
+    # explicit policies mean exactly those: discovery only when none is named, or when asked for
+    named = bool(args.policy or args.agent)
+    specs = resolve_specs(args.policy if args.policy or not args.agent else [], args.agent, configs)
     if args.agent and sb3_missing():
         raise ImportError(
             "scoring SB3 agents (--agent) needs stable-baselines3, which is not installed: pip install -e '.[rl]'"
         )
-    if args.no_discover and args.agents_dir is not None:
-        raise ValueError("--agents-dir and --no-discover contradict each other: give one of them")
-    if not args.no_discover:
+    if args.no_discover and (args.agents_dir is not None or args.discover):
+        flag = "--agents-dir" if args.agents_dir is not None else "--discover"
+        raise ValueError(f"{flag} and --no-discover contradict each other: give one of them")
+    if args.discover or args.agents_dir is not None or not (named or args.no_discover):
         agents_dir = DEFAULT_AGENTS_DIR if args.agents_dir is None else args.agents_dir
         if args.agents_dir is not None:
             check_input_dir(args.agents_dir, "--agents-dir")
@@ -166,8 +169,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from afsmc_gym.checks import check_output_dir
-    from afsmc_gym.evaluation.report import build_report
+    from afsmc_gym.paper.report import build_report
+    from afsmc_gym.validation import check_output_dir
 
     check_output_dir(args.out, "--out")
     path = build_report(args.out, jobs=args.jobs, quick=args.quick, progress=not args.no_progress, fit=not args.no_fit)
@@ -176,9 +179,9 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from afsmc_gym.checks import check_output_dir
-    from afsmc_gym.evaluation.fit_report import write_fit
-    from afsmc_gym.evaluation.harness import default_jobs
+    from afsmc_gym.paper.fit_report import write_fit
+    from afsmc_gym.sim.harness import default_jobs
+    from afsmc_gym.validation import check_output_dir
 
     check_output_dir(args.out, "--out")
     jobs = args.jobs or default_jobs(2)

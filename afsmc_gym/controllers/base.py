@@ -48,11 +48,11 @@ from typing import Any, ClassVar, NoReturn
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import check_number
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.fuzzy import ProductBasis, equivalent_control_basis
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.validation import check_number
 
 __all__ = [
     "DEFAULT_DT",
@@ -290,7 +290,7 @@ class FuzzySMCController(ABC):
 
     def set_env_bounds(self, field: str, values: ArrayLike) -> None:
         """Give every env its own value of the per-joint bound ``field`` (``"Me"``; FSW also ``"Ms"``, VUFSW
-        ``"M"``), for batched parameter studies such as the bound fit of :mod:`afsmc_gym.evaluation.fit`.
+        ``"M"``), for batched parameter studies such as the bound fit of :mod:`afsmc_gym.paper.fit`.
 
         ``values`` has shape ``(N, 2)`` (or ``(2,)``, the same for every env), finite and >= 0. The batch size
         must be fixed first (``num_envs=`` or a first call); the bounds hold until the state is re-allocated

@@ -11,7 +11,6 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import action_pair, check_number, whole_steps
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.info import StepInfo
@@ -19,6 +18,7 @@ from afsmc_gym.envs.task import TaskSpec
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
+from afsmc_gym.validation import action_pair, check_number, whole_steps
 from afsmc_gym.vocabulary import canonical_name
 
 __all__ = [

@@ -11,7 +11,6 @@ import numpy as np
 from gymnasium import logger, spaces
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import (
@@ -22,6 +21,7 @@ from afsmc_gym.signals import (
     reference_from_config,
     signal_from_config,
 )
+from afsmc_gym.validation import check_number, whole_steps
 
 __all__ = ["PAPER_INITIAL_STATE", "RESET_OPTION_KEYS", "TaskSpec", "as_params"]
 

@@ -9,7 +9,6 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import action_pair
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.info import StepInfo
 from afsmc_gym.envs.rendering import ArmRenderer
@@ -18,6 +17,7 @@ from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.kernels.plant import plant_limits, plant_step
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
+from afsmc_gym.validation import action_pair
 
 __all__ = ["TwoLinkTrackingEnv"]
 

@@ -49,7 +49,7 @@ def _agent_task(args: tuple[str, str, list[Point], Protocol]) -> Outcomes:
         torch.set_num_threads(1)
     except ImportError:  # pragma: no cover
         pass
-    from afsmc_gym.evaluation.policies import load_agent
+    from afsmc_gym.sim.policies import load_agent
 
     return run_agent(load_agent(path), points, protocol, name=name)
 

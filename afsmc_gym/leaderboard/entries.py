@@ -147,7 +147,7 @@ def add_agent_entry(root: str | Path, path: str | Path, name: str, repo: str | P
             f"# {name}",
             "",
             f"An agent entry: {what} (training seed {seed}), the model `{rel.as_posix()}/best_model.zip` "
-            "loaded by `afsmc_gym.evaluation.policies.load_agent`.",
+            "loaded by `afsmc_gym.sim.policies.load_agent`.",
             "",
             f"Made with: `{command}`" if command else "Made with: see the run folder's `config.yaml`.",
             "",

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from afsmc_gym.checks import check_number, is_whole_multiple
 from afsmc_gym.dynamics import PlantParams
+from afsmc_gym.validation import check_number, is_whole_multiple
 
 __all__ = [
     "PROTOCOL",

@@ -8,7 +8,7 @@ first-order response -> torque noise -> plant -> measurement noise -> observatio
   where it ended) and steps a python loop over the horizon, calling each batched controller's ``predict`` on
   its ``(N, 14)`` observations. The effects are the batched classes with one row per env.
 - :func:`run_agent` runs an agent (``predict`` and ``make_env(horizon)``, e.g.
-  :func:`afsmc_gym.evaluation.policies.load_agent`) on its own env, the actuator wrappers applied around it
+  :func:`afsmc_gym.sim.policies.load_agent`) on its own env, the actuator wrappers applied around it
   (:func:`afsmc_gym.wrappers.apply_actuator`), one episode per point.
 
 The noise streams of a point are seeded like the wrappers seed them after ``reset(seed=point.seed)`` on

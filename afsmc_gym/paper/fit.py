@@ -30,12 +30,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.evaluation.indices import horizon_key
-from afsmc_gym.evaluation.paper import paper_table
+from afsmc_gym.sim.indices import horizon_key
+from afsmc_gym.sim.paper_tables import paper_table
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+    pass
 
 __all__ = ["GridResult", "bound_grid", "grid_distance"]
 
@@ -115,44 +115,6 @@ class GridResult:
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=1, allow_nan=False)
-
-    def plot(self, ax: Any = None, tolerance: float = 0.05) -> Figure:
-        """A heatmap of the distance to the paper, the best cell marked and the region within ``tolerance``
-        outlined."""
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            fig, ax = plt.subplots(figsize=(7.0, 5.0))
-        else:
-            fig = ax.figure
-        d = self.distance
-        shown = np.where(np.isfinite(d), d, np.nan)
-        vmax = float(np.nanpercentile(shown, 95)) if np.isfinite(shown).any() else 2.0
-        im = ax.pcolormesh(
-            self.values2,
-            self.values1,
-            shown,
-            shading="nearest",
-            cmap="viridis_r",
-            vmin=float(np.nanmin(shown)),
-            vmax=vmax,
-        )
-        fig.colorbar(im, ax=ax, label="distance to the paper, exp(mean |log(ours/paper)|)")
-        reg = self.region(tolerance).astype(float)
-        if reg.any() and len(self.values1) > 1 and len(self.values2) > 1:
-            ax.contour(self.values2, self.values1, reg, levels=[0.5], colors="white", linewidths=1.2)
-        b1, b2, best = self.best()
-        ax.plot([b2], [b1], marker="*", color="red", markersize=14, linestyle="none", label=f"best: x{best:.3f}")
-        ax.set_xlabel(f"{self.bound}_2 (joint 2)")
-        ax.set_ylabel(f"{self.bound}_1 (joint 1)")
-        extra = ", ".join(f"{k}={v}" for k, v in self.overrides.items())
-        ax.set_title(
-            f"{self.controller}: distance to the paper over ({self.bound}_1, {self.bound}_2)"
-            + (f", {extra}" if extra else "")
-        )
-        ax.legend(loc="upper right")
-        fig.tight_layout()
-        return fig
 
 
 def grid_distance(indices: Mapping[str, Mapping[str, Mapping[str, FloatArray]]], paper_row: str) -> FloatArray:
@@ -267,7 +229,7 @@ def bound_grid(
     if len(args) == 1:
         results = [_run_chunk(args[0])]
     else:
-        from afsmc_gym.workers import mp_context
+        from afsmc_gym.parallel import mp_context
 
         with ProcessPoolExecutor(max_workers=len(args), mp_context=mp_context()) as pool:
             results = list(pool.map(_run_chunk, args))

@@ -1,4 +1,4 @@
-"""The text, figures and files of the bound fit (:mod:`afsmc_gym.evaluation.fit`): ``afsmc-gym fit`` writes them
+"""The text, figures and files of the bound fit (:mod:`afsmc_gym.paper.fit`): ``afsmc-gym fit`` writes them
 on their own, ``afsmc-gym report`` puts the same section into ``docs/reproduction.md``.
 
 Every number and every comparison sentence is computed from the runs, so the section stays true when it is
@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from afsmc_gym.evaluation.fit import QUICK_HORIZONS, FitStudy, GridResult, run_fit_study
-from afsmc_gym.evaluation.indices import Indices
-from afsmc_gym.evaluation.paper import paper_table
-from afsmc_gym.evaluation.results import write_json
+from afsmc_gym.io import write_json
+from afsmc_gym.paper.fit import QUICK_HORIZONS, FitStudy, GridResult, run_fit_study
+from afsmc_gym.paper.plotting import plot_grid
+from afsmc_gym.sim.indices import Indices, paper_distance
+from afsmc_gym.sim.paper_tables import paper_table
 from afsmc_gym.vocabulary import INDICES, JOINTS, atomic_write
 
 __all__ = ["FitChecks", "fit_checks", "fit_markdown", "write_fit"]
@@ -48,10 +49,9 @@ def fit_checks(study: FitStudy, *, horizons: tuple[float, ...] = (20.0, 100.0)) 
     import gymnasium as gym
 
     from afsmc_gym.controllers import make_controller
-    from afsmc_gym.evaluation.harness import evaluate
-    from afsmc_gym.evaluation.policies import ControllerSpec
-    from afsmc_gym.evaluation.report import paper_distance
-    from afsmc_gym.evaluation.rollout import simulate
+    from afsmc_gym.sim.harness import evaluate
+    from afsmc_gym.sim.policies import ControllerSpec
+    from afsmc_gym.sim.rollout import simulate
 
     m1, m2, _ = study.fitted
     ctrl = make_controller("VUFSW", M=(m1, m2), record=True)
@@ -199,8 +199,6 @@ def fit_markdown(study: FitStudy, checks: FitChecks, figures: str = "figures", c
                 f"beta_{k + 1} grows from {start:g} and reaches its bound {checks.bound[k]:g} at t = {t_hit[k]:.2f} s "
                 f"(it ends at {beta_end[k]:.3f}: a step from inside may cross the bound by one Euler step)"
             )
-    from afsmc_gym.evaluation.report import paper_distance
-
     d_fine_step = paper_distance(checks.fine_step, "VUFSW")
     fit_cell = fine.cell(m1, m2)
     max_step = max(
@@ -292,7 +290,7 @@ def fit_markdown(study: FitStudy, checks: FitChecks, figures: str = "figures", c
 def write_fit(
     out: str | Path, *, jobs: int = 1, quick: bool = False, progress: Callable[[str], None] | None = None
 ) -> tuple[FitStudy, FitChecks, str]:
-    """Run the study (:func:`afsmc_gym.evaluation.fit.run_fit_study`) and write ``out/fit.md``,
+    """Run the study (:func:`afsmc_gym.paper.fit.run_fit_study`) and write ``out/fit.md``,
     ``out/figures/fit_*.png``, ``out/fit/*.json`` (every cell) and ``out/fit/vufsw_fit.yaml`` (the fitted
     preset). Returns the study, the checks and the section's Markdown."""
     import matplotlib.pyplot as plt
@@ -319,13 +317,13 @@ def write_fit(
     atomic_write(data / "vufsw_fit.yaml", lambda fh: fh.write(text))
     figs = out / "figures"
     fig, axes = plt.subplots(1, 2, figsize=(14.0, 5.0))
-    study.vufsw_coarse.plot(axes[0])
-    study.vufsw_fine.plot(axes[1])
+    plot_grid(study.vufsw_coarse, axes[0])
+    plot_grid(study.vufsw_fine, axes[1])
     axes[1].set_title("fine grid around the best cell")
     _save(fig, figs / "fit_vufsw.png")
     fig, axes = plt.subplots(1, 2, figsize=(14.0, 5.0))
     for ax, (_, g) in zip(axes, study.fsw.items(), strict=True):
-        g.plot(ax)
+        plot_grid(g, ax)
     _save(fig, figs / "fit_fsw.png")
     _save(_plot_beta(checks), figs / "fit_beta.png")
     section = fit_markdown(study, checks)

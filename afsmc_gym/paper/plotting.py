@@ -1,6 +1,6 @@
 """Figures 1-4 of the paper from rollouts, and a chart of an index table against the paper's.
 
-matplotlib is imported here only (lazily by the data objects' ``.plot()``), through its object-oriented API
+matplotlib is imported here only (lazily, by these functions), through its object-oriented API
 (:class:`matplotlib.figure.Figure`, no pyplot): figures work on a headless machine without choosing a backend.
 
 =========== ======== ============================================================
@@ -26,10 +26,11 @@ from afsmc_gym.vocabulary import INDICES, JOINTS
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from afsmc_gym.evaluation.indices import IndexTable
-    from afsmc_gym.evaluation.rollout import Rollout
+    from afsmc_gym.paper.fit import GridResult
+    from afsmc_gym.sim.indices import IndexTable
+    from afsmc_gym.sim.rollout import Rollout
 
-__all__ = ["FIGURES", "QUANTITIES", "plot_quantity", "plot_ratios"]
+__all__ = ["FIGURES", "QUANTITIES", "plot_grid", "plot_quantity", "plot_ratios"]
 
 #: quantity -> (paper figure number, title, y label per joint, file stem).
 QUANTITIES: dict[str, tuple[int, str, str, str]] = {
@@ -125,4 +126,43 @@ def plot_ratios(table: IndexTable, reference: IndexTable) -> Figure:
         ax.grid(True, axis="y", linewidth=0.3)
     axes[-1].set_xticks(xs, labels)
     axes[0].legend(fontsize="small", ncol=3)
+    return fig
+
+
+def plot_grid(grid: GridResult, ax: Any = None, tolerance: float = 0.05) -> Figure:
+    """A heatmap of a bound grid's distance to the paper, the best cell marked and the region within ``tolerance``
+    outlined (``ax``: draw into it, else a new figure)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    else:
+        fig = ax.figure
+    d = grid.distance
+    shown = np.where(np.isfinite(d), d, np.nan)
+    vmax = float(np.nanpercentile(shown, 95)) if np.isfinite(shown).any() else 2.0
+    im = ax.pcolormesh(
+        grid.values2,
+        grid.values1,
+        shown,
+        shading="nearest",
+        cmap="viridis_r",
+        vmin=float(np.nanmin(shown)),
+        vmax=vmax,
+    )
+    fig.colorbar(im, ax=ax, label="distance to the paper, exp(mean |log(ours/paper)|)")
+    reg = grid.region(tolerance).astype(float)
+    if reg.any() and len(grid.values1) > 1 and len(grid.values2) > 1:
+        ax.contour(grid.values2, grid.values1, reg, levels=[0.5], colors="white", linewidths=1.2)
+    b1, b2, best = grid.best()
+    ax.plot([b2], [b1], marker="*", color="red", markersize=14, linestyle="none", label=f"best: x{best:.3f}")
+    ax.set_xlabel(f"{grid.bound}_2 (joint 2)")
+    ax.set_ylabel(f"{grid.bound}_1 (joint 1)")
+    extra = ", ".join(f"{k}={v}" for k, v in grid.overrides.items())
+    ax.set_title(
+        f"{grid.controller}: distance to the paper over ({grid.bound}_1, {grid.bound}_2)"
+        + (f", {extra}" if extra else "")
+    )
+    ax.legend(loc="upper right")
+    fig.tight_layout()
     return fig

@@ -18,11 +18,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from afsmc_gym.evaluation.harness import Evaluation, default_jobs, evaluate
-from afsmc_gym.evaluation.indices import IndexTable, Indices
-from afsmc_gym.evaluation.paper import paper_table
-from afsmc_gym.evaluation.policies import ControllerSpec
-from afsmc_gym.evaluation.results import write_figures
+from afsmc_gym.paper.fit_report import write_fit
+from afsmc_gym.paper.plotting import plot_ratios
+from afsmc_gym.paper.results import write_figures
+from afsmc_gym.sim.harness import Evaluation, default_jobs, evaluate
+from afsmc_gym.sim.indices import IndexTable, Indices, paper_distance
+from afsmc_gym.sim.paper_tables import paper_table
+from afsmc_gym.sim.policies import ControllerSpec
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS, atomic_write
 
 __all__ = ["ABLATIONS", "Variant", "build_report", "paper_distance"]
@@ -125,25 +127,6 @@ ABLATIONS: tuple[Group, ...] = (
         "steps",
     ),
 )
-
-
-def paper_distance(indices: dict[str, Indices], controller: str) -> float:
-    """How far a run is from the paper's figures of ``controller``: ``exp(mean |log(ours / paper)|)`` over the 12
-    cells of both horizons it has (1 = identical; 2 = on average a factor 2 off)."""
-    from afsmc_gym.config import paper_row
-
-    paper = paper_table()
-    logs = []
-    for h, joints in indices.items():
-        ref = paper.get(h, {}).get(paper_row(controller))
-        if ref is None:
-            continue
-        for j in JOINTS:
-            for i in INDICES:
-                v, p = joints[j][i], ref[j][i]
-                if v > 0 and p > 0 and math.isfinite(v):
-                    logs.append(abs(math.log(v / p)))
-    return math.exp(sum(logs) / len(logs)) if logs else math.nan
 
 
 def _f(v: float) -> str:
@@ -400,7 +383,7 @@ def _closeness(table: IndexTable) -> str:
 def build_report(
     out: str | Path = "docs", *, jobs: int | None = None, quick: bool = False, progress: bool = True, fit: bool = True
 ) -> Path:
-    """Run the evaluation, the ablation and the bound fit (``fit``; :mod:`afsmc_gym.evaluation.fit_report`, which
+    """Run the evaluation, the ablation and the bound fit (``fit``; :mod:`afsmc_gym.paper.fit_report`, which
     also writes ``out/fit.md`` and ``out/fit/``) and write ``out/reproduction.md`` and ``out/figures/*.png``.
 
     ``quick=True`` uses 1 s and 2 s horizons and skips the 0.1 ms control period (to test the machinery; the
@@ -415,7 +398,7 @@ def build_report(
     figs = write_figures(main, fig_dir, t_max=min(horizons))
     has_paper = bool(main.table.ratios(IndexTable.paper()).values)
     if has_paper:
-        ratio_fig = main.table.plot()
+        ratio_fig = plot_ratios(main.table, IndexTable.paper())
         atomic_write(fig_dir / "ratios.png", lambda fh: ratio_fig.savefig(fh, format="png"), binary=True)
 
     groups = [
@@ -427,7 +410,7 @@ def build_report(
     hkeys = main.table.horizons
     elapsed = time.perf_counter() - t0
 
-    from afsmc_gym import __version__
+    from afsmc_gym._version import __version__
 
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     text = [
@@ -474,8 +457,6 @@ def build_report(
     for g in groups:
         text += [_group_markdown(g, results, hkeys), ""]
     if fit:
-        from afsmc_gym.evaluation.fit_report import write_fit
-
         _, _, section = write_fit(out, jobs=n_jobs, quick=quick)
         text += [section, ""]
     path = out / "reproduction.md"

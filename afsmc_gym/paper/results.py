@@ -7,43 +7,19 @@ file and the previous version stays intact until the new one is complete.
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
-from afsmc_gym.evaluation.plotting import FIGURES
+from afsmc_gym.io import strict, write_json
+from afsmc_gym.paper.plotting import FIGURES, plot_quantity
 from afsmc_gym.vocabulary import atomic_write
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from afsmc_gym.evaluation.harness import Evaluation
+    from afsmc_gym.sim.harness import Evaluation
 
 __all__ = ["strict", "write_figures", "write_json", "write_results"]
-
-
-def strict(data: Any) -> Any:
-    """A copy of ``data`` (nested dicts, lists, tuples, numbers) with every non-finite float replaced by
-    ``None``, so that ``json.dumps(..., allow_nan=False)`` works: ``null`` is a number that does not exist."""
-    if isinstance(data, float):
-        return data if math.isfinite(data) else None
-    if isinstance(data, dict):
-        return {k: strict(v) for k, v in data.items()}
-    if isinstance(data, (list, tuple)):
-        return [strict(v) for v in data]
-    return data
-
-
-def write_json(path: str | Path, data: Any) -> Path:
-    """``data`` as indented strict JSON, atomically: a non-finite number raises ``ValueError`` before anything
-    is written (pass the data through :func:`strict` to write ``null`` for it)."""
-
-    def dump(fh: IO[Any]) -> None:
-        json.dump(data, fh, indent=2, allow_nan=False)
-        fh.write("\n")
-
-    return atomic_write(path, dump)
 
 
 def _write_text(path: Path, text: str) -> Path:
@@ -61,7 +37,7 @@ def write_figures(evaluation: Evaluation, out: str | Path, *, t_max: float | Non
         t_max = min(float(h) for h in evaluation.horizons)
     paths = []
     for quantity, stem in FIGURES.items():
-        fig = evaluation.plot(quantity, t_max=t_max)
+        fig = plot_quantity(list(evaluation.rollouts.values()), quantity, t_max=t_max)
 
         def save(fh: IO[Any], fig: Figure = fig) -> None:
             fig.savefig(fh, format="png")

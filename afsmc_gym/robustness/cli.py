@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from afsmc_gym.argtypes import nonnegative_int, positive_float, positive_int
-from afsmc_gym.checks import CLI_ERRORS
+from afsmc_gym.validation import CLI_ERRORS
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
@@ -109,7 +109,7 @@ def _note(message: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark described by parsed ``args``; returns the exit status (errors propagate)."""
-    from afsmc_gym.checks import check_output_dir, cleanup_on_failure
+    from afsmc_gym.validation import check_output_dir, cleanup_on_failure
 
     if args.address and args.backend != "ray":
         raise ValueError(f"--address {args.address} needs --backend ray")

@@ -7,7 +7,7 @@ Layout (``configs/robustness.yaml`` writes every key with its default)::
     control_period: 0.001     # s; substeps: plant RK4 steps per control period
     torque_bound: 50.0        # N*m: a run "exceeds the torque bound" if |u_i| ever goes above it
     policies: [CSW, FSW, VUFSW]
-    agents: []                # paths of trained agents (afsmc_gym.evaluation.policies.load_agent)
+    agents: []                # paths of trained agents (afsmc_gym.sim.policies.load_agent)
     monte_carlo: {n: 1000, plant_relative: 0.2, ...}   # all factors at once (null: none)
     sweeps: {m1: [-0.5, ..., 0.5], payload: [...], ...} # one factor at a time, levels per factor
 
@@ -23,8 +23,8 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.config import real_number as _number
+from afsmc_gym.validation import check_number, whole_steps
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, canonical_name
 
 __all__ = [
@@ -205,7 +205,7 @@ class RobustnessConfig:
     torque_bound: float = 50.0
     #: Controllers to evaluate ("CSW", "FSW", "VUFSW", "VUFSW-fit").
     policies: tuple[str, ...] = CONTROLLER_NAMES
-    #: Trained agents to evaluate (paths for afsmc_gym.evaluation.policies.load_agent).
+    #: Trained agents to evaluate (paths for afsmc_gym.sim.policies.load_agent).
     agents: tuple[str, ...] = ()
     #: Monte-Carlo scenarios an agent runs (the first ones; the rest are skipped): agents step one scenario at a
     #: time, about 0.5-1 s each for 20 s. None: all.
@@ -294,7 +294,7 @@ class RobustnessConfig:
 
 def load_config(path: str | Path) -> RobustnessConfig:
     """Read a robustness YAML; a missing file raises ``FileNotFoundError``, bad content ``ValueError``."""
-    from afsmc_gym.checks import read_yaml
+    from afsmc_gym.validation import read_yaml
 
     p = Path(path)
     data = read_yaml(p, "robustness config")  # a malformed file names its line

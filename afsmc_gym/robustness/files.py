@@ -19,12 +19,12 @@ from typing import IO, TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from afsmc_gym.evaluation.indices import SCHEMA_VERSION, check_schema_version
-from afsmc_gym.evaluation.results import strict, write_json
+from afsmc_gym.io import strict, write_json
 from afsmc_gym.robustness.plots import plot_monte_carlo, plot_sweeps
 from afsmc_gym.robustness.runner import BenchmarkResult, PolicyRuns
 from afsmc_gym.robustness.stats import summarize
 from afsmc_gym.robustness.tables import summary_markdown
+from afsmc_gym.sim.indices import SCHEMA_VERSION, check_schema_version
 from afsmc_gym.vocabulary import INDICES, JOINTS, atomic_write
 
 if TYPE_CHECKING:

@@ -7,10 +7,10 @@
 - :func:`run_batches` runs several batched policies side by side on one vector env (each on its own copy of
   the scenarios): the same numbers as each alone, at a lower cost per plant.
 - :func:`run_controllers` builds fresh controllers and runs them in the compiled closed loop
-  (:func:`afsmc_gym.evaluation.closed_loop.run_closed_loop`: the numbers of :func:`run_batches`, bit for bit,
+  (:func:`afsmc_gym.sim.closed_loop.run_closed_loop`: the numbers of :func:`run_batches`, bit for bit,
   without a return to Python at every step), splitting the scenarios into batches of at most ``batch_size``;
   :func:`run_controller` does it for one.
-- :func:`run_agent` runs a trained agent (:func:`afsmc_gym.evaluation.policies.load_agent`) on its own env,
+- :func:`run_agent` runs a trained agent (:func:`afsmc_gym.sim.policies.load_agent`) on its own env,
   wrappers included, one scenario after another, the scenario set through ``reset(options=...)``.
 - :func:`run_benchmark` runs every policy of a config, controllers in worker processes.
 
@@ -38,13 +38,13 @@ from numpy.typing import NDArray
 from afsmc_gym.config import ControllerConfig, load_configs
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
-from afsmc_gym.evaluation.rollout import episode
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.parallel import adopt_loaders, loaders_for_workers, mp_context
 from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
+from afsmc_gym.sim.rollout import episode
 from afsmc_gym.vocabulary import INDICES, PolicyPredictor
-from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
 
 __all__ = [
     "BenchmarkResult",
@@ -276,7 +276,7 @@ def run_compiled(
     compiled closed loop: one vector env holds the scenarios (its signal tables, plants and initial observations),
     and each controller runs on its own copy of the plants, env after env, without a return to Python at every
     step. The numbers are those of :func:`run_batches`, bit for bit."""
-    from afsmc_gym.evaluation import closed_loop as cl
+    from afsmc_gym.sim import closed_loop as cl
 
     t0, c0 = time.perf_counter(), time.process_time()
     n, m = len(scenarios), len(controllers)
@@ -450,7 +450,7 @@ def run_agent(
     skip: Collection[int] = (),
     progress: Callable[[int], None] | None = None,
 ) -> PolicyRuns:
-    """Run a trained agent (a path for :func:`afsmc_gym.evaluation.policies.load_agent`, or a loaded
+    """Run a trained agent (a path for :func:`afsmc_gym.sim.policies.load_agent`, or a loaded
     :class:`~afsmc_gym.vocabulary.TrainedAgent`: ``predict`` and ``make_env(horizon)``) on each scenario in
     turn, on its own env with its wrappers.
 
@@ -463,7 +463,7 @@ def run_agent(
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if isinstance(agent, (str, Path)):
-        from afsmc_gym.evaluation.policies import load_agent
+        from afsmc_gym.sim.policies import load_agent
 
         agent = load_agent(str(agent))
     label = name or str(getattr(agent, "name", "agent"))

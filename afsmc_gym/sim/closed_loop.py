@@ -2,7 +2,7 @@
 
 :func:`run_closed_loop` runs one controller (``N`` envs of one :class:`~afsmc_gym.controllers.FuzzySMCController`)
 on ``N`` plants for a number of control steps, calling the closed-loop kernel once per chunk of steps; the
-harness (:func:`afsmc_gym.evaluation.rollout.simulate` with a controller) and the robustness runner
+harness (:func:`afsmc_gym.sim.rollout.simulate` with a controller) and the robustness runner
 (:func:`afsmc_gym.robustness.runner.run_controllers`) use it. The numbers are bit for bit those of the Python loop
 ``controller.predict`` / ``env.step`` on the same envs: the kernel runs the same compiled laws.
 """

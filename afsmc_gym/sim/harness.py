@@ -1,6 +1,6 @@
 """The evaluation harness: run a set of policies on the paper's scenario and collect their indices.
 
->>> from afsmc_gym.evaluation import evaluate
+>>> from afsmc_gym.sim import evaluate
 >>> ev = evaluate(["CSW", "FSW", "VUFSW"], horizons=(20.0, 100.0))   # doctest: +SKIP
 >>> ev.table.to_dict()["20"]["VUFSW"]["rod1"]["IAE"]                  # doctest: +SKIP
 
@@ -20,13 +20,13 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from afsmc_gym.evaluation.indices import IndexTable, horizon_key
-from afsmc_gym.evaluation.policies import AgentSpec, ControllerSpec, PolicySpec, build
-from afsmc_gym.evaluation.rollout import Rollout, horizon_steps, simulate
-from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
+from afsmc_gym.parallel import adopt_loaders, loaders_for_workers, mp_context
+from afsmc_gym.sim.indices import IndexTable, horizon_key
+from afsmc_gym.sim.policies import AgentSpec, ControllerSpec, PolicySpec, build
+from afsmc_gym.sim.rollout import Rollout, horizon_steps, simulate
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+    pass
 
 __all__ = ["PAPER_HORIZONS", "Evaluation", "default_jobs", "evaluate", "run_spec"]
 
@@ -50,12 +50,6 @@ class Evaluation:
     def to_dict(self) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
         """The ``results.json`` content."""
         return self.table.to_dict()
-
-    def plot(self, quantity: str = "tracking", t_max: float | None = None) -> Figure:
-        """One of Figures 1-4 with every policy (see :func:`afsmc_gym.evaluation.plotting.plot_quantity`)."""
-        from afsmc_gym.evaluation.plotting import plot_quantity
-
-        return plot_quantity(list(self.rollouts.values()), quantity, t_max=t_max)
 
 
 def _as_spec(p: PolicySpec | str) -> PolicySpec:

@@ -23,11 +23,11 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from afsmc_gym.evaluation.paper import paper_table
+from afsmc_gym.sim.paper_tables import paper_table
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+    pass
 
 __all__ = ["SCHEMA_VERSION", "IndexTable", "Indices", "horizon_key", "is_horizon_key"]
 
@@ -264,13 +264,6 @@ class IndexTable:
             parts.append("\n".join(lines))
         return "\n\n".join(parts) + "\n"
 
-    # ------------------------------------------------------------------ plotting
-    def plot(self, reference: IndexTable | None = None) -> Figure:
-        """Bar chart of the ratio ours/paper per cell (log scale); see :mod:`afsmc_gym.evaluation.plotting`."""
-        from afsmc_gym.evaluation.plotting import plot_ratios
-
-        return plot_ratios(self, IndexTable.paper() if reference is None else reference)
-
 
 def _reference_row(reference: IndexTable, horizon: str, policy: str) -> Indices | None:
     """The reference's row for ``policy``: its own, or for a preset the row of the controller it configures
@@ -291,3 +284,22 @@ def _fmt(v: float, digits: int) -> str:
     if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
         return f"{v:.{digits}e}"
     return f"{v:.{digits}f}"
+
+
+def paper_distance(indices: dict[str, Indices], controller: str) -> float:
+    """How far a run is from the paper's figures of ``controller``: ``exp(mean |log(ours / paper)|)`` over the 12
+    cells of both horizons it has (1 = identical; 2 = on average a factor 2 off)."""
+    from afsmc_gym.config import paper_row
+
+    paper = paper_table()
+    logs = []
+    for h, joints in indices.items():
+        ref = paper.get(h, {}).get(paper_row(controller))
+        if ref is None:
+            continue
+        for j in JOINTS:
+            for i in INDICES:
+                v, p = joints[j][i], ref[j][i]
+                if v > 0 and p > 0 and math.isfinite(v):
+                    logs.append(abs(math.log(v / p)))
+    return math.exp(sum(logs) / len(logs)) if logs else math.nan

@@ -15,17 +15,27 @@ declares in the entry-point group :data:`AGENT_LOADER_GROUP`. The repository dec
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
+from afsmc_gym.agents import (
+    AGENT_LOADER_GROUP,
+    SB3_LOADER,
+    agent_loader,
+    agent_loader_names,
+    load_agent,
+    register_agent_loader,
+    registered_agent_loaders,
+    sb3_available,
+    sb3_missing,
+    unregister_agent_loader,
+)
 from afsmc_gym.config import CONFIG_CLASSES, ControllerConfig, base_controller_name
-from afsmc_gym.vocabulary import CONTROLLER_NAMES, AgentLoader, PolicyPredictor, TrainedAgent, canonical_name
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, PolicyPredictor, canonical_name
 
 __all__ = [
     "AGENT_LOADER_GROUP",
@@ -47,13 +57,6 @@ __all__ = [
     "sb3_missing",
     "unregister_agent_loader",
 ]
-
-#: The entry-point group in which a distribution declares its agent loaders (``name = "module:function"``).
-AGENT_LOADER_GROUP = "afsmc_gym.agent_loaders"
-#: The name of the repository's loader (``baselines.agents:load_agent``), the one that needs stable-baselines3.
-SB3_LOADER = "sb3"
-#: The loaders registered in this process by :func:`register_agent_loader`, in registration order.
-_REGISTERED: dict[str, AgentLoader] = {}
 
 
 @dataclass(frozen=True)
@@ -125,103 +128,6 @@ class BuiltPolicy:
     raw_observation: bool
     lam: tuple[float, float] = (5.0, 5.0)
     meta: dict[str, Any] = field(default_factory=dict)
-
-
-def sb3_available() -> bool:
-    """True when stable-baselines3 can be imported (checked without importing it)."""
-    return importlib.util.find_spec("stable_baselines3") is not None
-
-
-def register_agent_loader(name: str, loader: AgentLoader) -> None:
-    """Make ``loader`` the agent loader ``name`` in this process, ahead of (and in place of a namesake among) the
-    entry points of :data:`AGENT_LOADER_GROUP`. The harness's and the robustness runner's worker processes get
-    the one in use too: forked ones inherit it, spawned ones and Ray workers are sent it (:mod:`afsmc_gym.workers`)."""
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"an agent loader's name must be a non-empty string, got {name!r}")
-    if not callable(loader):
-        raise TypeError(f"agent loader {name!r} must be callable (path -> agent), got {loader!r}")
-    _REGISTERED.pop(name, None)
-    _REGISTERED[name] = loader
-
-
-def registered_agent_loaders() -> dict[str, AgentLoader]:
-    """The loaders :func:`register_agent_loader` registered in this process, in registration order (a copy)."""
-    return dict(_REGISTERED)
-
-
-def unregister_agent_loader(name: str) -> None:
-    """Forget the loader that :func:`register_agent_loader` registered as ``name`` (none: nothing happens)."""
-    _REGISTERED.pop(name, None)
-
-
-def _entry_points() -> dict[str, EntryPoint]:
-    found: dict[str, EntryPoint] = {}
-    for ep in entry_points(group=AGENT_LOADER_GROUP):
-        found.setdefault(ep.name, ep)
-    return found
-
-
-def agent_loader_names() -> list[str]:
-    """The agent loaders there are, in the order :func:`load_agent` prefers them: the registered ones (latest
-    first), then the entry points of :data:`AGENT_LOADER_GROUP` by name."""
-    registered = list(reversed(_REGISTERED))
-    return registered + sorted(set(_entry_points()) - set(registered))
-
-
-def agent_loader(name: str) -> AgentLoader:
-    """The agent loader ``name``: the registered one, or else the entry point's target, imported.
-
-    An unknown name raises ``ValueError`` naming the known ones; an entry point whose target does not import
-    raises ``ImportError`` naming it.
-    """
-    if name in _REGISTERED:
-        return _REGISTERED[name]
-    ep = _entry_points().get(name)
-    if ep is None:
-        raise ValueError(f"no agent loader {name!r}; there are {agent_loader_names()} (group {AGENT_LOADER_GROUP!r})")
-    try:
-        loader: AgentLoader = ep.load()
-    except ImportError as exc:
-        raise ImportError(
-            f"the agent loader {name!r} = {ep.value!r} of the entry-point group {AGENT_LOADER_GROUP!r} does not "
-            f"import: {exc}"
-        ) from exc
-    return loader
-
-
-def _chosen_loader(loader: str | None) -> str | None:
-    names = agent_loader_names()
-    return loader if loader is not None else (names[0] if names else None)
-
-
-def sb3_missing(loader: str | None = None) -> bool:
-    """True when loading an agent by ``loader`` (default: the one :func:`load_agent` would use) needs
-    stable-baselines3 and it is not installed: the loader is the repository's :data:`SB3_LOADER`, or there is
-    none (the repository's is what to install)."""
-    return _chosen_loader(loader) in (None, SB3_LOADER) and not sb3_available()
-
-
-def load_agent(path: str, loader: str | None = None) -> TrainedAgent:
-    """The trained agent at ``path`` (a run folder or a model zip), loaded by the agent loader ``loader``
-    (default: the first of :func:`agent_loader_names`), with errors that say what is missing: the path,
-    stable-baselines3 (for the repository's loader :data:`SB3_LOADER`), or any loader at all."""
-    if not Path(path).exists():
-        raise FileNotFoundError(f"agent path {path!r} does not exist")
-    name = _chosen_loader(loader)
-    if sb3_missing(name):
-        raise ImportError(
-            f"scoring the agent at {path!r} needs stable-baselines3, which is not installed: "
-            "pip install -e '.[rl]' (or make install)"
-        )
-    if name is None:
-        raise ImportError(
-            f"scoring the agent at {path!r} needs an agent loader, and the entry-point group "
-            f"{AGENT_LOADER_GROUP!r} has none: install the repository with its training package "
-            f"(pip install -e '.[rl]' in the clone, again after pyproject.toml changes; it declares "
-            f"{SB3_LOADER} = baselines.agents:load_agent), or call "
-            "afsmc_gym.evaluation.register_agent_loader(name, loader)"
-        )
-    return agent_loader(name)(str(path))
 
 
 def build(

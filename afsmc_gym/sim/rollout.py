@@ -11,7 +11,7 @@ the env's running integrals (``info["IAE"]``, ``info["ITAE"]``, ``info["ISV"]``,
 grid) when the simulated time reaches each horizon, so one 100 s run gives both the 20 s and the 100 s figures.
 
 A paper controller (:class:`~afsmc_gym.controllers.FuzzySMCController`) on a plain ``gym.make`` env runs in
-the compiled closed loop instead (:func:`afsmc_gym.evaluation.closed_loop.run_closed_loop`, on the env's own
+the compiled closed loop instead (:func:`afsmc_gym.sim.closed_loop.run_closed_loop`, on the env's own
 state): the same numbers as the Python loop, bit for bit, without a return to Python at every step.
 """
 
@@ -26,14 +26,14 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import whole_steps
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
-from afsmc_gym.evaluation.indices import Indices, horizon_key
 from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
+from afsmc_gym.sim.indices import Indices, horizon_key
+from afsmc_gym.validation import whole_steps
 from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+    pass
 
 __all__ = ["EpisodeStep", "Rollout", "episode", "horizon_steps", "simulate"]
 
@@ -141,12 +141,6 @@ class Rollout:
         """The indices as ``horizon -> joint -> index -> float`` (this policy's part of ``results.json``)."""
         return {h: {j: dict(v[j]) for j in JOINTS} for h, v in self.indices.items()}
 
-    def plot(self, quantity: str = "tracking", t_max: float | None = None) -> Figure:
-        """One of the paper's Figures 1-4 for this run alone (:func:`~afsmc_gym.evaluation.plotting.plot_quantity`)."""
-        from afsmc_gym.evaluation.plotting import plot_quantity
-
-        return plot_quantity([self], quantity, t_max=t_max)
-
 
 def horizon_steps(horizons: Sequence[float], control_period: float) -> dict[int, str]:
     """Control steps at which each horizon ends -> its key; a horizon must be a whole number of periods."""
@@ -191,7 +185,7 @@ def _simulate_compiled(
     progress: Callable[[int], None] | None,
 ) -> Rollout:
     """:func:`simulate` of a paper controller in the compiled closed loop, on the env's own (reset) state."""
-    from afsmc_gym.evaluation.closed_loop import DIVERGED, NON_FINITE_TORQUE, PlantState, run_closed_loop
+    from afsmc_gym.sim.closed_loop import DIVERGED, NON_FINITE_TORQUE, PlantState, run_closed_loop
 
     n = max(marks)
     policy.reset(num_envs=1)  # episode start, as predict(..., episode_start=[True]) on a fresh state

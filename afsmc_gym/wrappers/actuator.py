@@ -49,8 +49,8 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.signals import BLOCK
+from afsmc_gym.validation import check_number, whole_steps
 
 __all__ = [
     "MEASUREMENT_STREAM",

@@ -22,7 +22,7 @@ tolerance rewards and of Gymnasium's MuJoCo "healthy" terminations):
   -1 rad, rate +1 rad/s) is inside the default ranges.
 
 Scoring never uses this wrapper: agents are scored by the harness on the unmodified ``TwoLinkTracking-v0``
-(``afsmc_gym.evaluation``). ``TwoLinkTrackingTrain-v0`` is the registered training env of the plain agents
+(``afsmc_gym.sim``). ``TwoLinkTrackingTrain-v0`` is the registered training env of the plain agents
 (10 ms agent period, +-30 N*m, actions in [-1, 1], this wrapper, a fixed observation scaling), so rl-zoo3 and
 other tools train the same set-up by its id.
 """

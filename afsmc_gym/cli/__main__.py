@@ -1,0 +1,7 @@
+"""``python -m afsmc_gym.cli``: the ``afsmc-gym`` command."""
+
+import sys
+
+from afsmc_gym.cli.main import main
+
+sys.exit(main())

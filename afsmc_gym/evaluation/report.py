@@ -1,0 +1,5 @@
+"""Deprecated: moved to :mod:`afsmc_gym.paper.report`."""
+
+from afsmc_gym._moved import alias
+
+alias(__name__, "afsmc_gym.paper.report")
