@@ -5,12 +5,12 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 
-.PHONY: install run report test pytest lint format check-codestyle type bench clean
+.PHONY: install run report test pytest lint format check-codestyle type bench docs clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -c constraints.txt torch==2.13.0
-	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed]"
+	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed,docs]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -49,5 +49,9 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_residual.py
 	$(PY) benchmarks/bench_robustness.py --monte-carlo --jobs 2 --no-steps
 
+## The docs site (mkdocs-material + mkdocstrings): a broken link or a missing reference fails the build.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) build site *.egg-info .pytest_cache .mypy_cache .ruff_cache

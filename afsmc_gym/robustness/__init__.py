@@ -1,9 +1,11 @@
 """Robustness benchmark: every policy over seeded, perturbed scenarios, batched on the native vector env.
 
->>> from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark, summarize
->>> cfg = RobustnessConfig.from_dict({"horizon": 2.0, "monte_carlo": {"n": 50}})   # doctest: +SKIP
->>> result = run_benchmark(cfg, generate_scenarios(cfg), jobs=2)                    # doctest: +SKIP
->>> summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]                  # doctest: +SKIP
+```python
+from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark, summarize
+cfg = RobustnessConfig.from_dict({"horizon": 2.0, "monte_carlo": {"n": 50}})
+result = run_benchmark(cfg, generate_scenarios(cfg), jobs=2)
+summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]
+```
 
 - :mod:`~afsmc_gym.robustness.config`: :class:`RobustnessConfig` (YAML, ``configs/robustness.yaml``).
 - :mod:`~afsmc_gym.robustness.scenarios`: :class:`Scenario` and :func:`generate_scenarios` (nominal, one factor
