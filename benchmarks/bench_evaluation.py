@@ -68,7 +68,7 @@ def main() -> None:
     args = p.parse_args()
     hs = (20.0, args.horizon)
     names = ["CSW", "FSW", "VUFSW", "VUFSW-fit"]
-    print(f"CPUs: {os.cpu_count()}; load average {os.getloadavg()[0]:.2f}")
+    print(f"CPUs: {os.cpu_count()}; busy: {os.getloadavg()[0]:.2f} runnable processes (1 min mean)")
     evaluate(names, (1.0,), jobs=1, record=False)  # warm-up: the kernels loaded (or compiled) once
     rows = []
     for jobs in (1, 2):
