@@ -24,8 +24,8 @@ if "TwoLinkTracking-v0" not in registry:
     # period changes.
     register(
         id="TwoLinkTracking-v0",
-        entry_point="afsmc_gym.envs.two_link_tracking:TwoLinkTrackingEnv",
-        vector_entry_point="afsmc_gym.envs.two_link_tracking_vector:TwoLinkTrackingVectorEnv",
+        entry_point="afsmc_gym.envs.tracking:TwoLinkTrackingEnv",
+        vector_entry_point="afsmc_gym.envs.tracking:TwoLinkTrackingVectorEnv",
     )
 
 # Residual RL on top of VUFSW: TwoLinkTrackingResidual-v0 (imports the controllers, so it comes last).

@@ -177,10 +177,23 @@ def test_registered_and_makeable() -> None:
     register_residual()  # idempotent
 
 
+class _IdentityEffect:
+    """An effect at the plant's interface that changes nothing (``inner.add_effect``)."""
+
+    def on_reset(self, obs: np.ndarray) -> np.ndarray:
+        return obs
+
+    def on_action(self, action: np.ndarray) -> np.ndarray:
+        return action
+
+    def on_obs(self, obs: np.ndarray) -> np.ndarray:
+        return obs
+
+
 def _python_loop(env: TwoLinkTrackingResidualEnv) -> TwoLinkTrackingResidualEnv:
-    """The same env with its inner loop run in Python (an instance-level ``step`` on the inner env is what a hook
-    such as measurement noise installs, and it turns the compiled agent period off)."""
-    env.inner.step = env.inner.step  # type: ignore[method-assign]
+    """The same env with its inner loop run in Python (an effect installed on the inner env, as measurement noise
+    installs one, turns the compiled agent period off)."""
+    env.inner.add_effect(_IdentityEffect())
     return env
 
 
@@ -201,7 +214,7 @@ def test_compiled_agent_period_equals_the_python_loop_bit_for_bit(base: str, kwa
     rng = np.random.default_rng(5)
     for env in (fast, slow):
         env.reset(seed=3)
-    assert fast._compiled_applies() and not slow._compiled_applies()
+    assert fast.compiled and not slow.compiled
     ended = False
     for _ in range(60):
         a = rng.uniform(-1.2, 1.2, size=2).astype(np.float32)
@@ -244,8 +257,8 @@ def test_hooks_on_the_inner_env_turn_the_compiled_period_off() -> None:
 
     env = TwoLinkTrackingResidualEnv()
     env.reset(seed=0)
-    assert env._compiled_applies()
+    assert env.compiled
     wrapped = ActionDelay(env, 2)
-    assert not env._compiled_applies()
+    assert not env.compiled
     wrapped.reset(seed=0)
     wrapped.step(np.zeros(2, dtype=np.float32))

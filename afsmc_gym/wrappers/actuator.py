@@ -19,8 +19,8 @@ the 14-entry observation of ``TwoLinkTrackingEnv`` (:func:`physical_env`). On ``
 the base env, so ``RescaleAction``, ``ScaleObservation`` or ``TrackingTraining`` in the chain change nothing
 (a torque noise is in N*m, a measurement noise in rad and rad/s, whatever the agent's scaling); on
 ``TwoLinkTrackingResidual-v0`` it is the inner plant env, so the base controller's torque and measurements go
-through the same actuator and sensors as the agent's residual. The wrapper installs its effect on that env's
-``reset`` and ``step`` (on the instance: the class is untouched) and passes its own calls through; effects
+through the same actuator and sensors as the agent's residual. The wrapper installs its effect with that env's
+``add_effect`` hook (:class:`afsmc_gym.envs.core.PortEffect`) and passes its own calls through; effects
 stack in the order the wrappers are applied (the first applied is nearest the plant). Delays count control
 periods of that env (the inner plant step, 1 ms, for the residual env: :func:`effect_period`).
 
@@ -42,7 +42,6 @@ gives the same noise, another seed other noise.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -297,24 +296,24 @@ def periods(seconds: float, period: float, *, name: str = "delay") -> int:
 
 
 class _PortWrapper(gym.Wrapper[Any, Any, Any, Any]):
-    """Installs ``_on_reset`` / ``_on_step`` around the physical env's ``reset`` and ``step`` (instance level)."""
+    """Installs its effect at the physical env's interface through the env's explicit hook,
+    ``add_effect`` (:class:`afsmc_gym.envs.core.PortEffect`: ``on_reset``, ``on_action``, ``on_obs``, which call
+    the subclass's ``_on_reset``, ``_on_action``, ``_on_obs``)."""
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
         super().__init__(env)
         port = physical_env(env)
         self.port = port
-        self._port_reset: Callable[..., Any] = port.reset
-        self._port_step: Callable[..., Any] = port.step
-        port.reset = self._reset_port
-        port.step = self._step_port
+        port.add_effect(self)
 
-    def _reset_port(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self._port_reset(**kwargs)
-        return self._on_reset(obs), info
+    def on_reset(self, obs: Any) -> Any:
+        return self._on_reset(obs)
 
-    def _step_port(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        obs, r, terminated, truncated, info = self._port_step(self._on_action(action))
-        return self._on_obs(obs), r, terminated, truncated, info
+    def on_action(self, action: Any) -> Any:
+        return self._on_action(action)
+
+    def on_obs(self, obs: Any) -> Any:
+        return self._on_obs(obs)
 
     def _on_reset(self, obs: Any) -> Any:
         return obs
