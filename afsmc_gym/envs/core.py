@@ -116,10 +116,10 @@ def env_seeds(seed: Any, num_envs: int) -> SeedRule | None:
         base = int(seed)
         return lambda i: base + i
     if isinstance(seed, (str, bytes, Mapping)) or not isinstance(seed, (Sequence, np.ndarray)):
-        raise TypeError(f"seed must be an int or a sequence of {num_envs} seeds, got {seed!r}")
+        raise TypeError(f"seed must be an integer >= 0 or a sequence of {num_envs} seeds, got {seed!r}")
     seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(list(seed))]
     if len(seeds) != num_envs:
-        raise ValueError(f"seed must be an int or a sequence of {num_envs} seeds, got {seed!r}")
+        raise ValueError(f"seed must be an integer >= 0 or a sequence of {num_envs} seeds, got {seed!r}")
     return seeds.__getitem__
 
 
@@ -372,9 +372,7 @@ class PlantCore:
         :attr:`arrays`; ``diverged`` and ``reward`` (N,) are written. Returns the number of envs that diverged."""
         dist, ref, ofs = self.signals(active)
         act = self.all_active if active is None else active
-        return int(
-            plant_step(self.arrays, self.a_kernel, dist, ref, ofs, self.lim, act, self.diverged, self.reward)
-        )
+        return int(plant_step(self.arrays, self.a_kernel, dist, ref, ofs, self.lim, act, self.diverged, self.reward))
 
     # ------------------------------------------------------------------ episode rules
     def truncation(self, steps: Any) -> Any:

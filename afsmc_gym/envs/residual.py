@@ -97,9 +97,9 @@ class ResidualCore:
     @property
     def compiled(self) -> bool:
         """Whether the agent period can run compiled: the base controller keeps no history (a recording needs
-        its Python ``act``) and holds state for the core's envs."""
+        its Python ``act``) and holds state for the core's envs (or has not been sized yet: a reset sizes it)."""
         ctrl = self.controller
-        return ctrl.history is None and ctrl.num_envs == self.plant.num_envs
+        return ctrl.history is None and ctrl.num_envs in (None, self.plant.num_envs)
 
     def run(
         self, residual: FloatArray, steps: int, active: NDArray[np.bool_] | None = None

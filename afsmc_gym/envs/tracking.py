@@ -485,4 +485,3 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     @property
     def _steps(self) -> NDArray[np.int64]:
         return self.core.steps
-

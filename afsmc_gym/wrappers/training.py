@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from afsmc_gym.signals import Sinusoid
 
 __all__ = [
+    "AGENT_OBS_DTYPE",
     "TRAIN_ENV_ID",
     "TRAIN_OBS_SCALE",
     "ScaleObservation",
@@ -52,6 +53,11 @@ FloatArray = NDArray[np.float64]
 
 #: The registered training env of the plain agents.
 TRAIN_ENV_ID = "TwoLinkTrackingTrain-v0"
+#: The dtype of every agent-facing observation (the scaled observation of the training and the scoring envs, and
+#: the observation space saved with every committed agent): float32, the ecosystem's convention. The plant envs
+#: themselves observe float64 (the controllers' input, from which the scored numbers are computed), so the scaled
+#: observation is computed in float64 and rounded once: an agent's actions are those of its float32 network input.
+AGENT_OBS_DTYPE = np.float32
 #: The plain agents' fixed observation scaling (observation / scale): q1 dq1 q2 dq2 | e1 e2 | de1 de2 | yd1 yd2 |
 #: dyd1 dyd2 | ddyd1 ddyd2.
 TRAIN_OBS_SCALE: tuple[float, ...] = (1.0, 2.0, 1.0, 2.0, 0.2, 0.2, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
@@ -157,7 +163,8 @@ class TrackingTraining(gym.Wrapper[Any, Any, Any, Any]):
 
 
 class ScaleObservation(gym.ObservationWrapper[NDArray[np.float32], Any, NDArray[np.float64]]):
-    """``observation / scale`` element-wise, as float32 (a fixed, documented normalisation saved with a model)."""
+    """``observation / scale`` element-wise, as :data:`AGENT_OBS_DTYPE` (float32; a fixed, documented normalisation
+    saved with a model): the agent-facing observation of the training env and of the scoring env alike."""
 
     def __init__(self, env: gym.Env[Any, Any], scale: Sequence[float]) -> None:
         super().__init__(env)
@@ -168,10 +175,10 @@ class ScaleObservation(gym.ObservationWrapper[NDArray[np.float32], Any, NDArray[
         if not np.all(np.isfinite(arr) & (arr > 0)):
             raise ValueError(f"obs_scale must be finite and > 0, got {arr.tolist()}")
         self.scale = arr
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=shape, dtype=AGENT_OBS_DTYPE)
 
     def observation(self, observation: NDArray[np.float64]) -> NDArray[np.float32]:
-        return (np.asarray(observation, dtype=np.float64) / self.scale).astype(np.float32)
+        return (np.asarray(observation, dtype=np.float64) / self.scale).astype(AGENT_OBS_DTYPE)
 
 
 def make_training_env(
@@ -190,7 +197,7 @@ def make_training_env(
     scaling ``obs_scale`` (None: none). Training episodes last ``horizon`` s (10 s)."""
     from gymnasium.wrappers import RescaleAction
 
-    from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+    from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 
     env: gym.Env[Any, Any] = TwoLinkTrackingEnv(
         control_period=control_period, substeps=substeps, max_torque=max_torque, horizon=horizon, **env_kwargs
