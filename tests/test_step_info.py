@@ -57,12 +57,26 @@ def test_deepcopy_keeps_aliasing_like_copy_deepcopy() -> None:
     assert pair[1] is pair[0]["IAE"]
 
 
+class _IdentityEffect:
+    """An effect at the plant's interface that changes nothing (``inner.add_effect``)."""
+
+    def on_reset(self, obs: np.ndarray) -> np.ndarray:
+        return obs
+
+    def on_action(self, action: np.ndarray) -> np.ndarray:
+        return action
+
+    def on_obs(self, obs: np.ndarray) -> np.ndarray:
+        return obs
+
+
 @pytest.mark.parametrize("hooked", [False, True])
 def test_every_info_of_the_residual_env_is_a_step_info(hooked: bool) -> None:
-    """reset's, the compiled agent period's and the Python loop's (a hook on the inner env turns it on)."""
+    """reset's, the compiled agent period's and the Python loop's (an effect on the inner env turns it on)."""
     env = TwoLinkTrackingResidualEnv(horizon=1.0)
     if hooked:
-        env.inner.step = env.inner.step  # type: ignore[method-assign]
+        env.inner.add_effect(_IdentityEffect())
+    assert env.compiled is not hooked
     _, info = env.reset(seed=0)
     assert type(info) is StepInfo
     assert type(env.step(np.zeros(2, dtype=np.float32))[4]) is StepInfo

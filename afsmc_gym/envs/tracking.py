@@ -125,7 +125,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
 
     ## Version History
 
-    * v0: initial version (0.6.0: one core for the single and the vector env, frames at the render rate, numpy
+    * v0: initial version (after 0.5.1: one core for the single and the vector env, frames at the render rate, numpy
       integer seeds; the numbers are unchanged).
     """
 
@@ -160,6 +160,12 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
                 f"effect must have on_reset, on_action and on_obs (a PortEffect), got {type(effect).__name__}"
             )
         self._effects = (*self._effects, effect)
+
+    def remove_effect(self, effect: PortEffect) -> None:
+        """Uninstall ``effect`` (installed with :meth:`add_effect`); the others keep their order."""
+        if not any(e is effect for e in self._effects):
+            raise ValueError(f"{effect!r} is not installed on this env (effects: {list(self._effects)!r})")
+        self._effects = tuple(e for e in self._effects if e is not effect)
 
     @property
     def effects(self) -> tuple[PortEffect, ...]:

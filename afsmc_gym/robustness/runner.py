@@ -402,32 +402,33 @@ def _obs_scale(env: Any) -> FloatArray | None:
 class _NoisyInner:
     """Measurement noise on an inner ``TwoLinkTracking`` env (residual RL): its ``reset`` and ``step`` return
     the observation of the noisy state measurement, so the inner controller and the agent's observation, both
-    computed from it, see the noise; the plant and the indices do not. Installed on the instance only."""
+    computed from it, see the noise; the plant and the indices do not. Installed with the env's effect hook
+    (``add_effect``, :class:`afsmc_gym.envs.core.PortEffect`) while the context lasts."""
 
     def __init__(self, inner: Any, noise: MeasurementNoise) -> None:
         self.inner, self.noise, self.k = inner, noise, 0
-        self._reset, self._step = inner.reset, inner.step
 
     def __enter__(self) -> _NoisyInner:
-        self.inner.reset, self.inner.step = self.reset, self.step
+        self.inner.add_effect(self)
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        del self.inner.reset, self.inner.step  # back to the class's methods
+        self.inner.remove_effect(self)
 
     def _noisy(self, obs: Any) -> Any:
         out = noisy_observation(np.asarray(obs, dtype=np.float64)[None], self.noise.sample(self.k))[0]
         self.k += 1
         return out
 
-    def reset(self, **kwargs: Any) -> Any:
-        obs, info = self._reset(**kwargs)
+    def on_reset(self, obs: Any) -> Any:
         self.k = 0
-        return self._noisy(obs), info
+        return self._noisy(obs)
 
-    def step(self, action: Any) -> Any:
-        obs, r, terminated, truncated, info = self._step(action)
-        return self._noisy(obs), r, terminated, truncated, info
+    def on_action(self, action: Any) -> Any:
+        return action
+
+    def on_obs(self, obs: Any) -> Any:
+        return self._noisy(obs)
 
 
 def _noisy_observation(noise: MeasurementNoise, scale: FloatArray | None) -> Callable[[int, Any], Any]:
