@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -c constraints.txt torch==2.13.0
-	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed,docs]"
+	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed,docs,mpc]"
 	touch $(STAMP)
 
 install: $(STAMP)

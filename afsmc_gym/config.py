@@ -402,7 +402,7 @@ class NMPCConfig(ReferenceConfig):
     #: "ipopt" (afsmc_gym.controllers.nmpc).
     solver: str = "gn-active"
     #: Iteration limit of the solver per solve (SQP iterations or Ipopt iterations).
-    max_iter: int = 3
+    max_iter: int = 1
     #: Compile the solver's functions to C with gcc (CasADi code generation) before the first solve.
     codegen: bool = False
 

@@ -163,6 +163,7 @@ def test_pd_poles_of_the_linearised_nominal_model() -> None:
         a = np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 4))]])
         b = np.vstack([np.zeros((2, 2)), minv])
         k = np.hstack([gains["K_P"], gains["K_D"]])
+
         def order(z: np.ndarray) -> np.ndarray:
             return np.array(sorted(z, key=lambda v: (round(v.imag, 3), round(v.real, 3))))
 
@@ -380,3 +381,122 @@ def test_sb3_evaluate_policy_runs_a_reference() -> None:
     venv = make_vec_env("TwoLinkTracking-v0", n_envs=2, env_kwargs={"horizon": 0.5})
     mean, _ = sb3.common.evaluation.evaluate_policy(make_controller("CTC"), venv, n_eval_episodes=2)
     assert np.isfinite(mean)
+
+
+# ---------------------------------------------------------------------------- NMPC (the optional extra [mpc])
+def test_nmpc_without_casadi_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "casadi", None)  # import casadi now raises ImportError
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[mpc\]'"):
+        make_controller("NMPC")
+    assert make_controller("CTC").fair  # the rest of the package works without it
+
+
+def test_box_qp_meets_the_kkt_conditions() -> None:
+    from afsmc_gym.controllers.nmpc import box_qp
+
+    rng = np.random.default_rng(3)
+    active = 0
+    for _ in range(30):
+        n = int(rng.integers(2, 30))
+        j = rng.normal(size=(n + 5, n))
+        h = j.T @ j + 1e-3 * np.eye(n)
+        g = rng.normal(size=n) * 10
+        lo, hi = -rng.uniform(0.1, 2, n), rng.uniform(0.1, 2, n)
+        x, ok = box_qp(h, g, lo, hi)
+        assert ok
+        grad = h @ x + g
+        at_lo, at_hi = np.isclose(x, lo, atol=1e-12), np.isclose(x, hi, atol=1e-12)
+        free = ~(at_lo | at_hi)
+        active += int((~free).sum())
+        assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12)
+        assert_allclose(grad[free], 0.0, atol=1e-8 * (1 + np.abs(g).max()))
+        assert np.all(grad[at_lo] >= -1e-8) and np.all(grad[at_hi] <= 1e-8)
+    assert active > 0  # bounds were active in some problems
+
+
+def dense_nmpc_cost(u_seq: np.ndarray, x0: np.ndarray, ref: np.ndarray, d: np.ndarray, cfg: Any) -> float:
+    """The NMPC's cost in numpy: the nominal model by afsmc_gym.dynamics.rk4_step, the reference extrapolated to
+    second order, the stage and terminal weights of the config."""
+    from afsmc_gym.dynamics import rk4_step
+
+    a, period, n = np.array(cfg.model), cfg.period, cfg.horizon
+    x, cost = x0.copy(), 0.0
+    for k in range(n):
+        u = u_seq[2 * k : 2 * k + 2]
+        for _ in range(cfg.model_substeps):
+            x = rk4_step(x, u, (d, d, d), period / cfg.model_substeps, a)
+        tau = (k + 1) * period
+        e = ref[0:2] + ref[2:4] * tau + 0.5 * ref[4:6] * tau**2 - x[[0, 2]]
+        de = ref[2:4] + ref[4:6] * tau - x[[1, 3]]
+        w = cfg.terminal if k == n - 1 else 1.0
+        cost += w * (np.dot(cfg.q, e**2) + np.dot(cfg.qd, de**2)) + cfg.r * np.dot(u, u)
+    return period * cost
+
+
+def test_nmpc_cost_matches_the_dense_form() -> None:
+    pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
+    import casadi as ca
+
+    ctrl = make_controller("NMPC", horizon=6, model_substeps=2)
+    nlp = ctrl._problem(ca)
+    cost = ca.Function("f", [nlp["x"], nlp["p"]], [nlp["f"]])
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        u = rng.normal(scale=20, size=12)
+        x0, ref, d = rng.normal(size=4), rng.normal(size=6), rng.normal(size=2)
+        got = float(cost(u, np.concatenate([x0, ref, d])))
+        assert_allclose(got, dense_nmpc_cost(u, x0, ref, d, ctrl.config), rtol=1e-10)
+
+
+@pytest.mark.parametrize("solver", ["gn-active", "gn-qrqp", "ipopt"])
+def test_nmpc_solves_a_short_horizon_within_its_bounds(solver: str) -> None:
+    """From the paper's initial state (errors of 1 rad) with a bound of 20 N*m the optimal torques saturate: every
+    solver set-up, iterated to convergence, gives the same torques (to 1e-4 N*m), within the bounds."""
+    pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
+    env = gym.make("TwoLinkTracking-v0", horizon=1.0)
+    obs, _ = env.reset()
+    sols = {}
+    for name in ("gn-active", solver):
+        ctrl = make_controller("NMPC", horizon=8, u_max=20.0, solver=name, max_iter=50)
+        u = ctrl.act(obs)
+        sols[name] = ctrl._warm[0].copy()
+        assert np.all(np.abs(sols[name]) <= 20.0 + 1e-9)
+        assert_allclose(u, sols[name][:2])
+        assert ctrl.solve_log.success == [True]
+    assert np.isclose(np.abs(sols["gn-active"]), 20.0).sum() >= 2  # the bounds bind
+    assert_allclose(sols[solver], sols["gn-active"], atol=1e-4)
+
+
+def test_nmpc_acts_every_period_and_holds() -> None:
+    pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
+    env = gym.make("TwoLinkTracking-v0", horizon=1.0)
+    ctrl = make_controller("NMPC", horizon=5)
+    assert ctrl.hold == 10
+    obs, _ = env.reset()
+    us = []
+    for _ in range(25):
+        u, _ = ctrl.predict(obs)
+        us.append(u)
+        obs, *_ = env.step(u)
+    us = np.array(us)
+    assert len(ctrl.solve_log) == 3  # at steps 0, 10, 20
+    assert np.all(us[1:10] == us[0]) and np.all(us[11:20] == us[10]) and not np.all(us[10] == us[0])
+    with pytest.raises(ValueError, match="whole number of the env's control period"):
+        make_controller("NMPC", dt=3e-3)
+
+
+def test_nmpc_observer_estimates_a_constant_disturbance() -> None:
+    """On the nominal plant with a constant disturbance D = (0.7, -0.4), started on the reference, the estimate
+    converges to D, up to the bias of its first-order form (the period's mean acceleration against the model's at
+    the period's start: about dt/2 times the jerk, measured 8e-3 here); the plain form keeps none."""
+    pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
+    dist = {"kind": "step", "amplitude": [0.7, -0.4], "time": 0.0}
+    env = gym.make("TwoLinkTracking-v0", horizon=1.0, disturbance=dist)
+    for name, want in (("NMPC", [0.7, -0.4]), ("NMPC-plain", [0.0, 0.0])):
+        ctrl = make_controller(name, horizon=5)
+        obs, _ = env.reset(options={"state": [0.0, 1.0, 0.0, 1.0]})
+        for _ in range(300):
+            obs, *_ = env.step(ctrl.predict(obs)[0])
+        assert_allclose(ctrl.d_hat[0], want, atol=1e-2)

@@ -116,16 +116,21 @@ def _rk4_model(ca: Any, a: tuple[float, ...]) -> Any:
     return f
 
 
-def box_qp(h: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray, max_iter: int = 50) -> tuple[FloatArray, bool]:
+def box_qp(
+    h: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray, max_iter: int = 200
+) -> tuple[FloatArray, bool]:
     """``argmin 1/2 x' h x + g' x`` subject to ``lo <= x <= hi`` for a positive definite ``h``, by block principal
-    pivoting (Judice and Pires 1994 for the box): the free entries solve the reduced system with the others on
+    pivoting (Judice and Pires, 1994, for the box): the free entries solve the reduced system with the others on
     their bounds; every free entry beyond a bound and every bound entry whose multiplier has the wrong sign
-    swaps, until none does (the KKT conditions hold). Returns ``(x, converged)``; without convergence within
-    ``max_iter`` swaps, the last iterate clipped to the box."""
+    swaps, until none does (the KKT conditions hold). When three block swaps in a row fail to lower the number
+    of infeasible entries, only the last infeasible entry swaps (Murty's rule, which terminates) until the count
+    drops below its best. Returns ``(x, converged)``; without convergence within ``max_iter`` swaps, the last
+    iterate clipped to the box."""
     n = g.shape[0]
     at_lo = np.zeros(n, dtype=bool)
     at_hi = np.zeros(n, dtype=bool)
     x = np.empty(n)
+    best, stalls = n + 1, 0
     for _ in range(max_iter):
         free = ~(at_lo | at_hi)
         x[at_lo] = lo[at_lo]
@@ -140,8 +145,19 @@ def box_qp(h: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray, max_ite
         above = free & (x > hi)
         wrong_lo = at_lo & (grad < 0.0)  # the bound pushes the wrong way: release it
         wrong_hi = at_hi & (grad > 0.0)
-        if not (below.any() or above.any() or wrong_lo.any() or wrong_hi.any()):
+        bad = below | above | wrong_lo | wrong_hi
+        count = int(bad.sum())
+        if count == 0:
             return x, True
+        if count < best:
+            best, stalls = count, 0
+        else:
+            stalls += 1
+        if stalls >= 3:  # Murty's single swap of the last infeasible entry
+            k = int(np.flatnonzero(bad)[-1])
+            one = np.zeros(n, dtype=bool)
+            one[k] = True
+            below, above, wrong_lo, wrong_hi = below & one, above & one, wrong_lo & one, wrong_hi & one
         at_lo = (at_lo & ~wrong_lo) | below
         at_hi = (at_hi & ~wrong_hi) | above
     return np.clip(x, lo, hi), False
@@ -285,6 +301,7 @@ class NMPCController:
                 "ipopt.max_iter": c.max_iter,
                 "ipopt.warm_start_init_point": "yes",
                 "ipopt.tol": 1e-6,
+                "ipopt.bound_relax_factor": 0.0,  # the torque bounds hold exactly, not relaxed by 1e-8
             }
         qp = c.solver.split("-", 1)[1]
         qp_options: dict[str, Any] = (

@@ -31,8 +31,8 @@ NMPC:
   u_max: 100.0
   observer: true
   observer_bandwidth: 100.0
-  solver: sqp-qrqp
-  max_iter: 3
+  solver: gn-active
+  max_iter: 1
   codegen: false
 NMPC-plain:
   model: [3.34, 0.97, 1.0392304845413265, 0.5999999999999999]
@@ -46,7 +46,7 @@ NMPC-plain:
   u_max: 100.0
   observer: false
   observer_bandwidth: 100.0
-  solver: sqp-qrqp
-  max_iter: 3
+  solver: gn-active
+  max_iter: 1
   codegen: false
 CTC-oracle: {wn: 10.0}
