@@ -36,6 +36,7 @@ nav:
       - Controllers and readings: readings.md
       - Reproduction: reproduction.md
       - The fitted bound: fit.md
+  - Model-based references: references.md
   - Robustness:
       - Robustness study: robustness.md
       - Leaderboard: leaderboard.md

@@ -42,8 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         metavar="NAME",
-        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable). With no --policy and no --agent: "
-        "every controller and the agents found under --agents-dir; with either, exactly the policies named",
+        help="a controller to run: CSW, FSW, VUFSW, VUFSW-fit or a reference (PD, CTC, CTC-plain, NMPC, NMPC-plain, "
+        "CTC-oracle; docs/references.md) (repeatable). With no --policy and no --agent: every controller of the paper "
+        "and the agents found under --agents-dir; with either, exactly the policies named",
     )
     ev.add_argument(
         "--agent", action="append", default=[], metavar="PATH", help="an SB3 agent run folder or zip (repeatable)"

@@ -20,14 +20,20 @@ observer of :mod:`afsmc_gym.controllers.references`' CTC: ``d_raw = (dq - dq_pre
 dq_prev)`` filtered by ``d_hat <- d_hat + alpha (d_raw - d_hat)``, ``alpha = 1 - exp(-L dt)``. ``NMPC-plain``
 predicts with ``d = 0``.
 
-Solver set-ups (``solver``): ``"gn-qrqp"`` (Gauss-Newton SQP on the least-squares form of the cost: the residuals
-and their Jacobian from one CasADi function, the box-constrained QP ``min 1/2 dU' J'J dU + (J'r)' dU`` by CasADi's
-``qrqp``, at most ``max_iter`` iterations per solve, 1 being the real-time iteration), ``"gn-osqp"`` (the same QP
-by OSQP), ``"gn-active"`` (the same QP by the block principal pivoting of :func:`box_qp`, in numpy), ``"sqp-qrqp"`` / ``"sqp-osqp"`` (CasADi's ``sqpmethod`` with the exact, regularised Hessian),
-``"ipopt"`` (Ipopt, at most ``max_iter`` iterations); ``codegen = True`` compiles the functions to C with gcc
-first (``Function.generate`` or ``generate_dependencies``; cached by content under the user cache folder). Every solve's wall time,
-status and iteration count are kept (:attr:`NMPCController.solve_log`); ``benchmarks/bench_policies.py`` measures
-them, ``docs/references.md`` gives the set-up chosen and why.
+Solver set-ups (``solver``):
+
+- ``"gn-active"`` (the default): Gauss-Newton SQP on the least-squares form of the cost: the residuals and their
+  Jacobian from one CasADi function, the box-constrained QP ``min 1/2 dU' J'J dU + (J'r)' dU`` by the block
+  principal pivoting of :func:`box_qp` in numpy, at most ``max_iter`` iterations per solve (1: the real-time
+  iteration);
+- ``"gn-qrqp"``, ``"gn-osqp"``: the same QPs by CasADi's ``qrqp`` or OSQP (``conic``);
+- ``"sqp-qrqp"``, ``"sqp-osqp"``: CasADi's ``sqpmethod`` with the exact, regularised Hessian;
+- ``"ipopt"``: Ipopt, at most ``max_iter`` iterations, warm-started with the shifted primal and bound multipliers.
+
+``codegen = True`` compiles the functions to C with gcc first (``Function.generate`` or ``generate_dependencies``;
+cached by content under the user cache folder). Every solve's wall time, status and iteration count are kept
+(:attr:`NMPCController.solve_log`); ``benchmarks/bench_policies.py`` measures them, ``docs/references.md`` gives
+the set-up chosen and why.
 """
 
 from __future__ import annotations
