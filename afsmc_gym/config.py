@@ -403,8 +403,9 @@ class NMPCConfig(ReferenceConfig):
     solver: str = "gn-active"
     #: Iteration limit of the solver per solve (SQP iterations or Ipopt iterations).
     max_iter: int = 1
-    #: Compile the solver's functions to C with gcc (CasADi code generation) before the first solve.
-    codegen: bool = False
+    #: Compile the solver's functions to C with gcc (CasADi code generation) before the first solve, cached by content
+    #: (a first build takes minutes; without gcc, CasADi's virtual machine with a warning).
+    codegen: bool = True
 
     name: ClassVar[str] = "NMPC"
     _pairs: ClassVar[tuple[str, ...]] = ("q", "qd")

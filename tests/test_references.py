@@ -289,11 +289,13 @@ def test_no_ranked_entry_uses_the_oracle() -> None:
     for entry in ranked.values():
         preset = canonical_name(entry["preset"])
         assert preset not in ORACLE_NAMES
+        fast: dict[str, Any] = {}
         if preset.startswith("NMPC"):
             pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
-        assert make_controller(preset).fair is True
+            fast = {"codegen": False, "horizon": 3}  # the same class, without the compile of the default's C code
+        assert make_controller(preset, **fast).fair is True
         with pytest.raises(ValueError, match="takes no env"):
-            make_controller(preset, env=env)
+            make_controller(preset, env=env, **fast)
     for name in ORACLE_NAMES:
         assert entries[name]["reference"] is True and canonical_name(entries[name]["preset"]) == name
         assert make_controller(name, env=env).fair is False
@@ -439,7 +441,7 @@ def test_nmpc_cost_matches_the_dense_form() -> None:
     pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
     import casadi as ca
 
-    ctrl = make_controller("NMPC", horizon=6, model_substeps=2)
+    ctrl = make_controller("NMPC", horizon=6, model_substeps=2, codegen=False)
     nlp = ctrl._problem(ca)
     cost = ca.Function("f", [nlp["x"], nlp["p"]], [nlp["f"]])
     rng = np.random.default_rng(4)
@@ -459,7 +461,7 @@ def test_nmpc_solves_a_short_horizon_within_its_bounds(solver: str) -> None:
     obs, _ = env.reset()
     sols = {}
     for name in ("gn-active", solver):
-        ctrl = make_controller("NMPC", horizon=8, u_max=20.0, solver=name, max_iter=50)
+        ctrl = make_controller("NMPC", horizon=8, u_max=20.0, solver=name, max_iter=50, codegen=False)
         u = ctrl.act(obs)
         sols[name] = ctrl._warm[0].copy()
         assert np.all(np.abs(sols[name]) <= 20.0 + 1e-9)
@@ -472,7 +474,7 @@ def test_nmpc_solves_a_short_horizon_within_its_bounds(solver: str) -> None:
 def test_nmpc_acts_every_period_and_holds() -> None:
     pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
     env = gym.make("TwoLinkTracking-v0", horizon=1.0)
-    ctrl = make_controller("NMPC", horizon=5)
+    ctrl = make_controller("NMPC", horizon=5, codegen=False)
     assert ctrl.hold == 10
     obs, _ = env.reset()
     us = []
@@ -484,7 +486,7 @@ def test_nmpc_acts_every_period_and_holds() -> None:
     assert len(ctrl.solve_log) == 3  # at steps 0, 10, 20
     assert np.all(us[1:10] == us[0]) and np.all(us[11:20] == us[10]) and not np.all(us[10] == us[0])
     with pytest.raises(ValueError, match="whole number of the env's control period"):
-        make_controller("NMPC", dt=3e-3)
+        make_controller("NMPC", dt=3e-3, codegen=False)
 
 
 def test_nmpc_observer_estimates_a_constant_disturbance() -> None:
@@ -495,8 +497,27 @@ def test_nmpc_observer_estimates_a_constant_disturbance() -> None:
     dist = {"kind": "step", "amplitude": [0.7, -0.4], "time": 0.0}
     env = gym.make("TwoLinkTracking-v0", horizon=1.0, disturbance=dist)
     for name, want in (("NMPC", [0.7, -0.4]), ("NMPC-plain", [0.0, 0.0])):
-        ctrl = make_controller(name, horizon=5)
+        ctrl = make_controller(name, horizon=5, codegen=False)
         obs, _ = env.reset(options={"state": [0.0, 1.0, 0.0, 1.0]})
         for _ in range(300):
             obs, *_ = env.step(ctrl.predict(obs)[0])
         assert_allclose(ctrl.d_hat[0], want, atol=1e-2)
+
+
+def test_robustness_runs_the_kernel_references() -> None:
+    """The robustness runner takes PD and CTC by name in its compiled closed loop: on the nominal scenario they give
+    the harness's numbers."""
+    from afsmc_gym.robustness.config import RobustnessConfig
+    from afsmc_gym.robustness.runner import run_controllers
+    from afsmc_gym.robustness.scenarios import nominal_scenario
+    from afsmc_gym.sim.rollout import simulate
+
+    cfg = RobustnessConfig(horizon=1.0, policies=("PD", "CTC"), monte_carlo=None, sweeps={})
+    for name in ("PD", "CTC"):
+        # one controller per call: with several, every controller after the first gets other numbers, the paper's
+        # controllers too (CSW after VUFSW-fit: IAE 0.560 against 0.497 alone), a matter of the runner
+        runs = run_controllers([name], [nominal_scenario(cfg)], cfg)
+        ref = simulate(make_controller(name), gym.make("TwoLinkTracking-v0", horizon=1.0), (1.0,), record=False)
+        for j, joint in enumerate(("rod1", "rod2")):
+            assert_allclose(runs[name].indices["IAE"][0, j], ref.indices["1"][joint]["IAE"], rtol=1e-12)
+            assert_allclose(runs[name].indices["ISV"][0, j], ref.indices["1"][joint]["ISV"], rtol=1e-12)

@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.config import NMPCConfig
 from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory
-from afsmc_gym.controllers.references import _episode_starts, check_observation, nominal_terms
+from afsmc_gym.controllers.references import _episode_starts, check_observation
 from afsmc_gym.validation import check_number
 
 __all__ = ["MPC_EXTRA_HINT", "NMPCController", "SolveRecord", "box_qp", "casadi_available"]
@@ -337,7 +337,8 @@ class NMPCController:
         if not self.config.codegen:
             return ca.nlpsol("nmpc", plugin, problem, opts)
         probe = ca.nlpsol("nmpc", plugin, problem, opts)
-        return ca.nlpsol("nmpc", plugin, self._compiled(probe.generate_dependencies), opts)
+        lib = self._compiled(probe.generate_dependencies)
+        return probe if lib is None else ca.nlpsol("nmpc", plugin, lib, opts)
 
     def _gauss_newton(self, ca: Any, nlp: dict[str, Any]) -> _GaussNewton:
         """The Gauss-Newton SQP: the residuals and their Jacobian as one CasADi function (compiled to C with
@@ -346,7 +347,9 @@ class NMPCController:
         nu = nlp["x"].shape[0]
         fn = ca.Function("nmpc_rj", [nlp["x"], nlp["p"]], [nlp["r"], ca.jacobian(nlp["r"], nlp["x"])])
         if c.codegen:
-            fn = ca.external("nmpc_rj", self._compiled(lambda name: fn.generate(name)))
+            lib = self._compiled(lambda name: fn.generate(name))
+            if lib is not None:
+                fn = ca.external("nmpc_rj", lib)
         qp_name = c.solver.split("-", 1)[1]
         if qp_name == "active":
             return _GaussNewton(fn, None, c.max_iter, c.u_max)
@@ -358,28 +361,39 @@ class NMPCController:
         qp = ca.conic("nmpc_qp", qp_name, {"h": ca.Sparsity.dense(nu, nu), "a": ca.Sparsity(0, nu)}, qp_opts)
         return _GaussNewton(fn, qp, c.max_iter, c.u_max)
 
-    def _compiled(self, generate: Any) -> str:
+    def _compiled(self, generate: Any) -> str | None:
         """C code from ``generate(file_name)`` (CasADi writes it into the working directory) compiled with gcc
-        into a shared library, cached by the source's content; returns its path."""
+        into a shared library, cached by the source's content (a first build takes minutes: the Jacobian of the
+        single-shooting residuals is a large expression); returns its path, or None (with a warning) when there is
+        no gcc, and the caller uses CasADi's virtual machine instead."""
+        import tempfile
+        import warnings
+
         gcc = shutil.which("gcc")
         if gcc is None:
-            raise ValueError("NMPCConfig.codegen needs gcc on the PATH to compile the generated code")
+            warnings.warn(
+                "NMPCConfig.codegen: no gcc on the PATH; the NMPC runs its functions in CasADi's virtual machine "
+                "(slower, the same numbers to rounding)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return None
         folder = _cache_dir()
         folder.mkdir(parents=True, exist_ok=True)
-        src = folder / f"nmpc_{os.getpid()}.c"
-        cwd = os.getcwd()
-        os.chdir(folder)
-        try:
-            generate(src.name)
-        finally:
-            os.chdir(cwd)
-        digest = hashlib.sha256(src.read_bytes()).hexdigest()[:16]
-        lib = folder / f"nmpc_{digest}.so"
-        if not lib.exists():
-            tmp = folder / f"nmpc_{digest}.{os.getpid()}.so"
-            subprocess.run([gcc, "-fPIC", "-shared", "-O2", str(src), "-o", str(tmp)], check=True)
-            os.replace(tmp, lib)
-        src.unlink()
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            cwd = os.getcwd()
+            os.chdir(tmp)
+            try:
+                generate("nmpc_gen.c")
+            finally:
+                os.chdir(cwd)
+            src = Path(tmp) / "nmpc_gen.c"
+            digest = hashlib.sha256(src.read_bytes()).hexdigest()[:16]
+            lib = folder / f"nmpc_{digest}.so"
+            if not lib.exists():
+                out = Path(tmp) / "nmpc_gen.so"
+                subprocess.run([gcc, "-fPIC", "-shared", "-O2", str(src), "-o", str(out)], check=True)
+                os.replace(out, lib)
         return str(lib)
 
     # ------------------------------------------------------------------ state
@@ -464,13 +478,25 @@ class NMPCController:
     __call__ = act
 
     def _observe(self, i: int, o: FloatArray) -> None:
+        """The disturbance observer's step: the law of :mod:`afsmc_gym.kernels.references`' CTC, in Python floats
+        (with libm's sine and cosine) since it runs at every env step, between the solves."""
         x = o[0:4]
         if self._alpha > 0.0 and self._primed[i]:
             xp = self._prev[i]
-            m, cdq = nominal_terms(np.array(xp[2]), xp[[1, 3]], self._a)
-            f = np.linalg.solve(m, self._u[i] - cdq)
-            raw = (x[[1, 3]] - xp[[1, 3]]) / self.dt - f
-            self._d[i] += self._alpha * (raw - self._d[i])
+            a1, a2, a3, a4 = self.config.model
+            sn, cs = math.sin(float(xp[2])), math.cos(float(xp[2]))
+            m12 = a2 + a3 * cs + a4 * sn
+            m11 = a1 + 2.0 * a3 * cs + 2.0 * a4 * sn
+            h = a3 * sn - a4 * cs
+            v1, v2 = float(xp[1]), float(xp[3])
+            u = self._u[i]
+            r1 = float(u[0]) + h * v2 * v1 + h * (v1 + v2) * v2
+            r2 = float(u[1]) - h * v1 * v1
+            det = m11 * a2 - m12 * m12
+            d = self._d[i]
+            alpha = self._alpha
+            d[0] += alpha * ((float(o[1]) - v1) / self.dt - (a2 * r1 - m12 * r2) / det - d[0])
+            d[1] += alpha * ((float(o[3]) - v2) / self.dt - (m11 * r2 - m12 * r1) / det - d[1])
         self._prev[i] = x
         self._primed[i] = True
 

@@ -33,7 +33,7 @@ NMPC:
   observer_bandwidth: 100.0
   solver: gn-active
   max_iter: 1
-  codegen: false
+  codegen: true
 NMPC-plain:
   model: [3.34, 0.97, 1.0392304845413265, 0.5999999999999999]
   period: 0.01
@@ -48,5 +48,5 @@ NMPC-plain:
   observer_bandwidth: 100.0
   solver: gn-active
   max_iter: 1
-  codegen: false
+  codegen: true
 CTC-oracle: {wn: 10.0}
