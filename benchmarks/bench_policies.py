@@ -97,7 +97,7 @@ def main() -> None:
             print(row(name, dt, us, indices(info)))
     agent_path = Path(args.agent)
     if agent_path.exists():
-        from afsmc_gym.agents import load_agent
+        from baselines.agents import load_agent  # the repository's SB3 loader (needs the extra [rl])
 
         torch_threads()
         agent = load_agent(str(agent_path))
@@ -134,12 +134,12 @@ def setups(steps: int, dt: float) -> None:
     print("| set-up | solves | median (us) | p99 (us) | mean iterations | success | indices over the episode |")
     print("|---|---|---|---|---|---|---|")
     for label, kw in (
-        ("gn-active, 1 iteration (default)", {}),
-        ("gn-active, 1 iteration, generated C (gcc -O2)", {"codegen": True}),
-        ("gn-active, 3 iterations", {"max_iter": 3}),
-        ("gn-qrqp, 1 iteration", {"solver": "gn-qrqp"}),
-        ("sqpmethod + qrqp, exact Hessian, 1 iteration", {"solver": "sqp-qrqp"}),
-        ("ipopt to convergence (<= 50 iterations)", {"solver": "ipopt", "max_iter": 50}),
+        ("gn-active, 1 iteration, CasADi VM", {"codegen": False}),
+        ("gn-active, 1 iteration, generated C (gcc -O2; the default)", {}),
+        ("gn-active, 3 iterations, VM", {"max_iter": 3, "codegen": False}),
+        ("gn-qrqp, 1 iteration, VM", {"solver": "gn-qrqp", "codegen": False}),
+        ("sqpmethod + qrqp, exact Hessian, 1 iteration, VM", {"solver": "sqp-qrqp", "codegen": False}),
+        ("ipopt to convergence (<= 50 iterations), VM", {"solver": "ipopt", "max_iter": 50, "codegen": False}),
     ):
         t0 = time.perf_counter()
         policy = make_controller("NMPC", dt=dt, **kw)
