@@ -17,7 +17,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from afsmc_gym.validation import action_pair
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.core import PlantCore, PortEffect, batch_actions, check_seed, env_seeds, params_per_env
 from afsmc_gym.envs.core import autoreset_mode as parse_autoreset_mode
@@ -25,6 +24,7 @@ from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.signals import Reference, Signal
+from afsmc_gym.validation import action_pair
 
 __all__ = ["TwoLinkTrackingEnv", "TwoLinkTrackingVectorEnv"]
 
