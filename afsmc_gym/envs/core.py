@@ -224,8 +224,11 @@ class PlantCore:
         self.arrays = (self.x, self.u, self.k, self.e, self.iae, self.itae, self.isv, self.d, self.obs)
         self.base_params: list[PlantParams] = list(params) if params is not None else [task.params] * n
         self.episode_params: list[PlantParams] = list(self.base_params)
+        first = self.base_params[0]
+        #: The parameter object every env's base is, if they share one (else None).
+        self.base_shared = first if params is None or all(p is first for p in self.base_params) else None
         self.a = np.empty((n, 4))
-        self._set_coefficients(np.arange(n))
+        self._set_coefficients(np.arange(n), self.base_shared)
         self.streams = EnvStreams(n)
         self.fixed_params: list[PlantParams] | None = None
         self.fixed_state: FloatArray | None = None
@@ -236,15 +239,20 @@ class PlantCore:
         self.set_signals(task.reference, task.disturbance)
 
     # ------------------------------------------------------------------ plants and signals
-    def _set_coefficients(self, idx: IntArray) -> None:
+    def _set_coefficients(self, idx: IntArray, shared: PlantParams | None = None) -> None:
         """The kernel's coefficients of envs ``idx`` from their episode parameters: ``a`` (N, 4), and ``a_kernel``,
-        ``a[:1]`` when every env has the same (the kernel's shared form) else ``a``."""
+        ``a[:1]`` when every env has the same (the kernel's shared form) else ``a``. ``shared``: the one parameter
+        object every env of ``idx`` is known to hold (computed once instead of per env)."""
         plist = self.episode_params
-        first = plist[int(idx[0])] if idx.size else None
-        if first is not None and all(plist[i] is first for i in idx.tolist()):
-            self.a[idx] = first.coefficients()
+        sel = slice(None) if idx.size == self.num_envs else idx
+        if shared is None and idx.size:
+            first = plist[int(idx[0])]
+            if all(plist[i] is first for i in idx.tolist()):
+                shared = first
+        if shared is not None:
+            self.a[sel] = shared.coefficients()
         elif idx.size:
-            self.a[idx] = np.stack([plist[i].coefficients() for i in idx.tolist()])
+            self.a[sel] = np.stack([plist[i].coefficients() for i in idx.tolist()])
         self.a_uniform = bool(np.all(self.a == self.a[:1]))
         self.a_kernel = self.a[:1] if self.a_uniform else self.a
 
@@ -291,48 +299,60 @@ class PlantCore:
         task randomises them) from each env's generator, ``rng(i)`` (default: :attr:`streams`), parameters first;
         step counts, torques and indices to zero; the observation at ``t = 0``."""
         task = self.task
+        n = self.num_envs
+        full = idx.size == n
+        sel = slice(None) if full else idx  # a slice for the whole batch: cheaper than fancy indexing
         gen = self.streams.generator if rng is None else rng
-        ilist = idx.tolist()
         plist = self.episode_params
         draw_params = params is None and self.fixed_params is None and task.param_noise != 0.0
         draw_state = state is None and self.fixed_state is None and task.init_noise != 0.0
+        shared: PlantParams | None = None
         if params is not None:
-            for i in ilist:
-                plist[i] = params[i]
+            if full:
+                plist[:] = params
+            else:
+                for i in idx.tolist():
+                    plist[i] = params[i]
         elif self.fixed_params is None and not draw_params:
-            base = self.base_params
-            for i in ilist:
-                plist[i] = base[i]
+            shared = self.base_shared
+            if full:
+                plist[:] = self.base_params
+            else:
+                base = self.base_params
+                for i in idx.tolist():
+                    plist[i] = base[i]
         if state is not None:
-            self.x[idx] = state[idx]
+            self.x[sel] = state[sel]
         elif self.fixed_state is not None:
-            self.x[idx] = self.fixed_state[idx]
+            self.x[sel] = self.fixed_state[sel]
         elif not draw_state:
-            self.x[idx] = task.initial_state
+            self.x[sel] = task.initial_state
         if draw_params or draw_state:
             x0 = np.asarray(task.initial_state)
-            for i in ilist:  # env by env, parameters first: the single env's order of draws
+            for i in idx.tolist():  # env by env, parameters first: the single env's order of draws
                 g = gen(i)
                 if draw_params:
                     plist[i] = task.draw_params(self.base_params[i], g)
                 if draw_state:
                     self.x[i] = task.draw_state(x0, g)
-        self._set_coefficients(idx)
-        self.k[idx] = 0
-        self.steps[idx] = 0
-        self.buf[:, idx] = 0.0
-        self.prev_done[idx] = False
-        self.ended[:, idx] = False
-        shared = self.table.rows[0] == 1
-        ref0 = self.table.gather_part(np.zeros(1 if shared else self.num_envs, dtype=np.int64), 0)  # (6, R) at t = 0
-        rows = ref0.T if shared else ref0[:, idx].T  # (1 or len(idx), 6)
-        xs = self.x[idx]
+            if draw_params:
+                shared = None
+        self._set_coefficients(idx, shared)
+        self.k[sel] = 0
+        self.steps[sel] = 0
+        self.buf[:, sel] = 0.0
+        self.prev_done[sel] = False
+        self.ended[:, sel] = False
+        shared_ref = self.table.rows[0] == 1
+        ref0 = self.table.gather_part(np.zeros(1 if shared_ref else n, dtype=np.int64), 0)  # (6, R) at t = 0
+        rows = ref0.T if shared_ref else ref0[:, sel].T  # (1 or len(idx), 6)
+        xs = self.x[sel]
         obs = self.obs
-        obs[idx, 0:4] = xs
-        obs[idx, 4:6] = rows[:, 0:2] - xs[:, 0::2]
-        obs[idx, 6:8] = rows[:, 2:4] - xs[:, 1::2]
-        obs[idx, 8:14] = rows
-        self.e[idx] = obs[idx, 4:6]
+        obs[sel, 0:4] = xs
+        obs[sel, 4:6] = rows[:, 0:2] - xs[:, 0::2]
+        obs[sel, 6:8] = rows[:, 2:4] - xs[:, 1::2]
+        obs[sel, 8:14] = rows
+        self.e[sel] = obs[sel, 4:6]
 
     def reset_all(
         self,

@@ -14,7 +14,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from afsmc_gym.checks import action_pair
@@ -24,6 +23,7 @@ from afsmc_gym.envs.core import autoreset_mode as parse_autoreset_mode
 from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
+from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
 
 __all__ = ["TwoLinkTrackingEnv", "TwoLinkTrackingVectorEnv"]
@@ -352,6 +352,17 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
             self._renderer = None
 
 
+def batched_spaces(task: TaskSpec, num_envs: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """The vector env's ``(action_space, observation_space)``: the single env's spaces batched, equal to
+    ``gymnasium.vector.utils.batch_space`` of them, built from their scalar bounds (``batch_space`` tiles and
+    casts the bound arrays, seconds for 10^6 envs)."""
+    lim = np.float32(task.max_torque)
+    return (
+        gym.spaces.Box(-lim, lim, shape=(num_envs, 2), dtype=np.float32),
+        gym.spaces.Box(-np.inf, np.inf, shape=(num_envs, OBS_DIM), dtype=np.float64),
+    )
+
+
 class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
     """``num_envs`` copies of :class:`TwoLinkTrackingEnv` stepped together: the ``N`` adapter of the plant core.
 
@@ -397,8 +408,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self.h = task.plant_step
         self.max_steps = task.max_steps
         self.single_action_space, self.single_observation_space = task.spaces()
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space, self.observation_space = batched_spaces(task, self.num_envs)
         #: The batch plant core this env is the N adapter of.
         plants = params_per_env(params, self.num_envs) if per_env else None
         self.core = PlantCore(task, self.num_envs, plants, autoreset=self.autoreset_mode)
