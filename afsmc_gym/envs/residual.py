@@ -20,7 +20,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import action_pair, check_number, whole_steps
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.controllers import FuzzySMCController, make_controller
 from afsmc_gym.envs.core import PlantCore, batch_actions, check_seed, derived_seeds, env_seeds
@@ -30,6 +29,7 @@ from afsmc_gym.envs.task import TaskSpec
 from afsmc_gym.envs.tracking import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
+from afsmc_gym.validation import action_pair, check_number, whole_steps
 from afsmc_gym.vocabulary import canonical_name
 
 __all__ = [

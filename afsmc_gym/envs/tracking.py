@@ -16,7 +16,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import action_pair
+from afsmc_gym.validation import action_pair
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.core import PlantCore, PortEffect, batch_actions, check_seed, env_seeds, params_per_env
 from afsmc_gym.envs.core import autoreset_mode as parse_autoreset_mode
@@ -258,7 +258,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         """The disturbance of the episode."""
         return self.core.disturbance  # type: ignore[no-any-return]
 
-    # The core's arrays under the names the compiled runners read (afsmc_gym.evaluation.rollout): views, not copies.
+    # The core's arrays under the names the compiled runners read (afsmc_gym.sim.rollout): views, not copies.
     @property
     def _x(self) -> FloatArray:
         return self.core.x
