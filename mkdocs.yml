@@ -32,6 +32,7 @@ plugins:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - The environment: environment.md
   - The paper:
       - Controllers and readings: readings.md
       - Reproduction: reproduction.md

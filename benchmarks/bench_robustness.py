@@ -26,7 +26,7 @@ import numpy as np
 
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.envs import TwoLinkTrackingVectorEnv
-from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 from afsmc_gym.robustness import RobustnessConfig, batch_signals, generate_scenarios, run_benchmark
 
 

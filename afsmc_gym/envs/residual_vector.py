@@ -1,6 +1,5 @@
-"""Deprecated module path (kept for one minor version): :class:`TwoLinkTrackingResidualVectorEnv` lives in
-:mod:`afsmc_gym.envs.residual`."""
+"""Deprecated: moved to :mod:`afsmc_gym.envs.residual`."""
 
-from afsmc_gym.envs.residual import TwoLinkTrackingResidualVectorEnv
+from afsmc_gym._moved import alias
 
-__all__ = ["TwoLinkTrackingResidualVectorEnv"]
+alias(__name__, "afsmc_gym.envs.residual")

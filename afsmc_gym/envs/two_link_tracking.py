@@ -1,6 +1,5 @@
-"""Deprecated module path (kept for one minor version): :class:`TwoLinkTrackingEnv` lives in
-:mod:`afsmc_gym.envs.tracking`."""
+"""Deprecated: moved to :mod:`afsmc_gym.envs.tracking`."""
 
-from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
+from afsmc_gym._moved import alias
 
-__all__ = ["TwoLinkTrackingEnv"]
+alias(__name__, "afsmc_gym.envs.tracking")

@@ -1,9 +1,5 @@
-"""Deprecated module path (kept for one minor version): :class:`TwoLinkTrackingVectorEnv` lives in
-:mod:`afsmc_gym.envs.tracking`, :func:`batch_actions` in :mod:`afsmc_gym.envs.core`."""
+"""Deprecated: moved to :mod:`afsmc_gym.envs.tracking`."""
 
-from afsmc_gym.envs.core import autoreset_mode as _autoreset_mode
-from afsmc_gym.envs.core import batch_actions
-from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
+from afsmc_gym._moved import alias
 
-__all__ = ["TwoLinkTrackingVectorEnv", "batch_actions"]
-__all__ += ["_autoreset_mode"]  # the private name the residual vector env used to import
+alias(__name__, "afsmc_gym.envs.tracking")

@@ -147,7 +147,7 @@ def _run_cells(
 ) -> tuple[dict[str, dict[str, dict[str, FloatArray]]], FloatArray]:
     """Run the cells ``bounds`` (n, 2) on the paper's scenario; indices at each horizon and divergence times."""
     from afsmc_gym.controllers import make_controller
-    from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
+    from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
 
     n = bounds.shape[0]
     keys = [horizon_key(h) for h in horizons]

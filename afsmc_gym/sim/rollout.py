@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
 from afsmc_gym.sim.indices import Indices, horizon_key
 from afsmc_gym.validation import whole_steps
