@@ -15,8 +15,7 @@ from numpy.testing import assert_array_equal
 from stable_baselines3.common.env_util import make_vec_env
 
 import afsmc_gym  # noqa: F401  (registers the envs)
-from afsmc_gym.envs.residual import RESIDUAL_ENV_ID, TwoLinkTrackingResidualEnv
-from afsmc_gym.envs.residual import TwoLinkTrackingResidualVectorEnv
+from afsmc_gym.envs.residual import RESIDUAL_ENV_ID, TwoLinkTrackingResidualEnv, TwoLinkTrackingResidualVectorEnv
 from baselines.agents import build_model
 from baselines.config import CONFIG_DIR, load_train_config
 from baselines.envs import make_agent_env, make_training_vec_env, native_vector_applies

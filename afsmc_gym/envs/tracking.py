@@ -16,7 +16,6 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from afsmc_gym.validation import action_pair
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.core import PlantCore, PortEffect, batch_actions, check_seed, env_seeds, params_per_env
 from afsmc_gym.envs.core import autoreset_mode as parse_autoreset_mode
@@ -25,6 +24,7 @@ from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
+from afsmc_gym.validation import action_pair
 
 __all__ = ["TwoLinkTrackingEnv", "TwoLinkTrackingVectorEnv"]
 

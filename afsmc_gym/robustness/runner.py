@@ -36,8 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.config import ControllerConfig, load_configs
-from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
-from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
+from afsmc_gym.envs.tracking import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.parallel import adopt_loaders, loaders_for_workers, mp_context
 from afsmc_gym.robustness.config import RobustnessConfig
