@@ -3,8 +3,9 @@
     python benchmarks/bench_vector_setup.py [--sizes 10000 100000 1000000] [--tree /path/to/other/checkout]
 
 Prints, for each ``N``, the seconds to construct ``TwoLinkTrackingVectorEnv(num_envs=N)``, to ``reset(seed=0)``
-it, and to step it once, and the microseconds per env. With ``--tree`` the same figures of another checkout (for
-example main's) are measured in a subprocess of the same interpreter, alternately with this one, and the ratios
+it, and to step it once (a second step: the first loads the compiled kernels), and the microseconds per env.
+With ``--tree`` the same figures of another checkout (for example main's) are measured in a subprocess of the
+same interpreter, alternately with this one, and the ratios
 printed. The machines are shared and noisy: read the ratios.
 """
 
@@ -23,8 +24,9 @@ from afsmc_gym.envs import TwoLinkTrackingVectorEnv
 n = int(sys.argv[1])
 t0 = time.perf_counter(); env = TwoLinkTrackingVectorEnv(num_envs=n); t1 = time.perf_counter()
 env.reset(seed=0); t2 = time.perf_counter()
-env.step(np.zeros((n, 2))); t3 = time.perf_counter()
-print(json.dumps({"make": t1 - t0, "reset": t2 - t1, "step": t3 - t2}))
+env.step(np.zeros((n, 2)))
+t3 = time.perf_counter(); env.step(np.zeros((n, 2))); t4 = time.perf_counter()
+print(json.dumps({"make": t1 - t0, "reset": t2 - t1, "step": t4 - t3}))
 """
 
 
