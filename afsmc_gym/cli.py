@@ -103,6 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
     from afsmc_gym.leaderboard.cli import add_subparser as add_leaderboard
 
     add_leaderboard(sub)
+    from afsmc_gym.paper.front import add_subparser as add_front
+
+    add_front(sub)
     return parser
 
 
@@ -214,6 +217,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from afsmc_gym.leaderboard.cli import run as run_leaderboard
 
             return run_leaderboard(args)
+        if args.command == "front":
+            from afsmc_gym.paper.front import run as run_front
+
+            return run_front(args)
         return _report(args)
     except CLI_ERRORS as exc:
         print(f"afsmc-gym: error: {exc}", file=sys.stderr)

@@ -1,0 +1,564 @@
+"""``afsmc-gym front``: the IAE-ISV front of every policy on the paper's scenario, with the clairvoyant bound as its
+floor (docs/front.md, docs/front/front.json, docs/figures/front_*.png).
+
+Each controller family is swept along its natural trade-off (:data:`SWEEPS`: name -> knob -> values, each point
+made by ``make_controller(name, **{knob: value})``); every controller at its default, the paper's Tables 2-3 and,
+with ``--agents``, the committed agents (found as ``afsmc-gym evaluate`` finds them) are placed beside them. Every
+point is scored by the harness at 20 s and 100 s. Then:
+
+- dominance (:mod:`afsmc_gym.paper.pareto`): per joint on (IAE_i, ISV_i), and on the four indices (IAE_1, IAE_2,
+  ISV_1, ISV_2) together, among the points of the same horizon;
+- the distance to the bound: a point's IAE over the bound's least IAE at the point's own ISV per joint
+  (:meth:`afsmc_gym.paper.bound.BoundTable.least`: the least env-scored IAE of the converged solutions within the
+  budgets at each grid node, bilinear in log budgets and log IAE between nodes, none outside the grid), per joint
+  and for the sum of the joints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from afsmc_gym.paper.bound import BoundTable, load_bound
+from afsmc_gym.paper.pareto import dominated
+from afsmc_gym.vocabulary import JOINTS
+
+__all__ = ["SWEEPS", "FrontPoint", "add_arguments", "add_subparser", "build_front", "main", "run"]
+
+#: Each family's natural trade-off: controller name -> (knob, values); a point is
+#: ``make_controller(name, **{knob: value})``. Families whose controller does not exist here are skipped.
+SWEEPS: dict[str, tuple[str, list[Any]]] = {
+    # the bound M on beta (4.29): the switching gain's ceiling; VUFSW-fit's is (20, 7.3)
+    "VUFSW-fit": ("M", [(2.0, 2.0), (5.0, 2.0), (10.0, 4.0), (20.0, 7.3), (40.0, 15.0), (80.0, 30.0)]),
+    # the switching gain eta of CSW (13, 6 in section 5); below the disturbance's bound the surface is not reached
+    "CSW": ("eta", [(6.5, 3.0), (13.0, 6.0), (26.0, 12.0)]),
+    # the natural frequency (rad/s) of the PD and computed-torque error dynamics
+    "PD": ("wn", [2.0, 5.0, 10.0, 20.0, 40.0]),
+    "CTC": ("wn", [2.0, 5.0, 10.0, 20.0, 40.0]),
+    # NMPC's input weight
+    "NMPC": ("r", [1e-5, 1e-4, 1e-3, 1e-2]),
+}
+#: The controllers that know what no fair controller may (labelled on the front, never compared as entries).
+ORACLES = frozenset({"CTC-oracle"})
+#: Horizons of the front (s): the paper's.
+HORIZONS = (20.0, 100.0)
+#: Where the committed agents are (as ``afsmc-gym evaluate``).
+DEFAULT_AGENTS_DIR = "baselines/trained"
+
+
+@dataclass
+class FrontPoint:
+    """One policy on the front: where it comes from and its indices per horizon (joint -> index -> value)."""
+
+    name: str
+    family: str
+    kind: str  # "controller", "sweep", "paper", "agent"
+    knob: str | None = None
+    value: Any = None
+    indices: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form."""
+        value = list(self.value) if isinstance(self.value, tuple) else self.value
+        return {
+            "name": self.name,
+            "family": self.family,
+            "kind": self.kind,
+            "knob": self.knob,
+            "value": value,
+            "indices": self.indices,
+        }
+
+
+def _value_label(value: Any) -> str:
+    if isinstance(value, (tuple, list)):
+        return "(" + ", ".join(f"{v:g}" for v in value) + ")"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def available_controllers() -> list[str]:
+    """Every controller name that ``make_controller`` builds here (the paper's, the presets and the references
+    that exist in this version)."""
+    from afsmc_gym import vocabulary
+
+    names = list(vocabulary.CONTROLLER_NAMES)
+    for extra in getattr(vocabulary, "REFERENCE_NAMES", ()):
+        if extra not in names:
+            names.append(extra)
+    return names
+
+
+def _controller_exists(name: str) -> bool:
+    from afsmc_gym.controllers import make_controller
+
+    try:
+        make_controller(name)
+    except ImportError:
+        return False
+    except ValueError:
+        return False
+    return True
+
+
+def sweep_specs(say: Callable[[str], None] = print, quick: bool = False) -> list[tuple[Any, FrontPoint]]:
+    """The specs of the sweeps of :data:`SWEEPS` whose controller exists (a message for each that does not), with
+    their points (indices not yet filled). ``quick`` keeps the first and last value of each sweep."""
+    from afsmc_gym.evaluation import ControllerSpec
+
+    out = []
+    for name, (knob, values) in SWEEPS.items():
+        if not _controller_exists(name):
+            say(f"front: no controller {name!r} in this version (or its extra is missing): its sweep is skipped")
+            continue
+        vals = [values[0], values[-1]] if quick else values
+        for v in vals:
+            label = f"{name} {knob}={_value_label(v)}"
+            out.append((ControllerSpec(name, overrides={knob: v}, label=label), FrontPoint(label, name, "sweep", knob, v)))
+    return out
+
+
+def _paper_points() -> list[FrontPoint]:
+    from afsmc_gym.evaluation import paper_table
+
+    table = paper_table()
+    out = []
+    for p in table["20"]:
+        pt = FrontPoint(f"paper {p}", p, "paper")
+        pt.indices = {h: {j: dict(table[h][p][j]) for j in JOINTS} for h in table if p in table[h]}
+        out.append(pt)
+    return out
+
+
+def _family_of_agent(name: str) -> str:
+    """``"PPO-residual-fit-s0"`` -> ``"PPO-residual-fit"``."""
+    head, sep, tail = name.rpartition("-s")
+    return head if sep and tail.isdigit() else name
+
+
+def collect_points(
+    *,
+    agents: bool = False,
+    agents_dir: str = DEFAULT_AGENTS_DIR,
+    horizons: Sequence[float] = HORIZONS,
+    jobs: int = 1,
+    quick: bool = False,
+    say: Callable[[str], None] = print,
+) -> list[FrontPoint]:
+    """Run every controller at its default, every sweep point and (``agents``) every committed agent for
+    ``max(horizons)`` seconds with the harness, and add the paper's rows: the points of the front."""
+    from afsmc_gym.evaluation import ControllerSpec, discover_agents, evaluate, sb3_missing
+    from afsmc_gym.evaluation.policies import AgentSpec
+
+    pairs: list[tuple[Any, FrontPoint]] = []
+    for name in available_controllers():
+        if not _controller_exists(name):
+            say(f"front: controller {name!r} cannot be built here (its extra is missing): skipped")
+            continue
+        kind = "oracle" if name in ORACLES else "controller"
+        pairs.append((ControllerSpec(name), FrontPoint(name, name, kind)))
+    pairs += sweep_specs(say, quick=quick)
+    if agents:
+        found = discover_agents(agents_dir)
+        if not found:
+            say(f"front: no agents under {Path(agents_dir).resolve()}")
+        elif sb3_missing():
+            say(f"front: {len(found)} agent(s) under {agents_dir} not scored: stable-baselines3 is not installed")
+        else:
+            pairs += [(AgentSpec(s.path, optional=True), FrontPoint(Path(s.path).name, "", "agent")) for s in found]
+    ev = evaluate([s for s, _ in pairs], horizons, record=False, jobs=jobs, progress=False)
+    table = ev.table.to_dict()
+    points: list[FrontPoint] = []
+    names = list(ev.rollouts)
+    # evaluate keeps the order of the specs and drops the optional agents that fail: match by name
+    by_name = {p.name: p for _, p in pairs if p.kind != "agent"}
+    for n in names:
+        pt = by_name.get(n)
+        if pt is None:
+            pt = FrontPoint(n, _family_of_agent(n), "agent")
+        pt.indices = {h: {j: dict(table[h][n][j]) for j in JOINTS} for h in table if n in table.get(h, {})}
+        points.append(pt)
+    return points + _paper_points()
+
+
+# ---------------------------------------------------------------------- analysis
+def _finite(pt: FrontPoint, h: str) -> bool:
+    ind = pt.indices.get(h)
+    return ind is not None and all(math.isfinite(ind[j][i]) for j in JOINTS for i in ("IAE", "ISV"))
+
+
+def analyse(points: Sequence[FrontPoint], bounds: Mapping[tuple[str, str], BoundTable]) -> dict[str, Any]:
+    """Per horizon: each point's dominance (per joint and on the four indices) and its distance to the bound
+    (IAE over the bound's least IAE at its ISV, per joint and for the sum; None outside the bound's grid)."""
+    out: dict[str, Any] = {}
+    horizons = sorted({h for p in points for h in p.indices}, key=float)
+    for h in horizons:
+        pts = [p for p in points if _finite(p, h)]
+        fair = [p for p in pts if p.kind != "oracle"]
+        rows = []
+        arr4 = np.array([[p.indices[h]["rod1"]["IAE"], p.indices[h]["rod2"]["IAE"], p.indices[h]["rod1"]["ISV"],
+                          p.indices[h]["rod2"]["ISV"]] for p in fair])
+        dom4 = dominated(arr4) if len(fair) else np.zeros(0, dtype=bool)
+        dom_j = {
+            j: dominated(np.array([[p.indices[h][j]["IAE"], p.indices[h][j]["ISV"]] for p in fair]))
+            if len(fair)
+            else np.zeros(0, dtype=bool)
+            for j in JOINTS
+        }
+        index_of = {id(p): k for k, p in enumerate(fair)}
+        table = bounds.get((h, "IAE"))
+        for p in pts:
+            ind = p.indices[h]
+            i1, i2 = ind["rod1"]["ISV"], ind["rod2"]["ISV"]
+            ratio: dict[str, float | None] = {}
+            least: dict[str, float | None] = {}
+            for what in (*JOINTS, "sum"):
+                lv = table.least(what, i1, i2) if table is not None else None
+                iae = ind["rod1"]["IAE"] + ind["rod2"]["IAE"] if what == "sum" else ind[what]["IAE"]
+                least[what] = lv
+                ratio[what] = iae / lv if lv else None
+            k = index_of.get(id(p))
+            rows.append(
+                {
+                    "name": p.name,
+                    "family": p.family,
+                    "kind": p.kind,
+                    "indices": ind,
+                    "dominated": None if k is None else bool(dom4[k]),
+                    "dominated_per_joint": None if k is None else {j: bool(dom_j[j][k]) for j in JOINTS},
+                    "bound": least,
+                    "ratio_to_bound": ratio,
+                }
+            )
+        out[h] = rows
+    return out
+
+
+def best_at(rows: Sequence[Mapping[str, Any]], isv: tuple[float, float], slack: float = 0.02) -> Mapping[str, Any]:
+    """The fair point with the least IAE_1 + IAE_2 among those whose ISV per joint is within ``isv`` (times
+    ``1 + slack``), or ``ValueError`` if there is none."""
+    ok = [
+        r
+        for r in rows
+        if r["kind"] != "oracle"
+        and r["indices"]["rod1"]["ISV"] <= isv[0] * (1 + slack)
+        and r["indices"]["rod2"]["ISV"] <= isv[1] * (1 + slack)
+    ]
+    if not ok:
+        raise ValueError(f"no point within the ISV {isv}")
+    return min(ok, key=lambda r: r["indices"]["rod1"]["IAE"] + r["indices"]["rod2"]["IAE"])
+
+
+# ---------------------------------------------------------------------- figures
+def _bound_floor(table: BoundTable, joint: str) -> tuple[list[float], list[float]]:
+    """The per-joint floor: the non-dominated (ISV_j, IAE_j) of every converged bound solution (env-scored)."""
+    pts = [
+        (s["env"][joint]["ISV"], s["env"][joint]["IAE"]) for s in table.solutions if s.get("converged") and s.get("env")
+    ]
+    if not pts:
+        return [], []
+    arr = np.array(pts)
+    keep = ~dominated(arr)
+    front = arr[keep]
+    front = front[np.argsort(front[:, 0])]
+    return front[:, 0].tolist(), front[:, 1].tolist()
+
+
+def plot_front(analysis: Mapping[str, Any], bounds: Mapping[tuple[str, str], BoundTable], h: str, path: Path) -> Path:
+    """IAE against ISV per joint at horizon ``h`` (log axes): every point, the bound's floor; written to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = analysis[h]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2))
+    families = sorted({r["family"] for r in rows if r["kind"] in ("sweep", "controller", "oracle")})
+    colours = {f: plt.cm.tab10(k % 10) for k, f in enumerate(families)}
+    for ax, j in zip(axes, JOINTS, strict=True):
+        table = bounds.get((h, "IAE"))
+        if table is not None:
+            x, y = _bound_floor(table, j)
+            if x:
+                ax.step(x, y, where="post", color="k", lw=1.6, label="clairvoyant bound (floor)")
+                ax.fill_between(x, y, [min(y) * 0.5] * len(y), step="post", color="0.85", zorder=0)
+        for fam in families:
+            sw = [r for r in rows if r["family"] == fam and r["kind"] == "sweep"]
+            if sw:
+                ax.plot([r["indices"][j]["ISV"] for r in sw], [r["indices"][j]["IAE"] for r in sw], "-o", ms=4,
+                        color=colours[fam], alpha=0.8, label=f"{fam} sweep")
+            for r in rows:
+                if r["family"] == fam and r["kind"] in ("controller", "oracle"):
+                    ax.plot(r["indices"][j]["ISV"], r["indices"][j]["IAE"], "D" if r["kind"] == "controller" else "*",
+                            ms=8, color=colours[fam], mec="k",
+                            label=r["name"] + (" (oracle, not an entry)" if r["kind"] == "oracle" else ""))
+        for r in rows:
+            if r["kind"] == "paper":
+                ax.plot(r["indices"][j]["ISV"], r["indices"][j]["IAE"], "s", mfc="none", mec="C3", ms=9)
+                ax.annotate(r["name"], (r["indices"][j]["ISV"], r["indices"][j]["IAE"]), fontsize=7, color="C3")
+        agents = [r for r in rows if r["kind"] == "agent"]
+        if agents:
+            ax.plot([r["indices"][j]["ISV"] for r in agents], [r["indices"][j]["IAE"] for r in agents], "x",
+                    color="0.3", ms=6, label="committed agents")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"ISV {j} (N^2 m^2 s)")
+        ax.set_ylabel(f"IAE {j} (rad s)")
+        ax.set_title(f"{j}, {h} s")
+        ax.grid(True, which="both", alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    uniq = dict(zip(labels, handles, strict=True))
+    fig.legend(uniq.values(), uniq.keys(), loc="lower center", ncol=4, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------- the page
+def _fmt(v: float | None, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if abs(v) >= 1000:
+        return f"{v:.0f}"
+    return f"{v:.{digits}g}" if abs(v) < 1 else f"{v:.{digits + 1}g}"
+
+
+def _row_line(r: Mapping[str, Any]) -> str:
+    ind, ratio = r["indices"], r["ratio_to_bound"]
+    dom = {None: "-", True: "yes", False: "no"}[r["dominated"]]
+    return (
+        f"| {r['name']} | {r['kind']} | {_fmt(ind['rod1']['IAE'])} | {_fmt(ind['rod1']['ISV'])} | "
+        f"{_fmt(ind['rod2']['IAE'])} | {_fmt(ind['rod2']['ISV'])} | {_fmt(ratio['rod1'])} | {_fmt(ratio['rod2'])} | "
+        f"{_fmt(ratio['sum'])} | {dom} |"
+    )
+
+
+HEADER = (
+    "| policy | kind | rod1 IAE | rod1 ISV | rod2 IAE | rod2 ISV | rod1 / bound | rod2 / bound | sum / bound | "
+    "dominated |\n|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def summary(analysis: Mapping[str, Any], isv: tuple[float, float]) -> str:
+    """The two sentences: at VUFSW-fit's ISV, which policy tracks best, and how far the paper's controllers and
+    the agents are from the bound (20 s)."""
+    rows = analysis["20"]
+    best = best_at(rows, isv)
+    s_best = best["indices"]["rod1"]["IAE"] + best["indices"]["rod2"]["IAE"]
+    paper = [r for r in rows if r["kind"] == "controller" and r["ratio_to_bound"]["sum"]]
+    agents = [r for r in rows if r["kind"] == "agent" and r["ratio_to_bound"]["sum"]]
+
+    def span(rs: Sequence[Mapping[str, Any]]) -> str:
+        vals = sorted(r["ratio_to_bound"]["sum"] for r in rs)
+        return f"{vals[0]:.2f} to {vals[-1]:.2f}" if vals else "(none placed)"
+
+    fit = next((r for r in rows if r["name"] == "VUFSW-fit"), None)
+    fit_txt = f" (VUFSW-fit itself x{fit['ratio_to_bound']['sum']:.2f})" if fit and fit["ratio_to_bound"]["sum"] else ""
+    bound_sum = best["bound"]["sum"]
+    lead = (
+        f"At VUFSW-fit's 20 s ISV ({isv[0]:.0f}, {isv[1]:.0f}), the policy that tracks best within that energy per "
+        f"joint is {best['name']} (IAE {best['indices']['rod1']['IAE']:.3f} + {best['indices']['rod2']['IAE']:.3f} "
+        f"= {s_best:.3f}"
+        + (f"; the clairvoyant bound at its ISV is {bound_sum:.3f})." if bound_sum else ").")
+    )
+    return (
+        f"{lead} On the sum of the joints' 20 s IAE, the controllers lie {span(paper)} times the bound at their own "
+        f"energy{fit_txt}, and the committed agents {span(agents)} times."
+    )
+
+
+def write_page(
+    out: Path,
+    points: Sequence[FrontPoint],
+    analysis: Mapping[str, Any],
+    bounds: Mapping[tuple[str, str], BoundTable],
+    bound_path: Path,
+    command: str,
+) -> dict[str, Path]:
+    """docs/front.md, docs/front/front.json and docs/figures/front_{20,100}.png under ``out``."""
+    from afsmc_gym.vocabulary import atomic_write
+
+    figs = {h: plot_front(analysis, bounds, h, out / "figures" / f"front_{h}.png") for h in analysis}
+    fit = next((p for p in points if p.name == "VUFSW-fit"), None)
+    isv = (fit.indices["20"]["rod1"]["ISV"], fit.indices["20"]["rod2"]["ISV"]) if fit else None
+    data = {"command": command, "bound": str(bound_path), "points": [p.to_dict() for p in points],
+            "analysis": analysis}
+    json_path = out / "front" / "front.json"
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(json_path, lambda f: f.write(json.dumps(data, indent=1)))
+
+    bound_raw = json.loads(bound_path.read_text(encoding="utf-8")) if bound_path.exists() else {}
+    lines = [
+        "# The IAE-ISV front and the clairvoyant bound",
+        "",
+        f"Generated by `{command}` (the bound: `{bound_raw.get('command', 'python -m afsmc_gym.paper.bound')}`, "
+        f"cached in `{bound_path.as_posix()}`). Every point is one deterministic episode on the paper's scenario "
+        "(section 5), scored by the harness at 20 s and 100 s.",
+        "",
+    ]
+    if isv is not None and "20" in analysis:
+        lines += ["**" + summary(analysis, isv) + "**", ""]
+    lines += [
+        "## What is on it",
+        "",
+        "- every controller at its default (diamonds); each family swept along its natural trade-off (lines): "
+        + "; ".join(f"{n}: `{k}` over {', '.join(_value_label(v) for v in vals)}" for n, (k, vals) in SWEEPS.items())
+        + " (families missing from this version are skipped);",
+        "- the paper's Tables 2-3 (open squares), and the committed agents (crosses) with `--agents`;",
+        "- the clairvoyant bound (black, grey below it): the least IAE that any controller could reach within the "
+        "ISV budgets, by open-loop optimal control with the true plant and the disturbance known in advance "
+        "(`afsmc_gym.paper.bound`). No causal controller lies below it.",
+        "",
+        "## How the bound is made",
+        "",
+        "Direct multiple shooting in CasADi, solved by Ipopt (MUMPS): the state at the start of every 10 ms control "
+        "period, the torque held over each period and a slack per error sample are the variables; the plant is "
+        "the env's classical RK4 with the paper's true parameters and the square-wave disturbance (known). |e| is "
+        "replaced exactly by slack variables (e <= s, -e <= s), and IAE is the trapezoid rule over the slacks. "
+        "The objective is a weighted sum of the joints' IAE, the constraints the per-joint ISV budgets and the "
+        "env's torque limit (100 N m). Each solution's torque sequence is then played, held over each 10 ms, on "
+        "`TwoLinkTracking-v0` at its 1 ms plant step and scored with the env's indices: that env-scored value is "
+        "the bound, and the budgets are checked on it. The NLP integrates one RK4 step per 10 ms period and samples "
+        "the error every 10 ms (a 1 ms grid in the NLP, ten times the cost, gave the same IAE to 1e-5 on a 2 s "
+        "problem); the env's 1 ms score is what is reported either way. An NLP optimum is local, so the bound is "
+        "the least IAE found, an achievable trajectory. The paper's controllers act every 1 ms, a finer torque "
+        "than the bound's 10 ms.",
+        "",
+        "The distance to the bound is a policy's IAE over the bound's least IAE at the policy's own ISV per joint: "
+        "at every node of the budget grid, the least env-scored IAE (per joint, or of the sum) over the converged "
+        "solutions of every weight whose env-scored ISV lies within the node's budgets; between nodes, bilinear "
+        "interpolation of log IAE in (log B1, log B2); outside the grid, no value (`-`). The floor drawn per joint is "
+        "the non-dominated set of the bound's solutions on (ISV_i, IAE_i), over every budget of the other joint.",
+        "",
+    ]
+    for h in analysis:
+        table = bounds.get((h, "IAE"))
+        if table is not None:
+            sols = table.solutions
+            statuses: dict[str, int] = {}
+            for s in sols:
+                statuses[s["status"]] = statuses.get(s["status"], 0) + 1
+            over = sum(1 for s in sols if s.get("within_budgets") is False)
+            gap = max(
+                (abs(s["env"][j]["IAE"] - s["predicted"][j]["IAE"]) for s in sols if s.get("env") for j in JOINTS),
+                default=float("nan"),
+            )
+            weights = sorted({tuple(s["weights"]) for s in sols})
+            lines += [
+                f"Bound at {h} s: {len(sols)} solves on budgets {table.budgets1} x {table.budgets2} with weights "
+                f"{[list(w) for w in weights]}; solver status: "
+                + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
+                + f"; env-scored ISV over its budget: {over}; largest |env IAE - NLP IAE| {gap:.2g} rad s.",
+                "",
+            ]
+    trade = bound_raw.get("trade")
+    if trade:
+        lines += [
+            "## The trade between the joints at VUFSW-fit's ISV (20 s)",
+            "",
+            f"Budgets ({trade['budgets'][0]:g}, {trade['budgets'][1]:g}); each row one weighting of the joints' IAE "
+            "(env-scored):",
+            "",
+            "| weights (rod1, rod2) | status | rod1 IAE | rod2 IAE | sum | rod1 ISV | rod2 ISV |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for s in trade["solutions"]:
+            e = s["env"]
+            lines.append(
+                f"| ({s['weights'][0]:g}, {s['weights'][1]:g}) | {s['status']} | {e['rod1']['IAE']:.4f} | "
+                f"{e['rod2']['IAE']:.4f} | {e['rod1']['IAE'] + e['rod2']['IAE']:.4f} | {e['rod1']['ISV']:.1f} | "
+                f"{e['rod2']['ISV']:.1f} |"
+            )
+        lines.append("")
+    for h in analysis:
+        rows = analysis[h]
+        lines += [
+            f"## {h} s",
+            "",
+            f"![IAE against ISV per joint at {h} s](figures/front_{h}.png)",
+            "",
+            "Non-dominated points (on the four indices IAE_1, IAE_2, ISV_1, ISV_2 among the fair entries; the "
+            "paper's rows are its printed figures):",
+            "",
+            HEADER,
+        ]
+        lines += [_row_line(r) for r in rows if r["dominated"] is False]
+        lines += ["", f"Every point at {h} s:", "", HEADER]
+        lines += [_row_line(r) for r in rows]
+        lines.append("")
+    page = out / "front.md"
+    atomic_write(page, lambda f: f.write("\n".join(lines)))
+    return {"page": page, "json": json_path, **{f"figure_{h}": p for h, p in figs.items()}}
+
+
+# ---------------------------------------------------------------------- command line
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``afsmc-gym front``."""
+    from afsmc_gym.argtypes import positive_int
+
+    p.add_argument("--out", default="docs", help="docs folder: front.md, front/front.json, figures/front_*.png")
+    p.add_argument("--bound", default=None, help="the bound's JSON (default: OUT/front/bound.json)")
+    p.add_argument("--agents", action="store_true", help="also place the committed agents (as afsmc-gym evaluate)")
+    p.add_argument("--agents-dir", default=DEFAULT_AGENTS_DIR, help="where the agents are (default: %(default)s)")
+    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes (default: 1)")
+    p.add_argument("--quick", action="store_true", help="2 s and 4 s horizons, two values per sweep: machinery only")
+
+
+def add_subparser(sub: Any) -> argparse.ArgumentParser:
+    """Add ``front`` to the ``afsmc-gym`` sub-commands."""
+    p = sub.add_parser("front", help="the IAE-ISV front of every policy with the clairvoyant bound (docs/front.md)")
+    add_arguments(p)
+    return p
+
+
+def build_front(args: argparse.Namespace, say: Callable[[str], None] = print) -> dict[str, Path]:
+    """Run the front as ``args`` say and write its page, JSON and figures."""
+    from afsmc_gym.checks import check_output_dir
+
+    out = check_output_dir(args.out, "--out")
+    bound_path = Path(args.bound) if args.bound else out / "front" / "bound.json"
+    if args.bound and not bound_path.exists():
+        raise FileNotFoundError(f"--bound {args.bound!r} does not exist (make it: python -m afsmc_gym.paper.bound)")
+    bounds = load_bound(bound_path) if bound_path.exists() else {}
+    if not bounds:
+        say(f"front: no bound at {bound_path}: the floor and the distances are left out")
+    horizons = (2.0, 4.0) if args.quick else HORIZONS
+    points = collect_points(agents=args.agents, agents_dir=args.agents_dir, horizons=horizons, jobs=args.jobs,
+                            quick=args.quick, say=say)
+    analysis = analyse(points, bounds)
+    command = "afsmc-gym front" + (" --agents" if args.agents else "") + (" --quick" if args.quick else "")
+    return write_page(out, points, analysis, bounds, bound_path, command)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``afsmc-gym front`` with parsed ``args``."""
+    paths = build_front(args, say=lambda m: print(m, file=sys.stderr))
+    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m afsmc_gym.paper.front`` (the same as ``afsmc-gym front``)."""
+    from afsmc_gym.checks import CLI_ERRORS
+
+    parser = argparse.ArgumentParser(prog="afsmc-gym front", description=__doc__.split("\n\n")[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except CLI_ERRORS as exc:
+        print(f"afsmc-gym front: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
