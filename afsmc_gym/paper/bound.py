@@ -40,10 +40,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym.checks import check_number, whole_steps
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.task import PAPER_INITIAL_STATE
 from afsmc_gym.signals import paper_disturbance, paper_reference
+from afsmc_gym.validation import check_number, whole_steps
 from afsmc_gym.vocabulary import JOINTS
 
 __all__ = [
@@ -332,7 +332,11 @@ class BoundProblem:
         return xs.T.copy(), np.clip(u, -MAX_TORQUE, MAX_TORQUE).T.copy()
 
     def solve(
-        self, budgets: Sequence[float], weights: Sequence[float] = (1.0, 1.0), *, warm: BoundSolution | None = None,
+        self,
+        budgets: Sequence[float],
+        weights: Sequence[float] = (1.0, 1.0),
+        *,
+        warm: BoundSolution | None = None,
         check: bool = True,
     ) -> BoundSolution:
         """Solve for per-joint ISV ``budgets`` (N^2 m^2 s over the horizon) and joint ``weights`` of the index;
@@ -445,7 +449,7 @@ def score_on_env(
     at ``horizon`` s: joint -> index -> value."""
     import gymnasium as gym
 
-    from afsmc_gym.evaluation.rollout import simulate
+    from afsmc_gym.sim.rollout import simulate
 
     hold = whole_steps(control_period, plant_step, what="control_period", unit="plant steps")
     env = gym.make("TwoLinkTracking-v0", control_period=plant_step, horizon=horizon)
@@ -469,9 +473,9 @@ def solve_grid(
     progress: Callable[[str], None] | None = None,
     **problem: Any,
 ) -> list[BoundSolution]:
-    """Solve the bound (one :class:`BoundProblem`, ``problem`` its options) on every budget pair of the grid ``budgets1 x budgets2`` for each of the
-    ``weights``, each solve warm-started from its neighbour on the grid (a snake through it), and return every
-    solution, converged or not. ``progress`` gets a line per solve."""
+    """Solve the bound (one :class:`BoundProblem`, ``problem`` its options) on every budget pair of the grid
+    ``budgets1 x budgets2`` for each of the ``weights``, each solve warm-started from its neighbour on the grid (a
+    snake through it), and return every solution, converged or not. ``progress`` gets a line per solve."""
     b1 = [float(v) for v in budgets1]
     b2 = [float(v) for v in budgets2]
     out: list[BoundSolution] = []
@@ -585,7 +589,7 @@ class BoundTable:
 
 def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
     """The bound tables of a bound JSON by (horizon key, index): ``{("20", "IAE"): BoundTable, ...}``."""
-    from afsmc_gym.evaluation.indices import horizon_key
+    from afsmc_gym.sim.indices import horizon_key
 
     data = json.loads(Path(path).read_text(encoding="utf-8"))
     tables = [BoundTable.from_dict(t) for t in data.get("tables", [])]
@@ -594,22 +598,22 @@ def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
 
 # ---------------------------------------------------------------------- the committed JSON
 #: The budget grids (N^2 m^2 s per joint) and weights of docs/front/bound.json, per horizon key. The grids span
-#: the ISV of the paper's rows, the controllers and the agents (by factors of 2 to 2.5); 100 s has the sum's
-#: weights only (a 100 s solve costs five 20 s solves).
+#: the ISV of the paper's rows and most controllers and agents (by factors of 2 to 3); 100 s has the sum's
+#: weights only, on a 2 x 2 grid (a 100 s solve costs about five 20 s solves).
 DEFAULT_GRIDS: dict[str, dict[str, Any]] = {
     "20": {
-        "budgets1": [1000.0, 2000.0, 4000.0, 8000.0, 16000.0],
-        "budgets2": [150.0, 400.0, 1000.0, 2500.0, 6000.0],
+        "budgets1": [1000.0, 2000.0, 4000.0, 8000.0],
+        "budgets2": [150.0, 400.0, 1000.0, 2500.0],
         "weights": [[1.0, 1.0], [1.0, 0.001], [0.001, 1.0]],
     },
     "100": {
-        "budgets1": [5000.0, 10000.0, 20000.0, 40000.0],
-        "budgets2": [800.0, 2000.0, 5000.0],
+        "budgets1": [6000.0, 18000.0],
+        "budgets2": [1000.0, 4000.0],
         "weights": [[1.0, 1.0]],
     },
 }
 #: Weights traced at VUFSW-fit's 20 s ISV to show the trade between the joints.
-TRADE_WEIGHTS: list[list[float]] = [[1.0, 0.001], [1.0, 0.1], [1.0, 0.3], [1.0, 1.0], [0.3, 1.0], [0.1, 1.0], [0.001, 1.0]]
+TRADE_WEIGHTS: list[list[float]] = [[1.0, 1.0], [1.0, 0.3], [1.0, 0.001], [0.3, 1.0], [0.001, 1.0]]
 #: The command that makes docs/front/bound.json.
 BOUND_COMMAND = "python -m afsmc_gym.paper.bound --out docs/front/bound.json"
 
@@ -628,7 +632,7 @@ def write_bound(
     """Solve the grids of :data:`DEFAULT_GRIDS` for ``horizons`` (IAE) and the :data:`TRADE_WEIGHTS` at
     ``trade_budgets`` (20 s), writing ``path`` after every solve; solves already in ``path`` (same horizon,
     index, budgets, weights) are kept, not redone (the file is the cache). Returns the file's content."""
-    from afsmc_gym.vocabulary import atomic_write
+    from afsmc_gym.io import atomic_write
 
     p = Path(path)
     data: dict[str, Any] = json.loads(p.read_text(encoding="utf-8")) if p.exists() else {}
@@ -678,8 +682,13 @@ def write_bound(
         nlp = BoundProblem(float(hk), "IAE", jit=True)
         table = tables.setdefault(
             hk,
-            {"horizon": float(hk), "index": "IAE", "budgets1": grid["budgets1"], "budgets2": grid["budgets2"],
-             "solutions": []},
+            {
+                "horizon": float(hk),
+                "index": "IAE",
+                "budgets1": grid["budgets1"],
+                "budgets2": grid["budgets2"],
+                "solutions": [],
+            },
         )
         data["tables"] = list(tables.values())
         for w in grid["weights"]:
@@ -698,7 +707,7 @@ def write_bound(
 
 def horizon_key_str(h: Any) -> str:
     """``20.0 -> "20"`` (the results.json key of a horizon)."""
-    from afsmc_gym.evaluation.indices import horizon_key
+    from afsmc_gym.sim.indices import horizon_key
 
     return horizon_key(float(h))
 
@@ -726,7 +735,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.trade_budgets is not None:
             trade = (float(args.trade_budgets[0]), float(args.trade_budgets[1]))
         else:
-            from afsmc_gym.evaluation import evaluate
+            from afsmc_gym.sim import evaluate
 
             ev = evaluate(["VUFSW-fit"], horizons=(20.0,), record=False)
             ind = ev.table.to_dict()["20"]["VUFSW-fit"]

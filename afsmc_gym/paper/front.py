@@ -111,7 +111,7 @@ def _controller_exists(name: str) -> bool:
 def sweep_specs(say: Callable[[str], None] = print, quick: bool = False) -> list[tuple[Any, FrontPoint]]:
     """The specs of the sweeps of :data:`SWEEPS` whose controller exists (a message for each that does not), with
     their points (indices not yet filled). ``quick`` keeps the first and last value of each sweep."""
-    from afsmc_gym.evaluation import ControllerSpec
+    from afsmc_gym.sim import ControllerSpec
 
     out = []
     for name, (knob, values) in SWEEPS.items():
@@ -121,12 +121,14 @@ def sweep_specs(say: Callable[[str], None] = print, quick: bool = False) -> list
         vals = [values[0], values[-1]] if quick else values
         for v in vals:
             label = f"{name} {knob}={_value_label(v)}"
-            out.append((ControllerSpec(name, overrides={knob: v}, label=label), FrontPoint(label, name, "sweep", knob, v)))
+            out.append(
+                (ControllerSpec(name, overrides={knob: v}, label=label), FrontPoint(label, name, "sweep", knob, v))
+            )
     return out
 
 
 def _paper_points() -> list[FrontPoint]:
-    from afsmc_gym.evaluation import paper_table
+    from afsmc_gym.sim import paper_table
 
     table = paper_table()
     out = []
@@ -154,8 +156,7 @@ def collect_points(
 ) -> list[FrontPoint]:
     """Run every controller at its default, every sweep point and (``agents``) every committed agent for
     ``max(horizons)`` seconds with the harness, and add the paper's rows: the points of the front."""
-    from afsmc_gym.evaluation import ControllerSpec, discover_agents, evaluate, sb3_missing
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.sim import AgentSpec, ControllerSpec, discover_agents, evaluate, sb3_missing
 
     pairs: list[tuple[Any, FrontPoint]] = []
     for name in available_controllers():
@@ -203,8 +204,17 @@ def analyse(points: Sequence[FrontPoint], bounds: Mapping[tuple[str, str], Bound
         pts = [p for p in points if _finite(p, h)]
         fair = [p for p in pts if p.kind != "oracle"]
         rows = []
-        arr4 = np.array([[p.indices[h]["rod1"]["IAE"], p.indices[h]["rod2"]["IAE"], p.indices[h]["rod1"]["ISV"],
-                          p.indices[h]["rod2"]["ISV"]] for p in fair])
+        arr4 = np.array(
+            [
+                [
+                    p.indices[h]["rod1"]["IAE"],
+                    p.indices[h]["rod2"]["IAE"],
+                    p.indices[h]["rod1"]["ISV"],
+                    p.indices[h]["rod2"]["ISV"],
+                ]
+                for p in fair
+            ]
+        )
         dom4 = dominated(arr4) if len(fair) else np.zeros(0, dtype=bool)
         dom_j = {
             j: dominated(np.array([[p.indices[h][j]["IAE"], p.indices[h][j]["ISV"]] for p in fair]))
@@ -292,21 +302,40 @@ def plot_front(analysis: Mapping[str, Any], bounds: Mapping[tuple[str, str], Bou
         for fam in families:
             sw = [r for r in rows if r["family"] == fam and r["kind"] == "sweep"]
             if sw:
-                ax.plot([r["indices"][j]["ISV"] for r in sw], [r["indices"][j]["IAE"] for r in sw], "-o", ms=4,
-                        color=colours[fam], alpha=0.8, label=f"{fam} sweep")
+                ax.plot(
+                    [r["indices"][j]["ISV"] for r in sw],
+                    [r["indices"][j]["IAE"] for r in sw],
+                    "-o",
+                    ms=4,
+                    color=colours[fam],
+                    alpha=0.8,
+                    label=f"{fam} sweep",
+                )
             for r in rows:
                 if r["family"] == fam and r["kind"] in ("controller", "oracle"):
-                    ax.plot(r["indices"][j]["ISV"], r["indices"][j]["IAE"], "D" if r["kind"] == "controller" else "*",
-                            ms=8, color=colours[fam], mec="k",
-                            label=r["name"] + (" (oracle, not an entry)" if r["kind"] == "oracle" else ""))
+                    ax.plot(
+                        r["indices"][j]["ISV"],
+                        r["indices"][j]["IAE"],
+                        "D" if r["kind"] == "controller" else "*",
+                        ms=8,
+                        color=colours[fam],
+                        mec="k",
+                        label=r["name"] + (" (oracle, not an entry)" if r["kind"] == "oracle" else ""),
+                    )
         for r in rows:
             if r["kind"] == "paper":
                 ax.plot(r["indices"][j]["ISV"], r["indices"][j]["IAE"], "s", mfc="none", mec="C3", ms=9)
                 ax.annotate(r["name"], (r["indices"][j]["ISV"], r["indices"][j]["IAE"]), fontsize=7, color="C3")
         agents = [r for r in rows if r["kind"] == "agent"]
         if agents:
-            ax.plot([r["indices"][j]["ISV"] for r in agents], [r["indices"][j]["IAE"] for r in agents], "x",
-                    color="0.3", ms=6, label="committed agents")
+            ax.plot(
+                [r["indices"][j]["ISV"] for r in agents],
+                [r["indices"][j]["IAE"] for r in agents],
+                "x",
+                color="0.3",
+                ms=6,
+                label="committed agents",
+            )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(f"ISV {j} (N^2 m^2 s)")
@@ -367,8 +396,7 @@ def summary(analysis: Mapping[str, Any], isv: tuple[float, float]) -> str:
     lead = (
         f"At VUFSW-fit's 20 s ISV ({isv[0]:.0f}, {isv[1]:.0f}), the policy that tracks best within that energy per "
         f"joint is {best['name']} (IAE {best['indices']['rod1']['IAE']:.3f} + {best['indices']['rod2']['IAE']:.3f} "
-        f"= {s_best:.3f}"
-        + (f"; the clairvoyant bound at its ISV is {bound_sum:.3f})." if bound_sum else ").")
+        f"= {s_best:.3f}" + (f"; the clairvoyant bound at its ISV is {bound_sum:.3f})." if bound_sum else ").")
     )
     return (
         f"{lead} On the sum of the joints' 20 s IAE, the controllers lie {span(paper)} times the bound at their own "
@@ -385,13 +413,12 @@ def write_page(
     command: str,
 ) -> dict[str, Path]:
     """docs/front.md, docs/front/front.json and docs/figures/front_{20,100}.png under ``out``."""
-    from afsmc_gym.vocabulary import atomic_write
+    from afsmc_gym.io import atomic_write
 
     figs = {h: plot_front(analysis, bounds, h, out / "figures" / f"front_{h}.png") for h in analysis}
     fit = next((p for p in points if p.name == "VUFSW-fit"), None)
     isv = (fit.indices["20"]["rod1"]["ISV"], fit.indices["20"]["rod2"]["ISV"]) if fit else None
-    data = {"command": command, "bound": str(bound_path), "points": [p.to_dict() for p in points],
-            "analysis": analysis}
+    data = {"command": command, "bound": str(bound_path), "points": [p.to_dict() for p in points], "analysis": analysis}
     json_path = out / "front" / "front.json"
     json_path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(json_path, lambda f: f.write(json.dumps(data, indent=1)))
@@ -522,7 +549,7 @@ def add_subparser(sub: Any) -> argparse.ArgumentParser:
 
 def build_front(args: argparse.Namespace, say: Callable[[str], None] = print) -> dict[str, Path]:
     """Run the front as ``args`` say and write its page, JSON and figures."""
-    from afsmc_gym.checks import check_output_dir
+    from afsmc_gym.validation import check_output_dir
 
     out = check_output_dir(args.out, "--out")
     bound_path = Path(args.bound) if args.bound else out / "front" / "bound.json"
@@ -532,8 +559,9 @@ def build_front(args: argparse.Namespace, say: Callable[[str], None] = print) ->
     if not bounds:
         say(f"front: no bound at {bound_path}: the floor and the distances are left out")
     horizons = (2.0, 4.0) if args.quick else HORIZONS
-    points = collect_points(agents=args.agents, agents_dir=args.agents_dir, horizons=horizons, jobs=args.jobs,
-                            quick=args.quick, say=say)
+    points = collect_points(
+        agents=args.agents, agents_dir=args.agents_dir, horizons=horizons, jobs=args.jobs, quick=args.quick, say=say
+    )
     analysis = analyse(points, bounds)
     command = "afsmc-gym front" + (" --agents" if args.agents else "") + (" --quick" if args.quick else "")
     return write_page(out, points, analysis, bounds, bound_path, command)
@@ -548,7 +576,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m afsmc_gym.paper.front`` (the same as ``afsmc-gym front``)."""
-    from afsmc_gym.checks import CLI_ERRORS
+    from afsmc_gym.validation import CLI_ERRORS
 
     parser = argparse.ArgumentParser(prog="afsmc-gym front", description=__doc__.split("\n\n")[0])
     add_arguments(parser)

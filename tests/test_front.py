@@ -1,0 +1,161 @@
+"""The front's dominance on a synthetic set, and the clairvoyant bound: a short-horizon solve converges, is
+reproduced by the env, respects its budgets, and no controller's closed-loop result lies below it at its energy."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from afsmc_gym.paper.bound import BoundTable, HeldTorque
+from afsmc_gym.paper.pareto import dominated, dominates, dominators, non_dominated
+
+# ---------------------------------------------------------------------- dominance (pure, no solver)
+
+#: (IAE, ISV) points: 0, 1, 3 trade against each other; 2 is beaten by 1 in both; 4 equals 1 (duplicates do not
+#: dominate each other); 5 is beaten by 0 in ISV and equal in IAE.
+SYNTHETIC = np.array(
+    [
+        [0.5, 1000.0],
+        [0.3, 2000.0],
+        [0.4, 2500.0],
+        [0.1, 8000.0],
+        [0.3, 2000.0],
+        [0.5, 1200.0],
+    ]
+)
+
+
+def test_dominance_on_a_synthetic_set() -> None:
+    assert non_dominated(SYNTHETIC) == [0, 1, 3, 4]
+    np.testing.assert_array_equal(dominated(SYNTHETIC), [False, False, True, False, False, True])
+    assert dominators(SYNTHETIC) == [[], [], [1, 4], [], [], [0]]
+
+
+def test_dominates_needs_one_strict_improvement() -> None:
+    assert dominates([0.3, 2000.0], [0.4, 2500.0])
+    assert dominates([0.5, 1000.0], [0.5, 1200.0])
+    assert not dominates([0.3, 2000.0], [0.3, 2000.0])
+    assert not dominates([0.1, 8000.0], [0.5, 1000.0])
+
+
+def test_dominance_in_four_indices() -> None:
+    # (IAE1, IAE2, ISV1, ISV2): the second is better on joint 1 and worse on joint 2, so neither dominates
+    pts = [[0.4, 0.3, 2900.0, 440.0], [0.3, 0.4, 2900.0, 440.0], [0.4, 0.3, 3000.0, 440.0]]
+    assert non_dominated(pts) == [0, 1]
+
+
+@pytest.mark.parametrize("bad", [[1.0, 2.0], [[np.nan, 1.0]], np.zeros((2, 2, 2))])
+def test_dominance_rejects_bad_points(bad: object) -> None:
+    with pytest.raises(ValueError, match="points must"):
+        dominated(bad)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------- the bound table's interpolation
+def _solution(isv: tuple[float, float], iae: tuple[float, float], converged: bool = True) -> dict:
+    env = {j: {"IAE": iae[c], "ITAE": 0.0, "ISV": isv[c]} for c, j in enumerate(("rod1", "rod2"))}
+    return {"converged": converged, "env": env, "status": "Solve_Succeeded" if converged else "Infeasible"}
+
+
+def test_bound_table_nodes_take_the_least_solution_within_budgets() -> None:
+    table = BoundTable(
+        horizon=20.0,
+        index="IAE",
+        budgets1=[1000.0, 4000.0],
+        budgets2=[100.0, 400.0],
+        solutions=[
+            _solution((1000.0, 100.0), (0.8, 0.4)),
+            _solution((4000.0, 100.0), (0.2, 0.5)),
+            _solution((990.0, 390.0), (0.7, 0.1)),
+            _solution((3900.0, 400.0), (0.01, 0.01), converged=False),  # not converged: never used
+        ],
+    )
+    rod1 = table.node_values("rod1")
+    np.testing.assert_array_equal(rod1, [[0.8, 0.7], [0.2, 0.2]])
+    np.testing.assert_allclose(table.node_values("sum"), [[1.2, 0.8], [0.7, 0.7]], rtol=1e-15)  # sums of floats
+    # at a node the interpolation is the node's value; half-way (in log) between two nodes, their geometric mean
+    assert table.least("rod1", 1000.0, 100.0) == pytest.approx(0.8, rel=1e-12)
+    assert table.least("rod1", 2000.0, 100.0) == pytest.approx(np.sqrt(0.8 * 0.2), rel=1e-12)
+    assert table.least("rod1", 5000.0, 100.0) is None  # outside the grid: no extrapolation
+    with pytest.raises(ValueError, match="what must be"):
+        table.node_values("rod3")
+
+
+def test_held_torque_holds_each_torque_for_its_period() -> None:
+    u = np.array([[1.0, -1.0], [2.0, -2.0]])
+    pol = HeldTorque(u, hold=3)
+    got = [pol.predict(None, episode_start=np.array([k == 0]))[0][0] for k in range(8)]
+    assert got == [1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 2.0, 2.0]  # then the last one, held
+    with pytest.raises(ValueError, match="shape"):
+        HeldTorque(np.zeros(3), hold=1)
+
+
+# ---------------------------------------------------------------------- the bound, solved (CasADi)
+HORIZON = 2.0
+
+
+@pytest.fixture(scope="module")
+def controllers_2s() -> dict[str, dict]:
+    """The paper's controllers (and the references that exist) over 2 s: their indices per joint."""
+    from afsmc_gym.sim import evaluate
+
+    names = ["CSW", "FSW", "VUFSW", "VUFSW-fit"]
+    try:
+        from afsmc_gym.controllers import make_controller
+
+        for ref in ("PD", "CTC"):
+            make_controller(ref)
+            names.append(ref)
+    except (ValueError, ImportError):
+        pass
+    ev = evaluate(names, horizons=(HORIZON,), record=False)
+    return ev.table.to_dict()["2"]
+
+
+@pytest.fixture(scope="module")
+def problem():  # type: ignore[no-untyped-def]
+    pytest.importorskip("casadi", reason="the clairvoyant bound needs the extra [mpc] (casadi)")
+    from afsmc_gym.paper.bound import BoundProblem
+
+    return BoundProblem(HORIZON, "IAE")
+
+
+def test_short_bound_converges_and_the_env_reproduces_it(problem) -> None:  # type: ignore[no-untyped-def]
+    sol = problem.solve((2000.0, 300.0), (1.0, 1.0))
+    assert sol.status == "Solve_Succeeded", sol.status
+    assert sol.converged and sol.within_budgets()
+    # the NLP's plant is the env's RK4 and the error is sampled every 10 ms in the NLP, at 1 ms on the env: the
+    # two IAE agree to 1e-3 rad s (measured: 1e-5) and the ISV of the held torque is the same sum (1e-9 relative)
+    for j in ("rod1", "rod2"):
+        assert sol.env[j]["IAE"] == pytest.approx(sol.predicted[j]["IAE"], abs=1e-3)
+        assert sol.env[j]["ISV"] == pytest.approx(sol.predicted[j]["ISV"], rel=1e-9)
+    # the budget binds on at least one joint (a bound with slack energy would not be the least IAE)
+    assert max(sol.env[j]["ISV"] / b for j, b in zip(("rod1", "rod2"), sol.budgets, strict=True)) > 0.999
+    json.dumps(sol.to_dict())  # strict JSON
+
+
+def test_no_controller_lies_below_the_bound_at_its_energy(problem, controllers_2s) -> None:  # type: ignore[no-untyped-def]
+    for name, ind in controllers_2s.items():
+        budgets = (ind["rod1"]["ISV"], ind["rod2"]["ISV"])
+        total = ind["rod1"]["IAE"] + ind["rod2"]["IAE"]
+        sol = problem.solve(budgets, (1.0, 1.0))
+        assert sol.converged, (name, sol.status)
+        assert sol.within_budgets(), name
+        bound = sol.env["rod1"]["IAE"] + sol.env["rod2"]["IAE"]
+        assert bound < total, (name, bound, total)
+        # and joint by joint (the other joint's IAE weighted 1e-3)
+        for c, j in enumerate(("rod1", "rod2")):
+            w = (1.0, 1e-3) if c == 0 else (1e-3, 1.0)
+            sj = problem.solve(budgets, w, warm=sol)
+            assert sj.converged, (name, j, sj.status)
+            assert sj.env[j]["IAE"] < ind[j]["IAE"], (name, j, sj.env[j]["IAE"], ind[j]["IAE"])
+
+
+def test_bad_budgets_raise(problem) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValueError, match="budgets"):
+        problem.solve((2000.0,), (1.0, 1.0))
+    with pytest.raises(ValueError, match=r"budgets\[1\]"):
+        problem.solve((2000.0, -1.0), (1.0, 1.0))
+    with pytest.raises(ValueError, match="weights must not both be 0"):
+        problem.solve((2000.0, 300.0), (0.0, 0.0))
