@@ -29,7 +29,8 @@ import numpy as np
 
 from afsmc_gym.paper.bound import BoundTable, load_bound
 from afsmc_gym.paper.pareto import dominated
-from afsmc_gym.vocabulary import JOINTS
+from afsmc_gym.sim.indices import horizon_key
+from afsmc_gym.vocabulary import JOINTS, ORACLE_NAMES
 
 __all__ = ["SWEEPS", "FrontPoint", "add_arguments", "add_subparser", "build_front", "main", "run"]
 
@@ -44,10 +45,10 @@ SWEEPS: dict[str, tuple[str, list[Any]]] = {
     "PD": ("wn", [2.0, 5.0, 10.0, 20.0, 40.0]),
     "CTC": ("wn", [2.0, 5.0, 10.0, 20.0, 40.0]),
     # NMPC's input weight
-    "NMPC": ("r", [1e-5, 1e-4, 1e-3, 1e-2]),
+    "NMPC": ("r", [1e-3, 1e-2, 1e-1]),
 }
 #: The controllers that know what no fair controller may (labelled on the front, never compared as entries).
-ORACLES = frozenset({"CTC-oracle"})
+ORACLES = frozenset(ORACLE_NAMES)
 #: Horizons of the front (s): the paper's.
 HORIZONS = (20.0, 100.0)
 #: Where the committed agents are (as ``afsmc-gym evaluate``).
@@ -97,14 +98,16 @@ def available_controllers() -> list[str]:
 
 
 def _controller_exists(name: str) -> bool:
-    from afsmc_gym.controllers import make_controller
+    """Whether the harness can build controller ``name`` here (its name is known and its module and extra are
+    installed): built once on a one-step env, as the harness builds it."""
+    from afsmc_gym.sim import ControllerSpec
+    from afsmc_gym.sim.policies import build
 
     try:
-        make_controller(name)
-    except ImportError:
+        built = build(ControllerSpec(name), 0.01)
+    except (ImportError, ValueError):
         return False
-    except ValueError:
-        return False
+    built.env.close()
     return True
 
 
@@ -149,13 +152,16 @@ def collect_points(
     *,
     agents: bool = False,
     agents_dir: str = DEFAULT_AGENTS_DIR,
+    agents_from: str | None = None,
     horizons: Sequence[float] = HORIZONS,
     jobs: int = 1,
     quick: bool = False,
     say: Callable[[str], None] = print,
 ) -> list[FrontPoint]:
     """Run every controller at its default, every sweep point and (``agents``) every committed agent for
-    ``max(horizons)`` seconds with the harness, and add the paper's rows: the points of the front."""
+    ``max(horizons)`` seconds with the harness, and add the paper's rows: the points of the front. ``agents_from``
+    is a ``results.json`` that the harness wrote (e.g. ``baselines/trained/results.json``): its agents are placed
+    from it instead of being run (every policy in it that is not a controller)."""
     from afsmc_gym.sim import AgentSpec, ControllerSpec, discover_agents, evaluate, sb3_missing
 
     pairs: list[tuple[Any, FrontPoint]] = []
@@ -186,7 +192,30 @@ def collect_points(
             pt = FrontPoint(n, _family_of_agent(n), "agent")
         pt.indices = {h: {j: dict(table[h][n][j]) for j in JOINTS} for h in table if n in table.get(h, {})}
         points.append(pt)
+    if agents_from is not None:
+        points += _agents_from(agents_from, {p.name for p in points}, [horizon_key(h) for h in horizons])
     return points + _paper_points()
+
+
+def _agents_from(path: str, taken: set[str], horizons: Sequence[str]) -> list[FrontPoint]:
+    """The agents of a harness ``results.json`` (every policy that is not a controller name), at ``horizons``."""
+    from afsmc_gym.sim import IndexTable
+    from afsmc_gym.vocabulary import KNOWN_CONTROLLER_NAMES
+
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"--agents-from {path!r} does not exist (a results.json of afsmc-gym evaluate)")
+    table = IndexTable.from_dict(json.loads(p.read_text(encoding="utf-8"))).to_dict()
+    missing = [h for h in horizons if h not in table]
+    if missing:
+        raise ValueError(f"--agents-from {path!r} has no horizon(s) {missing}; it has {sorted(table, key=float)}")
+    names = [n for n in table[horizons[0]] if n not in KNOWN_CONTROLLER_NAMES and n not in taken]
+    out = []
+    for n in names:
+        pt = FrontPoint(n, _family_of_agent(n), "agent")
+        pt.indices = {h: {j: dict(table[h][n][j]) for j in JOINTS} for h in horizons if n in table[h]}
+        out.append(pt)
+    return out
 
 
 # ---------------------------------------------------------------------- analysis
@@ -383,7 +412,11 @@ def summary(analysis: Mapping[str, Any], isv: tuple[float, float]) -> str:
     rows = analysis["20"]
     best = best_at(rows, isv)
     s_best = best["indices"]["rod1"]["IAE"] + best["indices"]["rod2"]["IAE"]
-    paper = [r for r in rows if r["kind"] == "controller" and r["ratio_to_bound"]["sum"]]
+    from afsmc_gym.vocabulary import CONTROLLER_NAMES
+
+    paper = [
+        r for r in rows if r["kind"] == "controller" and r["name"] in CONTROLLER_NAMES and r["ratio_to_bound"]["sum"]
+    ]
     agents = [r for r in rows if r["kind"] == "agent" and r["ratio_to_bound"]["sum"]]
 
     def span(rs: Sequence[Mapping[str, Any]]) -> str:
@@ -399,8 +432,8 @@ def summary(analysis: Mapping[str, Any], isv: tuple[float, float]) -> str:
         f"= {s_best:.3f}" + (f"; the clairvoyant bound at its ISV is {bound_sum:.3f})." if bound_sum else ").")
     )
     return (
-        f"{lead} On the sum of the joints' 20 s IAE, the controllers lie {span(paper)} times the bound at their own "
-        f"energy{fit_txt}, and the committed agents {span(agents)} times."
+        f"{lead} On the sum of the joints' 20 s IAE, the paper's controllers (CSW, FSW, VUFSW, VUFSW-fit) lie "
+        f"{span(paper)} times the bound at their own energy{fit_txt}, and the committed agents {span(agents)} times."
     )
 
 
@@ -536,6 +569,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bound", default=None, help="the bound's JSON (default: OUT/front/bound.json)")
     p.add_argument("--agents", action="store_true", help="also place the committed agents (as afsmc-gym evaluate)")
     p.add_argument("--agents-dir", default=DEFAULT_AGENTS_DIR, help="where the agents are (default: %(default)s)")
+    p.add_argument(
+        "--agents-from",
+        metavar="RESULTS_JSON",
+        help="place the agents of a results.json written by afsmc-gym evaluate (e.g. baselines/trained/results.json) "
+        "instead of running them",
+    )
     p.add_argument("--jobs", type=positive_int, default=1, help="worker processes (default: 1)")
     p.add_argument("--quick", action="store_true", help="2 s and 4 s horizons, two values per sweep: machinery only")
 
@@ -563,7 +602,12 @@ def build_front(args: argparse.Namespace, say: Callable[[str], None] = print) ->
         agents=args.agents, agents_dir=args.agents_dir, horizons=horizons, jobs=args.jobs, quick=args.quick, say=say
     )
     analysis = analyse(points, bounds)
-    command = "afsmc-gym front" + (" --agents" if args.agents else "") + (" --quick" if args.quick else "")
+    command = (
+        "afsmc-gym front"
+        + (" --agents" if args.agents else "")
+        + (f" --agents-from {args.agents_from}" if args.agents_from else "")
+        + (" --quick" if args.quick else "")
+    )
     return write_page(out, points, analysis, bounds, bound_path, command)
 
 
