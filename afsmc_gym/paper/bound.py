@@ -103,6 +103,8 @@ class BoundSolution:
     env: dict[str, dict[str, float]] = field(default_factory=dict)
     #: RK4 steps per control period inside the NLP (the env's plant is always 1 ms).
     nlp_substeps: int = 1
+    #: Why the env could not score the solution (its torques make the plant diverge), or None.
+    env_error: str | None = None
 
     @property
     def converged(self) -> bool:
@@ -129,6 +131,7 @@ class BoundSolution:
             "predicted": self.predicted,
             "env": self.env,
             "within_budgets": self.within_budgets() if self.env else None,
+            "env_error": self.env_error,
         }
         if with_torque:
             out["u"] = self.u.tolist()
@@ -386,7 +389,10 @@ class BoundProblem:
             nlp_substeps=self.nlp_substeps,
         )
         if check:
-            out.env = score_on_env(u_opt, self.control_period, self.horizon, plant_step=self.plant_step)
+            try:
+                out.env = score_on_env(u_opt, self.control_period, self.horizon, plant_step=self.plant_step)
+            except ValueError as exc:  # the torques of a failed solve can make the env diverge: say so, keep going
+                out.env_error = str(exc)
         return out
 
 
@@ -627,11 +633,13 @@ def write_bound(
     horizons: Sequence[str] = ("20", "100"),
     *,
     trade_budgets: tuple[float, float] | None = None,
+    cold: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Solve the grids of :data:`DEFAULT_GRIDS` for ``horizons`` (IAE) and the :data:`TRADE_WEIGHTS` at
     ``trade_budgets`` (20 s), writing ``path`` after every solve; solves already in ``path`` (same horizon,
-    index, budgets, weights) are kept, not redone (the file is the cache). Returns the file's content."""
+    index, budgets, weights) are kept, not redone (the file is the cache). ``cold``: every grid solve starts from
+    the reference's inverse dynamics instead of its neighbour's solution. Returns the file's content."""
     from afsmc_gym.io import atomic_write
 
     p = Path(path)
@@ -653,11 +661,13 @@ def write_bound(
         if key in done:
             return done[key], None
         sol = nlp.solve(budgets, w, warm=warm)
-        if not sol.converged and warm is not None:
+        if (not sol.converged or not sol.env) and warm is not None:
             sol = nlp.solve(budgets, w)  # a warm start that stalls: retry from the inverse dynamics
         rec = sol.to_dict()
         done[key] = rec
-        if progress is not None:
+        if progress is not None and not sol.env:
+            progress(f"{nlp.horizon:g} s w={tuple(w)} B={budgets}: {sol.status}; not scored: {sol.env_error}")
+        elif progress is not None:
             e = sol.env
             progress(
                 f"{nlp.horizon:g} s w={tuple(w)} B={budgets}: {sol.status} in {sol.iterations} it, "
@@ -670,13 +680,14 @@ def write_bound(
     if trade_budgets is not None:
         nlp = BoundProblem(20.0, "IAE", jit=True)
         trade = data.setdefault("trade", {"horizon": 20.0, "budgets": list(trade_budgets), "solutions": []})
-        prev = None
+        first = None  # every weighting starts from the equal weights' solution (a chain can strand in a poor optimum)
         for w in TRADE_WEIGHTS:
-            rec, sol = run(nlp, tuple(trade_budgets), w, prev)
+            rec, sol = run(nlp, tuple(trade_budgets), w, first)
             if sol is not None:
                 trade["solutions"].append(rec)
                 save()
-                prev = sol if sol.converged else prev
+                if first is None and sol.converged and sol.env:
+                    first = sol
     for hk in horizons:
         grid = DEFAULT_GRIDS[hk]
         nlp = BoundProblem(float(hk), "IAE", jit=True)
@@ -696,11 +707,11 @@ def write_bound(
             for i, b1 in enumerate(grid["budgets1"]):
                 row = grid["budgets2"] if i % 2 == 0 else grid["budgets2"][::-1]
                 for b2 in row:
-                    rec, sol = run(nlp, (b1, b2), w, prev)
+                    rec, sol = run(nlp, (b1, b2), w, None if cold else prev)
                     if sol is not None:
                         table["solutions"].append(rec)
                         save()
-                        prev = sol if sol.converged else prev
+                        prev = sol if sol.converged and sol.env else prev
     save()
     return data
 
@@ -729,6 +740,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="20 s budgets at which to trace the joints' trade (default: VUFSW-fit's 20 s ISV, by a 20 s run)",
     )
     parser.add_argument("--no-trade", action="store_true", help="skip the trade between the joints")
+    parser.add_argument("--cold", action="store_true", help="no warm starts on the grids")
     args = parser.parse_args(argv)
     trade = None
     if not args.no_trade:
@@ -740,7 +752,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             ev = evaluate(["VUFSW-fit"], horizons=(20.0,), record=False)
             ind = ev.table.to_dict()["20"]["VUFSW-fit"]
             trade = (round(ind["rod1"]["ISV"], 1), round(ind["rod2"]["ISV"], 1))
-    write_bound(args.out, args.horizons, trade_budgets=trade, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    write_bound(
+        args.out,
+        args.horizons,
+        trade_budgets=trade,
+        cold=args.cold,
+        progress=lambda m: print(m, file=sys.stderr, flush=True),
+    )
     print(f"wrote {args.out}")
     return 0
 

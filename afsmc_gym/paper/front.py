@@ -167,7 +167,7 @@ def collect_points(
     pairs: list[tuple[Any, FrontPoint]] = []
     for name in available_controllers():
         if not _controller_exists(name):
-            say(f"front: controller {name!r} cannot be built here (not in this version, or its extra is missing): skipped")
+            say(f"front: controller {name!r} cannot be built here (not in this version, or its extra is missing)")
             continue
         kind = "oracle" if name in ORACLES else "controller"
         pairs.append((ControllerSpec(name), FrontPoint(name, name, kind)))
