@@ -161,3 +161,38 @@ def test_bad_budgets_raise(problem) -> None:  # type: ignore[no-untyped-def]
         problem.solve((2000.0, -1.0), (1.0, 1.0))
     with pytest.raises(ValueError, match="weights must not both be 0"):
         problem.solve((2000.0, 300.0), (0.0, 0.0))
+
+
+# ---------------------------------------------------------------------- the front's analysis on synthetic points
+def test_front_analysis_dominance_and_distance_to_the_bound() -> None:
+    from afsmc_gym.paper.front import FrontPoint, analyse, best_at
+
+    def pt(name: str, kind: str, iae: tuple[float, float], isv: tuple[float, float]) -> FrontPoint:
+        p = FrontPoint(name, name, kind)
+        p.indices = {"20": {j: {"IAE": iae[c], "ITAE": 0.0, "ISV": isv[c]} for c, j in enumerate(("rod1", "rod2"))}}
+        return p
+
+    table = BoundTable(
+        horizon=20.0,
+        index="IAE",
+        budgets1=[1000.0, 4000.0],
+        budgets2=[100.0, 400.0],
+        solutions=[_solution((1000.0, 100.0), (0.2, 0.1)), _solution((4000.0, 400.0), (0.05, 0.02))],
+    )
+    points = [
+        pt("A", "controller", (0.4, 0.2), (1000.0, 100.0)),
+        pt("B", "controller", (0.5, 0.3), (1000.0, 100.0)),  # dominated by A
+        pt("C", "agent", (0.1, 0.1), (4000.0, 400.0)),
+        pt("O", "oracle", (0.01, 0.01), (1000.0, 100.0)),  # not an entry: never dominates, never ranked
+        pt("X", "agent", (0.3, 0.3), (9000.0, 100.0)),  # outside the bound's grid
+    ]
+    rows = {r["name"]: r for r in analyse(points, {("20", "IAE"): table})["20"]}
+    assert [rows[n]["dominated"] for n in "ABCX"] == [False, True, False, False]
+    assert rows["O"]["dominated"] is None
+    assert rows["A"]["ratio_to_bound"]["rod1"] == pytest.approx(0.4 / 0.2, rel=1e-12)
+    assert rows["A"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.3, rel=1e-12)
+    assert rows["C"]["ratio_to_bound"]["rod2"] == pytest.approx(0.1 / 0.02, rel=1e-12)
+    assert rows["X"]["ratio_to_bound"]["sum"] is None
+    assert best_at(list(rows.values()), (1000.0, 100.0))["name"] == "A"  # the oracle is left out
+    with pytest.raises(ValueError, match="no point within"):
+        best_at(list(rows.values()), (10.0, 10.0))

@@ -594,12 +594,19 @@ class BoundTable:
 
 
 def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
-    """The bound tables of a bound JSON by (horizon key, index): ``{("20", "IAE"): BoundTable, ...}``."""
+    """The bound tables of a bound JSON by (horizon key, index): ``{("20", "IAE"): BoundTable, ...}``; the 20 s
+    table holds the trade's solutions too."""
     from afsmc_gym.sim.indices import horizon_key
 
     data = json.loads(Path(path).read_text(encoding="utf-8"))
-    tables = [BoundTable.from_dict(t) for t in data.get("tables", [])]
-    return {(horizon_key(t.horizon), t.index): t for t in tables}
+    tables = {(horizon_key(float(t["horizon"])), t["index"]): BoundTable.from_dict(t) for t in data.get("tables", [])}
+    trade = data.get("trade")
+    if trade:
+        # the trade's solutions are solutions of the same problem: they count at every node whose budgets hold them
+        key = (horizon_key(float(trade["horizon"])), "IAE")
+        if key in tables:
+            tables[key].solutions = [*tables[key].solutions, *trade["solutions"]]
+    return tables
 
 
 # ---------------------------------------------------------------------- the committed JSON

@@ -532,15 +532,19 @@ def write_page(
             f"Budgets ({trade['budgets'][0]:g}, {trade['budgets'][1]:g}); each row one weighting of the joints' IAE "
             "(env-scored):",
             "",
-            "| weights (rod1, rod2) | status | rod1 IAE | rod2 IAE | sum | rod1 ISV | rod2 ISV |",
-            "|---|---|---|---|---|---|---|",
+            "| weights (rod1, rod2) | status | rod1 IAE | rod2 IAE | sum | rod1 ISV | rod2 ISV | note |",
+            "|---|---|---|---|---|---|---|---|",
         ]
-        for s in trade["solutions"]:
+        scored = [s for s in trade["solutions"] if s.get("env")]
+        iae = np.array([[s["env"]["rod1"]["IAE"], s["env"]["rod2"]["IAE"]] for s in scored])
+        poor = dominated(iae) if len(scored) else []
+        for s, bad in zip(scored, poor, strict=True):
             e = s["env"]
+            note = "a poor local optimum: another weighting's solution is better on both joints" if bad else ""
             lines.append(
                 f"| ({s['weights'][0]:g}, {s['weights'][1]:g}) | {s['status']} | {e['rod1']['IAE']:.4f} | "
                 f"{e['rod2']['IAE']:.4f} | {e['rod1']['IAE'] + e['rod2']['IAE']:.4f} | {e['rod1']['ISV']:.1f} | "
-                f"{e['rod2']['ISV']:.1f} |"
+                f"{e['rod2']['ISV']:.1f} | {note} |"
             )
         lines.append("")
     for h in analysis:
