@@ -11,6 +11,12 @@ Disturbances: :class:`SquareWave`, :class:`Sinusoid`, :class:`Step`, :class:`Noi
 over intervals), :class:`Zero`, :class:`CallableSignal`; by config with :func:`signal_from_config` (kinds "square",
 "sine", "step", "noise", "zero").
 
+Sines and cosines come from :func:`afsmc_gym.dynamics.sincos` (fdlibm's algorithm as plain IEEE arithmetic, the
+plant's own sine), not from ``np.sin``/``np.cos``: numpy's float64 sine calls the C library, and glibc picks its
+implementation by CPU (an FMA variant where FMA and AVX2 are usable, an SSE2 one elsewhere) that differ in the last
+bit on about 0.07 % of the paper's grid, which CSW's ``sign(s)`` switching carries to 1e-10 of its 100 s indices.
+With ``sincos`` the reference tables are the same bits on every x86-64 machine (``docs/reproducibility.md``).
+
 Piecewise-constant signals (square wave, step, noise) are evaluated by the env at the midpoint of each plant step,
 computed from the integer step index, so a step never straddles an edge by round-off: see
 :meth:`Signal.edges_aligned`.
@@ -27,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.checks import is_whole_multiple
+from afsmc_gym.dynamics import sincos
 
 __all__ = [
     "BLOCK",
@@ -122,7 +129,11 @@ class Reference(ABC):
 
 
 class Sinusoid(Signal, Reference):
-    """``A sin(w t + phi) + c`` per joint; ``frequency`` w in rad/s. Also usable as a reference."""
+    """``A sin(w t + phi) + c`` per joint; ``frequency`` w in rad/s. Also usable as a reference.
+
+    The sine and cosine are :func:`~afsmc_gym.dynamics.sincos` (at most 1 ulp from glibc's for ``|w t + phi| <
+    1.6e6``; the same bits on every machine), so the tables do not depend on the C library the process loaded.
+    """
 
     def __init__(
         self,
@@ -137,11 +148,11 @@ class Sinusoid(Signal, Reference):
         self.offset = _per_joint("offset", offset)
 
     def value(self, t: ArrayLike) -> FloatArray:
-        return self.amplitude * np.sin(self.frequency * _times(t) + self.phase) + self.offset
+        return self.amplitude * sincos(self.frequency * _times(t) + self.phase)[0] + self.offset
 
     def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         arg = self.frequency * _times(t) + self.phase
-        s, c = np.sin(arg), np.cos(arg)
+        s, c = sincos(arg)
         w = self.frequency
         return self.amplitude * s + self.offset, self.amplitude * w * c, -self.amplitude * w * w * s
 
