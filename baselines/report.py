@@ -56,6 +56,11 @@ __all__ = [
 ]
 
 HORIZONS = ("20", "100")
+#: Verification tolerance (relative) of the agents' figures in ``RESULTS.md``: torch's matrix products go through
+#: MKL, whose kernels depend on the CPU, and the closed loop carries a last-bit change of an action on (measured
+#: across MKL's code paths: up to AGENT_DRIFT_MEASURED; ``docs/reproducibility.md``). The controllers' rows are
+#: the same bits on every x86-64 machine and are held to 1e-9 (``afsmc_gym.evaluation.report.TOLERANCE``).
+AGENT_TOLERANCE = 0.02
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
 #: Table order of the agent groups.
 GROUP_ORDER = (
@@ -112,15 +117,28 @@ def score(trained: Path, jobs: int = 1) -> Table:
     return ev.to_dict()
 
 
-def _fmt(v: float) -> str:
+def _fmt(v: float, rtol: float = 0.0) -> str:
+    """About 4 significant digits, and none below the tolerance ``|v| rtol`` (see :data:`AGENT_TOLERANCE`)."""
     if not math.isfinite(v):
         return "diverged"
     a = abs(v)
-    if a >= 1000:
-        return f"{v:.0f}"
-    if a >= 100:
-        return f"{v:.1f}"
-    return f"{v:.2f}" if a >= 10 else f"{v:.3f}"
+    decimals = 0 if a >= 1000 else 1 if a >= 100 else 2 if a >= 10 else 3
+    if rtol > 0 and a > 0 and 10.0**-decimals <= a * rtol:
+        from afsmc_gym.evaluation.report import surviving
+
+        return surviving(v, rtol, 4)
+    return f"{v:.{decimals}f}"
+
+
+def _change(mean: float, ref: float, rtol: float) -> str:
+    """``mean / ref - 1`` in whole per cent, or to the digits that survive ``mean``'s tolerance ``rtol``."""
+    change = 100 * (mean / ref - 1)
+    err = 100 * abs(mean / ref) * rtol
+    if err < 0.5:
+        return f"{change:+.0f} %"
+    from afsmc_gym.evaluation.report import surviving
+
+    return f"{surviving(change, err / abs(change) if change else 1.0, sign=True)} %"
 
 
 def _order(g: str) -> tuple[int, str]:
@@ -141,13 +159,16 @@ def _stats(table: Table, horizon: str) -> dict[str, tuple[dict[tuple[str, str], 
     return {g: (groups[g], counts[g]) for g in sorted(groups, key=_order)}
 
 
-def _cell(v: np.ndarray, n: int) -> str:
+def _cell(v: np.ndarray, n: int, rtol: float = 0.0) -> str:
     if n == 1:
-        return _fmt(float(v[0]))
+        return _fmt(float(v[0]), rtol)
     if not np.all(np.isfinite(v)):
         ok = v[np.isfinite(v)]
-        return f"{_fmt(float(ok.mean())) if ok.size else '-'} ({int(np.sum(~np.isfinite(v)))} diverged)"
-    return f"{_fmt(float(v.mean()))} ± {_fmt(float(v.std(ddof=1)))}"
+        return f"{_fmt(float(ok.mean()), rtol) if ok.size else '-'} ({int(np.sum(~np.isfinite(v)))} diverged)"
+    sd = float(v.std(ddof=1))
+    # each seed within rtol moves the sample sd by up to about 2 rtol of the largest seed
+    sd_rtol = 2 * rtol * float(np.max(np.abs(v))) / sd if rtol and sd else 0.0
+    return f"{_fmt(float(v.mean()), rtol)} ± {_fmt(sd, sd_rtol)}"
 
 
 def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) -> str:
@@ -158,6 +179,11 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "IAE in rad*s, ITAE in rad*s^2, ISV in N^2*m^2*s. Agents: mean ± sample standard deviation over n seeds "
         "(one deterministic episode each). 'diverged': the episode ended early (|q| > 100 rad or |dq| > 1000 rad/s).",
         "",
+        f"Verification tolerance: a re-run on another x86-64 machine gives the controllers' figures within 1e-9 "
+        f"relative (the same bits by design) and the agents' within {AGENT_TOLERANCE:.0%} (torch's matrix products "
+        "depend on the CPU through MKL); agents' figures are printed only to the digits that survive it "
+        "(docs/reproducibility.md; checked by tests/test_regeneration.py).",
+        "",
     ]
     header = "| policy | n | " + " | ".join(f"{j} {i}" for j in JOINTS for i in INDICES) + " |"
     rule = "|---|---|" + "---|" * (len(JOINTS) * len(INDICES))
@@ -165,7 +191,8 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         stats = _stats(table, h)
         lines += [f"### {h} s", "", header, rule]
         for g, (vals, n) in stats.items():
-            cells = [_cell(np.asarray(vals[(j, i)]), n) for j in JOINTS for i in INDICES]
+            rtol = 0.0 if g in CONTROLLER_NAMES else AGENT_TOLERANCE
+            cells = [_cell(np.asarray(vals[(j, i)]), n, rtol) for j in JOINTS for i in INDICES]
             lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
         for c in CONTROLLER_NAMES:
             if c in paper.get(h, {}):
@@ -188,7 +215,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
                 for i in INDICES:
                     v = np.asarray(vals[(j, i)])
                     cells.append(
-                        f"{100 * (float(np.mean(v)) / ref[j][i] - 1):+.0f} %" if np.all(np.isfinite(v)) else "—"
+                        _change(float(np.mean(v)), ref[j][i], AGENT_TOLERANCE) if np.all(np.isfinite(v)) else "—"
                     )
             lines.append(f"| {g} | {reference_of(g)} | " + " | ".join(cells) + " |")
         lines.append("")
@@ -201,7 +228,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "|---|---|---|" + "---|" * (len(HORIZONS) * len(JOINTS) * len(INDICES)),
     ]
     for name, m in meta.items():
-        row = [_fmt(table[h][name][j][i]) for h in HORIZONS for j in JOINTS for i in INDICES]
+        row = [_fmt(table[h][name][j][i], AGENT_TOLERANCE) for h in HORIZONS for j in JOINTS for i in INDICES]
         lines.append(f"| {name} | {m.get('timesteps')} | {m.get('wall_time_s')} s | " + " | ".join(row) + " |")
     lines.append("")
     return "\n".join(lines)

@@ -199,7 +199,7 @@ def fit_markdown(study: FitStudy, checks: FitChecks, figures: str = "figures", c
                 f"beta_{k + 1} grows from {start:g} and reaches its bound {checks.bound[k]:g} at t = {t_hit[k]:.2f} s "
                 f"(it ends at {beta_end[k]:.3f}: a step from inside may cross the bound by one Euler step)"
             )
-    from afsmc_gym.evaluation.report import paper_distance
+    from afsmc_gym.evaluation.report import TOLERANCE, paper_distance
 
     d_fine_step = paper_distance(checks.fine_step, "VUFSW")
     fit_cell = fine.cell(m1, m2)
@@ -227,6 +227,11 @@ def fit_markdown(study: FitStudy, checks: FitChecks, figures: str = "figures", c
         "unknown of two dimensions: every cell of the grid below ran 100 s on the paper's scenario (one vector env "
         "of one plant per cell, one batched controller with its bounds set env by env), scored by the distance "
         "`exp(mean |log(ours/paper)|)` over the 12 cells of Tables 2-3 (1 = the paper exactly).",
+        "",
+        f"**Verification tolerance.** A re-run on any x86-64 machine gives every index and distance here within "
+        f"{TOLERANCE:.0e} relative (the controllers' runs are the same bits by design: "
+        "[reproducibility.md](reproducibility.md)), so every printed digit survives it and the cell counts and best "
+        "cells are exact; `tests/test_regeneration.py` recomputes the fitted cell and the published distances.",
         "",
         f"![distance over (M_1, M_2)]({figures}/fit_vufsw.png)",
         "",

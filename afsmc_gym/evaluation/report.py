@@ -25,7 +25,20 @@ from afsmc_gym.evaluation.policies import ControllerSpec
 from afsmc_gym.evaluation.results import write_figures
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS, atomic_write
 
-__all__ = ["ABLATIONS", "Variant", "build_report", "paper_distance"]
+__all__ = ["ABLATIONS", "CHAOTIC_TOLERANCE", "TOLERANCE", "Variant", "build_report", "paper_distance", "surviving"]
+
+#: Verification tolerance (relative) of every controller figure in the report: a re-run on any x86-64 machine
+#: must give each figure within it. The controllers' indices are the same bits on every x86-64 machine
+#: (``docs/reproducibility.md``); the largest move measured across the C library's CPU variants is 6e-10 (CSW's
+#: ITAE at 100 s, before the reference took its sine from ``dynamics.sincos``). Figures are printed to 5
+#: significant digits, all of which survive it.
+TOLERANCE = 1e-9
+#: Verification tolerance (relative) of the runs that are chaotic (``Variant.chaotic``): VUFSW without the
+#: projection, whose unbounded gains make the closed loop amplify a last-bit change of any input by about 10^9 in
+#: 10 s (measured: over 12 changes of the reference's amplitude by one or a few ulps, and glibc's other CPU variant
+#: of ``exp``, its indices move by up to 6.4 %, at 20 s and at 100 s). Their figures are printed only to the
+#: digits that survive it.
+CHAOTIC_TOLERANCE = 0.2
 
 
 @dataclass(frozen=True)
@@ -37,6 +50,13 @@ class Variant:
     overrides: dict[str, Any] = field(default_factory=dict)
     control_period: float = 1e-3
     substeps: int = 1
+    #: The run is chaotic (see :data:`CHAOTIC_TOLERANCE`): its figures are verified to that tolerance only.
+    chaotic: bool = False
+
+    @property
+    def rtol(self) -> float:
+        """The verification tolerance of the variant's figures (:data:`TOLERANCE` or :data:`CHAOTIC_TOLERANCE`)."""
+        return CHAOTIC_TOLERANCE if self.chaotic else TOLERANCE
 
     @property
     def is_default(self) -> bool:
@@ -103,7 +123,10 @@ ABLATIONS: tuple[Group, ...] = (
         tuple(
             v
             for name in CONTROLLER_NAMES
-            for v in (_defaults(name), Variant(f"{name}, projection=False", name, {"projection": False}))
+            for v in (
+                _defaults(name),
+                Variant(f"{name}, projection=False", name, {"projection": False}, chaotic=name.startswith("VUFSW")),
+            )
         ),
         "projection",
     ),
@@ -146,16 +169,44 @@ def paper_distance(indices: dict[str, Indices], controller: str) -> float:
     return math.exp(sum(logs) / len(logs)) if logs else math.nan
 
 
-def _f(v: float) -> str:
+def surviving(v: float, rtol: float = TOLERANCE, digits: int = 5, *, sign: bool = False) -> str:
+    """``v`` to ``digits`` significant digits (numbers of ``1e4`` and more: every integer digit), and to no digit
+    below what its tolerance ``|v| rtol`` leaves standing: the lowest digit printed is worth more than ``|v| rtol``.
+    ``sign`` prints a leading ``+`` for positive numbers."""
     if math.isnan(v):
         return "NaN"
-    return f"{v:.5g}" if abs(v) < 1e4 else f"{v:.0f}"
+    if math.isinf(v) or v == 0:
+        return f"{v:+g}" if sign else f"{v:g}"
+    top = math.floor(math.log10(abs(v)))
+    low = top - digits + 1 if abs(v) < 1e4 else 0  # the lowest digit the format alone prints
+    floor = math.floor(math.log10(abs(v) * rtol)) + 1 if rtol > 0 else low  # lowest digit worth more than |v| rtol
+    plus = "+" if sign else ""
+    if floor <= low:
+        return f"{v:{plus}.{digits}g}" if abs(v) < 1e4 else f"{v:{plus}.0f}"
+    rounded = round(v, -floor)
+    if rounded == 0:
+        return f"{0.0:{plus}.{max(0, -floor)}f}"
+    return f"{rounded:{plus}.{max(0, -floor)}f}"
 
 
-def _pct(new: float, old: float) -> str:
+def _f(v: float, rtol: float = TOLERANCE) -> str:
+    return surviving(v, rtol)
+
+
+def _distance(d: float, rtol: float) -> str:
+    """A distance to the paper (``x`` factor) to 2 decimals, or to the digits that survive a chaotic tolerance."""
+    return f"{d:.2f}" if rtol <= TOLERANCE else surviving(d, rtol, 4)
+
+
+def _pct(new: float, old: float, rtol: float = TOLERANCE) -> str:
+    """The change ``new / old - 1`` in per cent, to the digits that survive ``new``'s tolerance ``rtol``."""
     if old == 0 or math.isnan(new) or math.isnan(old):
         return "n/a"
-    return f"{100.0 * (new / old - 1.0):+.1f} %"
+    change = 100.0 * (new / old - 1.0)
+    if rtol <= TOLERANCE:
+        return f"{change:+.1f} %"
+    err = 100.0 * abs(new / old) * rtol  # the change's own uncertainty, in points
+    return f"{surviving(change, err / abs(change) if change else 1.0, sign=True)} %"
 
 
 def _variant_key(v: Variant) -> tuple[str, tuple[tuple[str, Any], ...], float, int]:
@@ -189,8 +240,8 @@ def _group_markdown(group: Group, results: dict[tuple[Any, ...], dict[str, Indic
         ind = results[_variant_key(v)]
         dist = paper_distance(ind, v.controller)
         for n, h in enumerate(horizons):
-            cells = [_f(ind[h][j][i]) for j in JOINTS for i in INDICES]
-            label = f"**{v.label}**" if v.is_default else v.label
+            cells = [_f(ind[h][j][i], v.rtol) for j in JOINTS for i in INDICES]
+            label = f"**{v.label}**" if v.is_default else v.label + (" *(chaotic)*" if v.chaotic else "")
             lines.append(
                 "| "
                 + " | ".join(
@@ -198,7 +249,7 @@ def _group_markdown(group: Group, results: dict[tuple[Any, ...], dict[str, Indic
                         label if n == 0 else "",
                         h,
                         *cells,
-                        (f"x{dist:.2f}" if math.isfinite(dist) else "-") if n == 0 else "",
+                        (f"x{_distance(dist, v.rtol)}" if math.isfinite(dist) else "-") if n == 0 else "",
                     ]
                 )
                 + " |"
@@ -227,17 +278,18 @@ def _group_sentences(group: Group, results: dict[tuple[Any, ...], dict[str, Indi
                 closer = "as far from"
             else:
                 closer = "closer to" if d_new < d_old else "further from"
-            verdict = f"; it is {closer} the paper (x{d_new:.2f} against x{d_old:.2f} for the default)"
+            verdict = f"; it is {closer} the paper (x{_distance(d_new, v.rtol)} against x{d_old:.2f} for the default)"
         else:
             verdict = ""
         if all(abs(c) < 1e-3 for c in changes.values()):
             what = f"changes no index by more than 0.1 % at {h} s"
         else:
             what = (
-                f"moves IAE by {_pct(ind['rod1']['IAE'], base['rod1']['IAE'])} (rod1) and "
-                f"{_pct(ind['rod2']['IAE'], base['rod2']['IAE'])} (rod2), ISV by "
-                f"{_pct(ind['rod1']['ISV'], base['rod1']['ISV'])} and {_pct(ind['rod2']['ISV'], base['rod2']['ISV'])} "
-                f"at {h} s (largest change: {worst[1]} {worst[0]}, {100 * changes[worst]:+.1f} %)"
+                f"moves IAE by {_pct(ind['rod1']['IAE'], base['rod1']['IAE'], v.rtol)} (rod1) and "
+                f"{_pct(ind['rod2']['IAE'], base['rod2']['IAE'], v.rtol)} (rod2), ISV by "
+                f"{_pct(ind['rod1']['ISV'], base['rod1']['ISV'], v.rtol)} and "
+                f"{_pct(ind['rod2']['ISV'], base['rod2']['ISV'], v.rtol)} at {h} s (largest change: {worst[1]} "
+                f"{worst[0]}, {_pct(ind[worst[0]][worst[1]], base[worst[0]][worst[1]], v.rtol)})"
             )
         sentences.append(f"*{v.label}* {what}{verdict}.")
     return " ".join(sentences)
@@ -323,7 +375,8 @@ def _summary_projection(group: Group, results: Results) -> str:
         if abs(change) < 1e-3:
             parts.append(f"{name}'s figures do not move (the projection never acts in the run)")
         else:
-            parts.append(f"{name} moves by up to {100 * change:+.0f} % ({where})")
+            pct = _pct(1.0 + change, 1.0, variants[1].rtol).replace(".0 %", " %") if variants[1].chaotic else None
+            parts.append(f"{name} moves by up to {pct or f'{100 * change:+.0f} %'} ({where})")
     return "Without the projection, " + "; ".join(parts) + "."
 
 
@@ -437,6 +490,12 @@ def build_report(
         f"(afsmc-gym {__version__}, Python {platform.python_version()}, {now}; {elapsed:.0f} s of runs). "
         + ("**Quick mode: short horizons, not the paper's; do not commit.** " if quick else "")
         + "Do not edit by hand: regenerate.",
+        "",
+        f"**Verification tolerance.** A re-run on any x86-64 machine gives every controller figure here within "
+        f"{TOLERANCE:.0e} relative (they are the same bits by design: [reproducibility.md](reproducibility.md)); "
+        "the rows marked *chaotic* (VUFSW without the projection, where a last-bit change of any input grows by "
+        f"about 10^9 in 10 s) only within {CHAOTIC_TOLERANCE:.0%}, and are printed to the digits that survive it. "
+        "`tests/test_regeneration.py` recomputes a sample of these figures against this file.",
         "",
         "Scenario of section 5: the two-link arm (5.1)-(5.3) from `x0 = [1, 0, 1, 0]`, tracking `y_d = sin t` "
         "under `d = square(2 pi t)`; RK4 at 1 ms with the torque held over each 1 ms control period; the "
