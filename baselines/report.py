@@ -56,11 +56,17 @@ __all__ = [
 ]
 
 HORIZONS = ("20", "100")
-#: Verification tolerance (relative) of the agents' figures in ``RESULTS.md``: torch's matrix products go through
-#: MKL, whose kernels depend on the CPU, and the closed loop carries a last-bit change of an action on (measured
-#: across MKL's code paths: up to AGENT_DRIFT_MEASURED; ``docs/reproducibility.md``). The controllers' rows are
-#: the same bits on every x86-64 machine and are held to 1e-9 (``afsmc_gym.evaluation.report.TOLERANCE``).
-AGENT_TOLERANCE = 0.02
+#: Verification tolerance (relative) of the agents' figures in ``RESULTS.md``, per group: torch's matrix products
+#: go through MKL, whose kernels depend on the CPU, and each closed loop carries a last-bit change of an action on
+#: as its policy amplifies it. Measured: the committed ``results.json`` against a re-run on another machine (every
+#: seed and index at 20 s and 100 s) differ by up to 7.1e-3 for TD3 (TD3-s0's ISV of rod2 at 20 s), 1.5e-3 for
+#: PPO-residual-fit, 1.5e-5 for SAC, 3e-6 for SAC-residual-fit and at most 6e-8 for every other group
+#: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
+#: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
+#: are held to 1e-9 (``afsmc_gym.evaluation.report.TOLERANCE``).
+AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005}
+#: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).
+DEFAULT_AGENT_TOLERANCE = 1e-4
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
 #: Table order of the agent groups.
 GROUP_ORDER = (
@@ -115,6 +121,13 @@ def score(trained: Path, jobs: int = 1) -> Table:
     agents = [AgentSpec(str(p)) for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
     return ev.to_dict()
+
+
+def agent_tolerance(group: str) -> float:
+    """The verification tolerance of an agent group's figures (:data:`AGENT_TOLERANCE`); 1e-9 for a controller."""
+    if group in CONTROLLER_NAMES:
+        return 1e-9
+    return AGENT_TOLERANCE.get(group, DEFAULT_AGENT_TOLERANCE)
 
 
 def _fmt(v: float, rtol: float = 0.0) -> str:
@@ -179,9 +192,11 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "IAE in rad*s, ITAE in rad*s^2, ISV in N^2*m^2*s. Agents: mean ± sample standard deviation over n seeds "
         "(one deterministic episode each). 'diverged': the episode ended early (|q| > 100 rad or |dq| > 1000 rad/s).",
         "",
-        f"Verification tolerance: a re-run on another x86-64 machine gives the controllers' figures within 1e-9 "
-        f"relative (the same bits by design) and the agents' within {AGENT_TOLERANCE:.0%} (torch's matrix products "
-        "depend on the CPU through MKL); agents' figures are printed only to the digits that survive it "
+        "Verification tolerance: a re-run on another x86-64 machine gives the controllers' figures within 1e-9 "
+        "relative (the same bits by design) and the agents' within "
+        + ", ".join(f"{t:.1%} ({g})" for g, t in AGENT_TOLERANCE.items())
+        + f" and {DEFAULT_AGENT_TOLERANCE:.0e} (the other groups): torch's matrix products depend on the CPU "
+        "through MKL. Agents' figures are printed only to the digits that survive their tolerance "
         "(docs/reproducibility.md; checked by tests/test_regeneration.py).",
         "",
     ]
@@ -191,7 +206,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         stats = _stats(table, h)
         lines += [f"### {h} s", "", header, rule]
         for g, (vals, n) in stats.items():
-            rtol = 0.0 if g in CONTROLLER_NAMES else AGENT_TOLERANCE
+            rtol = 0.0 if g in CONTROLLER_NAMES else agent_tolerance(g)
             cells = [_cell(np.asarray(vals[(j, i)]), n, rtol) for j in JOINTS for i in INDICES]
             lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
         for c in CONTROLLER_NAMES:
@@ -215,7 +230,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
                 for i in INDICES:
                     v = np.asarray(vals[(j, i)])
                     cells.append(
-                        _change(float(np.mean(v)), ref[j][i], AGENT_TOLERANCE) if np.all(np.isfinite(v)) else "—"
+                        _change(float(np.mean(v)), ref[j][i], agent_tolerance(g)) if np.all(np.isfinite(v)) else "—"
                     )
             lines.append(f"| {g} | {reference_of(g)} | " + " | ".join(cells) + " |")
         lines.append("")
@@ -228,7 +243,8 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "|---|---|---|" + "---|" * (len(HORIZONS) * len(JOINTS) * len(INDICES)),
     ]
     for name, m in meta.items():
-        row = [_fmt(table[h][name][j][i], AGENT_TOLERANCE) for h in HORIZONS for j in JOINTS for i in INDICES]
+        rtol = agent_tolerance(group_of(name))
+        row = [_fmt(table[h][name][j][i], rtol) for h in HORIZONS for j in JOINTS for i in INDICES]
         lines.append(f"| {name} | {m.get('timesteps')} | {m.get('wall_time_s')} s | " + " | ".join(row) + " |")
     lines.append("")
     return "\n".join(lines)

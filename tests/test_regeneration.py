@@ -11,7 +11,7 @@ A printed number passes when ``|printed - recomputed| <= half a unit of its last
   distances of CSW, FSW and VUFSW;
 - ``baselines/trained/RESULTS.md``: the controllers' rows and the rows of one single-seed agent group
   (PPO-residual) and one three-seed group (PPO: mean and sample standard deviation) at 20 s and 100 s, to
-  :data:`baselines.report.AGENT_TOLERANCE` for the agents;
+  :func:`baselines.report.agent_tolerance` for the agents;
 - ``docs/leaderboard.json``: the nominal point's IAE of every controller entry (to ``TOLERANCE``) and of the agent
   entries PPO-s0 and TD3-s2 (to :data:`LEADERBOARD_AGENT_RTOL`).
 
@@ -207,7 +207,7 @@ def fit_pairs(text: str, controllers: Nested) -> Pairs:
 def results_pairs(text: str, controllers: Nested, agents: Nested) -> Pairs:
     import statistics
 
-    from baselines.report import AGENT_TOLERANCE
+    from baselines.report import agent_tolerance
 
     pairs = []
     for c in CONTROLLERS:
@@ -218,11 +218,12 @@ def results_pairs(text: str, controllers: Nested, agents: Nested) -> Pairs:
         assert rows, f"RESULTS.md has no row {group}"
         for (h, j, i), (mean, sd) in rows.items():
             values = [agents[h][m][j][i] for m in members]
-            pairs.append((f"RESULTS.md {group} {h} s {j} {i} mean", mean, statistics.fmean(values), AGENT_TOLERANCE))
+            rtol = agent_tolerance(group)
+            pairs.append((f"RESULTS.md {group} {h} s {j} {i} mean", mean, statistics.fmean(values), rtol))
             if sd is not None:
-                # each seed within AGENT_TOLERANCE moves the sample sd by at most about that much of the largest seed
+                # each seed within rtol moves the sample sd by at most about 2 rtol of the largest seed
                 s = statistics.stdev(values)
-                slack = AGENT_TOLERANCE * max(abs(v) for v in values) * 2.0
+                slack = rtol * max(abs(v) for v in values) * 2.0
                 pairs.append((f"RESULTS.md {group} {h} s {j} {i} sd", sd, s, slack / max(abs(s), 1e-300)))
     return pairs
 
@@ -297,7 +298,7 @@ def test_an_edited_number_fails(
     controllers: Nested, without_projection: Nested, agents: Nested, leaderboard: Pairs
 ) -> None:
     """One committed number of each table, edited by 1 % (an agent's by twice its tolerance), is caught."""
-    from baselines.report import AGENT_TOLERANCE
+    from baselines.report import agent_tolerance
 
     text = REPRODUCTION.read_text(encoding="utf-8")
     edited = _edit_first_number(text, r"\| CSW \| rod1 \| ([\d.]+) \|")
@@ -306,7 +307,7 @@ def test_an_edited_number_fails(
     edited = _edit_first_number(text, r"\| 100 \| rod2 \| ([\d.]+) / ")
     assert len(mismatches(fit_pairs(edited, controllers))) == 1
     text = RESULTS.read_text(encoding="utf-8")
-    edited = _edit_first_number(text, r"\| PPO \| 3 \| ([\d.]+) ± ", 1.0 + 2.0 * AGENT_TOLERANCE)
+    edited = _edit_first_number(text, r"\| PPO \| 3 \| ([\d.]+) ± ", 1.01 + 2.0 * agent_tolerance("PPO"))
     assert len(mismatches(results_pairs(edited, controllers, agents))) == 1
     where, printed, value, rtol = leaderboard[0]
     assert not within(repr(float(printed) * 1.01), value, rtol)
