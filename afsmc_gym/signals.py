@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.checks import is_whole_multiple
 from afsmc_gym.dynamics import sincos
+from afsmc_gym.validation import is_whole_multiple
 
 __all__ = [
     "BLOCK",

@@ -8,7 +8,7 @@ Usage::
 ``--collect DIR`` first copies each finished run of ``DIR`` (``best_model.zip``, ``config.yaml``,
 ``evaluations.csv``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1`` on the published VUFSW,
 ``sac-residual-fit-s2`` on VUFSW-fit). Then every agent under ``--trained`` is scored by
-:func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
+:func:`afsmc_gym.sim.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
 and the command writes
 
 - ``<trained>/results.json`` (the harness layout);
@@ -63,7 +63,7 @@ HORIZONS = ("20", "100")
 #: PPO-residual-fit, 1.5e-5 for SAC, 3e-6 for SAC-residual-fit and at most 6e-8 for every other group
 #: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
 #: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
-#: are held to 1e-9 (``afsmc_gym.evaluation.report.TOLERANCE``).
+#: are held to 1e-9 (``afsmc_gym.paper.digits.TOLERANCE``).
 AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005}
 #: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).
 DEFAULT_AGENT_TOLERANCE = 1e-4
@@ -115,8 +115,8 @@ def reference_of(group: str) -> str:
 
 def score(trained: Path, jobs: int = 1) -> Table:
     """The harness's table for the controllers and every agent under ``trained``."""
-    from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.sim import evaluate
+    from afsmc_gym.sim.policies import AgentSpec
 
     agents = [AgentSpec(str(p)) for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
@@ -137,7 +137,7 @@ def _fmt(v: float, rtol: float = 0.0) -> str:
     a = abs(v)
     decimals = 0 if a >= 1000 else 1 if a >= 100 else 2 if a >= 10 else 3
     if rtol > 0 and a > 0 and 10.0**-decimals <= a * rtol:
-        from afsmc_gym.evaluation.report import surviving
+        from afsmc_gym.paper.digits import surviving
 
         return surviving(v, rtol, 4)
     return f"{v:.{decimals}f}"
@@ -149,7 +149,7 @@ def _change(mean: float, ref: float, rtol: float) -> str:
     err = 100 * abs(mean / ref) * rtol
     if err < 0.5:
         return f"{change:+.0f} %"
-    from afsmc_gym.evaluation.report import surviving
+    from afsmc_gym.paper.digits import surviving
 
     return f"{surviving(change, err / abs(change) if change else 1.0, sign=True)} %"
 
@@ -505,7 +505,7 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
 
 
 def _paper_vufsw() -> dict[str, dict[str, dict[str, float]]]:
-    from afsmc_gym.evaluation.paper import paper_table
+    from afsmc_gym.sim.paper_tables import paper_table
 
     p = paper_table()
     return {h: p[h]["VUFSW"] for h in HORIZONS}
@@ -523,9 +523,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.collect:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
-    from afsmc_gym.evaluation.indices import IndexTable
-    from afsmc_gym.evaluation.paper import paper_table
-    from afsmc_gym.evaluation.results import write_json
+    from afsmc_gym.io import write_json
+    from afsmc_gym.sim.indices import IndexTable
+    from afsmc_gym.sim.paper_tables import paper_table
 
     table = score(trained, jobs=args.jobs)
     write_json(trained / "results.json", IndexTable.from_dict(table).to_json())  # schema 2: strict JSON

@@ -24,7 +24,7 @@ import sys, time
 import numpy as np
 import torch
 torch.set_num_threads(1)
-from afsmc_gym.evaluation.policies import load_agent
+from afsmc_gym.agents import load_agent
 agent = load_agent(sys.argv[1])
 env = agent.make_env(20.0)
 obs, _ = env.reset(seed=0)

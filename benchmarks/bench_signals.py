@@ -10,7 +10,7 @@ machine) instead of ``np.sin``/``np.cos`` (glibc's, picked by CPU). Prints, for 
 - ``np.sin`` + ``np.cos`` against ``sincos`` on the same times (the raw ratio);
 - ``Sinusoid.grid_evaluate`` as the tables call it (it now runs ``sincos``), against the same arithmetic with
   ``np.sin``/``np.cos``;
-- the wall time of one compiled 100 s closed loop of VUFSW (:func:`afsmc_gym.evaluation.harness.run_spec`,
+- the wall time of one compiled 100 s closed loop of VUFSW (:func:`afsmc_gym.sim.harness.run_spec`,
   tables included), so the table cost can be read against a whole run.
 
 Best of ``--repeats``; the machines are shared and noisy, read the ratios.
@@ -26,9 +26,8 @@ import numpy as np
 
 from afsmc_gym.dynamics import sincos
 from afsmc_gym.envs.tables import SignalTable
-from afsmc_gym.evaluation.harness import run_spec
-from afsmc_gym.evaluation.policies import ControllerSpec
 from afsmc_gym.signals import Sinusoid, paper_disturbance, paper_reference
+from afsmc_gym.sim import ControllerSpec, run_spec
 
 
 def best(fn: Callable[[], object], repeats: int) -> float:

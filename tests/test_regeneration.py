@@ -5,8 +5,8 @@ A printed number passes when ``|printed - recomputed| <= half a unit of its last
 (the digits of an integer's trailing zeros are not taken as significant). The samples:
 
 - ``docs/reproduction.md``: every cell of Tables 2-3 (CSW, FSW, VUFSW, VUFSW-fit at 20 s and 100 s; the paper's
-  columns too); the ablation rows of FSW without projection (to :data:`~afsmc_gym.evaluation.report.TOLERANCE`)
-  and of VUFSW without projection (chaotic: to :data:`~afsmc_gym.evaluation.report.CHAOTIC_TOLERANCE`);
+  columns too); the ablation rows of FSW without projection (to :data:`~afsmc_gym.paper.digits.TOLERANCE`)
+  and of VUFSW without projection (chaotic: to :data:`~afsmc_gym.paper.digits.CHAOTIC_TOLERANCE`);
 - ``docs/fit.md``: the fitted cell beside the paper's VUFSW rows (both horizons, every index) and the published
   distances of CSW, FSW and VUFSW;
 - ``baselines/trained/RESULTS.md``: the controllers' rows and the rows of one single-seed agent group
@@ -30,9 +30,8 @@ from typing import Any
 
 import pytest
 
-from afsmc_gym.evaluation import evaluate
-from afsmc_gym.evaluation.policies import AgentSpec, ControllerSpec
-from afsmc_gym.evaluation.report import CHAOTIC_TOLERANCE, TOLERANCE, paper_distance
+from afsmc_gym.paper.digits import CHAOTIC_TOLERANCE, TOLERANCE
+from afsmc_gym.sim import AgentSpec, ControllerSpec, evaluate, paper_distance
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,7 +165,7 @@ def agents() -> Nested:
 
 # ---------------------------------------------------------------------- the checks
 def reproduction_pairs(text: str, controllers: Nested, without_projection: Nested) -> Pairs:
-    from afsmc_gym.evaluation import paper_table
+    from afsmc_gym.sim import paper_table
 
     paper = paper_table()
     pairs = []
@@ -229,7 +228,7 @@ def results_pairs(text: str, controllers: Nested, agents: Nested) -> Pairs:
 
 
 def leaderboard_pairs(board: Nested) -> Pairs:
-    from afsmc_gym.evaluation.policies import load_agent
+    from afsmc_gym.agents import load_agent
     from afsmc_gym.leaderboard.protocol import Protocol, evaluation_points
     from afsmc_gym.leaderboard.runner import run_agent, run_controllers
 
@@ -328,7 +327,7 @@ def test_an_edited_number_fails(
     ],
 )
 def test_surviving_prints_only_the_digits_within_the_tolerance(value: float, rtol: float, printed: str) -> None:
-    from afsmc_gym.evaluation.report import surviving
+    from afsmc_gym.paper.digits import surviving
 
     assert surviving(value, rtol) == printed
     assert within(printed, value, rtol)

@@ -53,7 +53,7 @@ json.dump({"indices": paper_hex(), "table": reference_table_hash(), "np_sin": nu
 
 def paper_hex() -> dict[str, str]:
     """``{"policy|horizon|joint|index": float.hex}`` of the four controllers on the paper's scenario."""
-    from afsmc_gym.evaluation import evaluate
+    from afsmc_gym.sim import evaluate
 
     table = evaluate(list(POLICIES), horizons=(20.0, 100.0), record=False, jobs=1).table.to_dict()
     return {
