@@ -14,6 +14,7 @@ from numpy.testing import assert_array_equal
 
 from afsmc_gym.leaderboard.protocol import (
     PROTOCOL,
+    PROTOCOL_1,
     Perturbation,
     Point,
     Protocol,
@@ -45,7 +46,8 @@ def test_protocol_round_trip_and_validation() -> None:
 
 def test_protocol_points_are_fixed() -> None:
     pts = evaluation_points(PROTOCOL)
-    assert PROTOCOL.version == "1.0"
+    assert PROTOCOL.version == "2.0" and PROTOCOL_1.version == "1.0"
+    assert pts == evaluation_points(PROTOCOL_1)  # 2.0 changes how points are scored, not the points
     assert len(pts) == 1 + sum(len(a.points) for a in PROTOCOL.axes) + PROTOCOL.random_points
     assert [p.seed for p in pts] == list(range(PROTOCOL.eval_seed, PROTOCOL.eval_seed + len(pts)))
     assert pts == evaluation_points(PROTOCOL)  # the random set is drawn from the protocol's seed
@@ -60,7 +62,8 @@ def _ok(err: float) -> Outcome:
 
 
 def test_score_on_synthetic_outcomes() -> None:
-    proto = quick_protocol()
+    """Version 1.0's all-or-nothing rule: the share of points that succeed."""
+    proto = quick_protocol(PROTOCOL_1)
     pts = evaluation_points(proto)
     thr = proto.criterion.threshold
     outs = []
@@ -86,6 +89,57 @@ def test_score_on_synthetic_outcomes() -> None:
     assert s.version == proto.version and s.nominal_success
     with pytest.raises(ValueError, match="has 1 outcomes"):
         score(pts[:-1], outs[:-1], proto)
+
+
+def test_credit_is_the_margin_band_rule() -> None:
+    """Version 2.0: credit 1 below 0.075 rad, 0 from 0.125 rad, linear between; the worse joint decides."""
+    c = PROTOCOL.criterion
+    assert c.threshold == 0.1 and c.margin == 0.25 and c.band == pytest.approx((0.075, 0.125))
+    assert c.credit(False, (0.0, 0.0749)) == 1.0
+    assert c.credit(False, (0.1, 0.01)) == pytest.approx(0.5)
+    assert c.credit(False, (0.01, 0.1125)) == pytest.approx(0.25)
+    assert c.credit(False, (0.125, 0.0)) == 0.0 and c.credit(False, (3.0, 0.0)) == 0.0
+    assert c.credit(True, (0.0, 0.0)) == 0.0 and c.credit(False, (math.nan, 0.0)) == 0.0
+    # Lipschitz: a shift of d rad moves the credit by at most d / (hi - lo) = 20 d
+    e = np.linspace(0.0, 0.2, 2001)
+    credits = np.array([c.credit(False, (x, 0.0)) for x in e])
+    assert np.all(np.abs(np.diff(credits)) <= 20 * np.diff(e) * (1 + 1e-9))
+    # the flip that version 1.0 made between machines (PPO-s0, random point 17) moves 0.06 of a point in 2.0
+    assert PROTOCOL_1.criterion.credit(False, (0.0998, 0.0)) - PROTOCOL_1.criterion.credit(False, (0.1029, 0.0)) == 1
+    assert c.credit(False, (0.0998, 0.0)) - c.credit(False, (0.1029, 0.0)) == pytest.approx(0.062)
+    with pytest.raises(ValueError, match="margin"):
+        c.__class__(margin=1.0)
+
+
+def test_score_with_margin_on_synthetic_outcomes() -> None:
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+    outs = [_ok(0.1) if p.group == "payload" else _ok(0.01) for p in pts]  # payload points: credit 0.5
+    s = score(pts, outs, proto)
+    assert s.axes["payload"] == pytest.approx(0.5) and s.partial["payload"] == 3
+    assert s.counts["payload"] == (0, 3)  # 0.1 rad is not below the threshold: no success
+    assert s.overall == pytest.approx((len(proto.groups) - 0.5) / len(proto.groups))
+
+
+def test_cvar_on_synthetic_samples() -> None:
+    from afsmc_gym.leaderboard.score import cvar, tail_risk
+
+    assert cvar(range(1, 101)) == pytest.approx(95.5)  # the mean of the worst 10 of 100
+    assert cvar(np.arange(1.0, 16.0)) == pytest.approx((15 + 0.5 * 14) / 1.5)  # 1.5 samples: one and a half
+    assert cvar([2.0, 1.0, 3.0], level=0.0) == pytest.approx(2.0)  # level 0: the mean
+    rng = np.random.default_rng(7)
+    x = rng.exponential(size=200_000)
+    assert cvar(x) == pytest.approx(1 + np.log(10), rel=1e-2)  # exponential(1): VaR ln 10, CVaR 1 + ln 10
+    with pytest.raises(ValueError, match="finite"):
+        cvar([1.0, math.inf])
+    with pytest.raises(ValueError, match="level"):
+        cvar([1.0], level=1.0)
+    outs = [_ok(0.01 * k) for k in range(10)] + [Outcome(True, 1.0, (math.nan,) * 2, (math.nan,) * 2, (math.nan,) * 2)]
+    outs[3] = Outcome(False, math.nan, (0.01, 0.01), (5.0, 1.0), (1.0, 1.0))
+    r = tail_risk(outs, threshold=0.05)
+    assert r["n"] == 11 and r["diverged_rate"] == pytest.approx(1 / 11)
+    assert r["failure_rate"] == pytest.approx(6 / 11)  # tail 0.05 .. 0.09 (5 points) and the diverged one
+    assert r["IAE_median"] == [1.0, 1.0] and r["IAE_cvar"][0] == pytest.approx(5.0)  # m = 1: the worst alone
 
 
 # ---------------------------------------------------------------------- runners: one implementation
@@ -243,13 +297,14 @@ def test_board_quick_with_a_controller_and_a_tiny_agent(tmp_path: Path) -> None:
     argv = ["leaderboard", "--quick", "--entries-dir", str(entries), "--repo", str(repo), "--out", str(out)]
     assert main([*argv, "--jobs", "2"]) == 0
     doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
-    assert doc["protocol_version"] == "1.0-quick"
+    quick = f"{PROTOCOL.version}-quick"
+    assert doc["protocol_version"] == quick
     assert {e["name"] for e in doc["entries"]} == {"CSW", "tiny"}
     for e in doc["entries"]:
-        assert e["score"]["protocol_version"] == "1.0-quick"
+        assert e["score"]["protocol_version"] == quick
         assert len(e["points"]) == len(evaluation_points(quick_protocol()))
     md = (out / "leaderboard.md").read_text(encoding="utf-8")
-    assert "| tiny | agent |" in md and "1.0-quick |" in md
+    assert "| tiny | agent |" in md and f"{quick} |" in md
     assert (out / "leaderboard.csv").read_text(encoding="utf-8").splitlines()[0].startswith("entry,kind,overall,")
     assert (out / "figures" / "leaderboard.png").stat().st_size > 0
     # the same board from one process: the numbers do not depend on --jobs
@@ -316,3 +371,168 @@ def test_sensor_observation_equals_the_robustness_noisy_observation() -> None:
     rng = np.random.default_rng(0)
     obs, noise = rng.normal(size=(5, 14)), rng.normal(size=(5, 4))
     assert_array_equal(sensor_observation(obs, noise), noisy_observation(obs, noise))
+
+
+# ---------------------------------------------------------------------- the command: merge, bad input, locks
+def _controller_entries(root: Path, names: tuple[str, ...] = ("CSW", "VUFSW")) -> Path:
+    for n in names:
+        (root / n).mkdir(parents=True)
+        (root / n / "entry.yaml").write_text(f"kind: controller\npreset: {n}\n", encoding="utf-8")
+    return root
+
+
+def test_entry_is_merged_into_the_board_and_keeps_the_other_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--entry CSW`` re-runs CSW alone and merges its row into the board of --out: VUFSW stays as it was."""
+    from afsmc_gym.cli import main
+    from afsmc_gym.leaderboard import board
+
+    entries = _controller_entries(tmp_path / "entries")
+    out = tmp_path / "board"
+    argv = ["leaderboard", "--quick", "--entries-dir", str(entries), "--out", str(out), "--no-figure"]
+    monkeypatch.setattr("sys.argv", ["afsmc-gym", *argv])  # the command a board records is the one typed
+    assert main(argv) == 0
+    before = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
+    assert [e["name"] for e in before["entries"]] == ["CSW", "VUFSW"]
+    ran: list[list[str]] = []
+    real = board.run_board
+
+    def spy(entries: Any, *a: Any, **k: Any) -> Any:
+        ran.append([e.name for e in entries])
+        return real(entries, *a, **k)
+
+    monkeypatch.setattr(board, "run_board", spy)
+    monkeypatch.setattr("sys.argv", ["afsmc-gym", *argv, "--entry", "CSW"])
+    assert main([*argv, "--entry", "CSW"]) == 0
+    assert ran == [["CSW"]]  # only the named entry was run
+    after = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
+    assert [e["name"] for e in after["entries"]] == ["CSW", "VUFSW"]
+    old, new = ({e["name"]: e for e in d["entries"]} for d in (before, after))
+    assert new["VUFSW"] == old["VUFSW"]  # kept as it was, its command included
+    assert new["CSW"]["points"] == old["CSW"]["points"]  # re-run: the same outcomes
+    assert new["CSW"]["command"].endswith("--entry CSW") and not old["CSW"]["command"].endswith("--entry CSW")
+    assert after["command"] == before["command"]  # the board is still the full run's, one row re-run
+    md = (out / "leaderboard.md").read_text(encoding="utf-8")
+    assert "| VUFSW | controller |" in md and "| **CSW** | controller |" in md
+    assert "re-run since, and merged into this board: CSW by" in md
+    assert len((out / "leaderboard.csv").read_text(encoding="utf-8").splitlines()) == 3
+    # a board of another protocol is not merged into: refused before anything runs
+    doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
+    doc["protocol"]["random_seed"] += 1
+    (out / "leaderboard.json").write_text(json.dumps(doc), encoding="utf-8")
+    ran.clear()
+    assert main([*argv, "--entry", "CSW"]) == 2
+    assert ran == []
+    # --out naming a new folder: a board of the entry alone, where --out says so
+    alone = tmp_path / "alone"
+    argv_alone = ["leaderboard", "--quick", "--entries-dir", str(entries), "--out", str(alone), "--no-figure"]
+    assert main([*argv_alone, "--entry", "CSW"]) == 0
+    assert [e["name"] for e in json.loads((alone / "leaderboard.json").read_text())["entries"]] == ["CSW"]
+
+
+def _fake_agent(folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    (folder / "best_model.zip").write_bytes(b"PK")
+    (folder / "config.yaml").write_text("algo: ppo\nrun: {seed: 3, command: train}\n", encoding="utf-8")
+    return folder
+
+
+def test_add_agent_refuses_an_existing_entry_and_a_folder_without_agent(tmp_path: Path) -> None:
+    from afsmc_gym.leaderboard.entries import add_agent_entry, load_entry
+
+    entries = tmp_path / "entries"
+    run = _fake_agent(tmp_path / "runs" / "ppo-s3")
+    add_agent_entry(entries, run, "PPO-s3", repo=tmp_path)
+    assert load_entry(entries / "PPO-s3").path == "runs/ppo-s3"
+    with pytest.raises(FileExistsError, match=r"'PPO-s3' exists already.*--force"):
+        add_agent_entry(entries, run, "PPO-s3", repo=tmp_path)
+    other = _fake_agent(tmp_path / "runs" / "ppo-s4")
+    add_agent_entry(entries, other, "PPO-s3", repo=tmp_path, force=True)
+    assert load_entry(entries / "PPO-s3").path == "runs/ppo-s4"
+    empty = tmp_path / "runs" / "empty"
+    empty.mkdir()
+    (empty / "config.yaml").write_text("algo: ppo\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"holds no agent.*best_model\.zip is missing"):
+        add_agent_entry(entries, empty, "E", repo=tmp_path)
+    assert not (entries / "E").exists()
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        add_agent_entry(entries, tmp_path / "nowhere", "N", repo=tmp_path)
+    with pytest.raises(ValueError, match="entry name"):
+        add_agent_entry(entries, other, "../x", repo=tmp_path)
+
+
+def test_cli_bad_input_is_refused_before_any_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from afsmc_gym.cli import main
+    from afsmc_gym.leaderboard import board
+    from afsmc_gym.leaderboard.cli import main as module_main  # python -m afsmc_gym.leaderboard
+
+    def never(*a: Any, **k: Any) -> Any:
+        raise AssertionError("the protocol ran")
+
+    monkeypatch.setattr(board, "run_board", never)
+    entries = _controller_entries(tmp_path / "entries", ("CSW",))
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x", encoding="utf-8")
+    base = ["--quick", "--entries-dir", str(entries)]
+    for run in (lambda argv: main(["leaderboard", *argv]), module_main):
+        assert run([*base, "--out", str(a_file)]) == 2
+        assert "--out" in capsys.readouterr().err
+    # a malformed entry: the file and the line, no parser traceback
+    (entries / "BAD").mkdir()
+    (entries / "BAD" / "entry.yaml").write_text("kind: controller\npreset: [CSW\n", encoding="utf-8")
+    assert module_main([*base, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "BAD/entry.yaml, line 3" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+    # an agent entry whose folder holds no agent
+    (entries / "BAD" / "entry.yaml").write_text("kind: agent\npath: runs/none\n", encoding="utf-8")
+    (tmp_path / "runs" / "none").mkdir(parents=True)
+    assert module_main([*base, "--repo", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "entry 'BAD'" in capsys.readouterr().err
+    # --add-agent over an existing entry, and --force without --add-agent
+    run_dir = _fake_agent(tmp_path / "runs" / "ppo")
+    add = ["leaderboard", "--entries-dir", str(entries), "--repo", str(tmp_path), "--add-agent", str(run_dir)]
+    assert main([*add, "--name", "CSW"]) == 2
+    assert "exists already" in capsys.readouterr().err
+    assert load_entry_kind(entries / "CSW") == "controller"
+    assert main(["leaderboard", "--force"]) == 2
+    assert main(["leaderboard", "--entry", "../etc"]) == 2
+
+
+def load_entry_kind(folder: Path) -> str:
+    from afsmc_gym.leaderboard.entries import load_entry
+
+    return load_entry(folder).kind
+
+
+def test_folder_lock_refuses_a_second_writer(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two runs on one --out: the second is refused at once (naming the folder and the holder); the lock goes with
+    the first run, in another process as in this one."""
+    import subprocess
+    import sys
+
+    from afsmc_gym.cli import main
+    from afsmc_gym.io import LOCK_NAME, FolderInUseError, folder_lock
+    from afsmc_gym.leaderboard import board
+
+    out = tmp_path / "board"
+    with folder_lock(out):
+        assert (out / LOCK_NAME).is_file()
+        with pytest.raises(FolderInUseError, match=r"'.*board' is in use by another run \(pid"), folder_lock(out):
+            pass
+        probe = f"from afsmc_gym.io import folder_lock\nwith folder_lock(r'{out}'):\n    pass\n"
+        child = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=REPO)
+        assert child.returncode == 1 and "FolderInUseError" in child.stderr
+
+        def never(*a: Any, **k: Any) -> Any:
+            raise AssertionError("the protocol ran")
+
+        monkeypatch.setattr(board, "run_board", never)
+        entries = _controller_entries(tmp_path / "entries", ("CSW",))
+        assert main(["leaderboard", "--quick", "--entries-dir", str(entries), "--out", str(out)]) == 2
+    assert not (out / LOCK_NAME).exists()
+    with folder_lock(out):  # free again
+        pass

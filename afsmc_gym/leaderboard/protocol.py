@@ -12,6 +12,14 @@ axes at once) drawn from :attr:`Protocol.random_seed`. A point succeeds when the
 horizon and the mean ``|e_i|`` over the last ``window`` seconds, ``(IAE_i(T) - IAE_i(T - window)) / window``
 on the plant's 1 ms grid, is below ``threshold`` rad on both joints. An axis's score is the share of its points
 that succeed; the overall score is the mean of the axis scores (the random set counts as one axis).
+
+From version 2.0 a point is scored by its *credit* (:meth:`Criterion.credit`) instead of its success: 1 below
+the margin band ``threshold * (1 - margin)``, 0 above ``threshold * (1 + margin)`` (and when the run diverges),
+and linear in between, the worse joint deciding. A score is then a Lipschitz function of the measured tail
+errors (a change of ``d`` rad in one point's tail error moves that point's credit by at most
+``d / (2 margin threshold)``), so a perturbation far below the protocol's resolution, such as the ``1e-10``
+differences of the agents' indices between machines, can no longer flip a point between 0 and 1. Version 1.0
+(:data:`PROTOCOL_1`, ``margin = 0``) is kept to reproduce the board it scored.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ from afsmc_gym.dynamics import PlantParams
 
 __all__ = [
     "PROTOCOL",
+    "PROTOCOL_1",
     "Axis",
     "Criterion",
     "Perturbation",
@@ -106,15 +115,42 @@ class Axis:
 @dataclass(frozen=True)
 class Criterion:
     """Success: no divergence over the horizon, and the mean ``|e_i|`` over the last ``window`` s below
-    ``threshold`` rad on both joints."""
+    ``threshold`` rad on both joints. ``margin`` (relative, in ``[0, 1)``) is the half-width of the band around
+    the threshold in which a point earns partial credit (:meth:`credit`); 0 is the all-or-nothing rule of
+    version 1.0."""
 
     horizon: float = 20.0
     window: float = 5.0
     threshold: float = 0.1
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         if not (0 < self.window <= self.horizon) or not (self.threshold > 0):
             raise ValueError(f"criterion needs 0 < window <= horizon and threshold > 0, got {self!r}")
+        if not (isinstance(self.margin, (int, float)) and 0 <= self.margin < 1):
+            raise ValueError(f"criterion margin must be a number in [0, 1), got {self.margin!r}")
+
+    @property
+    def band(self) -> tuple[float, float]:
+        """The tail errors (rad) between which a point earns partial credit: ``threshold * (1 -+ margin)``."""
+        return self.threshold * (1 - self.margin), self.threshold * (1 + self.margin)
+
+    def credit(self, diverged: bool, tail_error: tuple[float, ...]) -> float:
+        """A point's credit in [0, 1] from its run: 0 if it diverged (or a tail error is not finite); otherwise,
+        with ``e`` the larger tail error of the joints, 1 for ``e < lo``, 0 for ``e >= hi`` and
+        ``(hi - e) / (hi - lo)`` between, where ``(lo, hi)`` is :attr:`band`. With ``margin = 0`` it is 1 for
+        ``e < threshold`` and 0 otherwise: the success of version 1.0 exactly."""
+        if diverged or not all(math.isfinite(e) for e in tail_error):
+            return 0.0
+        e = max(tail_error)
+        if self.margin == 0:
+            return 1.0 if e < self.threshold else 0.0
+        lo, hi = self.band
+        if e < lo:
+            return 1.0
+        if e >= hi:
+            return 0.0
+        return (hi - e) / (hi - lo)
 
 
 @dataclass(frozen=True)
@@ -246,8 +282,8 @@ _RULES = (
     "with several seeds enters each seed as its own entry (name-s0, name-s1, ...)."
 )
 
-#: The current protocol, version 1.0 (``docs/protocol.md`` is generated from it).
-PROTOCOL = Protocol(
+#: Version 1.0 of the protocol: all-or-nothing points (kept to reproduce the board it scored).
+PROTOCOL_1 = Protocol(
     version="1.0",
     criterion=Criterion(horizon=20.0, window=5.0, threshold=0.1),
     axes=(
@@ -329,6 +365,29 @@ PROTOCOL = Protocol(
 )
 
 
+#: Measured before version 2.0 was fixed: the tail errors' shift when the initial state moves by 1e-10 rad
+#: (agents, points whose tail error lies within a factor 2 of the threshold).
+_MARGIN_NOTE = (
+    "0.25 (points between 0.075 and 0.125 rad earn partial credit, linear in the tail error): version 1.0's "
+    "all-or-nothing points flipped between machines (PPO-s0 0.583 against 0.588: its random point 17 ends at "
+    "0.0998 rad on one machine and 0.1029 on another). Moving the initial state by 1e-10 rad moved PPO-s0's "
+    "tail errors by at most 6e-9 rad on the points without delays and by 1e-6 to 1.4e-2 rad on the points "
+    "with delays and noise, where the closed loop amplifies small differences; the band's half-width, "
+    "0.025 rad, is about twice the largest shift measured, and a shift of d rad moves a point's credit by at "
+    "most d / 0.05, so such a shift moves an axis score by a few hundredths of a point at most instead of a "
+    "whole point. The band stays clear of the nominal runs (at most 0.045 rad) and of the runs that lose "
+    "tracking (0.3 rad and more)"
+)
+
+#: The current protocol, version 2.0 (``docs/protocol.md`` is generated from it): version 1.0's points with a
+#: margin band of 25 % around the threshold (:meth:`Criterion.credit`).
+PROTOCOL = PROTOCOL_1.replace(
+    version="2.0",
+    criterion=replace(PROTOCOL_1.criterion, margin=0.25),
+    notes={**PROTOCOL_1.notes, "margin": _MARGIN_NOTE},
+)
+
+
 def quick_protocol(protocol: Protocol = PROTOCOL) -> Protocol:
     """A reduced protocol to check the machinery (tests, ``--quick``): 2 s runs with a 1 s window, three points per
     axis (the first, the middle and the last), 2 random points. Not for scoring."""
@@ -402,10 +461,28 @@ def protocol_markdown(protocol: Protocol = PROTOCOL) -> str:
         f"{_fmt(c.window)} s` on the plant's 1 ms grid, is below **{_fmt(c.threshold)} rad on both joints**. "
         "The same absolute criterion for every policy.",
         "",
+    ]
+    if c.margin:
+        lo, hi = c.band
+        lines += [
+            f"A point's **credit** is 1 when the larger of its two tail errors `e` is below {_fmt(lo)} rad, 0 when "
+            f"`e >= {_fmt(hi)}` rad or the run diverges, and `({_fmt(hi)} - e) / {_fmt(hi - lo)}` in between: a "
+            f"band of {_fmt(100 * c.margin)} % around the threshold in which the credit falls linearly. A change "
+            f"of `d` rad in a tail error moves the point's credit by at most `d / {_fmt(hi - lo)}`, so a "
+            "perturbation far below the protocol's resolution (the last digits of the indices, which differ "
+            "between machines) cannot flip a point between success and failure.",
+            "",
+        ]
+    lines += [
         "## Scores",
         "",
-        "- Per axis: the share of the axis's points that succeed (in [0, 1]); the random set is scored the same "
-        "way, as one more axis (`random`).",
+        (
+            "- Per axis: the mean credit of the axis's points (in [0, 1]); the random set is scored the same "
+            "way, as one more axis (`random`)."
+            if c.margin
+            else "- Per axis: the share of the axis's points that succeed (in [0, 1]); the random set is scored "
+            "the same way, as one more axis (`random`)."
+        ),
         f"- Overall: the mean of the {len(protocol.groups)} axis scores.",
         f"- Also reported, not scored: the nominal point's success and its IAE per joint over {_fmt(c.horizon)} s.",
         "",

@@ -43,7 +43,10 @@ from afsmc_gym.wrappers.actuator import (
     sensor_observation,
 )
 
-__all__ = ["Outcome", "Outcomes", "effect_settings", "run_agent", "run_controllers"]
+__all__ = ["Outcome", "Outcomes", "effect_settings", "predict_cost", "run_agent", "run_controllers"]
+
+#: Plant steps of the single-env run that :func:`run_controllers` times each controller's ``predict`` on.
+COST_STEPS = 2000
 
 FloatArray = NDArray[np.float64]
 
@@ -94,6 +97,39 @@ class Outcomes:
     meta: dict[str, Any] = field(default_factory=dict)
 
 
+def _cost(samples_ns: Sequence[int]) -> dict[str, float]:
+    """Median and 99th percentile (microseconds) of per-step times in nanoseconds."""
+    if not samples_ns:
+        return {"median_us": math.nan, "p99_us": math.nan, "steps": 0}
+    a = np.asarray(samples_ns, dtype=np.float64) / 1e3
+    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)), "steps": int(a.size)}
+
+
+def predict_cost(name: str, steps: int = COST_STEPS, config: Any = None) -> dict[str, float]:
+    """The compute time of one control step of the controller ``name`` acting alone (one env, ``predict`` on one
+    observation, as an agent acts): median and 99th percentile in microseconds over ``steps`` steps of the
+    paper's scenario (the plant's step is not counted)."""
+    import gymnasium as gym
+
+    from afsmc_gym.controllers import make_controller
+
+    ctrl = make_controller(name, config, dt=1e-3)
+    env = gym.make("TwoLinkTracking-v0", horizon=steps * 1e-3)
+    obs, _ = env.reset(seed=0)
+    start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
+    times = []
+    for _ in range(steps):
+        t = time.perf_counter_ns()
+        a, _ = ctrl.predict(obs, state=None, episode_start=start, deterministic=True)
+        times.append(time.perf_counter_ns() - t)
+        start = None
+        obs, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            break
+    env.close()
+    return _cost(times[1:])  # the first call may compile
+
+
 def effect_settings(point: Point, protocol: Protocol, period: float) -> dict[str, Any]:
     """The keyword arguments of :func:`afsmc_gym.wrappers.apply_actuator` for ``point`` on a policy acting every
     ``period`` s (delays and the torque-noise hold in its control periods)."""
@@ -140,9 +176,17 @@ def _outcome(
 
 
 def run_controllers(
-    names: Sequence[str], points: Sequence[Point], protocol: Protocol, *, configs: dict[str, Any] | None = None
+    names: Sequence[str],
+    points: Sequence[Point],
+    protocol: Protocol,
+    *,
+    configs: dict[str, Any] | None = None,
+    cost: bool = False,
 ) -> dict[str, Outcomes]:
-    """Run the controllers ``names`` ("CSW", "FSW", "VUFSW", "VUFSW-fit") on every point, all in one vector env."""
+    """Run the controllers ``names`` ("CSW", "FSW", "VUFSW", "VUFSW-fit") on every point, all in one vector env.
+
+    With ``cost``, each controller's compute time per control step acting alone (:func:`predict_cost`) goes
+    into its ``meta["cost"]`` (not part of the outcomes)."""
     from afsmc_gym.controllers import make_controller
 
     t0, c0 = time.perf_counter(), time.process_time()
@@ -219,7 +263,10 @@ def run_controllers(
         outs = [
             _outcome(not alive[i], diverged_at[i], iae_start[i], iae[i], isv[i], protocol.criterion.window) for i in idx
         ]
-        out[name] = Outcomes(list(points), outs, elapsed=elapsed / m, cpu=cpu / m, meta={"batched_envs": total})
+        meta: dict[str, Any] = {"batched_envs": total}
+        if cost:
+            meta["cost"] = predict_cost(name, config=(configs or {}).get(name))
+        out[name] = Outcomes(list(points), outs, elapsed=elapsed / m, cpu=cpu / m, meta=meta)
     return out
 
 
@@ -229,6 +276,7 @@ def run_agent(agent: Any, points: Sequence[Point], protocol: Protocol, *, name: 
     t0, c0 = time.perf_counter(), time.process_time()
     outs = []
     period = None
+    times: list[int] = []
     for point in points:
         base = agent.make_env(protocol.criterion.horizon)
         period = effect_period(base)
@@ -240,7 +288,9 @@ def run_agent(agent: Any, points: Sequence[Point], protocol: Protocol, *, name: 
         start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
         diverged, at = False, math.nan
         while True:
+            tp = time.perf_counter_ns()
             action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
+            times.append(time.perf_counter_ns() - tp)
             start = None
             if not np.all(np.isfinite(np.asarray(action, dtype=np.float64))):
                 diverged, at = True, float(getattr(env.unwrapped, "time", math.nan))
@@ -262,5 +312,5 @@ def run_agent(agent: Any, points: Sequence[Point], protocol: Protocol, *, name: 
         outs,
         elapsed=time.perf_counter() - t0,
         cpu=time.process_time() - c0,
-        meta={"name": name, "control_period": period},
+        meta={"name": name, "control_period": period, "cost": _cost(times[1:])},
     )
