@@ -255,3 +255,46 @@ def test_randomized_actuator_draws_settings_per_reset_and_is_seeded() -> None:
     assert_array_equal(_run(zero, acts)["x"], _run(_plain(), acts)["x"])
     with pytest.raises(ValueError, match="unknown actuator setting"):
         RandomizedActuator(_plain(), payload=(0, 1))
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "match"),
+    [
+        (lambda env: ActionDelay(env, float("nan")), ValueError, "action delay .* must be an integer"),
+        (lambda env: ActionDelay(env, 10**12), ValueError, "at most 100000 control periods"),
+        (lambda env: ActionDelay(env, "3"), TypeError, "action delay"),
+        (lambda env: ObservationDelay(env, -2), ValueError, "observation delay .* >= 0"),
+        (lambda env: ObservationDelay(env, 2.5), ValueError, "observation delay .* must be an integer"),
+        (lambda env: TorqueResponse(env, float("nan")), ValueError, "tau .* finite and >= 0"),
+        (lambda env: TorqueResponse(env, -0.01), ValueError, "tau .* finite and >= 0"),
+        (lambda env: TorqueNoise(env, float("inf")), ValueError, r"torque noise std \(N\*m\) must be finite"),
+        (lambda env: TorqueNoise(env, 1.0, hold=0), ValueError, "hold must be an integer >= 1"),
+        (lambda env: SensorNoise(env, [0.1, -1.0, 0.1, 0.1]), ValueError, "sensor noise std"),
+        (lambda env: _randomized(env, torque_noise_interval=-0.01), ValueError, "torque_noise_interval .* > 0"),
+        (lambda env: _randomized(env, torque_noise_interval=math.nan), ValueError, "torque_noise_interval .* finite"),
+        (lambda env: _randomized(env, torque_noise_interval=0.0105), ValueError, "whole number of control periods"),
+        (lambda env: _randomized(env, action_delay=(0.0, 1e9)), ValueError, "at most 100000"),
+        (lambda env: _randomized(env, observation_delay=(0.0, math.nan)), ValueError, "finite and >= 0"),
+        (lambda env: _randomized(env, torque_tau=(0.2, 0.1)), ValueError, "lo <= hi"),
+    ],
+)
+def test_bad_settings_are_refused_and_leave_the_env_untouched(make: Any, error: type, match: str) -> None:
+    """NaN, negative and absurd delays, intervals, time constants and noise levels raise an error naming the
+    setting before the wrapper installs anything: the env underneath still steps as before."""
+    env = _plain()
+    step = env.unwrapped.step
+    with pytest.raises(error, match=match):
+        make(env)
+    assert env.unwrapped.step == step and "step" not in vars(env.unwrapped)
+
+
+def _randomized(env: gym.Env[Any, Any], **kw: Any) -> gym.Env[Any, Any]:
+    from afsmc_gym.wrappers import RandomizedActuator
+
+    return RandomizedActuator(env, **kw)
+
+
+def test_delay_lines_are_bounded_in_memory() -> None:
+    with pytest.raises(ValueError, match="GiB of history"):
+        Delay(50_000, 10_000, 14)
+    assert Delay(100_000, 1, 14).size == 100_001  # the longest delay of one env is allowed

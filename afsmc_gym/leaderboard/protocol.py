@@ -205,6 +205,8 @@ class Protocol:
                 for v in (*a.points, *a.random):
                     if not is_whole_multiple(v, self.delay_unit):
                         raise ValueError(f"axis {a.name}: {v} s is not a multiple of delay_unit {self.delay_unit} s")
+        for name in ("torque_noise_interval", "delay_unit", "controller_period"):
+            check_number(getattr(self, name), f"Protocol.{name}", positive=True, allow_str=False, type_error=ValueError)
         if self.random_points < 0:
             raise ValueError(f"random_points must be >= 0, got {self.random_points}")
         if set(self.training_seeds) & set(range(self.eval_seed, self.eval_seed + 10_000)):

@@ -75,12 +75,20 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
+#: The longest delay line, in control periods (100 s at 1 ms): a longer delay is a mistake, not a plant, and its
+#: ring buffer would take memory without bound (a delay of 1e12 periods asked for terabytes).
+MAX_DELAY_STEPS = 100_000
+#: The most memory (bytes) a delay line of a batch may take.
+MAX_DELAY_BYTES = 2**31
+
 #: Stream tags of :class:`GaussianNoise` (part of the seed sequence, so that two effects seeded alike differ).
 MEASUREMENT_STREAM = 1_000_003
 TORQUE_STREAM = 2_000_003
 
 
 def _steps(name: str, value: Any, n: int) -> IntArray:
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name} must be an integer number of control periods (or one per env), got {value!r}")
     arr = np.asarray(value)
     if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer) or arr.dtype.kind == "f"):
         raise TypeError(f"{name} must be an integer number of control periods (or one per env), got {value!r}")
@@ -93,6 +101,11 @@ def _steps(name: str, value: Any, n: int) -> IntArray:
         arr = np.full(n, int(arr), dtype=np.int64)
     if arr.shape != (n,) or np.any(arr < 0):
         raise ValueError(f"{name} must be an integer >= 0 or one per env (shape ({n},)), got {np.asarray(value)!r}")
+    if np.any(arr > MAX_DELAY_STEPS):
+        raise ValueError(
+            f"{name} must be at most {MAX_DELAY_STEPS} control periods, got {int(arr.max())} (a delay line that "
+            "long is not an actuator; check the units: delays count control periods, not seconds or plant steps)"
+        )
     return arr
 
 
@@ -119,10 +132,17 @@ class Delay:
     their input back unchanged (a delay of 0 everywhere returns the input array itself).
     """
 
-    def __init__(self, steps: Any, num_envs: int, width: int) -> None:
+    def __init__(self, steps: Any, num_envs: int, width: int, *, name: str = "delay steps") -> None:
         self.num_envs, self.width = int(num_envs), int(width)
-        self.steps = _steps("delay steps", steps, self.num_envs)
+        self.steps = _steps(name, steps, self.num_envs)
         self.size = int(self.steps.max(initial=0)) + 1
+        need = self.size * self.num_envs * self.width * 8
+        if need > MAX_DELAY_BYTES:
+            raise ValueError(
+                f"{name} of {self.size - 1} control periods over {self.num_envs} envs would hold "
+                f"{need / 2**30:.1f} GiB of history (at most {MAX_DELAY_BYTES / 2**30:.0f} GiB): shorten the delay or "
+                "split the batch"
+            )
         self._buf = np.zeros((self.size, self.num_envs, self.width))
         self._pos = 0
         self._rows = np.arange(self.num_envs)
@@ -202,7 +222,14 @@ class GaussianNoise:
     """
 
     def __init__(
-        self, std: ArrayLike, seeds: ArrayLike, *, width: int, stream: int = TORQUE_STREAM, hold: int = 1
+        self,
+        std: ArrayLike,
+        seeds: ArrayLike,
+        *,
+        width: int,
+        stream: int = TORQUE_STREAM,
+        hold: int = 1,
+        name: str = "noise std",
     ) -> None:
         sd = np.asarray(seeds)
         if sd.dtype == bool or not np.issubdtype(sd.dtype, np.integer) or sd.ndim != 1 or np.any(sd < 0):
@@ -212,7 +239,7 @@ class GaussianNoise:
         if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
             raise ValueError(f"hold must be an integer >= 1 (control periods), got {hold!r}")
         self.hold, self.stream = int(hold), int(stream)
-        self.std = _nonneg("noise std", std, (self.num_envs, self.width))
+        self.std = _nonneg(name, std, (self.num_envs, self.width))
         self._noisy = np.flatnonzero(np.any(self.std > 0, axis=1))
         self._block = -1
         self._table = np.zeros((0, self.num_envs, self.width))
@@ -334,8 +361,9 @@ class ActionDelay(_PortWrapper):
     """The torque applied at control period ``j`` is the one commanded at ``j - steps`` (zero before)."""
 
     def __init__(self, env: gym.Env[Any, Any], steps: int) -> None:
+        delay = Delay(steps, 1, 2, name="action delay")  # checked before the env is touched
         super().__init__(env)
-        self.delay = Delay(steps, 1, 2)
+        self.delay = delay
 
     def _on_reset(self, obs: Any) -> Any:
         self.delay.reset(0.0)
@@ -351,8 +379,9 @@ class ObservationDelay(_PortWrapper):
     """The observation seen after control period ``j`` is the one of ``j - steps`` (the first one before)."""
 
     def __init__(self, env: gym.Env[Any, Any], steps: int) -> None:
+        _steps("observation delay", steps, 1)  # checked before the env is touched
         super().__init__(env)
-        self.delay = Delay(steps, 1, int(np.prod(self.port.observation_space.shape)))
+        self.delay = Delay(steps, 1, int(np.prod(self.port.observation_space.shape)), name="observation delay")
 
     def _on_reset(self, obs: Any) -> Any:
         self.delay.reset(_row(obs))
@@ -368,6 +397,7 @@ class TorqueResponse(_PortWrapper):
     """First-order torque response of time constant ``tau`` s (exact over each control period; 0 at reset)."""
 
     def __init__(self, env: gym.Env[Any, Any], tau: float) -> None:
+        _nonneg("torque response tau (s)", tau, (1,))  # checked before the env is touched
         super().__init__(env)
         self.lag = FirstOrderLag(tau, float(self.port.control_period), 1, 2)
 
@@ -386,8 +416,10 @@ class TorqueNoise(_PortWrapper):
     seeded at every reset from the plant env's ``np_random``."""
 
     def __init__(self, env: gym.Env[Any, Any], std: ArrayLike, hold: int = 1) -> None:
+        # checked before the env is touched
+        noise = GaussianNoise(std, [0], width=2, stream=TORQUE_STREAM, hold=hold, name="torque noise std (N*m)")
         super().__init__(env)
-        self.noise = GaussianNoise(std, [0], width=2, stream=TORQUE_STREAM, hold=hold)
+        self.noise = noise
 
     def _on_reset(self, obs: Any) -> Any:
         self.noise.reset([noise_seed(self.port.np_random)] if self.noise.active else None)
@@ -405,8 +437,10 @@ class SensorNoise(_PortWrapper):
     ``np_random``. The first observation (at reset) is measured too."""
 
     def __init__(self, env: gym.Env[Any, Any], std: ArrayLike) -> None:
+        # checked before the env is touched
+        noise = GaussianNoise(std, [0], width=4, stream=MEASUREMENT_STREAM, name="sensor noise std (rad, rad/s)")
         super().__init__(env)
-        self.noise = GaussianNoise(std, [0], width=4, stream=MEASUREMENT_STREAM)
+        self.noise = noise
 
     def _measure(self, obs: Any) -> Any:
         out = sensor_observation(_row(obs), self.noise.sample(self._k))[0]
@@ -456,13 +490,25 @@ class RandomizedActuator(_PortWrapper):
     """
 
     def __init__(self, env: gym.Env[Any, Any], *, torque_noise_interval: float = 0.01, **ranges: Any) -> None:
-        super().__init__(env)
+        # every setting is checked before the env is touched
         unknown = sorted(set(ranges) - set(RANDOMIZED_SETTINGS))
         if unknown:
             raise ValueError(f"unknown actuator setting(s) {unknown}; valid: {list(RANDOMIZED_SETTINGS)}")
-        self.ranges = {k: _range(k, ranges.get(k, 0.0)) for k in RANDOMIZED_SETTINGS}
-        self.period = float(self.port.control_period)
-        self.hold = max(1, round(float(torque_noise_interval) / self.period))
+        checked = {k: _range(k, ranges.get(k, 0.0)) for k in RANDOMIZED_SETTINGS}
+        period = float(physical_env(env).control_period)
+        interval = check_number(torque_noise_interval, "torque_noise_interval (s)", positive=True, allow_str=False)
+        hold = whole_steps(interval, period, what="torque_noise_interval", minimum=1)
+        for name in ("action_delay", "observation_delay"):
+            longest = math.floor(checked[name][1] / period + 1e-9)
+            if longest > MAX_DELAY_STEPS:
+                raise ValueError(
+                    f"{name} range {checked[name]} s reaches {longest} control periods of {period} s; "
+                    f"at most {MAX_DELAY_STEPS} (check the units: seconds)"
+                )
+        super().__init__(env)
+        self.ranges = checked
+        self.period = period
+        self.hold = hold
         self.settings: dict[str, float] = {}
         self._effects: tuple[Any, ...] = ()
 
@@ -482,8 +528,8 @@ class RandomizedActuator(_PortWrapper):
         tnoise = GaussianNoise(u["torque_noise"], [noise_seed(rng)], width=2, stream=TORQUE_STREAM, hold=self.hold)
         snoise = GaussianNoise([sq, sdq, sq, sdq], [noise_seed(rng)], width=4, stream=MEASUREMENT_STREAM)
         lag = FirstOrderLag(u["torque_tau"], self.period, 1, 2)
-        adelay = Delay(ka, 1, 2)
-        odelay = Delay(ko, 1, int(np.prod(self.port.observation_space.shape)))
+        adelay = Delay(ka, 1, 2, name="action_delay")
+        odelay = Delay(ko, 1, int(np.prod(self.port.observation_space.shape)), name="observation_delay")
         adelay.reset(0.0)
         row = _row(obs)
         seen = sensor_observation(row, snoise.sample(0)) if snoise.active else row
