@@ -815,3 +815,49 @@ def test_noise_and_mixed_grid_values_equal_lockstep_values() -> None:
     grid = dist.grid_value(times)
     assert grid.shape == (times.size, len(scen), 2)
     assert same(grid, np.stack([dist.value(np.full(len(scen), t)) for t in times]))
+
+
+# ---------------------------------------------------------------------- tail risk and the output lock
+def test_cvar_on_synthetic_samples() -> None:
+    from afsmc_gym.robustness.stats import cvar
+
+    assert cvar(np.arange(1.0, 101.0)) == pytest.approx(95.5)  # the mean of the worst 10 of 100
+    assert cvar(np.arange(1.0, 16.0)) == pytest.approx((15 + 0.5 * 14) / 1.5)  # 1.5 samples: one and a half
+    assert cvar([3.0, 1.0, 2.0], level=0.0) == pytest.approx(2.0)  # level 0: the mean
+    x = np.random.default_rng(3).exponential(size=200_000)
+    assert cvar(x) == pytest.approx(1 + math.log(10), rel=1e-2)  # exponential(1): CVaR90 = 1 + ln 10
+    assert math.isnan(cvar([]))
+    with pytest.raises(ValueError, match="finite"):
+        cvar([1.0, math.nan])
+    with pytest.raises(ValueError, match="level"):
+        cvar([1.0], level=1.5)
+
+
+def test_summary_reports_cvar_and_failure_rate() -> None:
+    from afsmc_gym.robustness.stats import cvar
+
+    cfg = small_config(policies=["CSW"], sweeps=None, monte_carlo={"n": 9})
+    scen = generate_scenarios(cfg)
+    bad = Scenario(**{**_diverging(scen[0], len(scen)).__dict__, "group": "monte_carlo"})
+    result = run_benchmark(cfg, [*scen, bad], jobs=1)
+    e = summarize(result)["CSW"]
+    assert e["n"] == 10 and e["failure_rate"] == e["diverged"] == pytest.approx(0.1)
+    runs = result.runs["CSW"]
+    pos = {int(s): r for r, s in enumerate(runs.scenario_ids.tolist())}
+    finished = [runs.indices["IAE"][pos[s.id], 0] for s in scen if s.group == "monte_carlo"]
+    st = e["indices"]["IAE"]["rod1"]
+    assert st["cvar90"] == pytest.approx(cvar(finished)) and st["median"] <= st["cvar90"] <= st["worst"]
+    # 9 finished runs: the worst 10 % is 0.9 of the worst run
+    assert st["cvar90"] == pytest.approx(max(finished))
+    assert "CVaR90" in summary_markdown(result) and "failure rate" in summary_markdown(result)
+
+
+def test_cli_refuses_an_output_folder_in_use(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from afsmc_gym.io import LOCK_NAME, folder_lock
+
+    out = tmp_path / "out"
+    with folder_lock(out):
+        assert rcli.main(["--policy", "CSW", "--n", "1", "--out", str(out), "--no-progress"]) == 2
+        assert "is in use by another run" in capsys.readouterr().err
+        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME]  # nothing written beside the holder's lock
+    assert not out.joinpath(LOCK_NAME).exists()

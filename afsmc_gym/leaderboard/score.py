@@ -16,32 +16,9 @@ from typing import Any
 
 from afsmc_gym.leaderboard.protocol import Point, Protocol
 from afsmc_gym.leaderboard.runner import Outcome
+from afsmc_gym.robustness.stats import cvar  # one CVaR for the Monte Carlo and the leaderboard
 
 __all__ = ["Score", "cvar", "score", "tail_risk"]
-
-
-def cvar(values: Sequence[float], level: float = 0.9) -> float:
-    """The conditional value at risk of ``values`` (larger is worse) at ``level``: the mean of the worst
-    ``1 - level`` share of the sample, the boundary sample weighted by the share of it that falls inside.
-
-    With ``n`` values sorted from the worst, ``m = (1 - level) n`` and ``k = floor(m)``:
-    ``(x_1 + ... + x_k + (m - k) x_{k+1}) / m``; for 100 values ``1 .. 100`` at 90 % that is the mean of
-    ``91 .. 100``, 95.5. Non-finite values raise ``ValueError`` (leave diverged runs out and count them apart);
-    an empty sample gives NaN.
-    """
-    if not (isinstance(level, (int, float)) and 0 <= level < 1):
-        raise ValueError(f"CVaR level must be a number in [0, 1), got {level!r}")
-    x = sorted((float(v) for v in values), reverse=True)
-    if not all(math.isfinite(v) for v in x):
-        raise ValueError(f"CVaR needs finite values, got {[v for v in x if not math.isfinite(v)][:3]}")
-    if not x:
-        return math.nan
-    m = (1.0 - level) * len(x)
-    k = math.floor(m + 1e-12)
-    total = math.fsum(x[:k])
-    if k < len(x) and m > k:
-        total += (m - k) * x[k]
-    return total / m if m > 0 else x[0]
 
 
 def tail_risk(outcomes: Sequence[Outcome], threshold: float, level: float = 0.9) -> dict[str, Any]:

@@ -6,21 +6,31 @@ Reads the scenario description (a YAML file, :mod:`afsmc_gym.robustness.config`;
 defaults, which ``configs/robustness.yaml`` writes out), runs the controllers batched on the native vector env
 (and any trained agent, one env at a time), prints the Monte-Carlo summary table and writes ``scenarios.csv``,
 ``runs.csv``, ``results.json``, ``summary.md`` and two figures into ``--out``, each file atomically.
-Command-line options override the file's top-level settings. Bad input prints
+Command-line options override the file's top-level settings. The folders written (``--out``, ``--docs``) are
+checked and held for the run before it starts (:func:`afsmc_gym.io.folder_lock`): a second run on the same
+folder is refused at once instead of mixing its files with the first's. Bad input prints
 ``afsmc-gym robustness: error: ...`` (naming the bad value) and exits with status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from afsmc_gym.argtypes import nonnegative_int, positive_float, positive_int
-from afsmc_gym.checks import CLI_ERRORS
+from afsmc_gym.argtypes import nonnegative_int, positive_float
+from afsmc_gym.cliargs import (
+    add_agent_option,
+    add_jobs_option,
+    add_out_option,
+    add_policy_option,
+    command_line,
+    standalone_main,
+)
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
@@ -29,16 +39,9 @@ PROG = "afsmc-gym robustness"
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--config", help="scenario YAML (default: the built-in defaults = configs/robustness.yaml)")
-    p.add_argument("--out", default="outputs/robustness", help="output folder (default: %(default)s)")
-    p.add_argument(
-        "--policy",
-        action="append",
-        metavar="NAME",
-        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable; default: the config's)",
-    )
-    p.add_argument(
-        "--agent", action="append", default=[], metavar="PATH", help="a trained agent run folder or zip (repeatable)"
-    )
+    add_out_option(p, "outputs/robustness")
+    add_policy_option(p, "the config's")
+    add_agent_option(p)
     p.add_argument("--n", type=nonnegative_int, help="Monte-Carlo scenarios (0: none; default: the config's)")
     p.add_argument(
         "--agent-monte-carlo",
@@ -55,11 +58,7 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=["sweep", "monte_carlo"],
         help="which scenario sets to run besides the nominal one (default: both)",
     )
-    p.add_argument(
-        "--jobs",
-        type=positive_int,
-        help="worker processes, or Ray tasks at a time with --backend ray (default: the CPUs)",
-    )
+    add_jobs_option(p, None, "worker processes, or Ray tasks at a time with --backend ray (default: the CPUs)")
     p.add_argument(
         "--backend",
         choices=("local", "ray"),
@@ -109,10 +108,37 @@ def _note(message: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark described by parsed ``args``; returns the exit status (errors propagate)."""
-    from afsmc_gym.checks import check_output_dir, cleanup_on_failure
+    from afsmc_gym.checks import check_output_dir
 
     if args.address and args.backend != "ray":
         raise ValueError(f"--address {args.address} needs --backend ray")
+
+    # every output is checked before any run starts
+    if not (args.from_results and args.docs):
+        check_output_dir(args.out, "--out")
+    if args.docs:
+        check_output_dir(args.docs, "--docs")
+    command = command_line("python -m afsmc_gym.robustness", "robustness")
+    written_to = [*([] if args.from_results and args.docs else [args.out]), *([args.docs] if args.docs else [])]
+    with contextlib.ExitStack() as held:
+        for folder in dict.fromkeys(str(f) for f in written_to):
+            held.enter_context(_held(folder))
+        return _run(args, command)
+
+
+def _held(folder: str) -> contextlib.AbstractContextManager[Any]:
+    """The lock of an output folder; a folder made for it only is removed again if the run fails."""
+    from afsmc_gym.checks import cleanup_on_failure
+    from afsmc_gym.io import folder_lock
+
+    stack = contextlib.ExitStack()
+    stack.enter_context(cleanup_on_failure(folder))
+    stack.enter_context(folder_lock(folder))
+    return stack
+
+
+def _run(args: argparse.Namespace, command: str) -> int:
+    from afsmc_gym.checks import cleanup_on_failure
     from afsmc_gym.robustness.config import RobustnessConfig, load_config
     from afsmc_gym.robustness.files import write_docs, write_results
     from afsmc_gym.robustness.runner import run_benchmark
@@ -120,14 +146,6 @@ def run(args: argparse.Namespace) -> int:
     from afsmc_gym.robustness.stats import summarize
     from afsmc_gym.robustness.tables import monte_carlo_markdown
 
-    # every output is checked before any run starts
-    if not (args.from_results and args.docs):
-        check_output_dir(args.out, "--out")
-    if args.docs:
-        check_output_dir(args.docs, "--docs")
-    argv = sys.argv[1:]
-    argv = argv[1:] if argv[:1] == ["robustness"] else argv
-    command = " ".join(["python -m afsmc_gym.robustness", *argv])
     if args.from_results:
         from afsmc_gym.robustness.files import load_results
 
@@ -210,12 +228,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m afsmc_gym.robustness``; bad input prints an error and returns 2."""
-    args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except CLI_ERRORS as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+    return standalone_main(build_parser, run, PROG, argv)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """Statistics of a robustness benchmark: per policy over the Monte-Carlo runs, per factor over the sweeps.
 
-:func:`summarize`: per index and joint the median, the interquartile range (25th and 75th percentiles), the worst
-case (largest value) over the runs that finished, and the nominal value; per policy the share of runs that
-diverged and the share whose applied torque ever exceeded the config's ``torque_bound``. A diverged run has no
+:func:`summarize`: per index and joint the median, the interquartile range (25th and 75th percentiles), the CVaR
+at 90 % (the mean of the worst 10 %, :func:`cvar`), the worst case (largest value) over the runs that finished,
+and the nominal value; per policy the share of runs that diverged (its failure rate, ``failure_rate``) and the
+share whose applied torque ever exceeded the config's ``torque_bound``. A diverged run has no
 index (NaN): it counts in the divergence share and is left out of the quantiles, and the worst case of a policy
 with diverged runs is shown as "diverged". :func:`sweep_table`: IAE rod1 + rod2 per factor, policy and level.
 :func:`findings`: plain statements read off both.
@@ -19,7 +20,36 @@ import numpy as np
 from afsmc_gym.robustness.runner import DIVERGED, SKIPPED, BenchmarkResult, PolicyRuns
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
-__all__ = ["findings", "summarize", "sweep_table"]
+__all__ = ["CVAR_LEVEL", "cvar", "findings", "summarize", "sweep_table"]
+
+#: The level of the CVaR that :func:`summarize` reports: the mean of the worst 10 % of the runs.
+CVAR_LEVEL = 0.9
+
+
+def cvar(values: Sequence[float] | np.ndarray, level: float = CVAR_LEVEL) -> float:
+    """The conditional value at risk of ``values`` (larger is worse) at ``level``: the mean of the worst
+    ``1 - level`` share of the sample, the boundary sample weighted by the share of it that falls inside.
+
+    With ``n`` values sorted from the worst, ``m = (1 - level) n`` and ``k = floor(m)``:
+    ``(x_1 + ... + x_k + (m - k) x_{k+1}) / m``; for the 100 values ``1 .. 100`` at 90 % that is the mean of
+    ``91 .. 100``, 95.5. Non-finite values raise ``ValueError`` (leave diverged runs out and count them apart);
+    an empty sample gives NaN.
+    """
+    if isinstance(level, bool) or not (isinstance(level, (int, float)) and 0 <= level < 1):
+        raise ValueError(f"CVaR level must be a number in [0, 1), got {level!r}")
+    x = np.sort(np.asarray(values, dtype=np.float64).ravel())[::-1]
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"CVaR needs finite values, got {x[~np.isfinite(x)][:3].tolist()}")
+    if not x.size:
+        return math.nan
+    m = (1.0 - level) * x.size
+    if m <= 0:
+        return float(x[0])
+    k = math.floor(m + 1e-12)
+    total = math.fsum(x[:k].tolist())
+    if k < x.size and m > k:
+        total += (m - k) * float(x[k])
+    return total / m
 
 
 def _position(runs: PolicyRuns) -> dict[int, int]:
@@ -34,7 +64,8 @@ def _select(runs: PolicyRuns, ids: Sequence[int]) -> tuple[dict[str, np.ndarray]
 
 def summarize(result: BenchmarkResult, group: str = "monte_carlo") -> dict[str, dict[str, Any]]:
     """Per policy: ``n``, ``diverged`` and ``torque_exceeded`` shares, ``skipped`` count and, per index and
-    joint, ``median``, ``q25``, ``q75``, ``worst`` and ``nominal`` over the scenarios of ``group``."""
+    joint, ``median``, ``q25``, ``q75``, ``cvar90``, ``worst`` and ``nominal`` over the scenarios of ``group``;
+    ``failure_rate`` is the ``diverged`` share (a Monte-Carlo run fails when it diverges)."""
     ids = [s.id for s in result.scenarios if s.group == group]
     nominal_ids = [s.id for s in result.scenarios if s.group == "nominal"]
     bound = result.config.torque_bound
@@ -52,6 +83,7 @@ def summarize(result: BenchmarkResult, group: str = "monte_carlo") -> dict[str, 
             "n": n,
             "skipped": int((~taken).sum()),
             "diverged": float(diverged.sum() / n) if n else math.nan,
+            "failure_rate": float(diverged.sum() / n) if n else math.nan,
             "torque_exceeded": float(exceeded.sum() / n) if n else math.nan,
             "torque_bound": bound,
             "indices": {},
@@ -65,6 +97,7 @@ def summarize(result: BenchmarkResult, group: str = "monte_carlo") -> dict[str, 
                     "median": float(np.median(v)) if v.size else math.nan,
                     "q25": float(np.percentile(v, 25)) if v.size else math.nan,
                     "q75": float(np.percentile(v, 75)) if v.size else math.nan,
+                    "cvar90": cvar(v) if v.size else math.nan,
                     "worst": float(v.max()) if v.size else math.nan,
                     "nominal": float(nominal[i][0, j]) if nominal is not None else math.nan,
                 }

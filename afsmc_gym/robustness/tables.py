@@ -27,16 +27,17 @@ def _pct(v: float) -> str:
 
 
 def monte_carlo_markdown(summary: dict[str, dict[str, Any]], indices: Sequence[str] = ("IAE", "ISV")) -> str:
-    """The headline table: per policy, each index and joint as ``median [q25, q75]`` and the worst case, then
-    the divergence and torque-bound shares."""
+    """The headline table: per policy, each index and joint as ``median [q25, q75]``, the CVaR at 90 % (the mean
+    of the worst 10 % of the runs that finished) and the worst case, then the failure (divergence) and
+    torque-bound shares."""
     if not summary:
         return "(no Monte-Carlo runs)\n"
     bound = next(iter(summary.values()))["torque_bound"]
     head = ["Policy", "runs"]
     for i in indices:
         for j in JOINTS:
-            head += [f"{i} {j}: median [IQR]", "worst"]
-    head += ["diverged", f"max abs(u) > {bound:g} N*m"]
+            head += [f"{i} {j}: median [IQR]", "CVaR90", "worst"]
+    head += ["diverged (failure rate)", f"max abs(u) > {bound:g} N*m"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, e in summary.items():
         row = [name, str(e["n"])]
@@ -44,6 +45,7 @@ def monte_carlo_markdown(summary: dict[str, dict[str, Any]], indices: Sequence[s
             for j in JOINTS:
                 s = e["indices"][i][j]
                 row.append(f"{_fmt(s['median'])} [{_fmt(s['q25'])}, {_fmt(s['q75'])}]")
+                row.append(_fmt(s.get("cvar90", math.nan)))
                 row.append("diverged" if e["diverged"] > 0 else _fmt(s["worst"]))
         row += [_pct(e["diverged"]), _pct(e["torque_exceeded"])]
         lines.append("| " + " | ".join(row) + " |")
@@ -51,7 +53,7 @@ def monte_carlo_markdown(summary: dict[str, dict[str, Any]], indices: Sequence[s
 
 
 def _full_markdown(summary: dict[str, dict[str, Any]]) -> str:
-    head = ["Policy", "Index", "Joint", "nominal", "median", "q25", "q75", "worst", "median / nominal"]
+    head = ["Policy", "Index", "Joint", "nominal", "median", "q25", "q75", "CVaR90", "worst", "median / nominal"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, e in summary.items():
         for i in INDICES:
@@ -59,7 +61,7 @@ def _full_markdown(summary: dict[str, dict[str, Any]]) -> str:
                 s = e["indices"][i][j]
                 ratio = s["median"] / s["nominal"] if s["nominal"] else math.nan
                 worst = _fmt(s["worst"]) + (" (+ diverged runs)" if e["diverged"] > 0 else "")
-                vals = [_fmt(s[k]) for k in ("nominal", "median", "q25", "q75")]
+                vals = [_fmt(s.get(k, math.nan)) for k in ("nominal", "median", "q25", "q75", "cvar90")]
                 lines.append("| " + " | ".join([name, i, j, *vals, worst, _fmt(ratio)]) + " |")
     return "\n".join(lines) + "\n"
 
@@ -116,8 +118,8 @@ def summary_markdown(result: BenchmarkResult) -> str:
             f"rates U(-+{mc.initial_velocity_offset:g}) rad/s; measurement noise std "
             f"U{list(mc.measurement_noise_q)} rad on angles and U{list(mc.measurement_noise_dq)} rad/s on rates.",
             "",
-            "Median [interquartile range] and worst case over the runs that finished; a diverged run counts in "
-            "'diverged' and not in the quantiles.",
+            "Median [interquartile range], CVaR90 (the mean of the worst 10 %) and worst case over the runs that "
+            "finished; a diverged run counts in 'diverged' (the failure rate) and not in the quantiles.",
             "",
             monte_carlo_markdown(summary),
             "### Every index",
