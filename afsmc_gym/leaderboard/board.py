@@ -356,6 +356,25 @@ def _page(rows: Sequence[BoardRow], protocol: Protocol, command: str, elapsed: f
         risk_markdown(rows, protocol),
         "",
     ]
+    lines += [
+        "## Re-verifying",
+        "",
+        "`afsmc-gym leaderboard --jobs 2` re-runs every entry and rewrites this board; `afsmc-gym leaderboard "
+        "--entry NAME` re-runs one entry and merges its row into it (the other rows stay as they are); `--out "
+        "FOLDER` writes a board elsewhere (of the named entries alone in a new folder).",
+        "",
+    ]
+    if c.margin:
+        lo, hi = c.band
+        lines += [
+            "On another x86-64 machine the agents' indices differ in their last digits, and at some points with "
+            "delays and noise the closed loop amplifies such differences into the tail error (measured: up to "
+            "1.4e-2 rad for a 1e-10 rad change of the initial state). A change of `d` rad in one tail error "
+            f"moves that point's credit by at most `d / {hi - lo:g}` and the overall score by at most "
+            f"`d / {hi - lo:g} / (points of its axis) / {len(protocol.groups)}`; nothing flips a point from 1 "
+            "to 0. Verification tolerance of this board: 0.01 on an overall score, 0.05 on an axis score.",
+            "",
+        ]
     commands = list(dict.fromkeys(r.command for r in rows if r.command and r.command != command))
     rerun = ""
     if commands:

@@ -385,6 +385,7 @@ _MARGIN_NOTE = (
 #: margin band of 25 % around the threshold (:meth:`Criterion.credit`).
 PROTOCOL = PROTOCOL_1.replace(
     version="2.0",
+    training_rules=_RULES.replace("afsmc_gym.wrappers.actuator", "afsmc_gym.wrappers.effects"),
     criterion=replace(PROTOCOL_1.criterion, margin=0.25),
     notes={**PROTOCOL_1.notes, "margin": _MARGIN_NOTE},
 )
@@ -444,7 +445,7 @@ def protocol_markdown(protocol: Protocol = PROTOCOL) -> str:
         f"{_fmt(protocol.delay_unit * 1e3)} ms). Point `i` (in the order nominal, axes, random) is reset with "
         f"seed `{protocol.eval_seed} + i`, and its noise streams are seeded from that reset.",
         "",
-        "How the effects act (`afsmc_gym.wrappers.actuator`, the same classes for the batched controllers and "
+        "How the effects act (`afsmc_gym.wrappers.effects`, the same classes for the batched controllers and "
         "the agents' wrappers): command -> action delay -> first-order response -> torque noise -> plant -> "
         "measurement noise -> observation delay -> policy. They act at the plant's interface (torque in N*m, "
         "state in rad and rad/s), under any action or observation scaling of an agent; for a residual agent "

@@ -1,6 +1,6 @@
 """Running the protocol's points: controllers batched on the native vector env, agents one episode per point.
 
-Both paths apply the same effects (:mod:`afsmc_gym.wrappers.actuator`) in the same order, command -> delay ->
+Both paths apply the same effects (:mod:`afsmc_gym.wrappers.effects`) in the same order, command -> delay ->
 first-order response -> torque noise -> plant -> measurement noise -> observation delay -> policy:
 
 - :func:`run_controllers` puts every point of every controller in one
@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
 from afsmc_gym.leaderboard.protocol import Point, Protocol
-from afsmc_gym.wrappers.actuator import (
+from afsmc_gym.wrappers.effects import (
     MEASUREMENT_STREAM,
     TORQUE_STREAM,
     Delay,

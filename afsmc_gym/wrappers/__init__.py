@@ -3,17 +3,19 @@
 - :class:`TrackingTraining`: the plain agents' training set-up (bounded reward, termination outside an error
   band, randomised starts), registered as ``TwoLinkTrackingTrain-v0`` (:func:`make_training_env`).
 - :class:`ScaleObservation`: a fixed element-wise observation scaling, saved with a model.
-- :mod:`~afsmc_gym.wrappers.actuator`: realistic actuators and sensors at the plant's interface,
+- :mod:`~afsmc_gym.wrappers.effects`: realistic actuators and sensors at the plant's interface,
   :class:`ActionDelay`, :class:`ObservationDelay`, :class:`TorqueNoise`, :class:`TorqueResponse`,
   :class:`SensorNoise` (:func:`apply_actuator` applies a set), over the batched effects :class:`Delay`,
-  :class:`FirstOrderLag`, :class:`GaussianNoise` that the leaderboard's batched runner uses too.
+  :class:`FirstOrderLag`, :class:`GaussianNoise` and :class:`MeasurementNoise` that the leaderboard's and the
+  robustness benchmark's batched runs use too (``afsmc_gym.wrappers.actuator``: its old name, a re-export).
 """
 
-from afsmc_gym.wrappers.actuator import (
+from afsmc_gym.wrappers.effects import (
     ActionDelay,
     Delay,
     FirstOrderLag,
     GaussianNoise,
+    MeasurementNoise,
     ObservationDelay,
     RandomizedActuator,
     SensorNoise,
@@ -38,6 +40,7 @@ __all__ = [
     "Delay",
     "FirstOrderLag",
     "GaussianNoise",
+    "MeasurementNoise",
     "ObservationDelay",
     "RandomizedActuator",
     "ScaleObservation",
