@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from afsmc_gym.argtypes import positive_int
-from afsmc_gym.checks import CLI_ERRORS
+from afsmc_gym.validation import CLI_ERRORS
 
 __all__ = [
     "add_agent_option",
@@ -75,7 +75,7 @@ def standalone_main(
     prog: str,
     argv: Sequence[str] | None = None,
 ) -> int:
-    """Parse ``argv`` and ``run`` it; bad input (:data:`afsmc_gym.checks.CLI_ERRORS`) prints
+    """Parse ``argv`` and ``run`` it; bad input (:data:`afsmc_gym.validation.CLI_ERRORS`) prints
     ``<prog>: error: <message>`` on stderr and returns 2 instead of a traceback."""
     args = build_parser().parse_args(argv)
     try:

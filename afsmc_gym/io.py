@@ -1,7 +1,9 @@
-"""Writing files safely: atomic writes, YAML reading that names file and line, and a lock on an output folder.
+"""Files: atomic writes, strict JSON, YAML reading that names file and line, and a lock on an output folder.
 
-- :func:`atomic_write` (defined in :mod:`afsmc_gym.vocabulary`): every file the package writes goes through it.
-- :func:`read_yaml` (defined in :mod:`afsmc_gym.checks`): a YAML file, or an error naming its file and line.
+- :func:`atomic_write` (defined in :mod:`afsmc_gym.vocabulary`, re-exported here): every file the package
+  writes goes through it; :func:`write_json` writes strict JSON through it (:func:`strict`: ``null`` for a
+  number that does not exist).
+- :func:`read_yaml` (defined in :mod:`afsmc_gym.validation`): a YAML file, or an error naming its file and line.
 - :func:`folder_lock`: a context manager that holds an output folder for one run, so that two runs writing to
   the same folder at once do not mix their files: the second one is refused with :class:`FolderInUseError`
   naming the folder and the process that holds it.
@@ -15,11 +17,14 @@ exclusively, and a lock file whose process is no longer alive is taken over.
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import IO, Any
 
-from afsmc_gym.checks import read_yaml
+from afsmc_gym.validation import read_yaml
 from afsmc_gym.vocabulary import atomic_write
 
 try:  # POSIX
@@ -27,7 +32,31 @@ try:  # POSIX
 except ImportError:  # pragma: no cover - Windows
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["LOCK_NAME", "FolderInUseError", "atomic_write", "folder_lock", "read_yaml"]
+__all__ = ["LOCK_NAME", "FolderInUseError", "atomic_write", "folder_lock", "read_yaml", "strict", "write_json"]
+
+
+def strict(data: Any) -> Any:
+    """A copy of ``data`` (nested dicts, lists, tuples, numbers) with every non-finite float replaced by
+    ``None``, so that ``json.dumps(..., allow_nan=False)`` works: ``null`` is a number that does not exist."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: strict(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [strict(v) for v in data]
+    return data
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """``data`` as indented strict JSON, atomically: a non-finite number raises ``ValueError`` before anything
+    is written (pass the data through :func:`strict` to write ``null`` for it)."""
+
+    def dump(fh: IO[Any]) -> None:
+        json.dump(data, fh, indent=2, allow_nan=False)
+        fh.write("\n")
+
+    return atomic_write(path, dump)
+
 
 #: The lock file :func:`folder_lock` keeps inside a folder while a run writes there.
 LOCK_NAME = ".afsmc-gym.lock"

@@ -63,7 +63,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command described by parsed ``args``; returns the exit status (errors propagate)."""
-    from afsmc_gym.checks import check_output_dir, cleanup_on_failure
     from afsmc_gym.io import atomic_write, folder_lock
     from afsmc_gym.leaderboard.board import (
         board_header,
@@ -75,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from afsmc_gym.leaderboard.entries import add_agent_entry, check_agent_folder, load_entries
     from afsmc_gym.leaderboard.protocol import PROTOCOL, protocol_markdown, quick_protocol
+    from afsmc_gym.validation import check_output_dir, cleanup_on_failure
 
     if args.force and not args.add_agent:
         raise ValueError("--force only applies to --add-agent (it overwrites an existing entry)")

@@ -8,7 +8,7 @@
                                   reference: true                  # optional: listed, not ranked
 
 Unknown keys, a missing key, an unknown preset or kind raise ``ValueError`` naming the value; a file that is not
-valid YAML raises ``ValueError`` naming the file and line (:func:`afsmc_gym.checks.read_yaml`). An entry with
+valid YAML raises ``ValueError`` naming the file and line (:func:`afsmc_gym.validation.read_yaml`). An entry with
 ``reference: true`` (a model-based reference that knows what no fair entry may know, such as CTC-oracle) is
 re-run and scored like every other entry, and shown on the board as a labelled row that is not ranked.
 """
@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from afsmc_gym.checks import read_yaml
+from afsmc_gym.validation import read_yaml
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, atomic_write, canonical_name
 
 __all__ = [
@@ -217,7 +217,7 @@ def add_agent_entry(
             f"# {name}",
             "",
             f"An agent entry: {what} (training seed {seed}), the model `{model}` "
-            "loaded by `afsmc_gym.evaluation.policies.load_agent`.",
+            "loaded by `afsmc_gym.sim.policies.load_agent`.",
             "",
             f"Made with: `{command}`" if command else "Made with: see the run folder's `config.yaml`.",
             "",

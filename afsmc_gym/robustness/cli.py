@@ -108,7 +108,7 @@ def _note(message: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark described by parsed ``args``; returns the exit status (errors propagate)."""
-    from afsmc_gym.checks import check_output_dir
+    from afsmc_gym.validation import check_output_dir
 
     if args.address and args.backend != "ray":
         raise ValueError(f"--address {args.address} needs --backend ray")
@@ -128,8 +128,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _held(folder: str) -> contextlib.AbstractContextManager[Any]:
     """The lock of an output folder; a folder made for it only is removed again if the run fails."""
-    from afsmc_gym.checks import cleanup_on_failure
     from afsmc_gym.io import folder_lock
+    from afsmc_gym.validation import cleanup_on_failure
 
     stack = contextlib.ExitStack()
     stack.enter_context(cleanup_on_failure(folder))
@@ -138,13 +138,13 @@ def _held(folder: str) -> contextlib.AbstractContextManager[Any]:
 
 
 def _run(args: argparse.Namespace, command: str) -> int:
-    from afsmc_gym.checks import cleanup_on_failure
     from afsmc_gym.robustness.config import RobustnessConfig, load_config
     from afsmc_gym.robustness.files import write_docs, write_results
     from afsmc_gym.robustness.runner import run_benchmark
     from afsmc_gym.robustness.scenarios import generate_scenarios
     from afsmc_gym.robustness.stats import summarize
     from afsmc_gym.robustness.tables import monte_carlo_markdown
+    from afsmc_gym.validation import cleanup_on_failure
 
     if args.from_results:
         from afsmc_gym.robustness.files import load_results
