@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     from afsmc_gym.robustness.cli import add_subparser as add_robustness
 
     add_robustness(sub)
-    from afsmc_gym.leaderboard.cli import add_subparser as add_leaderboard
+    from afsmc_gym.robustness.leaderboard.cli import add_subparser as add_leaderboard
 
     add_leaderboard(sub)
     return parser
@@ -214,7 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return run_robustness(args)
         if args.command == "leaderboard":
-            from afsmc_gym.leaderboard.cli import run as run_leaderboard
+            from afsmc_gym.robustness.leaderboard.cli import run as run_leaderboard
 
             return run_leaderboard(args)
         return _report(args)

@@ -1,4 +1,5 @@
-"""Robustness benchmark: every policy over seeded, perturbed scenarios, batched on the native vector env.
+"""The robustness app: every policy over seeded, perturbed scenarios (sweeps and Monte Carlo, batched on the
+native vector env), and the robustness leaderboard (:mod:`afsmc_gym.robustness.leaderboard`).
 
 >>> from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark, summarize
 >>> cfg = RobustnessConfig.from_dict({"horizon": 2.0, "monte_carlo": {"n": 50}})   # doctest: +SKIP
@@ -18,6 +19,10 @@
 - :mod:`~afsmc_gym.robustness.files`: :func:`run_rows`, :func:`write_results`, :func:`load_results`,
   :func:`write_docs`.
 - :mod:`~afsmc_gym.robustness.cli`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
+- :mod:`~afsmc_gym.robustness.leaderboard`: the leaderboard, the app's second protocol (fixed evaluation
+  points, entries re-run and scored), ``afsmc-gym leaderboard``; ``afsmc_gym.leaderboard`` is its old path.
+  Both protocols share the effects (:mod:`afsmc_gym.wrappers.effects`), the CVaR (:func:`~.stats.cvar`), the
+  command-line options (:mod:`afsmc_gym.cliargs`) and the output lock and writers (:mod:`afsmc_gym.io`).
 """
 
 from afsmc_gym.robustness.config import (
