@@ -536,3 +536,40 @@ def test_folder_lock_refuses_a_second_writer(tmp_path: Path, monkeypatch: pytest
     assert not (out / LOCK_NAME).exists()
     with folder_lock(out):  # free again
         pass
+
+
+def test_reference_rows_are_labelled_and_not_ranked(tmp_path: Path) -> None:
+    """An entry with ``reference: true`` sits after the ranked rows whatever its score, without a rank, labelled
+    in the table, the tail-risk table, the CSV and the JSON; a written board reads back to the same rows."""
+    from afsmc_gym.leaderboard.board import BoardRow, board_markdown, load_board, risk_markdown, write_board
+    from afsmc_gym.leaderboard.entries import Entry
+    from afsmc_gym.leaderboard.runner import Outcomes
+
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+
+    def row(name: str, err: float, reference: bool = False) -> BoardRow:
+        outs = Outcomes(pts, [_ok(err) for _ in pts], elapsed=1.0, cpu=1.0, meta={"cost": {"median_us": 2.5}})
+        entry = Entry(name, "controller", preset="CSW", reference=reference)
+        return BoardRow(entry, score(pts, outs.outcomes, proto), outs, meta=dict(outs.meta))
+
+    rows = [row("B", 0.2), row("ORACLE", 0.0, reference=True), row("A", 0.01)]
+    md = board_markdown(rows, proto)
+    lines = [ln for ln in md.splitlines() if ln.startswith("| ") and not ln.startswith("| #")]
+    assert [ln.split(" | ")[1] for ln in lines] == ["**A**", "B", "ORACLE"]
+    assert lines[0].startswith("| 1 |") and lines[1].startswith("| 2 |") and lines[2].startswith("| - |")
+    assert "controller (reference, not ranked)" in lines[2]
+    assert "| ORACLE (reference) |" in risk_markdown(rows, proto)
+    write_board(rows, proto, tmp_path, command="test", figure=False)
+    csv_rows = (tmp_path / "leaderboard.csv").read_text(encoding="utf-8").splitlines()
+    head = csv_rows[0].split(",")
+    assert [r.split(",")[0] for r in csv_rows[1:]] == ["A", "B", "ORACLE"]
+    assert [r.split(",")[head.index("reference")] for r in csv_rows[1:]] == ["false", "false", "true"]
+    assert [r.split(",")[head.index("cost_us_median")] for r in csv_rows[1:]] == ["2.5"] * 3
+    back = load_board(tmp_path, proto)
+    assert [(r.entry, r.score.overall) for r in back] == [
+        (r.entry, r.score.overall) for r in sorted(rows, key=lambda r: (r.entry.reference, -r.score.overall))
+    ]
+    assert back[2].entry.reference and "Rows marked *reference, not ranked* (ORACLE)" in (
+        tmp_path / "leaderboard.md"
+    ).read_text(encoding="utf-8")
