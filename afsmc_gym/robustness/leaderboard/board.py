@@ -32,7 +32,7 @@ from afsmc_gym.robustness.leaderboard.entries import Entry
 from afsmc_gym.robustness.leaderboard.protocol import Point, Protocol, evaluation_points
 from afsmc_gym.robustness.leaderboard.runner import Outcome, Outcomes, run_agent, run_controllers
 from afsmc_gym.robustness.leaderboard.score import Score, score
-from afsmc_gym.vocabulary import atomic_write
+from afsmc_gym.vocabulary import ORACLE_NAMES, atomic_write
 
 __all__ = [
     "BoardRow",
@@ -65,6 +65,33 @@ class BoardRow:
 def sort_rows(rows: Sequence[BoardRow]) -> list[BoardRow]:
     """The ranked entries by overall score (ties by name), then the reference entries by score (not ranked)."""
     return sorted(rows, key=lambda r: (r.entry.reference, -r.score.overall, r.entry.name))
+
+
+class _ControllerOnItsEnv:
+    """A controller that reads the env it runs in (an oracle such as CTC-oracle: it knows the plant and previews
+    the disturbance) behind the agent interface: :meth:`make_env` builds the paper's env and the controller on
+    it, so :func:`~.runner.run_agent` runs it one point at a time with the effects wrapped around that env."""
+
+    def __init__(self, preset: str, period: float) -> None:
+        self.name, self.period = preset, period
+        self.controller: Any = None
+
+    def make_env(self, horizon: float) -> Any:
+        import gymnasium as gym
+
+        from afsmc_gym.controllers import make_controller
+
+        env = gym.make("TwoLinkTracking-v0", horizon=horizon, control_period=self.period)
+        self.controller = make_controller(self.name, dt=self.period, env=env)
+        return env
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return self.controller.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def _oracle_task(args: tuple[str, list[Point], Protocol]) -> Outcomes:
+    preset, points, protocol = args
+    return run_agent(_ControllerOnItsEnv(preset, protocol.controller_period), points, protocol, name=preset)
 
 
 def _agent_task(args: tuple[str, str, list[Point], Protocol]) -> Outcomes:
@@ -116,7 +143,9 @@ def run_board(
     for e in agents:
         if not (repo / str(e.path)).exists():
             raise FileNotFoundError(f"entry {e.name!r}: agent run folder {str(repo / str(e.path))!r} does not exist")
-    controllers = [e for e in entries if e.kind == "controller"]
+    # the oracles read the env they run in: one env per point, like an agent; the others run batched
+    oracles = [e for e in entries if e.kind == "controller" and str(e.preset) in ORACLE_NAMES]
+    controllers = [e for e in entries if e.kind == "controller" and str(e.preset) not in ORACLE_NAMES]
     presets = list(dict.fromkeys(str(e.preset) for e in controllers))
     points = evaluation_points(protocol)
     t0 = time.perf_counter()
@@ -126,9 +155,12 @@ def run_board(
     # the points over two processes doubled the CPU time (measured: 137 s against 27 s on this machine).
     ctask = (presets, points, protocol)
     atasks = {e.name: (str(repo / str(e.path)), e.name, points, protocol) for e in agents}
+    otasks = {e.name: (str(e.preset), points, protocol) for e in oracles}
     if jobs == 1:
         if presets:
             by_preset = _controller_task(ctask)
+        for name, otask in otasks.items():
+            by_agent[name] = _oracle_task(otask)
         for name, task in atasks.items():
             by_agent[name] = _agent_task(task)
             if say:
@@ -136,6 +168,7 @@ def run_board(
     else:
         with ProcessPoolExecutor(max_workers=jobs, mp_context=_context()) as ex:
             afut: dict[str, Future[Outcomes]] = {n: ex.submit(_agent_task, t) for n, t in atasks.items()}
+            afut.update({n: ex.submit(_oracle_task, t) for n, t in otasks.items()})
             cfut = ex.submit(_controller_task, ctask) if presets else None
             if cfut is not None:
                 by_preset = cfut.result()
@@ -148,7 +181,7 @@ def run_board(
         say(f"controllers {', '.join(presets)}: {total:.1f} s (batched, {len(presets) * len(points)} envs)")
     rows = []
     for e in entries:
-        out = by_preset[str(e.preset)] if e.kind == "controller" else by_agent[e.name]
+        out = by_preset[str(e.preset)] if e.kind == "controller" and e in controllers else by_agent[e.name]
         rows.append(BoardRow(e, score(out.points, out.outcomes, protocol), out, meta=dict(out.meta), command=command))
     return sort_rows(rows), time.perf_counter() - t0
 

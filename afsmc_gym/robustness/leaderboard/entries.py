@@ -23,7 +23,7 @@ from typing import Any
 import yaml
 
 from afsmc_gym.validation import read_yaml
-from afsmc_gym.vocabulary import CONTROLLER_NAMES, atomic_write, canonical_name
+from afsmc_gym.vocabulary import KNOWN_CONTROLLER_NAMES, ORACLE_NAMES, atomic_write, canonical_name
 
 __all__ = [
     "AGENT_CONFIG_FILE",
@@ -71,10 +71,16 @@ class Entry:
                 canonical = None
             if canonical is None or self.path is not None:
                 raise ValueError(
-                    f"entry {self.name!r}: a controller needs preset one of {list(CONTROLLER_NAMES)} and no path, "
+                    f"entry {self.name!r}: a controller needs preset one of {list(KNOWN_CONTROLLER_NAMES)} and no "
+                    "path, "
                     f"got preset={self.preset!r}, path={self.path!r}"
                 )
             object.__setattr__(self, "preset", canonical)
+            if canonical in ORACLE_NAMES and not self.reference:
+                raise ValueError(
+                    f"entry {self.name!r}: {canonical} knows the plant and the disturbance ahead, which no ranked "
+                    "entry may know: its entry.yaml needs 'reference: true' (a labelled row, not ranked)"
+                )
         elif self.kind == "agent":
             if not self.path or self.preset is not None:
                 raise ValueError(f"entry {self.name!r}: an agent needs a path (a run folder) and no preset")
