@@ -7,8 +7,9 @@ SB3's ``predict`` protocol and a ``make_env(horizon)`` that rebuilds the agent's
 
 from __future__ import annotations
 
+import json
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,14 +26,27 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from baselines.config import TrainConfig, load_train_config
 from baselines.envs import make_agent_env
+from baselines.spec import AGENT_SPEC_FILE, agent_spec, check_env_matches, read_agent_spec, write_agent_spec
 
-__all__ = ["ALGOS", "LoadedAgent", "build_model", "load_agent", "zero_last_actor_layer"]
+__all__ = [
+    "AGENT_SPEC_FILE",
+    "ALGOS",
+    "LoadedAgent",
+    "build_model",
+    "load_agent",
+    "run_status",
+    "write_agent_spec",
+    "zero_last_actor_layer",
+]
 
 #: SB3 algorithm classes by config name.
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3}
 _POLICIES: dict[str, type[BasePolicy]] = {"ppo": ActorCriticPolicy, "sac": SACPolicy, "td3": TD3Policy}
 MODEL_FILE = "best_model.zip"
+FINAL_MODEL_FILE = "final_model.zip"
 CONFIG_FILE = "config.yaml"
+#: ``{"status": "running" | "finished" | "failed", ...}``, written by the training command.
+STATUS_FILE = "status.json"
 
 
 def _hyperparams(config: TrainConfig, action_dim: int) -> dict[str, Any]:
@@ -110,6 +124,8 @@ class LoadedAgent:
     config: TrainConfig
     run: dict[str, Any]
     path: Path
+    #: The agent's spec (``agent.json``: env id, keyword arguments, wrappers, spaces).
+    spec: dict[str, Any] = field(default_factory=dict)
 
     def predict(
         self,
@@ -124,6 +140,11 @@ class LoadedAgent:
     def make_env(self, horizon: float = 100.0) -> gym.Env[Any, Any]:
         """The agent's env (wrappers included) on the paper's scenario, truncated at ``horizon`` s."""
         return make_agent_env(self.config, horizon)
+
+    def check_env(self, env: gym.Env[Any, Any]) -> None:
+        """``ValueError`` naming every difference if ``env`` is not the env this agent must be stepped in (env id,
+        base controller, agent period, residual scale, any other keyword argument, wrappers, spaces)."""
+        check_env_matches(self.spec, env, where=f"agent {self.path}")
 
 
 def _resolve(path: str | Path) -> tuple[Path, Path]:
@@ -141,14 +162,34 @@ def _resolve(path: str | Path) -> tuple[Path, Path]:
     return model_path, config_path
 
 
-def load_agent(path: str | Path) -> LoadedAgent:
+def run_status(folder: str | Path) -> dict[str, Any]:
+    """The run folder's ``status.json`` (``{}`` for a run written before the training guard kept one)."""
+    p = Path(folder) / STATUS_FILE
+    if not p.is_file():
+        return {}
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{p}, line {exc.lineno}: not valid JSON: {exc.msg}") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{p}: expected a JSON object with a 'status' key, got {type(doc).__name__}")
+    return doc
+
+
+def load_agent(path: str | Path, env: gym.Env[Any, Any] | None = None) -> LoadedAgent:
     """Load a trained agent (plain or residual) with its config.
 
     ``path``: a run folder holding ``best_model.zip`` and ``config.yaml``, or a model zip with
     ``config.yaml`` beside it. A missing path or file raises ``FileNotFoundError`` naming it; a corrupt
     zip, a config that does not parse, or a model whose algorithm or spaces differ from the config's raise
-    ``ValueError`` naming the file and what was expected.
+    ``ValueError`` naming the file and what was expected; so do a run marked failed (``status.json``), an
+    ``agent.json`` beside it that disagrees with ``config.yaml``, and an ``env`` given that is not the env the
+    agent must be stepped in (:meth:`LoadedAgent.check_env`: every mismatch named).
     """
+    folder = Path(path) if Path(path).is_dir() else Path(path).parent
+    status = run_status(folder) if folder.is_dir() else {}
+    if status.get("status") == "failed":
+        raise ValueError(f"{folder}: the training failed ({status.get('error')}); no agent to load")
     model_path, config_path = _resolve(path)
     config = load_train_config(config_path)
     raw = yaml.safe_load(config_path.read_text(encoding="utf-8"))
@@ -182,4 +223,17 @@ def load_agent(path: str | Path) -> LoadedAgent:
     env.close()
     seed = run.get("seed")
     name = str(run.get("name") or f"{config.label()}-s{seed}")
-    return LoadedAgent(name=name, model=model, config=config, run=run, path=model_path)
+    spec = agent_spec(config, name)
+    spec_path = config_path.parent / AGENT_SPEC_FILE
+    if spec_path.is_file():
+        written = read_agent_spec(spec_path)
+        for key in ("algo", "env_id", "env_kwargs", "wrappers", "observation_space", "action_space"):
+            if written.get(key) != spec[key]:
+                raise ValueError(
+                    f"{spec_path}: {key} {written.get(key)!r} disagrees with {config_path.name}, which gives "
+                    f"{spec[key]!r}"
+                )
+    agent = LoadedAgent(name=name, model=model, config=config, run=run, path=model_path, spec=spec)
+    if env is not None:
+        agent.check_env(env)
+    return agent

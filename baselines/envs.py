@@ -25,17 +25,44 @@ from afsmc_gym.wrappers import RandomizedActuator, ScaleObservation, TrackingTra
 from baselines.config import TrainConfig
 from baselines.vec_env import VectorEnvAdapter
 
-__all__ = ["ScaleObservation", "make_agent_env", "make_training_vec_env", "native_vector_applies"]
+__all__ = [
+    "ScaleObservation",
+    "env_kwargs_of",
+    "make_agent_env",
+    "make_training_vec_env",
+    "native_vector_applies",
+    "training_env_id",
+]
+
+#: The registered id of the plain agents' training set-up (``TwoLinkTracking-v0`` + ``TrackingTraining``).
+TRAINING_ENV_ID = "TwoLinkTrackingTrain-v0"
 
 register_residual()
 
 
-def _env_kwargs(config: TrainConfig, horizon: float | None) -> dict[str, Any]:
+def env_kwargs_of(config: TrainConfig) -> dict[str, Any]:
+    """The keyword arguments of ``config``'s env id, residual settings included, horizon excluded."""
     kwargs: dict[str, Any] = dict(config.env_kwargs)
     if config.residual is not None:
         kwargs.update(config.residual.env_kwargs())
+    return kwargs
+
+
+def _env_kwargs(config: TrainConfig, horizon: float | None) -> dict[str, Any]:
+    kwargs = env_kwargs_of(config)
     kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
     return kwargs
+
+
+def training_env_id(config: TrainConfig) -> str:
+    """The env an agent of ``config`` trains on: ``TwoLinkTrackingResidual-v0`` for a residual agent,
+    ``TwoLinkTrackingTrain-v0`` (the paper's env under :class:`afsmc_gym.wrappers.TrackingTraining`) for a plain
+    agent with a ``training`` section, else ``config.env_id`` itself; ``+actuator`` when an ``actuator`` section
+    randomises the training envs. Scoring is always on ``config.env_id`` (the paper's scenario)."""
+    env_id = config.env_id
+    if config.residual is None and config.training is not None:
+        env_id = TRAINING_ENV_ID
+    return env_id + ("+actuator" if config.actuator else "")
 
 
 def native_vector_applies(config: TrainConfig) -> bool:

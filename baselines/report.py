@@ -6,8 +6,11 @@ Usage::
     python -m baselines.report [--collect runs/benchmark] [--trained baselines/trained] [--jobs 2]
 
 ``--collect DIR`` first copies each finished run of ``DIR`` (``best_model.zip``, ``config.yaml``,
-``evaluations.csv``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1`` on the published VUFSW,
-``sac-residual-fit-s2`` on VUFSW-fit). Then every agent under ``--trained`` is scored by
+``evaluations.csv``, ``agent.json``, ``status.json``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1``
+on the published VUFSW, ``sac-residual-fit-s2`` on VUFSW-fit), refusing, with the reason, a run whose training
+failed or did not finish and a degenerate one (its indices those of its base controller alone, or of zero torque,
+within 1e-6 relative: :func:`degenerate_reason`); an agent under ``--trained`` that would be refused stops the
+report with an error naming it. Then every agent under ``--trained`` is scored by
 :func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
 and the command writes
 
@@ -46,11 +49,13 @@ __all__ = [
     "collect",
     "crossover",
     "crossover_table",
+    "degenerate_reason",
     "group_of",
     "learning_curves",
     "load_curves",
     "main",
     "markdown",
+    "refusal",
     "score",
     "targets",
 ]
@@ -71,19 +76,109 @@ GROUP_ORDER = (
 )
 
 
+#: Relative tolerance under which an agent's indices count as equal to its zero action's (:func:`degenerate_reason`).
+DEGENERATE_RTOL = 1e-6
+#: Files of a run folder that ``--collect`` copies (those present).
+RUN_FILES = ("best_model.zip", "config.yaml", "evaluations.csv", "agent.json", "status.json")
+
+
+class ZeroAction:
+    """The policy that always acts 0 (SB3's ``predict``): in a residual agent's env its base controller alone, in
+    a plain agent's env zero torque."""
+
+    def __init__(self, action_shape: tuple[int, ...]) -> None:
+        self.action_shape = action_shape
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Zeros of the action's shape (with the batch axis of ``observation`` if it has one)."""
+        batch = np.shape(observation)[:-1]
+        return np.zeros((*batch, *self.action_shape), dtype=np.float32), state
+
+
+def degenerate_reason(path: str | Path, horizon: float = 20.0) -> str | None:
+    """Why the agent at ``path`` must not be collected or published, or None if it may.
+
+    It may not if its parameters are not finite, or if its indices over ``horizon`` s of the paper's scenario (all
+    six: IAE, ITAE, ISV of both joints) equal, within :data:`DEGENERATE_RTOL` relative, those of the zero action
+    in its own env: for a residual agent its base controller alone (an untrained or collapsed residual), for a
+    plain agent zero torque. A diverged episode (NaN indices) is never equal."""
+    from baselines.agents import load_agent
+    from baselines.guard import NonFiniteTrainingError, check_model
+    from baselines.scoring import rollout_indices
+
+    agent = load_agent(path)
+    try:
+        check_model(agent.model)
+    except NonFiniteTrainingError as exc:
+        return str(exc)
+    env = agent.make_env(horizon)
+    try:
+        got, _ = rollout_indices(agent, env, (horizon,), strict=False)
+        zero, _ = rollout_indices(ZeroAction(tuple(env.action_space.shape or ())), env, (horizon,), strict=False)
+    finally:
+        env.close()
+    key = f"{horizon:g}"
+    a = np.array([got[key][j][i] for j in JOINTS for i in INDICES])
+    b = np.array([zero[key][j][i] for j in JOINTS for i in INDICES])
+    with np.errstate(invalid="ignore"):
+        equal = bool(np.all(np.isfinite(a) & np.isfinite(b) & (np.abs(a - b) <= DEGENERATE_RTOL * np.abs(b))))
+    if not equal:
+        return None
+    base = agent.config.residual.base_controller if agent.config.residual is not None else None
+    what = f"its base controller {base} alone" if base is not None else "the zero-torque policy"
+    worst = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), np.finfo(float).tiny)))
+    return (
+        f"degenerate: its {key} s indices equal those of {what} (the zero action in its env) within "
+        f"{DEGENERATE_RTOL:g} relative (largest difference {worst:.1e}; rod1 IAE {a[0]:.6g}): an untrained or "
+        "collapsed policy"
+    )
+
+
+def refusal(run: Path) -> str | None:
+    """Why the run folder ``run`` is not collected (failed, unfinished, without model, degenerate), or None."""
+    from baselines.agents import run_status
+
+    status = run_status(run)
+    if status.get("status") == "failed":
+        return f"the training failed: {status.get('error')}"
+    doc = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8")) or {}
+    meta = doc.get("run") or {}
+    if status.get("status") == "running" or "wall_time_s" not in meta:
+        return "the training has not finished"
+    if not (run / "best_model.zip").is_file():
+        return "no best_model.zip"
+    return degenerate_reason(run)
+
+
 def collect(runs: Path, trained: Path) -> list[Path]:
-    """Copy each finished run of ``runs`` into ``trained/<agent name lower-case>/``; returns the folders."""
+    """Copy each finished run of ``runs`` into ``trained/<agent name lower-case>/``; returns the folders.
+
+    A run is refused, with its reason printed to stderr, when its training failed (``status.json``), has not
+    finished, saved no model, or is degenerate (:func:`degenerate_reason`)."""
     out = []
-    for run in sorted(p for p in runs.iterdir() if (p / "config.yaml").is_file() and (p / "best_model.zip").is_file()):
-        doc = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
-        meta = doc.get("run") or {}
-        if "wall_time_s" not in meta:
-            print(f"skipping unfinished run {run}", file=sys.stderr)
+    for run in sorted(p for p in runs.iterdir() if (p / "config.yaml").is_file()):
+        why = refusal(run)
+        if why is not None:
+            print(f"refusing run {run}: {why}", file=sys.stderr)
             continue
+        meta = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]
         dest = trained / str(meta["name"]).lower()
         dest.mkdir(parents=True, exist_ok=True)
-        for name in ("best_model.zip", "config.yaml", "evaluations.csv"):
-            shutil.copy2(run / name, dest / name)
+        for name in RUN_FILES:
+            if (run / name).is_file():
+                shutil.copy2(run / name, dest / name)
+        if not (dest / "agent.json").is_file():  # a run of a training command that did not write it yet
+            from baselines.agents import load_agent
+            from baselines.spec import write_agent_spec
+
+            agent = load_agent(dest)
+            write_agent_spec(dest, agent.config, agent.name)
         out.append(dest)
     return out
 
@@ -103,11 +198,16 @@ def reference_of(group: str) -> str:
 
 
 def score(trained: Path, jobs: int = 1) -> Table:
-    """The harness's table for the controllers and every agent under ``trained``."""
+    """The harness's table for the controllers and every agent under ``trained``; ``ValueError`` naming each agent
+    that :func:`refusal` refuses (failed, unfinished, degenerate) instead of scoring it."""
     from afsmc_gym.evaluation import evaluate
     from afsmc_gym.evaluation.policies import AgentSpec
 
-    agents = [AgentSpec(str(p)) for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
+    folders = [p for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
+    refused = [f"{p.name}: {why}" for p in folders if (why := refusal(p)) is not None]
+    if refused:
+        raise ValueError(f"{trained} holds agents that must not be published; remove them: " + "; ".join(refused))
+    agents = [AgentSpec(str(p)) for p in folders]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
     return ev.to_dict()
 
@@ -480,11 +580,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.collect:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
+    try:
+        table = score(trained, jobs=args.jobs)
+    except ValueError as exc:
+        print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
+        return 2
     from afsmc_gym.evaluation.indices import IndexTable
     from afsmc_gym.evaluation.paper import paper_table
     from afsmc_gym.evaluation.results import write_json
 
-    table = score(trained, jobs=args.jobs)
     write_json(trained / "results.json", IndexTable.from_dict(table).to_json())  # schema 2: strict JSON
     meta = {}
     for run in sorted(trained.iterdir()):

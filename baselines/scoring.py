@@ -9,6 +9,7 @@ reaches each horizon.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -31,7 +32,8 @@ def rollout_indices(
 
     Returns ``({"20": {"rod1": {"IAE": ..., "ITAE": ..., "ISV": ...}, "rod2": {...}}, ...}, return)``, the
     indices read at each horizon (s), which must not exceed the env's. An episode that ends early (divergence)
-    raises ``RuntimeError`` if ``strict``, else gives NaN indices for the horizons not reached.
+    raises ``RuntimeError`` if ``strict``, else gives NaN indices for the horizons not reached. A non-finite index at
+    a horizon the episode reached raises ``FloatingPointError`` naming it.
     """
     targets = sorted(float(h) for h in horizons)
     out: dict[str, dict[str, dict[str, float]]] = {}
@@ -47,6 +49,14 @@ def rollout_indices(
         while targets and t >= targets[0] - 1e-9:
             h = targets.pop(0)
             out[f"{h:g}"] = {joint: {name: float(info[name][j]) for name in INDICES} for j, joint in enumerate(JOINTS)}
+            bad = [
+                f"{joint} {name}"
+                for joint, vals in out[f"{h:g}"].items()
+                for name, v in vals.items()
+                if not math.isfinite(v)
+            ]
+            if bad:  # the plant reached the horizon: a NaN here is arithmetic gone wrong, not a divergence
+                raise FloatingPointError(f"non-finite index {', '.join(bad)} at {h:g} s (t = {t:.3f} s reached)")
     if (terminated or targets) and not strict:
         nan = float("nan")
         for h in targets:

@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import shlex
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -44,9 +46,25 @@ from stable_baselines3.common.utils import set_random_seed
 
 from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
 from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
-from baselines.agents import CONFIG_FILE, MODEL_FILE, build_model
+from baselines.agents import (
+    AGENT_SPEC_FILE,
+    CONFIG_FILE,
+    FINAL_MODEL_FILE,
+    MODEL_FILE,
+    STATUS_FILE,
+    build_model,
+    write_agent_spec,
+)
 from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
-from baselines.envs import make_agent_env, make_training_vec_env
+from baselines.envs import make_agent_env, make_training_vec_env, training_env_id
+from baselines.guard import (
+    GUARD_FREQ,
+    FiniteActionsVecEnv,
+    FiniteGuard,
+    NonFiniteTrainingError,
+    check_array,
+    check_model,
+)
 from baselines.scoring import rollout_indices
 
 __all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
@@ -80,11 +98,12 @@ class Args:
 
 
 def run_name(config: TrainConfig, seed: int, stamp: str | None = None) -> str:
-    """``{env id}__{algo}[-residual-{base}]__s{seed}__{YYYYmmdd-HHMMSS}``."""
+    """``{training env id}__{algo}[-residual-{base}]__s{seed}__{YYYYmmdd-HHMMSS}``, the env id the one the agent
+    trains on (:func:`baselines.envs.training_env_id`)."""
     algo = config.algo
     if config.residual is not None:
         algo += f"-residual-{config.residual.base_controller.lower()}"
-    return f"{config.env_id}__{algo}__s{seed}__{stamp or time.strftime('%Y%m%d-%H%M%S')}"
+    return f"{training_env_id(config)}__{algo}__s{seed}__{stamp or time.strftime('%Y%m%d-%H%M%S')}"
 
 
 class IndexEvalCallback(BaseCallback):
@@ -148,8 +167,13 @@ class IndexEvalCallback(BaseCallback):
     def _evaluate(self) -> None:
         self._last = self.num_timesteps
         wall = time.perf_counter() - self._t0
-        indices, ret = rollout_indices(self.model, self.eval_env, (self.horizon,), seed=self.seed, strict=False)
+        check_model(self.model, self.num_timesteps)  # never score, let alone save, a model gone non-finite
+        try:
+            indices, ret = rollout_indices(self.model, self.eval_env, (self.horizon,), seed=self.seed, strict=False)
+        except FloatingPointError as exc:
+            raise NonFiniteTrainingError(f"evaluation at step {self.num_timesteps}: {exc}") from None
         val = self._validation_return() if self.val_env is not None else ret
+        check_array("evaluation return", np.array([ret, val]), self.num_timesteps)
         row: dict[str, float] = {
             "timesteps": float(self.num_timesteps),
             "wall_s": wall,
@@ -237,29 +261,58 @@ def resolve_config(args: Args) -> TrainConfig:
     return config.replace(**changes) if changes else config
 
 
+def check_run_folder_name(name: str) -> str:
+    """``name`` if it is one folder name (the run folder goes inside ``--out``), else ``ValueError`` naming it."""
+    if not name or name in (".", "..") or "/" in name or "\\" in name or Path(name).is_absolute():
+        raise ValueError(f"--name must be a single folder name inside --out (no '/', '\\' or '..'), got {name!r}")
+    return name
+
+
 def train(args: Args, argv: list[str] | None = None) -> Path:
-    """Train as ``args`` says; returns the run folder."""
+    """Train as ``args`` says; returns the run folder.
+
+    A training that the guard (:mod:`baselines.guard`) stops raises :class:`NonFiniteTrainingError`; its run folder
+    stays, with ``status.json`` saying ``failed`` and why, its config and learning curve, and no model. Any other
+    failure removes the run folder."""
     config = resolve_config(args)
     torch.set_num_threads(1)
     set_random_seed(args.seed)
-    name = args.name or run_name(config, args.seed)
+    name = check_run_folder_name(args.name) if args.name is not None else run_name(config, args.seed)
     run_dir = Path(args.out) / name
     check_output_dir(args.out, "--out")
     if run_dir.exists():
         raise FileExistsError(f"run folder {run_dir} exists already: choose another --name (or --out)")
+    failure: NonFiniteTrainingError
     with cleanup_on_failure(run_dir):  # a failed training leaves no half-made run folder
         run_dir.mkdir(parents=True)
-        return _train(args, argv, config, name, run_dir)
+        try:
+            return _train(args, argv, config, name, run_dir)
+        except NonFiniteTrainingError as exc:  # kept: the folder says that and why it failed
+            failure = exc
+    raise failure  # the with block ended normally: the run folder stays
+
+
+def write_status(run_dir: Path, status: str, **extra: Any) -> None:
+    """``<run_dir>/status.json``: ``{"status": "running" | "finished" | "failed", ...}``."""
+    (run_dir / STATUS_FILE).write_text(json.dumps({"status": status, **extra}, indent=2) + "\n", encoding="utf-8")
+
+
+def _remove_models(run_dir: Path) -> None:
+    for f in (MODEL_FILE, FINAL_MODEL_FILE, AGENT_SPEC_FILE):
+        (run_dir / f).unlink(missing_ok=True)
+    shutil.rmtree(run_dir / "checkpoints", ignore_errors=True)
 
 
 def _train(args: Args, argv: list[str] | None, config: TrainConfig, name: str, run_dir: Path) -> Path:
     agent_name = f"{config.label()}-s{args.seed}"
     command = "python -m baselines.train " + " ".join(shlex.quote(a) for a in (argv or []))
+    env_id = training_env_id(config)
     meta: dict[str, Any] = {
         "name": agent_name,
         "run_name": name,
         "seed": args.seed,
         "timesteps": config.n_timesteps,
+        "training_env": env_id,
         "command": command,
         "versions": _versions(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -270,12 +323,14 @@ def _train(args: Args, argv: list[str] | None, config: TrainConfig, name: str, r
         (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
 
     write_config()
-    env = make_training_vec_env(config, args.seed)
+    write_status(run_dir, "running")
+    env = FiniteActionsVecEnv(make_training_vec_env(config, args.seed))  # refuses non-finite actions and rewards
     eval_env = make_agent_env(config, config.eval_horizon)  # the paper's scenario: the learning curves
     val_env = make_agent_env(config, config.train_horizon, training=True) if config.training is not None else None
     model: BaseAlgorithm = build_model(config, env, args.seed, tensorboard_log=str(run_dir / "tb"))
     callbacks = CallbackList(
         [
+            FiniteGuard(min(GUARD_FREQ, config.eval_freq)),  # first: it checks before anything is saved
             IndexEvalCallback(
                 eval_env,
                 config.eval_freq,
@@ -294,15 +349,39 @@ def _train(args: Args, argv: list[str] | None, config: TrainConfig, name: str, r
         ]
     )
     t0 = time.perf_counter()
-    model.learn(total_timesteps=config.n_timesteps, callback=callbacks, progress_bar=args.progress, tb_log_name="tb")
+    try:
+        model.learn(
+            total_timesteps=config.n_timesteps, callback=callbacks, progress_bar=args.progress, tb_log_name="tb"
+        )
+    except NonFiniteTrainingError as exc:
+        _remove_models(run_dir)
+        msg = f"{agent_name}: training stopped: {exc}; no model saved, {run_dir} marked failed"
+        write_status(run_dir, "failed", error=str(exc), timesteps=int(model.num_timesteps))
+        write_config({"status": "failed", "error": str(exc), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        raise NonFiniteTrainingError(msg) from None
+    finally:
+        env.close()
+        eval_env.close()
+        if val_env is not None:
+            val_env.close()
     wall = time.perf_counter() - t0
-    model.save(run_dir / "final_model.zip")
-    write_config({"wall_time_s": round(wall, 1), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
-    env.close()
-    eval_env.close()
-    if val_env is not None:
-        val_env.close()
-    print(f"{agent_name}: {config.n_timesteps} steps in {wall:.0f} s -> {run_dir}")
+    model.save(run_dir / FINAL_MODEL_FILE)
+    trained = int(model.num_timesteps)
+    write_config(
+        {
+            "timesteps": trained,
+            "timesteps_requested": config.n_timesteps,
+            "status": "finished",
+            "wall_time_s": round(wall, 1),
+            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+    )
+    write_agent_spec(run_dir, config, name=agent_name)
+    write_status(run_dir, "finished", timesteps=trained)
+    note = ""
+    if trained != config.n_timesteps:
+        note = f" ({config.n_timesteps} asked; SB3 ends a training at the end of a rollout)"
+    print(f"{agent_name}: {trained} steps{note} on {env_id} in {wall:.0f} s -> {run_dir}")
     return run_dir
 
 
@@ -340,6 +419,9 @@ def main(argv: list[str] | None = None) -> int:
     except CLI_ERRORS as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+    except NonFiniteTrainingError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

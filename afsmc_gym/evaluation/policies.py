@@ -201,10 +201,12 @@ def sb3_missing(loader: str | None = None) -> bool:
     return _chosen_loader(loader) in (None, SB3_LOADER) and not sb3_available()
 
 
-def load_agent(path: str, loader: str | None = None) -> TrainedAgent:
+def load_agent(path: str, loader: str | None = None, env: gym.Env[Any, Any] | None = None) -> TrainedAgent:
     """The trained agent at ``path`` (a run folder or a model zip), loaded by the agent loader ``loader``
     (default: the first of :func:`agent_loader_names`), with errors that say what is missing: the path,
-    stable-baselines3 (for the repository's loader :data:`SB3_LOADER`), or any loader at all."""
+    stable-baselines3 (for the repository's loader :data:`SB3_LOADER`), or any loader at all. With ``env``, the
+    agent's ``check_env(env)`` must accept it: an env that differs from the one the agent was trained for (env
+    id, base controller, period, scale, wrappers, spaces) raises ``ValueError`` naming the difference."""
     if not Path(path).exists():
         raise FileNotFoundError(f"agent path {path!r} does not exist")
     name = _chosen_loader(loader)
@@ -221,7 +223,13 @@ def load_agent(path: str, loader: str | None = None) -> TrainedAgent:
             f"{SB3_LOADER} = baselines.agents:load_agent), or call "
             "afsmc_gym.evaluation.register_agent_loader(name, loader)"
         )
-    return agent_loader(name)(str(path))
+    agent = agent_loader(name)(str(path))
+    if env is not None:
+        check = getattr(agent, "check_env", None)
+        if check is None:
+            raise TypeError(f"the agent loader {name!r} returned an agent without check_env: cannot check {env!r}")
+        check(env)
+    return agent
 
 
 def build(
