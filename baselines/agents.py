@@ -195,7 +195,7 @@ def load_agent(path: str | Path, env: gym.Env[Any, Any] | None = None) -> Loaded
     raw = yaml.safe_load(config_path.read_text(encoding="utf-8"))
     run = dict(raw.get("run") or {}) if isinstance(raw, dict) else {}
     cls = ALGOS[config.algo]
-    env = make_agent_env(config, config.train_horizon)
+    own_env = make_agent_env(config, config.train_horizon)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -212,15 +212,15 @@ def load_agent(path: str | Path, env: gym.Env[Any, Any] | None = None) -> Loaded
             f"{config.algo!r} (expected a {expected_policy.__name__})"
         )
     for what, got, want in (
-        ("observation", model.observation_space, env.observation_space),
-        ("action", model.action_space, env.action_space),
+        ("observation", model.observation_space, own_env.observation_space),
+        ("action", model.action_space, own_env.action_space),
     ):
         if got.shape != want.shape:
             raise ValueError(
                 f"{model_path}: {what} space of shape {got.shape}, but the env of {config_path} "
                 f"({config.env_id}) has shape {want.shape}"
             )
-    env.close()
+    own_env.close()
     seed = run.get("seed")
     name = str(run.get("name") or f"{config.label()}-s{seed}")
     spec = agent_spec(config, name)
