@@ -57,6 +57,7 @@ __all__ = [
     "markdown",
     "refusal",
     "score",
+    "tabulated",
     "targets",
 ]
 
@@ -197,17 +198,43 @@ def reference_of(group: str) -> str:
     return "CSW"
 
 
+def _publishable(trained: Path) -> list[Path]:
+    """The agent folders under ``trained``; ``ValueError`` naming each one :func:`refusal` refuses."""
+    folders = [p for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
+    refused = [f"{p.name}: {why}" for p in folders if (why := refusal(p)) is not None]
+    if refused:
+        raise ValueError(f"{trained} holds agents that must not be published; remove them: " + "; ".join(refused))
+    return folders
+
+
+def tabulated(results: Path, trained: Path) -> Table:
+    """The table of a ``results.json`` (the harness layout) restricted to the controllers and the agents under
+    ``trained`` (refused ones raise as in :func:`score`): re-tabulating committed numbers without re-scoring. An
+    agent under ``trained`` missing from ``results`` raises ``ValueError`` naming it."""
+    import json
+
+    from afsmc_gym.evaluation.indices import IndexTable
+
+    data = IndexTable.from_dict(json.loads(results.read_text(encoding="utf-8"))).to_dict()
+    names = [
+        str(yaml.safe_load((p / "config.yaml").read_text(encoding="utf-8"))["run"]["name"])
+        for p in _publishable(trained)
+    ]
+    keep = [*CONTROLLER_NAMES, *names]
+    for h in HORIZONS:
+        missing = [n for n in keep if n not in data.get(h, {})]
+        if missing:
+            raise ValueError(f"{results} has no {h} s indices of {missing}: score them (without --table)")
+    return {h: {n: data[h][n] for n in keep} for h in HORIZONS}
+
+
 def score(trained: Path, jobs: int = 1) -> Table:
     """The harness's table for the controllers and every agent under ``trained``; ``ValueError`` naming each agent
     that :func:`refusal` refuses (failed, unfinished, degenerate) instead of scoring it."""
     from afsmc_gym.evaluation import evaluate
     from afsmc_gym.evaluation.policies import AgentSpec
 
-    folders = [p for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
-    refused = [f"{p.name}: {why}" for p in folders if (why := refusal(p)) is not None]
-    if refused:
-        raise ValueError(f"{trained} holds agents that must not be published; remove them: " + "; ".join(refused))
-    agents = [AgentSpec(str(p)) for p in folders]
+    agents = [AgentSpec(str(p)) for p in _publishable(trained)]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
     return ev.to_dict()
 
@@ -574,6 +601,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--collect", default=None, help="copy the finished runs of this folder first")
     p.add_argument("--trained", default="baselines/trained", help="folder of committed agents")
     p.add_argument("--jobs", type=int, default=1, help="worker processes for the harness")
+    p.add_argument(
+        "--table",
+        default=None,
+        help="take the indices from this results.json instead of scoring (re-tabulate committed numbers; the "
+        "agents under --trained must be in it)",
+    )
     args = p.parse_args(argv)
     trained = Path(args.trained)
     trained.mkdir(parents=True, exist_ok=True)
@@ -581,7 +614,7 @@ def main(argv: list[str] | None = None) -> int:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
     try:
-        table = score(trained, jobs=args.jobs)
+        table = tabulated(Path(args.table), trained) if args.table else score(trained, jobs=args.jobs)
     except ValueError as exc:
         print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
         return 2

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -276,3 +277,21 @@ def test_every_committed_agent_is_finite_and_differs_from_its_base(run: Path) ->
     with open(run / "evaluations.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert rows and all(math.isfinite(float(r["return"])) for r in rows)
+
+
+def test_the_report_retabulates_a_results_file_without_rescoring(tmp_path: Path) -> None:
+    from baselines.report import tabulated
+
+    committed = json.loads((COMMITTED[0].parent / "results.json").read_text())
+    trained = tmp_path / "trained"
+    trained.mkdir()
+    shutil.copytree(COMMITTED[0], trained / COMMITTED[0].name)
+    name = yaml.safe_load((COMMITTED[0] / "config.yaml").read_text())["run"]["name"]
+    table = tabulated(COMMITTED[0].parent / "results.json", trained)
+    assert list(table["20"]) == ["CSW", "FSW", "VUFSW", "VUFSW-fit", name]
+    for h in ("20", "100"):
+        assert table[h][name] == committed[h][name]
+    del committed["20"][name]
+    (tmp_path / "results.json").write_text(json.dumps(committed))
+    with pytest.raises(ValueError, match=rf"has no 20 s indices of \['{name}'\]"):
+        tabulated(tmp_path / "results.json", trained)
