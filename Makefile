@@ -7,9 +7,14 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: install run report test pytest lint format check-codestyle type bench clean
 
+# torch's CPU build. Empty: pip's own indexes (here a local CPU wheel). On a machine without one, the public
+# index's torch==2.13.0 for Linux is the CUDA build: make install TORCH_INDEX=https://download.pytorch.org/whl/cpu
+# (PyTorch's CPU wheel index, used for the torch line only; see constraints.txt).
+TORCH_INDEX ?=
+
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install -c constraints.txt torch==2.13.0
+	$(PIP) install -c constraints.txt $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX)) torch==2.13.0
 	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed]"
 	touch $(STAMP)
 
@@ -23,8 +28,8 @@ run: $(STAMP)
 report: $(STAMP)
 	$(PY) -m afsmc_gym.cli report --out docs
 
-## The whole test suite (what CI runs).
-test: $(STAMP)
+## The whole test suite, after the linter and the type checker (what CI runs).
+test: $(STAMP) lint type
 	$(PY) -m pytest -q
 
 pytest: test

@@ -6,10 +6,10 @@
 - :func:`make_agent_env` builds an agent's env with its wrappers (:mod:`baselines.envs`).
 """
 
-from baselines.agents import ALGOS, LoadedAgent, build_model, load_agent, zero_last_actor_layer
-from baselines.config import ResidualSettings, TrainConfig, load_train_config
-from baselines.envs import ScaleObservation, make_agent_env
-from baselines.scoring import rollout_indices
+from .agents import ALGOS, LoadedAgent, build_model, load_agent, zero_last_actor_layer
+from .config import ResidualSettings, TrainConfig, load_train_config
+from .envs import ScaleObservation, make_agent_env
+from .scoring import rollout_indices
 
 __all__ = [
     "ALGOS",

@@ -24,9 +24,9 @@ from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
-from baselines.config import TrainConfig, load_train_config
-from baselines.envs import make_agent_env
-from baselines.spec import AGENT_SPEC_FILE, agent_spec, check_env_matches, read_agent_spec, write_agent_spec
+from .config import TrainConfig, load_train_config
+from .envs import make_agent_env
+from .spec import AGENT_SPEC_FILE, agent_spec, check_env_matches, read_agent_spec, write_agent_spec
 
 __all__ = [
     "AGENT_SPEC_FILE",

@@ -31,7 +31,7 @@ __all__ = ["benchmark", "jobs", "main", "run_job"]
 def benchmark() -> list[tuple[str, str]]:
     """The committed benchmark, ``(run folder name, baselines.train arguments)`` per training, from
     ``baselines/benchmark_jobs.txt`` (package data: also in an installed wheel)."""
-    text = resources.files("baselines").joinpath("benchmark_jobs.txt").read_text(encoding="utf-8")
+    text = resources.files(__package__ or "baselines").joinpath("benchmark_jobs.txt").read_text(encoding="utf-8")
     out = []
     for line in text.splitlines():
         if line.strip() and not line.startswith("#"):
@@ -60,7 +60,7 @@ def run_job(argv: list[str]) -> tuple[list[str], int, float]:
     ``(argv, exit status, wall seconds)``."""
     import torch
 
-    from baselines.train import main as train_main
+    from .train import main as train_main
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()

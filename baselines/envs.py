@@ -22,8 +22,9 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
 from afsmc_gym.envs.residual import register_residual
 from afsmc_gym.wrappers import RandomizedActuator, ScaleObservation, TrackingTraining
-from baselines.config import TrainConfig
-from baselines.vec_env import VectorEnvAdapter
+
+from .config import TrainConfig
+from .vec_env import VectorEnvAdapter
 
 __all__ = [
     "ScaleObservation",

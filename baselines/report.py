@@ -109,9 +109,9 @@ def degenerate_reason(path: str | Path, horizon: float = 20.0) -> str | None:
     six: IAE, ITAE, ISV of both joints) equal, within :data:`DEGENERATE_RTOL` relative, those of the zero action
     in its own env: for a residual agent its base controller alone (an untrained or collapsed residual), for a
     plain agent zero torque. A diverged episode (NaN indices) is never equal."""
-    from baselines.agents import load_agent
-    from baselines.guard import NonFiniteTrainingError, check_model
-    from baselines.scoring import rollout_indices
+    from .agents import load_agent
+    from .guard import NonFiniteTrainingError, check_model
+    from .scoring import rollout_indices
 
     agent = load_agent(path)
     try:
@@ -143,7 +143,7 @@ def degenerate_reason(path: str | Path, horizon: float = 20.0) -> str | None:
 
 def refusal(run: Path) -> str | None:
     """Why the run folder ``run`` is not collected (failed, unfinished, without model, degenerate), or None."""
-    from baselines.agents import run_status
+    from .agents import run_status
 
     status = run_status(run)
     if status.get("status") == "failed":
@@ -175,8 +175,8 @@ def collect(runs: Path, trained: Path) -> list[Path]:
             if (run / name).is_file():
                 shutil.copy2(run / name, dest / name)
         if not (dest / "agent.json").is_file():  # a run of a training command that did not write it yet
-            from baselines.agents import load_agent
-            from baselines.spec import write_agent_spec
+            from .agents import load_agent
+            from .spec import write_agent_spec
 
             agent = load_agent(dest)
             write_agent_spec(dest, agent.config, agent.name)

@@ -38,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import load_env_creator
 
-from baselines.config import TrainConfig
+from .config import TrainConfig
 
 __all__ = [
     "AGENT_SPEC_FILE",
@@ -82,7 +82,7 @@ def _space(space: gym.Space[Any]) -> dict[str, Any]:
 
 def agent_spec(config: TrainConfig, name: str | None = None) -> dict[str, Any]:
     """The spec of an agent trained with ``config`` (its scoring env: the paper's scenario, no training set-up)."""
-    from baselines.envs import env_kwargs_of, make_agent_env, training_env_id
+    from .envs import env_kwargs_of, make_agent_env, training_env_id
 
     kwargs = env_kwargs_of(config)
     wrappers: list[dict[str, Any]] = []
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import sys
 
-    from baselines.agents import load_agent
+    from .agents import load_agent
 
     p = argparse.ArgumentParser(prog="python -m baselines.spec", description=main.__doc__)
     p.add_argument("folders", nargs="+", help="run folders (best_model.zip and config.yaml inside)")

@@ -46,7 +46,8 @@ from stable_baselines3.common.utils import set_random_seed
 
 from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
 from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
-from baselines.agents import (
+
+from .agents import (
     AGENT_SPEC_FILE,
     CONFIG_FILE,
     FINAL_MODEL_FILE,
@@ -55,9 +56,9 @@ from baselines.agents import (
     build_model,
     write_agent_spec,
 )
-from baselines.config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
-from baselines.envs import make_agent_env, make_training_vec_env, training_env_id
-from baselines.guard import (
+from .config import ALGO_NAMES, TrainConfig, default_config_path, load_train_config
+from .envs import make_agent_env, make_training_vec_env, training_env_id
+from .guard import (
     GUARD_FREQ,
     FiniteActionsVecEnv,
     FiniteGuard,
@@ -65,7 +66,7 @@ from baselines.guard import (
     check_array,
     check_model,
 )
-from baselines.scoring import rollout_indices
+from .scoring import rollout_indices
 
 __all__ = ["Args", "IndexEvalCallback", "main", "run_name", "train"]
 

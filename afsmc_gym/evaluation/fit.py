@@ -305,7 +305,8 @@ QUICK_HORIZONS = (20.0,)
 
 def _axis(lo: float, hi: float, step: float) -> FloatArray:
     n = round((hi - lo) / step)
-    return np.round(lo + step * np.arange(n + 1), 6)
+    values: FloatArray = lo + step * np.arange(n + 1, dtype=np.float64)
+    return np.round(values, 6)
 
 
 def refine_around(
