@@ -55,14 +55,42 @@ CLI_ERRORS = (
     NotADirectoryError,
     PermissionError,
     ImportError,
+    ConnectionError,  # e.g. no Ray head at --address (afsmc_gym.distributed.check_address)
 )
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, except that a key written twice in one mapping is an error (PyYAML keeps the last
+    one silently), reported at the second one with the line of the first."""
+
+    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):
+            self.flatten_mapping(node)
+            seen: dict[Any, yaml.Node] = {}
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=deep)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: PyYAML's own error follows
+                    continue
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None,
+                        None,
+                        f"duplicate key {key!r} (first on line {first.start_mark.line + 1})",
+                        key_node.start_mark,
+                    )
+                seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)  # type: ignore[arg-type]
 
 
 def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
     """The content of the YAML file ``path`` (``what`` names it in errors: "robustness config", ...).
 
     A missing file raises ``FileNotFoundError``; a malformed one ``ValueError`` with the file, line and
-    column, e.g. ``configs/x.yaml, line 3, column 9: not valid YAML: mapping values are not allowed here``.
+    column, e.g. ``configs/x.yaml, line 3, column 9: not valid YAML: mapping values are not allowed here``; so
+    does a key written twice in one mapping (``duplicate key 'eta' (first on line 2)``), which PyYAML would
+    merge silently, keeping the last.
     """
     p = Path(path)
     if not p.exists():
@@ -74,7 +102,7 @@ def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
     except UnicodeDecodeError as exc:
         raise ValueError(f"{p}: not a text file in UTF-8 ({exc.reason} at byte {exc.start})") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader that refuses duplicate keys
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"{p}, line {mark.line + 1}, column {mark.column + 1}" if mark is not None else str(p)

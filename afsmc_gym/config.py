@@ -353,8 +353,14 @@ def load_configs(path: str | Path) -> dict[str, ControllerConfig]:
     if not isinstance(data, Mapping):
         raise ValueError(f"{path}: the top level must map controller names to sections, got {type(data).__name__}")
     out: dict[str, ControllerConfig] = {}
+    written: dict[str, Any] = {}
     for key, section in data.items():
         name = canonical_name(str(key))
+        if name in written:  # e.g. VUFSW: and vufsw: (the YAML reader refuses the same key twice already)
+            raise ValueError(
+                f"{path}: sections {written[name]!r} and {key!r} both set {name}: write its parameters in one section"
+            )
+        written[name] = key
         if section is not None and not isinstance(section, Mapping):
             raise ValueError(f"{path}: section {key!r} must be a mapping of parameters, got {section!r}")
         try:

@@ -62,10 +62,62 @@ def _hyperparams(config: TrainConfig, action_dim: int) -> dict[str, Any]:
     if "activation_fn" in pk and isinstance(pk["activation_fn"], str):
         pk["activation_fn"] = getattr(torch.nn, pk["activation_fn"])
     hp["policy_kwargs"] = pk
-    for key in ("learning_rate", "buffer_size", "batch_size", "learning_starts", "n_steps"):
-        if key in hp and isinstance(hp[key], str):
-            hp[key] = float(hp[key]) if key == "learning_rate" else int(float(hp[key]))
+    for key, value in list(hp.items()):
+        if key in _WHOLE_HYPERPARAMS or key in _REAL_HYPERPARAMS:
+            hp[key] = _hyperparam_number(key, value, whole=key in _WHOLE_HYPERPARAMS)
     return hp
+
+
+#: SB3 hyperparameters that are whole numbers (``train_freq`` also takes ``[n, "step" | "episode"]``).
+_WHOLE_HYPERPARAMS = frozenset(
+    {
+        "buffer_size",
+        "batch_size",
+        "learning_starts",
+        "n_steps",
+        "n_epochs",
+        "gradient_steps",
+        "policy_delay",
+        "target_update_interval",
+        "train_freq",
+    }
+)
+#: SB3 hyperparameters that are real numbers (``ent_coef`` also takes SAC's ``"auto"``, ``"auto_0.1"``).
+_REAL_HYPERPARAMS = frozenset(
+    {
+        "learning_rate",
+        "tau",
+        "gamma",
+        "gae_lambda",
+        "clip_range",
+        "vf_coef",
+        "max_grad_norm",
+        "ent_coef",
+        "target_policy_noise",
+        "target_noise_clip",
+    }
+)
+
+
+def _hyperparam_number(key: str, value: Any, *, whole: bool) -> Any:
+    """``value`` of ``hyperparams.<key>`` as a number (YAML reads ``1e-3`` as a string); ``ValueError`` naming the
+    key and the value otherwise. Numbers are passed on unchanged (the same training as before)."""
+    if key == "train_freq" and isinstance(value, (list, tuple)):
+        return value
+    if key == "ent_coef" and isinstance(value, str) and value.startswith("auto"):
+        return value
+    what = "a whole number" if whole else "a number"
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ValueError(f"hyperparams.{key} must be {what}, got {value!r}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise ValueError(f"hyperparams.{key} must be {what}, got {value!r}") from None
+    if not np.isfinite(number) or (whole and number != int(number)):
+        raise ValueError(f"hyperparams.{key} must be {what} (finite), got {value!r}")
+    if isinstance(value, str):
+        return int(number) if whole else number
+    return value
 
 
 def zero_last_actor_layer(model: BaseAlgorithm) -> None:

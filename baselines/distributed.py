@@ -23,9 +23,10 @@ import time
 from collections.abc import Sequence
 from importlib import resources
 
-from afsmc_gym.distributed import RayExecutor, require_ray
+from afsmc_gym.checks import CLI_ERRORS
+from afsmc_gym.distributed import RayExecutor, check_address, check_cpus, require_ray
 
-__all__ = ["benchmark", "jobs", "main", "run_job"]
+__all__ = ["benchmark", "check_jobs", "jobs", "main", "run_job"]
 
 
 def benchmark() -> list[tuple[str, str]]:
@@ -55,6 +56,34 @@ def jobs(out: str, timesteps: int | None = None, given: Sequence[str] = ()) -> l
     return out_args
 
 
+def check_jobs(todo: Sequence[list[str]]) -> None:
+    """Check every job's arguments as ``baselines.train`` would (options, algorithm, config file and its values,
+    seed, run folder name) before any Ray worker starts: ``ValueError`` naming the job and what is wrong."""
+    import contextlib
+    import io
+
+    from .train import check_run_folder_name, check_seed, parse_args, resolve_config
+
+    for k, argv in enumerate(todo, 1):
+        where = f"job {k} ({shlex.join(argv)})"
+        err = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(err):
+                args = parse_args(argv)
+        except SystemExit:
+            lines = [line for line in err.getvalue().splitlines() if line.strip()]
+            last = lines[-1].split(": error: ", 1)[-1] if lines else "bad arguments"
+            raise ValueError(f"{where}: {last}") from None
+        try:
+            check_seed(args.seed)
+            if args.name is not None:
+                check_run_folder_name(args.name)
+            with contextlib.redirect_stderr(io.StringIO()):  # the overrides' notes: printed again by the job
+                resolve_config(args)
+        except CLI_ERRORS as exc:
+            raise ValueError(f"{where}: {exc}") from None
+
+
 def run_job(argv: list[str]) -> tuple[list[str], int, float]:
     """One training (in a Ray worker): ``baselines.train.main(argv)`` with one torch thread; returns
     ``(argv, exit status, wall seconds)``."""
@@ -79,6 +108,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--dry-run", action="store_true", help="print the jobs and exit")
     args = p.parse_args(argv)
     todo = jobs(args.out, args.timesteps, args.job)
+    try:  # everything that can be checked here is, before Ray starts (a bad job would fail in a worker)
+        check_cpus(args.cpus)
+        check_jobs(todo)
+        if args.address and not args.dry_run:
+            check_address(args.address)
+    except (ValueError, ConnectionError) as exc:
+        print(f"python -m baselines.distributed: error: {exc}", file=sys.stderr)
+        return 2
     if args.dry_run:
         for a in todo:
             print("python -m baselines.train " + shlex.join(a))

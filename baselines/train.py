@@ -1,4 +1,5 @@
-"""Train an SB3 agent (PPO, SAC, TD3) on ``TwoLinkTracking-v0``, or a residual agent on top of VUFSW.
+"""Train an SB3 agent (PPO, SAC, TD3): a plain agent on TwoLinkTrackingTrain-v0 (the training set-up over the
+paper's TwoLinkTracking-v0), a residual agent on TwoLinkTrackingResidual-v0 over VUFSW or VUFSW-fit.
 
 Usage::
 
@@ -7,7 +8,7 @@ Usage::
 
 The config is ``configs/<algo>.yaml`` (``configs/<algo>_residual.yaml`` with ``--residual``) unless
 ``--config`` names another. A run writes, in ``<out>/<run name>/`` (run name
-``{env id}__{algo}__s{seed}__{YYYYmmdd-HHMMSS}``):
+``{training env id}__{algo}__s{seed}__{YYYYmmdd-HHMMSS}``):
 
 - ``config.yaml``: the config, plus a ``run`` section (name, seed, timesteps, command line, SB3 / torch /
   gymnasium versions, wall time);
@@ -262,6 +263,16 @@ def resolve_config(args: Args) -> TrainConfig:
     return config.replace(**changes) if changes else config
 
 
+def check_seed(seed: Any) -> int:
+    """``seed`` if it is a whole number in [0, 2**32 - 1] (what numpy and torch accept), else ``ValueError``
+    (``TypeError`` for a non-number) naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"--seed must be a whole number in [0, 2**32 - 1], got {seed!r} ({type(seed).__name__})")
+    if not 0 <= int(seed) <= 2**32 - 1:
+        raise ValueError(f"--seed must be a whole number in [0, 2**32 - 1], got {seed!r}")
+    return int(seed)
+
+
 def check_run_folder_name(name: str) -> str:
     """``name`` if it is one folder name (the run folder goes inside ``--out``), else ``ValueError`` naming it."""
     if not name or name in (".", "..") or "/" in name or "\\" in name or Path(name).is_absolute():
@@ -275,6 +286,7 @@ def train(args: Args, argv: list[str] | None = None) -> Path:
     A training that the guard (:mod:`baselines.guard`) stops raises :class:`NonFiniteTrainingError`; its run folder
     stays, with ``status.json`` saying ``failed`` and why, its config and learning curve, and no model. Any other
     failure removes the run folder."""
+    check_seed(args.seed)
     config = resolve_config(args)
     torch.set_num_threads(1)
     set_random_seed(args.seed)

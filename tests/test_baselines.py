@@ -301,3 +301,93 @@ def test_actor_warmup_keeps_the_residual_at_zero(tmp_path: Path) -> None:
     env = agent.make_env(0.5)
     obs, _ = env.reset(seed=0)
     assert_array_equal(agent.predict(obs)[0], [0.0, 0.0])  # the critics learnt, the actor did not move
+
+
+# ---------------------------------------------------------------------- the training command's messages and bad input
+def test_help_and_run_folder_name_the_env_the_agent_trains_on(capsys: pytest.CaptureFixture[str]) -> None:
+    from baselines.train import parse_args
+
+    with pytest.raises(SystemExit):
+        parse_args(["--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "a plain agent on TwoLinkTrackingTrain-v0" in help_text
+    assert "a residual agent on TwoLinkTrackingResidual-v0" in help_text
+    plain = load_train_config(default_config_path("ppo"))
+    assert run_name(plain, 0, "20260101-120000") == "TwoLinkTrackingTrain-v0__ppo__s0__20260101-120000"
+    robust = plain.replace(actuator={"torque_noise": 0.5})
+    assert run_name(robust, 1, "x").startswith("TwoLinkTrackingTrain-v0+actuator__ppo__s1__")
+
+
+@pytest.mark.slow
+def test_the_command_reports_the_steps_it_trained(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """PPO trains whole rollouts (here 8 envs x 64 steps = 512): asked for 100 steps it trains 512 and says so."""
+    from baselines.train import main
+
+    config = tiny_config("ppo", None, tmp_path)
+    argv = ["--algo", "ppo", "--config", str(config), "--timesteps", "100", "--out", str(tmp_path), "--name", "r"]
+    assert main([*argv, "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert (
+        "PPO-s0: 512 steps (100 asked; SB3 ends a training at the end of a rollout) on TwoLinkTrackingTrain-v0" in out
+    )
+    meta = yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())["run"]
+    assert (meta["timesteps"], meta["timesteps_requested"], meta["training_env"]) == (
+        512,
+        100,
+        "TwoLinkTrackingTrain-v0",
+    )
+
+
+@pytest.mark.parametrize("seed", ["-1", str(2**32)])
+def test_a_bad_seed_is_named(seed: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from baselines.train import main
+
+    assert main(["--algo", "ppo", "--seed", seed, "--out", str(tmp_path)]) == 2
+    assert f"error: --seed must be a whole number in [0, 2**32 - 1], got {seed}" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(TypeError, match=r"--seed must be a whole number .* got 1\.5 \(float\)"):
+        train(Args(algo="ppo", seed=1.5, out=str(tmp_path)))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("learning_rate", "fast", "hyperparams.learning_rate must be a number, got 'fast'"),
+        ("batch_size", 32.5, "hyperparams.batch_size must be a whole number (finite), got 32.5"),
+        ("gamma", [0.9], "hyperparams.gamma must be a number, got [0.9]"),
+        ("n_steps", "1e400", "hyperparams.n_steps must be a whole number (finite), got '1e400'"),
+    ],
+)
+def test_a_bad_hyperparameter_is_named(
+    key: str, value: object, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from baselines.train import main
+
+    cfg = load_train_config(default_config_path("ppo"))
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(cfg.replace(hyperparams={**cfg.hyperparams, key: value}).to_dict()))
+    out = tmp_path / "out"
+    assert main(["--algo", "ppo", "--config", str(path), "--out", str(out), "--no-progress"]) == 2
+    assert f"error: {message}" in capsys.readouterr().err
+    assert not out.exists()  # the failed training left no run folder
+
+
+def test_yaml_exponent_strings_of_other_hyperparameters_are_numbers() -> None:
+    from baselines.agents import _hyperparams
+
+    cfg = load_train_config(default_config_path("sac"))
+    hp = _hyperparams(cfg.replace(hyperparams={**cfg.hyperparams, "tau": "5e-3", "ent_coef": "auto_0.1"}), 2)
+    assert hp["tau"] == 5e-3 and isinstance(hp["tau"], float) and hp["ent_coef"] == "auto_0.1"
+    assert hp["buffer_size"] == cfg.hyperparams["buffer_size"]  # numbers pass unchanged
+
+
+@pytest.mark.parametrize("name", ["../x", "a/b", "..", "/abs", ""])
+def test_the_run_folder_stays_inside_out(name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from baselines.train import main
+
+    out = tmp_path / "out"
+    assert main(["--algo", "ppo", "--out", str(out), "--name", name, "--no-progress"]) == 2
+    assert f"error: --name must be a single folder name inside --out (no '/', '\\' or '..'), got {name!r}" in (
+        capsys.readouterr().err
+    )
+    assert list(tmp_path.iterdir()) == []

@@ -116,3 +116,46 @@ def test_replace_and_round_trip() -> None:
         c.replace(Mx=1.0)
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.M = (1.0, 1.0)  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (
+            "VUFSW:\n  eta: [1, 2]\n  gamma1: 2\n  eta: [3, 4]\n",
+            r"line 4, column 3: not valid YAML: duplicate key 'eta' \(first on line 2\)",
+        ),
+        (
+            "CSW:\n  eta: [1, 2]\nFSW: {}\nCSW:\n  k0: 1.0\n",
+            r"line 4, column 1: not valid YAML: duplicate key 'CSW' \(first on line 1\)",
+        ),
+        (
+            "VUFSW: {gamma1: 2, gamma1: 3}\n",
+            r"line 1, column 20: not valid YAML: duplicate key 'gamma1' \(first on line 1\)",
+        ),
+    ],
+)
+def test_a_key_written_twice_is_refused_with_file_and_line(text: str, match: str, tmp_path: Path) -> None:
+    """PyYAML keeps the last of two equal keys without a word; the project's reader refuses them."""
+    path = tmp_path / "dup.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=rf"dup\.yaml, {match}"):
+        load_configs(path)
+
+
+def test_a_section_written_twice_with_another_case_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "case.yaml"
+    path.write_text("VUFSW:\n  gamma1: 2.0\nvufsw:\n  gamma2: 3.0\n")
+    with pytest.raises(ValueError, match=r"case\.yaml: sections 'VUFSW' and 'vufsw' both set VUFSW"):
+        load_configs(path)
+    path.write_text("VUFSW:\n  gamma1: 2.0\nVUFSW-fit:\n  gamma3: 3.0\n")  # two presets: two sections, fine
+    assert set(load_configs(path)) == {"VUFSW", "VUFSW-fit"}
+
+
+def test_the_training_configs_refuse_a_duplicated_key(tmp_path: Path) -> None:
+    from baselines.config import load_train_config
+
+    path = tmp_path / "sac.yaml"
+    path.write_text("algo: sac\nn_timesteps: 1000\neval_freq: 100\nn_timesteps: 2000\n")
+    with pytest.raises(ValueError, match=r"sac\.yaml, line 4, column 1: not valid YAML: duplicate key 'n_timesteps'"):
+        load_train_config(path)

@@ -142,3 +142,78 @@ def test_a_registered_loader_reaches_the_ray_workers(local_ray: RayExecutor, tmp
     assert list(remote.runs) == ["CSW", "lambda-agent"]
     for i in INDICES:
         assert np.array_equal(remote.runs["lambda-agent"].indices[i], alone.indices[i], equal_nan=True)
+
+
+# ---------------------------------------------------------------------- bad input, refused before Ray starts
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])  # closed once the with ends: nothing listens there
+
+
+def test_an_unreachable_head_is_refused_within_the_timeout(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from afsmc_gym.distributed import check_address
+    from baselines import distributed
+
+    address = f"127.0.0.1:{_closed_port()}"
+    started: list[Any] = []
+    monkeypatch.setattr(ray, "init", lambda *a, **k: started.append(a))
+    with pytest.raises(ConnectionError, match=rf"no Ray head answers at --address '{address}' within 0\.5 s"):
+        RayExecutor(address=address, connect_timeout=0.5)
+    with pytest.raises(ConnectionError, match="no Ray head answers"):
+        check_address(f"ray://{address}", 0.5)
+    for bad in ("nowhere", "host:", "host:99999", ":80"):
+        with pytest.raises(ValueError, match=r"--address must be 'auto', 'host:port' or 'ray://host:port'"):
+            check_address(bad)
+    job = ["--job", "--algo ppo --seed 0", "--out", str(tmp_path)]
+    assert distributed.main(["--address", address, *job]) == 2
+    assert f"error: no Ray head answers at --address '{address}'" in capsys.readouterr().err
+    rb = ["--backend", "ray", "--address", address, "--out", str(tmp_path / "rb"), "--n", "1", "--no-progress"]
+    assert rcli.main([*rb, "--horizon", "0.05", "--no-figures"]) == 2
+    assert f"no Ray head answers at --address '{address}'" in capsys.readouterr().err
+    assert started == []  # Ray was never asked to connect
+
+
+@pytest.mark.parametrize("cpus", ["0", "-2"])
+def test_zero_cpus_is_refused(cpus: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from baselines import distributed
+
+    assert distributed.main(["--cpus", cpus, "--job", "--algo ppo --seed 0", "--out", str(tmp_path)]) == 2
+    assert f"--cpus must be a whole number >= 1 (each task takes one CPU), got {cpus}" in capsys.readouterr().err
+    with pytest.raises(ValueError, match=r"--cpus must be a whole number >= 1"):
+        RayExecutor(num_cpus=int(cpus))
+
+
+@pytest.mark.parametrize(
+    ("job", "message"),
+    [
+        ("--algo dqn --seed 0", r"job 1 \(--algo dqn --seed 0 .*\): argument --algo: invalid choice: 'dqn'"),
+        ("--algo ppo --seed -1", r"job 1 .*--seed must be a whole number in \[0, 2\*\*32 - 1\], got -1"),
+        ("--algo ppo --timesteps 0", r"job 1 .*n_timesteps must be finite and > 0, got 0"),
+        ("--algo sac --residual pid", r"job 1 .*unknown controller 'pid'; valid names are"),
+        ("--algo ppo --config nowhere.yaml", r"job 1 .*training config not found: nowhere\.yaml"),
+        ("--algo ppo --name ../up", r"job 1 .*--name must be a single folder name inside --out"),
+    ],
+)
+def test_bad_job_lines_are_refused_before_ray_starts(
+    job: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from baselines import distributed
+
+    started: list[Any] = []
+    monkeypatch.setattr(ray, "init", lambda *a, **k: started.append(a))
+    assert distributed.main(["--job", "--algo ppo --seed 1", "--job", job, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("python -m baselines.distributed: error: ")
+    assert re_search(message.replace("job 1", "job 2"), err), err
+    assert started == []
+
+
+def re_search(pattern: str, text: str) -> bool:
+    import re
+
+    return re.search(pattern, text) is not None
