@@ -80,7 +80,10 @@ def canonical_name(name: object, what: str = "controller") -> str:
     for key in KNOWN_CONTROLLER_NAMES:
         if key.lower() == name.lower():
             return key
-    raise ValueError(f"unknown {what} {name!r}; valid names are {list(KNOWN_CONTROLLER_NAMES)} (case-insensitive)")
+    raise ValueError(
+        f"unknown {what} {name!r}; valid names are {list(CONTROLLER_NAMES)} or a reference {list(REFERENCE_NAMES)} "
+        "(case-insensitive)"
+    )
 
 
 class PolicyPredictor(Protocol):
