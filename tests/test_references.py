@@ -521,3 +521,29 @@ def test_robustness_runs_the_kernel_references() -> None:
         for j, joint in enumerate(("rod1", "rod2")):
             assert_allclose(runs[name].indices["IAE"][0, j], ref.indices["1"][joint]["IAE"], rtol=1e-12)
             assert_allclose(runs[name].indices["ISV"][0, j], ref.indices["1"][joint]["ISV"], rtol=1e-12)
+
+
+def test_cli_evaluates_references_by_name(tmp_path: Path) -> None:
+    """``afsmc-gym evaluate --no-discover --policy PD --policy CTC --policy CTC-oracle`` scores them (the oracle built
+    by the harness from its env) with the harness's indices."""
+    import json
+
+    from afsmc_gym.cli.main import main
+    from afsmc_gym.sim.rollout import simulate
+
+    argv = ["evaluate", "--out", str(tmp_path), "--horizons", "0.5", "--no-discover", "--no-figures", "--no-progress"]
+    assert main([*argv, "--policy", "PD", "--policy", "ctc", "--policy", "CTC-oracle", "--jobs", "1"]) == 0
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert set(results["0.5"]) == {"PD", "CTC", "CTC-oracle"}
+    ref = simulate(make_controller("CTC"), gym.make("TwoLinkTracking-v0", horizon=0.5), (0.5,), record=False)
+    assert results["0.5"]["CTC"]["rod1"]["IAE"] == ref.indices["0.5"]["rod1"]["IAE"]
+
+
+def test_leaderboard_entries_of_the_references() -> None:
+    from afsmc_gym.robustness.leaderboard.entries import load_entries
+
+    entries = {e.name: e for e in load_entries(REPO / "leaderboard" / "entries")}
+    for name in ("PD", "CTC", "NMPC", "CTC-oracle"):
+        assert entries[name].kind == "controller" and entries[name].preset == name
+        assert entries[name].reference is (name in ORACLE_NAMES)
+        assert (REPO / "leaderboard" / "entries" / name / "README.md").is_file()
