@@ -26,7 +26,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from baselines.config import TrainConfig, load_train_config
 from baselines.envs import make_agent_env
 
-__all__ = ["ALGOS", "LoadedAgent", "build_model", "load_agent", "zero_last_actor_layer"]
+__all__ = ["ALGOS", "LoadedAgent", "actor_output_layers", "build_model", "load_agent", "zero_last_actor_layer"]
 
 #: SB3 algorithm classes by config name.
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3}
@@ -54,14 +54,9 @@ def _hyperparams(config: TrainConfig, action_dim: int) -> dict[str, Any]:
     return hp
 
 
-def zero_last_actor_layer(model: BaseAlgorithm) -> None:
-    """Zero the weights and bias of the actor's output layer (mean action), so the policy outputs exactly 0.
-
-    SAC: ``actor.mu`` (the tanh-squashed mean, ``tanh(0) = 0``); TD3: the last ``Linear`` of ``actor.mu``
-    (before its tanh), copied into ``actor_target``; PPO: ``action_net`` (the Gaussian's mean). The
-    exploration noise (SAC's log-std layer, TD3's action noise, PPO's log-std) is left as it is, and the
-    layers below still receive gradients through the output layer once it moves off zero.
-    """
+def actor_output_layers(model: BaseAlgorithm) -> list[torch.nn.Linear]:
+    """The actor's output layer(s) of the mean action: SAC ``actor.mu``, TD3 the last ``Linear`` of ``actor.mu``,
+    PPO ``action_net``."""
     policy: Any = model.policy
     if isinstance(model, SAC):
         layers = [policy.actor.mu]
@@ -71,10 +66,23 @@ def zero_last_actor_layer(model: BaseAlgorithm) -> None:
         layers = [policy.action_net]
     else:
         raise ValueError(f"no known actor output layer for {type(model).__name__}")
+    for layer in layers:
+        if not isinstance(layer, torch.nn.Linear):
+            raise ValueError(f"expected a Linear actor output layer, got {layer!r}")
+    return layers
+
+
+def zero_last_actor_layer(model: BaseAlgorithm) -> None:
+    """Zero the weights and bias of the actor's output layer (mean action), so the policy outputs exactly 0.
+
+    SAC: ``actor.mu`` (the tanh-squashed mean, ``tanh(0) = 0``); TD3: the last ``Linear`` of ``actor.mu``
+    (before its tanh), copied into ``actor_target``; PPO: ``action_net`` (the Gaussian's mean). The
+    exploration noise (SAC's log-std layer, TD3's action noise, PPO's log-std) is left as it is, and the
+    layers below still receive gradients through the output layer once it moves off zero.
+    """
+    policy: Any = model.policy
     with torch.no_grad():
-        for layer in layers:
-            if not isinstance(layer, torch.nn.Linear):
-                raise ValueError(f"expected a Linear actor output layer, got {layer!r}")
+        for layer in actor_output_layers(model):
             layer.weight.zero_()
             layer.bias.zero_()
     if isinstance(model, TD3):
@@ -85,15 +93,27 @@ def build_model(
     config: TrainConfig, env: gym.Env[Any, Any], seed: int, tensorboard_log: str | None = None
 ) -> BaseAlgorithm:
     """A fresh SB3 model for ``config`` on ``env`` (seeded), with the residual zeroed if configured."""
-    cls = ALGOS[config.algo]
+    from baselines import residual_design as rd
+
+    cls: type[BaseAlgorithm] = ALGOS[config.algo]
+    policy: str | type[BasePolicy] = "MlpPolicy"
+    res = config.residual
+    if res is not None and res.base_warmup > 0:  # the residual design's options (baselines.residual_design)
+        cls = {"sac": rd.BaseWarmupSAC, "td3": rd.BaseWarmupTD3}[config.algo]
+    if res is not None and res.critic_layer_norm:
+        policy = {"sac": rd.LayerNormSACPolicy, "td3": rd.LayerNormTD3Policy}[config.algo]
     shape = env.action_space.shape
     hp = _hyperparams(config, int(np.prod(shape)) if shape else 1)
     try:
-        model = cls("MlpPolicy", env, seed=seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **hp)
+        model = cls(policy, env, seed=seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **hp)
     except TypeError as exc:
         raise ValueError(f"bad hyperparameters for {config.algo.upper()}: {exc}") from None
-    if config.residual is not None and config.residual.zero_init:
+    if res is not None and res.zero_init:
         zero_last_actor_layer(model)
+    elif res is not None and res.actor_init_scale is not None:
+        rd.scale_last_actor_layer(model, res.actor_init_scale)
+    if res is not None and res.base_warmup > 0:
+        model.set_base_warmup(res.base_warmup, res.base_warmup_noise, seed)  # type: ignore[attr-defined]
     return model
 
 

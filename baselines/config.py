@@ -64,6 +64,39 @@ def _check_keys(where: str, values: Mapping[str, Any], cls: type) -> None:
         raise ValueError(f"{where}: unknown key(s) {unknown}; valid keys are {valid}")
 
 
+def _optional_scale(where: str, value: Any) -> float | None:
+    if value is None:
+        return None
+    return _number(f"{where}.actor_init_scale", value)
+
+
+def _observation_names(where: str, value: Any) -> tuple[str, ...] | None:
+    if value is None:
+        return None
+    from afsmc_gym.envs.residual import RESIDUAL_OBS_NAMES
+
+    if isinstance(value, str) or not isinstance(value, (list, tuple)) or not value:
+        raise ValueError(f"{where}.observation must be a list of names among {list(RESIDUAL_OBS_NAMES)}, got {value!r}")
+    bad = [v for v in value if v not in RESIDUAL_OBS_NAMES]
+    if bad or len(set(value)) != len(value):
+        raise ValueError(
+            f"{where}.observation: unknown or repeated name(s) {bad or list(value)}; valid names are "
+            f"{list(RESIDUAL_OBS_NAMES)}"
+        )
+    return tuple(str(v) for v in value)
+
+
+def _reward(where: str, value: Any) -> dict[str, Any] | None:
+    if value is None:
+        return None
+    from afsmc_gym.wrappers.residual_reward import IndexRewardWeights
+
+    try:
+        return IndexRewardWeights.from_mapping(value, where=f"{where}.reward").to_dict()
+    except TypeError as exc:
+        raise ValueError(str(exc)) from None
+
+
 @dataclass(frozen=True)
 class ResidualSettings:
     """How the residual env wraps the base controller (see ``TwoLinkTrackingResidualEnv``)."""
@@ -76,6 +109,24 @@ class ResidualSettings:
     agent_period: float = 0.01
     #: Zero the last layer of the actor at initialisation, so that the untrained residual is exactly 0.
     zero_init: bool = True
+    #: Instead of zeroing it: scale the actor's output layer's initial weights by this factor (bias zeroed), a
+    #: "small" init whose residual starts near, not at, 0. None: SB3's init (or zero with ``zero_init``).
+    actor_init_scale: float | None = None
+    #: The entries of the residual observation (names of ``RESIDUAL_OBS_NAMES``) the agent sees, in order; None: all
+    #: 12 (``[e, de, s, u_base, y_d, dy_d]``). ``obs_scale`` stays the full 12-entry scaling.
+    observation: tuple[str, ...] | None = None
+    #: The training reward: per-joint weights ``{iae: [a1, a2], itae: [b1, b2], isv: [c1, c2]}`` of
+    #: :class:`afsmc_gym.wrappers.residual_reward.IndexReward`, which replaces the env's reward in the training envs
+    #: (None: the env's ``-(w_e dIAE + w_u dISV)/dt`` with ``env_kwargs.reward_weights``).
+    reward: dict[str, Any] | None = None
+    #: SAC / TD3: for the first this many agent steps the behaviour policy is the base alone plus Gaussian noise of
+    #: ``base_warmup_noise`` (in units of ``residual_scale``), instead of SB3's uniform random actions before
+    #: ``learning_starts``: the critics learn on data of the base before the actor moves (set ``actor_warmup``).
+    base_warmup: int = 0
+    #: Standard deviation of the warm-up's Gaussian action (in [-1, 1] units); 0 gives the base alone.
+    base_warmup_noise: float = 0.1
+    #: SAC / TD3: a LayerNorm after every hidden layer of the critics (Q networks and their targets).
+    critic_layer_norm: bool = False
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any], where: str = "residual") -> ResidualSettings:
@@ -103,6 +154,14 @@ class ResidualSettings:
             ),
             agent_period=_number(f"{where}.agent_period", d.get("agent_period", cls.agent_period)),
             zero_init=bool(d.get("zero_init", cls.zero_init)),
+            actor_init_scale=_optional_scale(where, d.get("actor_init_scale")),
+            observation=_observation_names(where, d.get("observation")),
+            reward=_reward(where, d.get("reward")),
+            base_warmup=int(_number(f"{where}.base_warmup", d.get("base_warmup", 0), integer=True, positive=False)),
+            base_warmup_noise=_number(
+                f"{where}.base_warmup_noise", d.get("base_warmup_noise", cls.base_warmup_noise), positive=False
+            ),
+            critic_layer_norm=bool(d.get("critic_layer_norm", cls.critic_layer_norm)),
         )
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -173,6 +232,18 @@ class TrainConfig:
             raise ValueError("env_kwargs must not set horizon: it is set by train_horizon and by the scorer")
         if self.training is not None and self.residual is not None:
             raise ValueError("a training section is for plain agents; a residual agent trains on the index reward")
+        res = self.residual
+        if res is not None:
+            if res.zero_init and res.actor_init_scale is not None:
+                raise ValueError(
+                    f"residual.zero_init and residual.actor_init_scale={res.actor_init_scale} exclude each other: "
+                    "set zero_init: false for a small init"
+                )
+            if self.algo == "ppo" and (res.base_warmup or res.critic_layer_norm):
+                raise ValueError(
+                    "residual.base_warmup and residual.critic_layer_norm are for SAC and TD3 (replay-buffer "
+                    f"critics), not for {self.algo!r}"
+                )
 
     @property
     def is_residual(self) -> bool:
@@ -193,7 +264,12 @@ class TrainConfig:
         d = asdict(self)
         d["obs_scale"] = None if self.obs_scale is None else list(self.obs_scale)
         if self.residual is not None:
-            d["residual"] = {**asdict(self.residual), "residual_scale": list(self.residual.residual_scale)}
+            obs = self.residual.observation
+            d["residual"] = {
+                **asdict(self.residual),
+                "residual_scale": list(self.residual.residual_scale),
+                "observation": None if obs is None else list(obs),
+            }
         return d
 
     @classmethod

@@ -66,7 +66,9 @@ def make_training_vec_env(config: TrainConfig, seed: int) -> VecEnv:
         autoreset_mode=AutoresetMode.SAME_STEP,
         **_env_kwargs(config, config.train_horizon),
     )
-    env = VecMonitor(VectorEnvAdapter(venv, config.obs_scale))
+    from baselines.residual_design import wrap_training_vec_env
+
+    env = VecMonitor(wrap_training_vec_env(VectorEnvAdapter(venv, config.obs_scale), config))
     env.seed(seed)
     return env
 
@@ -82,7 +84,10 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
     actuator = dict(config.actuator or {}) if training else {}
     if "param_noise" in actuator:
         kwargs["param_noise"] = float(actuator.pop("param_noise"))
+    from baselines.residual_design import wrap_agent_env
+
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
+    env = wrap_agent_env(env, config, training=training, stage="plant")  # the residual's training reward
     if config.residual is None:
         env = RescaleAction(env, np.float32(-1.0), np.float32(1.0))  # type: ignore[arg-type]
     if training and config.training is not None:
@@ -91,4 +96,4 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
         env = RandomizedActuator(env, **actuator)
     if config.obs_scale is not None:
         env = ScaleObservation(env, config.obs_scale)
-    return env
+    return wrap_agent_env(env, config, training=training, stage="agent")  # the residual's observation selection

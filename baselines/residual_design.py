@@ -1,0 +1,723 @@
+"""Residual-RL design options and the residual design study (``docs/residual.md``).
+
+The options (fields of :class:`baselines.config.ResidualSettings`, the ``residual:`` section of a config) and what
+implements them here:
+
+- ``zero_init`` / ``actor_init_scale``: the actor's output layer zeroed (the residual is exactly 0 at the start) or
+  scaled down (:func:`scale_last_actor_layer`, a "small" init);
+- ``observation``: the entries of ``[e, de, s, u_base, y_d, dy_d]`` the agent sees (:class:`SelectObservation`,
+  :class:`VecSelectObservation`);
+- ``reward``: the per-joint index reward of :class:`afsmc_gym.wrappers.residual_reward.IndexReward` (its vector form
+  :class:`VecIndexReward` for the batched residual env);
+- ``base_warmup`` / ``base_warmup_noise``: SAC / TD3 collect their first steps with the base alone plus a little
+  Gaussian noise instead of SB3's uniform random actions (:class:`BaseWarmupSAC`, :class:`BaseWarmupTD3`), so that
+  the critics warm up on the base's data (with ``actor_warmup`` the actor stays frozen meanwhile);
+- ``critic_layer_norm``: LayerNorm after every hidden layer of the Q networks (:class:`LayerNormSACPolicy`,
+  :class:`LayerNormTD3Policy`);
+- ``agent_period``, ``residual_scale`` (per joint) and ``env_kwargs.reward_weights`` (the energy weight) were
+  options already.
+
+The study: :data:`VARIANTS` names each design as a config file plus changes; ``python -m baselines.residual_design
+train VARIANT --seed S`` trains one (through :func:`baselines.train.train`, into ``runs/design/``), ``score`` scores
+every run's checkpoints with the evaluation harness at 20 s and 100 s, and ``report`` writes the table, the time to
+beat the base and the learning curves (``docs/figures/residual_*.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3 import SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import TD3Policy
+
+from afsmc_gym.envs.residual import RESIDUAL_OBS_NAMES
+from afsmc_gym.wrappers.residual_reward import IndexReward, IndexRewardWeights, index_reward
+
+__all__ = [
+    "VARIANTS",
+    "BaseWarmupSAC",
+    "BaseWarmupTD3",
+    "LayerNormCritic",
+    "LayerNormSACPolicy",
+    "LayerNormTD3Policy",
+    "SelectObservation",
+    "VecIndexReward",
+    "VecSelectObservation",
+    "observation_indices",
+    "scale_last_actor_layer",
+    "wrap_agent_env",
+    "wrap_training_vec_env",
+]
+
+
+# ---------------------------------------------------------------------------------------------- critics
+class LayerNormCritic(ContinuousCritic):
+    """SB3's ``ContinuousCritic`` with a ``LayerNorm`` after every hidden ``Linear`` (before its activation)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        for idx, q_net in enumerate(list(self.q_networks)):
+            layers: list[torch.nn.Module] = []
+            modules = list(q_net)
+            last = max(i for i, m in enumerate(modules) if isinstance(m, torch.nn.Linear))
+            for i, m in enumerate(modules):
+                layers.append(m)
+                if isinstance(m, torch.nn.Linear) and i != last:
+                    layers.append(torch.nn.LayerNorm(m.out_features))
+            new = torch.nn.Sequential(*layers)
+            self.add_module(f"qf{idx}", new)
+            self.q_networks[idx] = new
+
+
+class LayerNormSACPolicy(SACPolicy):
+    """SAC's ``MlpPolicy`` with :class:`LayerNormCritic` critics."""
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return LayerNormCritic(**critic_kwargs).to(self.device)
+
+
+class LayerNormTD3Policy(TD3Policy):
+    """TD3's ``MlpPolicy`` with :class:`LayerNormCritic` critics."""
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return LayerNormCritic(**critic_kwargs).to(self.device)
+
+
+# ---------------------------------------------------------------------------------------------- base warm-up
+class _BaseWarmup:
+    """Mixin of an SB3 off-policy algorithm: for ``base_warmup`` steps, the action is Gaussian noise of
+    ``base_warmup_noise`` around 0 (the base alone), drawn from a generator seeded with the model's seed."""
+
+    base_warmup: int = 0
+    base_warmup_noise: float = 0.1
+    _warmup_rng: np.random.Generator | None = None
+
+    def set_base_warmup(self, steps: int, noise: float, seed: int) -> None:
+        """Configure the warm-up (``steps`` agent steps, noise standard deviation ``noise``)."""
+        self.base_warmup = int(steps)
+        self.base_warmup_noise = float(noise)
+        self._warmup_rng = np.random.default_rng(seed)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_warmup_rng"]  # type: ignore[misc]
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        model: Any = self
+        if model.num_timesteps < self.base_warmup:
+            if self._warmup_rng is None:
+                self._warmup_rng = np.random.default_rng(model.seed)
+            dim = int(np.prod(model.action_space.shape))
+            scaled = np.clip(self._warmup_rng.normal(0.0, self.base_warmup_noise, (n_envs, dim)), -1.0, 1.0)
+            scaled = scaled.astype(np.float32)
+            return model.policy.unscale_action(scaled), scaled
+        return super()._sample_action(learning_starts, action_noise, n_envs)  # type: ignore[misc]
+
+
+class BaseWarmupSAC(_BaseWarmup, SAC):
+    """SAC whose first ``base_warmup`` steps act with the base alone plus noise (see :class:`_BaseWarmup`)."""
+
+
+class BaseWarmupTD3(_BaseWarmup, TD3):
+    """TD3 whose first ``base_warmup`` steps act with the base alone plus noise (see :class:`_BaseWarmup`)."""
+
+
+def scale_last_actor_layer(model: BaseAlgorithm, factor: float) -> None:
+    """Multiply the weights of the actor's output layer by ``factor`` and zero its bias (a "small" init)."""
+    from baselines.agents import actor_output_layers
+
+    with torch.no_grad():
+        for layer in actor_output_layers(model):
+            layer.weight.mul_(float(factor))
+            layer.bias.zero_()
+    if isinstance(model, TD3):
+        model.policy.actor_target.load_state_dict(model.policy.actor.state_dict())
+
+
+# ---------------------------------------------------------------------------------------------- observation
+def observation_indices(names: Sequence[str] | None) -> list[int]:
+    """Positions of ``names`` in :data:`RESIDUAL_OBS_NAMES` (all 12 for None)."""
+    if names is None:
+        return list(range(len(RESIDUAL_OBS_NAMES)))
+    bad = [n for n in names if n not in RESIDUAL_OBS_NAMES]
+    if bad:
+        raise ValueError(f"unknown residual observation name(s) {bad}; valid names are {list(RESIDUAL_OBS_NAMES)}")
+    return [RESIDUAL_OBS_NAMES.index(n) for n in names]
+
+
+def _select_space(space: spaces.Space[Any], idx: list[int]) -> spaces.Box:
+    if not isinstance(space, spaces.Box) or space.shape != (len(RESIDUAL_OBS_NAMES),):
+        raise ValueError(f"expected the residual env's 12-entry Box observation, got {space!r}")
+    return spaces.Box(space.low[idx], space.high[idx], dtype=space.dtype)  # type: ignore[arg-type]
+
+
+class SelectObservation(gym.ObservationWrapper[Any, Any, Any]):
+    """Keep the residual observation's entries ``names`` (of :data:`RESIDUAL_OBS_NAMES`), in that order."""
+
+    def __init__(self, env: gym.Env[Any, Any], names: Sequence[str]) -> None:
+        super().__init__(env)
+        self.idx = observation_indices(names)
+        self.observation_space = _select_space(env.observation_space, self.idx)
+
+    def observation(self, observation: Any) -> Any:
+        return np.asarray(observation)[..., self.idx]
+
+
+class VecSelectObservation(VecEnvWrapper):
+    """:class:`SelectObservation` for an SB3 ``VecEnv`` (the terminal observations too)."""
+
+    def __init__(self, venv: VecEnv, names: Sequence[str]) -> None:
+        self.idx = observation_indices(names)
+        super().__init__(venv, observation_space=_select_space(venv.observation_space, self.idx))
+
+    def reset(self) -> VecEnvObs:
+        return np.asarray(self.venv.reset())[:, self.idx]
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for info in infos:
+            if "terminal_observation" in info:
+                info["terminal_observation"] = np.asarray(info["terminal_observation"])[self.idx]
+        return np.asarray(obs)[:, self.idx], rewards, dones, infos
+
+
+class VecIndexReward(VecEnvWrapper):
+    """:class:`afsmc_gym.wrappers.residual_reward.IndexReward` for an SB3 ``VecEnv`` whose infos carry the running
+    indices (the batched residual env through :class:`baselines.vec_env.VectorEnvAdapter`): the same rewards, env
+    by env, as the single-env wrapper."""
+
+    def __init__(self, venv: VecEnv, period: float, iae: Any = 1.0, itae: Any = 0.0, isv: Any = 1e-4) -> None:
+        super().__init__(venv)
+        self.weights = IndexRewardWeights(iae, itae, isv)
+        if not float(period) > 0:
+            raise ValueError(f"VecIndexReward needs an agent period > 0, got {period!r}")
+        self.period = float(period)
+        self._prev = np.zeros((venv.num_envs, 3, 2))
+
+    def reset(self) -> VecEnvObs:
+        self._prev[:] = 0.0
+        return self.venv.reset()
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        out = np.empty(len(infos), dtype=np.float32)
+        for i, info in enumerate(infos):
+            r, now = index_reward(self.weights, self._prev[i], info, self.period)
+            if dones[i] and not info.get("TimeLimit.truncated", False):  # divergence: keep the env's penalty
+                r += float(rewards[i])
+            out[i] = r
+            self._prev[i] = 0.0 if dones[i] else now
+        return obs, out, dones, infos
+
+
+def wrap_agent_env(env: gym.Env[Any, Any], config: Any, *, training: bool, stage: str) -> gym.Env[Any, Any]:
+    """The residual design's wrappers of a single env: ``stage="plant"`` right after ``gym.make`` (the index reward),
+    ``stage="agent"`` outermost (the observation selection). Both apply with or without ``training``: the periodic
+    evaluation's return, which picks ``best_model.zip``, is then the training objective; scoring reads the indices,
+    never the reward."""
+    del training
+    res = getattr(config, "residual", None)
+    if res is None:
+        return env
+    if stage == "plant" and res.reward is not None:
+        return IndexReward(env, **res.reward)
+    if stage == "agent" and res.observation is not None:
+        return SelectObservation(env, res.observation)
+    return env
+
+
+def wrap_training_vec_env(venv: VecEnv, config: Any) -> VecEnv:
+    """The residual design's wrappers of the batched training env (index reward, observation selection)."""
+    res = getattr(config, "residual", None)
+    if res is None:
+        return venv
+    if res.reward is not None:
+        venv = VecIndexReward(venv, res.agent_period, **res.reward)
+    if res.observation is not None:
+        venv = VecSelectObservation(venv, res.observation)
+    return venv
+
+
+# ---------------------------------------------------------------------------------------------- the study
+#: The study's designs: name -> (config file under configs/, changes to its ``residual`` section, changes to the
+#: rest, one-line description). ``today`` is the committed set-up at the study's budget.
+VARIANTS: dict[str, tuple[str, dict[str, Any], dict[str, Any], str]] = {}
+
+
+def _register(name: str, config: str, residual: Mapping[str, Any], top: Mapping[str, Any], what: str) -> None:
+    VARIANTS[name] = (config, dict(residual), dict(top), what)
+
+
+#: The base's indices that the aligned rewards are relative to: VUFSW-fit on the paper's scenario at 20 s
+#: (``afsmc-gym evaluate``; baselines/trained/RESULTS.md), rounded to 3 digits.
+_FIT_20S = {
+    "rod1": {"IAE": 0.398, "ITAE": 0.449, "ISV": 2898.0},
+    "rod2": {"IAE": 0.280, "ITAE": 0.380, "ISV": 436.5},
+}
+
+
+def aligned_reward(energy: float = 1.0, itae: float = 1.0) -> dict[str, list[float]]:
+    """The index reward relative to VUFSW-fit's 20 s indices, per joint (see :func:`relative_weights`)."""
+    from afsmc_gym.wrappers.residual_reward import relative_weights
+
+    return {
+        k: [float(f"{v:.4g}") for v in vals] for k, vals in relative_weights(_FIT_20S, itae=itae, energy=energy).items()
+    }
+
+
+_STUDY = {"n_timesteps": 300_000, "eval_freq": 20_000, "checkpoint_freq": 60_000}
+_SAC_STUDY = {"n_timesteps": 20_000, "eval_freq": 1_000, "checkpoint_freq": 4_000}
+_P10 = {"agent_period": 0.01}
+_H10 = {"gamma": 0.98, "gae_lambda": 0.95, "n_steps": 256, "batch_size": 128}
+
+_register("ppo-today", "ppo_residual_fit.yaml", {}, _STUDY, "today's PPO set-up (configs/ppo_residual_fit.yaml)")
+_register(
+    "ppo-sb3-init",
+    "ppo_residual_fit.yaml",
+    {"zero_init": False},
+    _STUDY,
+    "SB3's init of the output layer (orthogonal, gain 0.01) instead of zero",
+)
+_register(
+    "ppo-obs-plant",
+    "ppo_residual_fit.yaml",
+    {"observation": ["e1", "e2", "de1", "de2", "yd1", "yd2", "dyd1", "dyd2"]},
+    _STUDY,
+    "no base torque and no sliding variable in the observation",
+)
+_register(
+    "ppo-aligned",
+    "ppo_residual_fit.yaml",
+    {"reward": aligned_reward(1.0)},
+    _STUDY,
+    "index reward per joint relative to the base: IAE + ITAE + 1.0 x ISV",
+)
+_register(
+    "ppo-aligned-e2",
+    "ppo_residual_fit.yaml",
+    {"reward": aligned_reward(2.0)},
+    _STUDY,
+    "index reward relative to the base, energy weight 2",
+)
+_register(
+    "ppo-aligned-e05",
+    "ppo_residual_fit.yaml",
+    {"reward": aligned_reward(0.5)},
+    _STUDY,
+    "index reward relative to the base, energy weight 0.5",
+)
+_register(
+    "ppo-w1e4",
+    "ppo_residual_fit.yaml",
+    {},
+    {**_STUDY, "env_kwargs": {"reward_weights": [1.0, 1.0e-4]}},
+    "today's reward with energy weight 1e-4 (from 5e-5)",
+)
+_register(
+    "ppo-w2e5",
+    "ppo_residual_fit.yaml",
+    {},
+    {**_STUDY, "env_kwargs": {"reward_weights": [1.0, 2.5e-5]}},
+    "today's reward with energy weight 2.5e-5 (from 5e-5)",
+)
+_register(
+    "ppo-10ms",
+    "ppo_residual_fit.yaml",
+    _P10,
+    {**_STUDY, "hyperparams": _H10},
+    "agent period 10 ms (gamma 0.98, GAE 0.95, 256-step rollouts: the same time scales)",
+)
+_register(
+    "ppo-scale-half",
+    "ppo_residual_fit.yaml",
+    {"residual_scale": [10.0, 5.0]},
+    _STUDY,
+    "residual scale (10, 5) N*m (from (20, 10))",
+)
+_register(
+    "ppo-scale-double",
+    "ppo_residual_fit.yaml",
+    {"residual_scale": [40.0, 20.0]},
+    _STUDY,
+    "residual scale (40, 20) N*m (from (20, 10))",
+)
+_register("sac-today", "sac_residual_fit.yaml", {}, _SAC_STUDY, "today's SAC set-up (configs/sac_residual_fit.yaml)")
+_register(
+    "sac-warmup",
+    "sac_residual_fit.yaml",
+    {"base_warmup": 4000},
+    {**_SAC_STUDY, "actor_warmup": 4000},
+    "4k steps of base-only data (noise 0.1) for the critics, actor frozen meanwhile",
+)
+_register("sac-ln", "sac_residual_fit.yaml", {"critic_layer_norm": True}, _SAC_STUDY, "LayerNorm critics")
+_register(
+    "sac-all",
+    "sac_residual_fit.yaml",
+    {"base_warmup": 4000, "critic_layer_norm": True, "reward": aligned_reward(1.0)},
+    {**_SAC_STUDY, "actor_warmup": 4000},
+    "base warm-up + LayerNorm critics + aligned reward",
+)
+_register("td3-today", "td3_residual_fit.yaml", {}, _SAC_STUDY, "today's TD3 set-up (configs/td3_residual_fit.yaml)")
+_register(
+    "td3-all",
+    "td3_residual_fit.yaml",
+    {"base_warmup": 4000, "critic_layer_norm": True, "reward": aligned_reward(1.0)},
+    {**_SAC_STUDY, "actor_warmup": 4000},
+    "base warm-up + LayerNorm critics + aligned reward",
+)
+
+DESIGN_RUNS = Path("runs/design")
+
+
+def variant_config(name: str) -> Any:
+    """The :class:`~baselines.config.TrainConfig` of the study's design ``name``."""
+    from baselines.config import CONFIG_DIR, load_train_config
+
+    if name not in VARIANTS:
+        raise ValueError(f"unknown design {name!r}; the designs are {list(VARIANTS)}")
+    file, residual, top, _ = VARIANTS[name]
+    config = load_train_config(CONFIG_DIR / file)
+    d = config.to_dict()
+    d["residual"] = {**d["residual"], **residual}
+    for key, value in top.items():
+        d[key] = {**d[key], **value} if isinstance(value, dict) and isinstance(d.get(key), dict) else value
+    from baselines.config import TrainConfig
+
+    return TrainConfig.from_dict(d, where=f"design {name}")
+
+
+def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int | None = None) -> Path:
+    """Train the design ``name`` with ``seed`` into ``out/<name>-s<seed>`` (its config in ``out/configs/``)."""
+    import yaml
+
+    from baselines.train import Args, train
+
+    config = variant_config(name)
+    if timesteps is not None:
+        config = config.replace(n_timesteps=int(timesteps))
+    cdir = out / "configs"
+    cdir.mkdir(parents=True, exist_ok=True)
+    path = cdir / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(config.to_dict(), sort_keys=False), encoding="utf-8")
+    base = config.residual.base_controller.lower()
+    argv = ["--algo", config.algo, "--residual", base, "--config", str(path), "--seed", str(seed),
+            "--out", str(out), "--name", f"{name}-s{seed}", "--no-progress"]  # fmt: skip
+    args = Args(algo=config.algo, residual=base, config=str(path), seed=seed, out=str(out),
+                name=f"{name}-s{seed}", progress=False)  # fmt: skip
+    return train(args, argv)
+
+
+def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
+    """Score a run's ``best_model.zip``, ``final_model.zip`` and checkpoints with the evaluation harness at 20 s and
+    100 s; writes and returns ``run/scores.json`` (``{"best": indices, "final": ..., "checkpoints": {steps: ...}}``)."""
+    from afsmc_gym.evaluation import evaluate
+    from afsmc_gym.evaluation.policies import AgentSpec
+
+    ck = run / "checkpoints"
+    zips: dict[str, Path] = {"best": run / "best_model.zip", "final": run / "final_model.zip"}
+    if ck.is_dir():
+        shutil.copy(run / "config.yaml", ck / "config.yaml")
+        for z in sorted(ck.glob("model_*_steps.zip")):
+            zips[z.stem.split("_")[1]] = z
+    specs = [AgentSpec(str(z), label=k) for k, z in zips.items() if z.is_file()]
+    table = evaluate(specs, horizons=(20.0, 100.0), record=False, jobs=jobs).to_dict()
+    out: dict[str, Any] = {"best": {}, "final": {}, "checkpoints": {}}
+    for horizon, rows in table.items():
+        for label, joints in rows.items():
+            slot = out["checkpoints"].setdefault(label, {}) if label.isdigit() else out[label]
+            slot[horizon] = joints
+    (run / "scores.json").write_text(json.dumps(out, indent=1), encoding="utf-8")
+    return out
+
+
+JOINT_NAMES = ("rod1", "rod2")
+#: The issue's targets against the base: IAE at least 20 % and ITAE at least 50 % lower, ISV at most 5 % higher,
+#: on each joint at 20 s and 100 s; "beats the base" drops the IAE and ITAE margins to 0.
+TARGET = {"IAE": -0.20, "ITAE": -0.50, "ISV": 0.05}
+BEATS = {"IAE": 0.0, "ITAE": 0.0, "ISV": 0.05}
+
+
+def base_indices(base: str = "VUFSW-fit") -> dict[str, dict[str, dict[str, float]]]:
+    """The base controller's harness indices at 20 s and 100 s."""
+    from afsmc_gym.evaluation import evaluate
+
+    table = evaluate([base], horizons=(20.0, 100.0), record=False).to_dict()
+    return {h: rows[base] for h, rows in table.items()}
+
+
+def relative(ind: Mapping[str, Any], base: Mapping[str, Any]) -> dict[str, dict[str, dict[str, float]]]:
+    """``ind / base - 1`` cell by cell (horizon, joint, index)."""
+    return {
+        h: {
+            j: {k: float(ind[h][j][k]) / float(base[h][j][k]) - 1.0 for k in ("IAE", "ITAE", "ISV")}
+            for j in JOINT_NAMES
+        }
+        for h in base
+        if h in ind
+    }
+
+
+def meets(rel: Mapping[str, Any], limits: Mapping[str, float], horizons: Sequence[str] = ("20", "100")) -> bool:
+    """Whether every cell of ``rel`` (relative changes) is at or below ``limits`` at the given horizons."""
+    return all(
+        h in rel
+        and all(np.isfinite(rel[h][j][k]) and rel[h][j][k] <= lim for j in JOINT_NAMES for k, lim in limits.items())
+        for h in horizons
+    )
+
+
+def _mean_indices(items: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for h in items[0]:
+        out[h] = {
+            j: {k: float(np.mean([it[h][j][k] for it in items])) for k in ("IAE", "ITAE", "ISV")} for j in JOINT_NAMES
+        }
+    return out
+
+
+def _read_curve(run: Path) -> dict[str, np.ndarray]:
+    import csv
+
+    with open(run / "evaluations.csv", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def load_study(runs: Path) -> dict[str, list[dict[str, Any]]]:
+    """The scored runs under ``runs``, by design: each ``{"run", "seed", "scores", "curve", "wall", "steps"}``."""
+    import yaml
+
+    out: dict[str, list[dict[str, Any]]] = {}
+    for run in sorted(runs.iterdir()):
+        if not (run / "scores.json").is_file():
+            continue
+        name, _, seed = run.name.rpartition("-s")
+        meta = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8")).get("run", {})
+        out.setdefault(name, []).append(
+            {
+                "run": run,
+                "seed": int(seed),
+                "scores": json.loads((run / "scores.json").read_text(encoding="utf-8")),
+                "curve": _read_curve(run),
+                "wall": float(meta.get("wall_time_s", float("nan"))),
+                "steps": int(meta.get("timesteps", 0)),
+            }
+        )
+    return out
+
+
+def time_to_beat(
+    runs: Sequence[Mapping[str, Any]], base: Mapping[str, Any], limits: Mapping[str, float] = BEATS
+) -> dict[str, tuple[int, float] | None]:
+    """The env steps and wall time (s) at which the seed mean first meets ``limits`` against ``base``: ``"20"`` from
+    the periodic 20 s evaluations, ``"both"`` at 20 s and 100 s from the checkpoints (scored by the harness);
+    None where never within the run."""
+    out: dict[str, tuple[int, float] | None] = {"20": None, "both": None}
+    curves = [r["curve"] for r in runs]
+    steps = sorted(set.intersection(*(set(c["timesteps"].tolist()) for c in curves)))
+    for st in steps:
+        cells = []
+        walls = []
+        for c in curves:
+            k = int(np.flatnonzero(c["timesteps"] == st)[0])
+            cells.append({"20": {j: {i: c[f"{i}_{j}"][k] for i in ("IAE", "ITAE", "ISV")} for j in JOINT_NAMES}})
+            walls.append(c["wall_s"][k])
+        if meets(relative(_mean_indices(cells), base), limits, ("20",)):
+            out["20"] = (int(st), float(np.mean(walls)))
+            break
+    cks = [r["scores"]["checkpoints"] for r in runs]
+    common = sorted(set.intersection(*(set(c) for c in cks)), key=int)
+    for st in common:
+        if meets(relative(_mean_indices([c[st] for c in cks]), base), limits):
+            walls = [float(np.interp(int(st), r["curve"]["timesteps"], r["curve"]["wall_s"])) for r in runs]
+            out["both"] = (int(st), float(np.mean(walls)))
+            break
+    return out
+
+
+def _pct(v: float) -> str:
+    return f"{100 * v:+.0f}"
+
+
+def _pair(rel: Mapping[str, Any], h: str, k: str) -> str:
+    return f"{_pct(rel[h]['rod1'][k])} / {_pct(rel[h]['rod2'][k])}"
+
+
+def _when(t: tuple[int, float] | None) -> str:
+    return "not within budget" if t is None else f"{t[0]:,} steps, {t[1] / 60:.1f} min"
+
+
+def study_table(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], model: str = "best") -> str:
+    """The design study's table (markdown): seed-mean changes against the base, per joint, of ``model`` (``best`` or
+    ``final``)."""
+    head = (
+        "| design | what changes | n | steps | wall (min) | 20 s IAE | 20 s ITAE | 20 s ISV | 100 s IAE | 100 s ITAE "
+        "| 100 s ISV | 20 s IAE sum | target |\n|" + "---|" * 13
+    )
+    lines = [head]
+    for name, runs in study.items():
+        ind = _mean_indices([r["scores"][model] for r in runs])
+        rel = relative(ind, base)
+        what = VARIANTS[name][3] if name in VARIANTS else name
+        iae_sum = ind["20"]["rod1"]["IAE"] + ind["20"]["rod2"]["IAE"]
+        lines.append(
+            f"| {name} | {what} | {len(runs)} | {runs[0]['steps']:,} | {np.mean([r['wall'] for r in runs]) / 60:.1f} | "
+            + " | ".join(_pair(rel, h, k) for h in ("20", "100") for k in ("IAE", "ITAE", "ISV"))
+            + f" | {iae_sum:.3f} | {'met' if meets(rel, TARGET) else 'missed'} |"
+        )
+    return "\n".join(lines)
+
+
+def beat_table(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any]) -> str:
+    """Time to beat the base (markdown): every IAE and ITAE cell below the base's at no more than +5 % ISV."""
+    lines = [
+        "| design | n | budget (steps) | beats the base at 20 s (evaluations) | at 20 s and 100 s (checkpoints) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, runs in study.items():
+        t = time_to_beat(runs, base)
+        lines.append(f"| {name} | {len(runs)} | {runs[0]['steps']:,} | {_when(t['20'])} | {_when(t['both'])} |")
+    return "\n".join(lines)
+
+
+def plot_curves(
+    study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], path: Path, names: Sequence[str]
+) -> Path:
+    """Learning curves of the designs ``names``: the seed mean of the periodic 20 s evaluation's IAE (both joints
+    summed), ITAE sum and the ISV of each joint, relative to the base."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    b = base["20"]
+    for name in names:
+        if name not in study:
+            continue
+        curves = [r["curve"] for r in study[name]]
+        n = min(len(c["timesteps"]) for c in curves)
+        x = curves[0]["timesteps"][:n]
+
+        def mean(key: str, curves: list[dict[str, np.ndarray]] = curves, n: int = n) -> np.ndarray:
+            return np.mean([c[key][:n] for c in curves], axis=0)
+
+        iae = (mean("IAE_rod1") + mean("IAE_rod2")) / (b["rod1"]["IAE"] + b["rod2"]["IAE"]) - 1
+        itae = (mean("ITAE_rod1") + mean("ITAE_rod2")) / (b["rod1"]["ITAE"] + b["rod2"]["ITAE"]) - 1
+        label = f"{name} (n={len(curves)})"
+        for ax, y in zip(
+            axes,
+            (iae, itae, mean("ISV_rod1") / b["rod1"]["ISV"] - 1, mean("ISV_rod2") / b["rod2"]["ISV"] - 1),
+            strict=True,
+        ):
+            ax.plot(x, 100 * y, label=label)
+    titles = ("20 s IAE, rod1 + rod2", "20 s ITAE, rod1 + rod2", "20 s ISV rod1", "20 s ISV rod2")
+    for ax, title in zip(axes, titles, strict=True):
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_title(f"{title}: % against VUFSW-fit")
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.axhline(5, color="r", lw=0.8, ls="--")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_front(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], path: Path) -> Path:
+    """Each design's seed-mean 20 s IAE sum against its largest per-joint ISV change (the energy axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    b = base["20"]
+    for name, runs in study.items():
+        ind = _mean_indices([r["scores"]["best"] for r in runs])["20"]
+        isv = max(ind[j]["ISV"] / b[j]["ISV"] - 1 for j in JOINT_NAMES)
+        ax.scatter(100 * isv, ind["rod1"]["IAE"] + ind["rod2"]["IAE"], s=25)
+        ax.annotate(name, (100 * isv, ind["rod1"]["IAE"] + ind["rod2"]["IAE"]), fontsize=7)
+    ax.scatter(0, b["rod1"]["IAE"] + b["rod2"]["IAE"], marker="*", s=120, color="k")
+    ax.annotate("VUFSW-fit", (0, b["rod1"]["IAE"] + b["rod2"]["IAE"]), fontsize=8)
+    ax.axvline(5, color="r", lw=0.8, ls="--")
+    ax.axhline(0.47, color="g", lw=0.8, ls=":")
+    ax.set_xlabel("largest per-joint 20 s ISV change against VUFSW-fit (%)")
+    ax.set_ylabel("20 s IAE, rod1 + rod2 (rad s)")
+    ax.set_title("designs at equal energy (green: the least IAE sum at VUFSW-fit's energy)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def report(runs: Path = DESIGN_RUNS, figures: Path = Path("docs/figures")) -> str:
+    """The study's tables (markdown) and figures from the scored runs under ``runs``."""
+    study = load_study(runs)
+    if not study:
+        raise FileNotFoundError(f"no scored runs under {runs} (run `score` first)")
+    base = base_indices()
+    ppo = [n for n in study if n.startswith("ppo")]
+    off = [n for n in study if not n.startswith("ppo")]
+    plot_curves(study, base, figures / "residual_ppo.png", ppo)
+    if off:
+        plot_curves(study, base, figures / "residual_offpolicy.png", off)
+    plot_front(study, base, figures / "residual_front.png")
+    return "\n\n".join([study_table(study, base, "best"), study_table(study, base, "final"), beat_table(study, base)])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m baselines.residual_design {train NAME --seed S | score RUN... | report | list}``."""
+    p = argparse.ArgumentParser(prog="python -m baselines.residual_design", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train", help="train one design")
+    t.add_argument("name", choices=list(VARIANTS))
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--timesteps", type=int, default=None)
+    t.add_argument("--out", default=str(DESIGN_RUNS))
+    s = sub.add_parser("score", help="score runs' checkpoints with the harness (20 s and 100 s)")
+    s.add_argument("runs", nargs="+")
+    r = sub.add_parser("report", help="tables and figures from the scored runs")
+    r.add_argument("--runs", default=str(DESIGN_RUNS))
+    r.add_argument("--figures", default="docs/figures")
+    sub.add_parser("list", help="the designs")
+    ns = p.parse_args(argv)
+    if ns.cmd == "train":
+        train_variant(ns.name, ns.seed, Path(ns.out), ns.timesteps)
+    elif ns.cmd == "score":
+        for run in ns.runs:
+            score_run(Path(run))
+            print(f"scored {run}")
+    elif ns.cmd == "report":
+        print(report(Path(ns.runs), Path(ns.figures)))
+    else:
+        for name, (file, _res, _top, what) in VARIANTS.items():
+            print(f"{name:20s} {file:24s} {what}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
