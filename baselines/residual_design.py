@@ -284,8 +284,8 @@ def aligned_reward(energy: float = 1.0, itae: float = 1.0) -> dict[str, list[flo
     }
 
 
-_STUDY = {"n_timesteps": 300_000, "eval_freq": 20_000, "checkpoint_freq": 60_000}
-_SAC_STUDY = {"n_timesteps": 20_000, "eval_freq": 1_000, "checkpoint_freq": 4_000}
+_STUDY = {"n_timesteps": 160_000, "eval_freq": 20_000, "checkpoint_freq": 80_000}
+_SAC_STUDY = {"n_timesteps": 10_000, "eval_freq": 1_000, "checkpoint_freq": 2_500}
 _P10 = {"agent_period": 0.01}
 _H10 = {"gamma": 0.98, "gae_lambda": 0.95, "n_steps": 256, "batch_size": 128}
 
@@ -364,24 +364,24 @@ _register("sac-today", "sac_residual_fit.yaml", {}, _SAC_STUDY, "today's SAC set
 _register(
     "sac-warmup",
     "sac_residual_fit.yaml",
-    {"base_warmup": 4000},
-    {**_SAC_STUDY, "actor_warmup": 4000},
-    "4k steps of base-only data (noise 0.1) for the critics, actor frozen meanwhile",
+    {"base_warmup": 2000},
+    {**_SAC_STUDY, "actor_warmup": 2000},
+    "2k steps of base-only data (noise 0.1) for the critics, actor frozen meanwhile",
 )
 _register("sac-ln", "sac_residual_fit.yaml", {"critic_layer_norm": True}, _SAC_STUDY, "LayerNorm critics")
 _register(
     "sac-all",
     "sac_residual_fit.yaml",
-    {"base_warmup": 4000, "critic_layer_norm": True, "reward": aligned_reward(1.0)},
-    {**_SAC_STUDY, "actor_warmup": 4000},
+    {"base_warmup": 2000, "critic_layer_norm": True, "reward": aligned_reward(1.0)},
+    {**_SAC_STUDY, "actor_warmup": 2000},
     "base warm-up + LayerNorm critics + aligned reward",
 )
 _register("td3-today", "td3_residual_fit.yaml", {}, _SAC_STUDY, "today's TD3 set-up (configs/td3_residual_fit.yaml)")
 _register(
     "td3-all",
     "td3_residual_fit.yaml",
-    {"base_warmup": 4000, "critic_layer_norm": True, "reward": aligned_reward(1.0)},
-    {**_SAC_STUDY, "actor_warmup": 4000},
+    {"base_warmup": 2000, "critic_layer_norm": True, "reward": aligned_reward(1.0)},
+    {**_SAC_STUDY, "actor_warmup": 2000},
     "base warm-up + LayerNorm critics + aligned reward",
 )
 
@@ -433,11 +433,16 @@ def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
     from afsmc_gym.evaluation.policies import AgentSpec
 
     ck = run / "checkpoints"
-    zips: dict[str, Path] = {"best": run / "best_model.zip", "final": run / "final_model.zip"}
+    import yaml
+
+    steps = int(yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]["timesteps"])
+    zips: dict[str, Path] = {"best": run / "best_model.zip"}
     if ck.is_dir():
         shutil.copy(run / "config.yaml", ck / "config.yaml")
         for z in sorted(ck.glob("model_*_steps.zip")):
             zips[z.stem.split("_")[1]] = z
+    if str(steps) not in zips:  # the final model is the last checkpoint where one was saved at the end
+        zips["final"] = run / "final_model.zip"
     specs = [AgentSpec(str(z), label=k) for k, z in zips.items() if z.is_file()]
     table = evaluate(specs, horizons=(20.0, 100.0), record=False, jobs=jobs).to_dict()
     out: dict[str, Any] = {"best": {}, "final": {}, "checkpoints": {}}
@@ -445,6 +450,8 @@ def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
         for label, joints in rows.items():
             slot = out["checkpoints"].setdefault(label, {}) if label.isdigit() else out[label]
             slot[horizon] = joints
+    if not out["final"]:
+        out["final"] = out["checkpoints"][str(steps)]
     (run / "scores.json").write_text(json.dumps(out, indent=1), encoding="utf-8")
     return out
 
@@ -477,12 +484,13 @@ def relative(ind: Mapping[str, Any], base: Mapping[str, Any]) -> dict[str, dict[
 
 
 def meets(rel: Mapping[str, Any], limits: Mapping[str, float], horizons: Sequence[str] = ("20", "100")) -> bool:
-    """Whether every cell of ``rel`` (relative changes) is at or below ``limits`` at the given horizons."""
-    return all(
-        h in rel
-        and all(np.isfinite(rel[h][j][k]) and rel[h][j][k] <= lim for j in JOINT_NAMES for k, lim in limits.items())
-        for h in horizons
-    )
+    """Whether every cell of ``rel`` (relative changes) meets ``limits`` at the given horizons: IAE and ITAE strictly
+    below their limit (a residual that equals its base does not beat it), ISV at or below its limit."""
+
+    def ok(v: float, k: str) -> bool:
+        return bool(np.isfinite(v) and (v <= limits[k] if k == "ISV" else v < limits[k]))
+
+    return all(h in rel and all(ok(rel[h][j][k], k) for j in JOINT_NAMES for k in limits) for h in horizons)
 
 
 def _mean_indices(items: Sequence[Mapping[str, Any]]) -> dict[str, Any]:

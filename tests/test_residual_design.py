@@ -14,10 +14,15 @@ from baselines.agents import build_model, load_agent
 from baselines.config import CONFIG_DIR, TrainConfig, load_train_config
 from baselines.envs import make_agent_env, make_training_vec_env
 from baselines.residual_design import (
+    BEATS,
+    TARGET,
     BaseWarmupSAC,
     LayerNormCritic,
     VecIndexReward,
     aligned_reward,
+    meets,
+    relative,
+    time_to_beat,
     variant_config,
 )
 from baselines.train import Args, train
@@ -190,7 +195,7 @@ def test_study_designs_build() -> None:
         config = variant_config(name)
         assert config.residual is not None
     assert variant_config("ppo-10ms").residual.agent_period == 0.01  # type: ignore[union-attr]
-    assert variant_config("ppo-today").n_timesteps == 300_000
+    assert variant_config("ppo-today").n_timesteps == 160_000
     with pytest.raises(ValueError, match="unknown design"):
         variant_config("nope")
 
@@ -232,3 +237,45 @@ def test_tiny_training_with_the_new_options_runs(algo: str, tmp_path: Path) -> N
     assert np.all(np.isfinite(actions))
     if algo != "ppo":  # the actor moved off zero after its warm-up (300 steps, updates from step 150 on)
         assert np.any(actions != 0.0)
+
+
+def _cells(iae: float, itae: float, isv: float) -> dict[str, dict[str, dict[str, float]]]:
+    row = {"IAE": iae, "ITAE": itae, "ISV": isv}
+    return {h: {"rod1": dict(row), "rod2": dict(row)} for h in ("20", "100")}
+
+
+def test_meets_is_strict_on_the_errors_and_allows_five_percent_more_energy() -> None:
+    base = _cells(1.0, 1.0, 100.0)
+    assert not meets(relative(base, base), BEATS)  # equal to the base: not beating it
+    assert meets(relative(_cells(0.99, 0.99, 104.9), base), BEATS)
+    assert not meets(relative(_cells(0.99, 0.99, 105.1), base), BEATS)
+    assert not meets(relative(_cells(0.85, 0.4, 100.0), base), TARGET)  # IAE -15 %: short of -20 %
+    assert meets(relative(_cells(0.79, 0.49, 104.0), base), TARGET)
+    nan = _cells(0.5, 0.5, 100.0)
+    nan["100"]["rod2"]["IAE"] = float("nan")  # a diverged episode never meets anything
+    assert not meets(relative(nan, base), BEATS)
+
+
+def test_time_to_beat_reads_the_seed_mean_of_the_curves_and_checkpoints() -> None:
+    base = _cells(1.0, 1.0, 100.0)
+    keys = ["timesteps", "wall_s"] + [f"{i}_{j}" for j in ("rod1", "rod2") for i in ("IAE", "ITAE", "ISV")]
+
+    def curve(iae: list[float]) -> dict[str, np.ndarray]:
+        c = {k: np.zeros(3) for k in keys}
+        c["timesteps"] = np.array([0.0, 10.0, 20.0])
+        c["wall_s"] = np.array([0.0, 60.0, 120.0])
+        for j in ("rod1", "rod2"):
+            c[f"IAE_{j}"] = np.array(iae)
+            c[f"ITAE_{j}"] = np.array(iae)
+            c[f"ISV_{j}"] = np.full(3, 100.0)
+        return c
+
+    ck = {"10": _cells(1.1, 0.9, 100.0), "20": _cells(0.9, 0.9, 100.0)}
+    runs = [
+        {"curve": curve([1.0, 0.9, 0.8]), "scores": {"checkpoints": ck}},
+        {"curve": curve([1.0, 1.05, 0.8]), "scores": {"checkpoints": ck}},  # the mean at step 10 is 0.975 < 1
+    ]
+    t = time_to_beat(runs, base)
+    assert t["20"] == (10, 60.0) and t["both"] == (20, 120.0)
+    runs[1]["curve"] = curve([1.0, 1.2, 1.3])
+    assert time_to_beat(runs, base)["20"] is None

@@ -8,6 +8,25 @@ residual:
   residual_scale: [10.0, 5.0]
   agent_period: 0.01
   zero_init: true
+  # Residual-RL design options (baselines/config.py ResidualSettings; the study in docs/residual.md). The values
+  # below are the defaults, i.e. this file's set-up as before the options existed:
+  # - zero_init (above): the actor's output layer starts at zero, so the untrained residual is exactly 0 N*m;
+  #   actor_init_scale: with zero_init false, scale that layer's initial weights instead (a "small" init).
+  # - observation: the entries of [e1 e2 de1 de2 s1 s2 u_base1 u_base2 yd1 yd2 dyd1 dyd2] the agent sees (null: all;
+  #   s = de + lambda e are the base's sliding variables, u_base its torque at the last plant step).
+  # - reward: per-joint weights {iae: [a1, a2], itae: [b1, b2], isv: [c1, c2]} of the index reward
+  #   (afsmc_gym.wrappers.residual_reward.IndexReward); null: the env's reward with env_kwargs.reward_weights.
+  #   baselines.residual_design.aligned_reward(energy) gives weights relative to VUFSW-fit's 20 s indices.
+  actor_init_scale: null
+  observation: null
+  reward: null
+  # - base_warmup: the first N agent steps act with the base alone plus Gaussian noise base_warmup_noise (in [-1, 1]
+  #   units) instead of SB3's uniform random actions; with learning_starts < N and actor_warmup >= N the critics
+  #   learn on the base's data while the actor stays at zero.
+  # - critic_layer_norm: a LayerNorm after each hidden layer of the Q networks.
+  base_warmup: 0
+  base_warmup_noise: 0.1
+  critic_layer_norm: false
 obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
 n_timesteps: 2.0e+4
 eval_freq: 1000
