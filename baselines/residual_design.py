@@ -275,13 +275,15 @@ _FIT_20S = {
 }
 
 
-def aligned_reward(energy: float = 1.0, itae: float = 1.0) -> dict[str, list[float]]:
-    """The index reward relative to VUFSW-fit's 20 s indices, per joint (see :func:`relative_weights`)."""
+def aligned_reward(energy: float = 1.0, itae: float = 1.0, scale: float = 0.15) -> dict[str, list[float]]:
+    """The index reward relative to VUFSW-fit's 20 s indices, per joint (see :func:`relative_weights`), times
+    ``scale``. Unscaled, VUFSW-fit's reward per agent step is about -1.2 on the 5 s training episodes, seven times
+    the -0.17 of today's reward ``(1, 5e-5)``; PPO here normalises neither rewards nor advantages' scale, so 0.15
+    brings it to today's magnitude (``ppo-aligned-x1`` is the unscaled try)."""
     from afsmc_gym.wrappers.residual_reward import relative_weights
 
-    return {
-        k: [float(f"{v:.4g}") for v in vals] for k, vals in relative_weights(_FIT_20S, itae=itae, energy=energy).items()
-    }
+    w = relative_weights(_FIT_20S, itae=itae, energy=energy)
+    return {k: [float(f"{scale * v:.4g}") for v in vals] for k, vals in w.items()}
 
 
 _STUDY = {"n_timesteps": 160_000, "eval_freq": 20_000, "checkpoint_freq": 80_000}
@@ -305,11 +307,18 @@ _register(
     "no base torque and no sliding variable in the observation",
 )
 _register(
+    "ppo-aligned-x1",
+    "ppo_residual_fit.yaml",
+    {"reward": aligned_reward(1.0, scale=1.0)},
+    _STUDY,
+    "index reward per joint relative to the base, IAE + ITAE + 1.0 x ISV, unscaled (7x today's magnitude)",
+)
+_register(
     "ppo-aligned",
     "ppo_residual_fit.yaml",
     {"reward": aligned_reward(1.0)},
     _STUDY,
-    "index reward per joint relative to the base: IAE + ITAE + 1.0 x ISV",
+    "index reward per joint relative to the base, 0.15 x (IAE + ITAE + 1.0 x ISV)",
 )
 _register(
     "ppo-aligned-e2",

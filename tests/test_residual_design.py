@@ -155,8 +155,10 @@ def test_relative_weights_and_aligned_reward() -> None:
     base = {"rod1": {"IAE": 0.5, "ITAE": 2.0, "ISV": 1000.0}, "rod2": {"IAE": 0.25, "ITAE": 4.0, "ISV": 100.0}}
     w = relative_weights(base, iae=1.0, itae=0.5, energy=2.0)
     assert w == {"iae": [2.0, 4.0], "itae": [0.25, 0.125], "isv": [0.002, 0.02]}
-    a = aligned_reward(1.0)
+    a = aligned_reward(1.0, scale=1.0)
     assert a["iae"][0] == pytest.approx(1 / 0.398, rel=1e-3) and a["isv"][1] == pytest.approx(1 / 436.5, rel=1e-3)
+    b = aligned_reward(2.0, itae=0.5, scale=0.15)
+    assert b["isv"][0] == pytest.approx(0.3 / 2898, rel=1e-3) and b["itae"][1] == pytest.approx(0.075 / 0.380, rel=1e-3)
     with pytest.raises(ValueError, match="finite and > 0"):
         relative_weights({"rod1": {"IAE": 0.0, "ITAE": 1, "ISV": 1}, "rod2": base["rod2"]})
 
