@@ -160,7 +160,7 @@ def build_model(
     config: TrainConfig, env: gym.Env[Any, Any], seed: int, tensorboard_log: str | None = None
 ) -> BaseAlgorithm:
     """A fresh SB3 model for ``config`` on ``env`` (seeded), with the residual zeroed if configured."""
-    from baselines import residual_design as rd
+    from . import residual_design as rd
 
     cls: type[BaseAlgorithm] = ALGOS[config.algo]
     policy: str | type[BasePolicy] = "MlpPolicy"

@@ -94,7 +94,7 @@ def make_training_vec_env(config: TrainConfig, seed: int) -> VecEnv:
         autoreset_mode=AutoresetMode.SAME_STEP,
         **_env_kwargs(config, config.train_horizon),
     )
-    from baselines.residual_design import wrap_training_vec_env
+    from .residual_design import wrap_training_vec_env
 
     env = VecMonitor(wrap_training_vec_env(VectorEnvAdapter(venv, config.obs_scale), config))
     env.seed(seed)
@@ -112,7 +112,7 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
     actuator = dict(config.actuator or {}) if training else {}
     if "param_noise" in actuator:
         kwargs["param_noise"] = float(actuator.pop("param_noise"))
-    from baselines.residual_design import wrap_agent_env
+    from .residual_design import wrap_agent_env
 
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
     env = wrap_agent_env(env, config, training=training, stage="plant")  # the residual's training reward

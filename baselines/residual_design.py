@@ -143,7 +143,7 @@ class BaseWarmupTD3(_BaseWarmup, TD3):
 
 def scale_last_actor_layer(model: BaseAlgorithm, factor: float) -> None:
     """Multiply the weights of the actor's output layer by ``factor`` and zero its bias (a "small" init)."""
-    from baselines.agents import actor_output_layers
+    from .agents import actor_output_layers
 
     with torch.no_grad():
         for layer in actor_output_layers(model):
@@ -399,7 +399,7 @@ DESIGN_RUNS = Path("runs/design")
 
 def variant_config(name: str) -> Any:
     """The :class:`~baselines.config.TrainConfig` of the study's design ``name``."""
-    from baselines.config import CONFIG_DIR, load_train_config
+    from .config import CONFIG_DIR, load_train_config
 
     if name not in VARIANTS:
         raise ValueError(f"unknown design {name!r}; the designs are {list(VARIANTS)}")
@@ -409,7 +409,7 @@ def variant_config(name: str) -> Any:
     d["residual"] = {**d["residual"], **residual}
     for key, value in top.items():
         d[key] = {**d[key], **value} if isinstance(value, dict) and isinstance(d.get(key), dict) else value
-    from baselines.config import TrainConfig
+    from .config import TrainConfig
 
     return TrainConfig.from_dict(d, where=f"design {name}")
 
@@ -418,7 +418,7 @@ def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int 
     """Train the design ``name`` with ``seed`` into ``out/<name>-s<seed>`` (its config in ``out/configs/``)."""
     import yaml
 
-    from baselines.train import Args, train
+    from .train import Args, train
 
     config = variant_config(name)
     if timesteps is not None:
