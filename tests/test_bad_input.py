@@ -163,7 +163,18 @@ def test_default_agents_dir_missing_says_where_it_looked(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.chdir(tmp_path)  # outside a clone: no baselines/trained
-    args = ["evaluate", "--out", "o", "--policy", "CSW", "--horizons", "0.05", "--no-figures", "--no-progress"]
+    args = [
+        "evaluate",
+        "--out",
+        "o",
+        "--policy",
+        "CSW",
+        "--horizons",
+        "0.05",
+        "--no-figures",
+        "--no-progress",
+        "--discover",
+    ]
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "found no agents" in err and str(tmp_path / "baselines" / "trained") in err
