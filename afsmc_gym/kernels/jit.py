@@ -65,6 +65,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "kernels/jit.py",
     "kernels/loop.py",
     "kernels/plant.py",
+    "kernels/references.py",
     "kernels/warmup.py",
     "observation.py",
 )

@@ -7,10 +7,10 @@
 - :func:`run_batches` runs several batched policies side by side on one vector env (each on its own copy of
   the scenarios): the same numbers as each alone, at a lower cost per plant.
 - :func:`run_controllers` builds fresh controllers and runs them in the compiled closed loop
-  (:func:`afsmc_gym.evaluation.closed_loop.run_closed_loop`: the numbers of :func:`run_batches`, bit for bit,
+  (:func:`afsmc_gym.sim.closed_loop.run_closed_loop`: the numbers of :func:`run_batches`, bit for bit,
   without a return to Python at every step), splitting the scenarios into batches of at most ``batch_size``;
   :func:`run_controller` does it for one.
-- :func:`run_agent` runs a trained agent (:func:`afsmc_gym.evaluation.policies.load_agent`) on its own env,
+- :func:`run_agent` runs a trained agent (:func:`afsmc_gym.sim.policies.load_agent`) on its own env,
   wrappers included, one scenario after another, the scenario set through ``reset(options=...)``.
 - :func:`run_benchmark` runs every policy of a config, controllers in worker processes.
 
@@ -36,15 +36,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.config import ControllerConfig, load_configs
-from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
-from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
-from afsmc_gym.evaluation.rollout import episode
+from afsmc_gym.envs.tracking import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.parallel import adopt_loaders, loaders_for_workers, mp_context
 from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
+from afsmc_gym.sim.rollout import episode
 from afsmc_gym.vocabulary import INDICES, PolicyPredictor
-from afsmc_gym.workers import adopt_loaders, loaders_for_workers, mp_context
 
 __all__ = [
     "BenchmarkResult",
@@ -276,7 +275,7 @@ def run_compiled(
     compiled closed loop: one vector env holds the scenarios (its signal tables, plants and initial observations),
     and each controller runs on its own copy of the plants, env after env, without a return to Python at every
     step. The numbers are those of :func:`run_batches`, bit for bit."""
-    from afsmc_gym.evaluation import closed_loop as cl
+    from afsmc_gym.sim import closed_loop as cl
 
     t0, c0 = time.perf_counter(), time.process_time()
     n, m = len(scenarios), len(controllers)
@@ -402,32 +401,33 @@ def _obs_scale(env: Any) -> FloatArray | None:
 class _NoisyInner:
     """Measurement noise on an inner ``TwoLinkTracking`` env (residual RL): its ``reset`` and ``step`` return
     the observation of the noisy state measurement, so the inner controller and the agent's observation, both
-    computed from it, see the noise; the plant and the indices do not. Installed on the instance only."""
+    computed from it, see the noise; the plant and the indices do not. Installed with the env's effect hook
+    (``add_effect``, :class:`afsmc_gym.envs.core.PortEffect`) while the context lasts."""
 
     def __init__(self, inner: Any, noise: MeasurementNoise) -> None:
         self.inner, self.noise, self.k = inner, noise, 0
-        self._reset, self._step = inner.reset, inner.step
 
     def __enter__(self) -> _NoisyInner:
-        self.inner.reset, self.inner.step = self.reset, self.step
+        self.inner.add_effect(self)
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        del self.inner.reset, self.inner.step  # back to the class's methods
+        self.inner.remove_effect(self)
 
     def _noisy(self, obs: Any) -> Any:
         out = noisy_observation(np.asarray(obs, dtype=np.float64)[None], self.noise.sample(self.k))[0]
         self.k += 1
         return out
 
-    def reset(self, **kwargs: Any) -> Any:
-        obs, info = self._reset(**kwargs)
+    def on_reset(self, obs: Any) -> Any:
         self.k = 0
-        return self._noisy(obs), info
+        return self._noisy(obs)
 
-    def step(self, action: Any) -> Any:
-        obs, r, terminated, truncated, info = self._step(action)
-        return self._noisy(obs), r, terminated, truncated, info
+    def on_action(self, action: Any) -> Any:
+        return action
+
+    def on_obs(self, obs: Any) -> Any:
+        return self._noisy(obs)
 
 
 def _noisy_observation(noise: MeasurementNoise, scale: FloatArray | None) -> Callable[[int, Any], Any]:
@@ -450,7 +450,7 @@ def run_agent(
     skip: Collection[int] = (),
     progress: Callable[[int], None] | None = None,
 ) -> PolicyRuns:
-    """Run a trained agent (a path for :func:`afsmc_gym.evaluation.policies.load_agent`, or a loaded
+    """Run a trained agent (a path for :func:`afsmc_gym.sim.policies.load_agent`, or a loaded
     :class:`~afsmc_gym.vocabulary.TrainedAgent`: ``predict`` and ``make_env(horizon)``) on each scenario in
     turn, on its own env with its wrappers.
 
@@ -463,7 +463,7 @@ def run_agent(
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if isinstance(agent, (str, Path)):
-        from afsmc_gym.evaluation.policies import load_agent
+        from afsmc_gym.sim.policies import load_agent
 
         agent = load_agent(str(agent))
     label = name or str(getattr(agent, "name", "agent"))
