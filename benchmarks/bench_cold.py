@@ -78,7 +78,7 @@ def command(case: str, root: Path, out: Path, args: argparse.Namespace) -> list[
             str(args.jobs),
         ]
     if case == "warmup":
-        if "warmup" not in (root / "afsmc_gym" / "cli.py").read_text():
+        if not (root / "afsmc_gym" / "kernels" / "warmup.py").is_file():
             return None
         return [py, "-m", "afsmc_gym.cli", "warmup", "--quiet"]
     raise ValueError(f"unknown case {case!r}; expected one of {CASES}")
