@@ -43,6 +43,7 @@ nav:
       - Leaderboard: leaderboard.md
       - Protocol: protocol.md
   - Distributed runs: distributed.md
+  - Performance: performance.md
   - API reference:
       - Environments: api/envs.md
       - Controllers: api/controllers.md
