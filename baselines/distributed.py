@@ -23,8 +23,8 @@ import time
 from collections.abc import Sequence
 from importlib import resources
 
-from afsmc_gym.checks import CLI_ERRORS
 from afsmc_gym.distributed import RayExecutor, check_address, check_cpus, require_ray
+from afsmc_gym.validation import CLI_ERRORS
 
 __all__ = ["benchmark", "check_jobs", "jobs", "main", "run_job"]
 

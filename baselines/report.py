@@ -11,7 +11,7 @@ on the published VUFSW, ``sac-residual-fit-s2`` on VUFSW-fit), refusing, with th
 failed or did not finish and a degenerate one (its indices those of its base controller alone, or of zero torque,
 within 1e-6 relative: :func:`degenerate_reason`); an agent under ``--trained`` that would be refused stops the
 report with an error naming it. Then every agent under ``--trained`` is scored by
-:func:`afsmc_gym.evaluation.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
+:func:`afsmc_gym.sim.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
 and the command writes
 
 - ``<trained>/results.json`` (the harness layout);
@@ -213,7 +213,7 @@ def tabulated(results: Path, trained: Path) -> Table:
     agent under ``trained`` missing from ``results`` raises ``ValueError`` naming it."""
     import json
 
-    from afsmc_gym.evaluation.indices import IndexTable
+    from afsmc_gym.sim.indices import IndexTable
 
     data = IndexTable.from_dict(json.loads(results.read_text(encoding="utf-8"))).to_dict()
     names = [
@@ -231,8 +231,8 @@ def tabulated(results: Path, trained: Path) -> Table:
 def score(trained: Path, jobs: int = 1) -> Table:
     """The harness's table for the controllers and every agent under ``trained``; ``ValueError`` naming each agent
     that :func:`refusal` refuses (failed, unfinished, degenerate) instead of scoring it."""
-    from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.sim import evaluate
+    from afsmc_gym.sim.policies import AgentSpec
 
     agents = [AgentSpec(str(p)) for p in _publishable(trained)]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
@@ -589,7 +589,7 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
 
 
 def _paper_vufsw() -> dict[str, dict[str, dict[str, float]]]:
-    from afsmc_gym.evaluation.paper import paper_table
+    from afsmc_gym.sim.paper_tables import paper_table
 
     p = paper_table()
     return {h: p[h]["VUFSW"] for h in HORIZONS}
@@ -618,9 +618,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
         return 2
-    from afsmc_gym.evaluation.indices import IndexTable
-    from afsmc_gym.evaluation.paper import paper_table
-    from afsmc_gym.evaluation.results import write_json
+    from afsmc_gym.io import write_json
+    from afsmc_gym.sim.indices import IndexTable
+    from afsmc_gym.sim.paper_tables import paper_table
 
     write_json(trained / "results.json", IndexTable.from_dict(table).to_json())  # schema 2: strict JSON
     meta = {}

@@ -45,7 +45,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.utils import set_random_seed
 
-from afsmc_gym.checks import CLI_ERRORS, check_output_dir, cleanup_on_failure
+from afsmc_gym.validation import CLI_ERRORS, check_output_dir, cleanup_on_failure
 from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
 
 from .agents import (

@@ -47,10 +47,14 @@ def test_the_wheel_installs_no_top_level_baselines(tmp_path: Path) -> None:
     """The wheel's top-level packages are afsmc_gym and afsmc_baselines (the clone's baselines/, renamed: the name
     baselines belongs to another project on the public index), its loader entry point names the latter, and the
     package data of both is inside."""
+    import shutil
     import zipfile
 
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(tmp_path), str(ROOT)]
+    src = tmp_path / "src"  # a copy without build/: setuptools would reuse a stale build/lib of moved modules
+    junk = ("build", ".git", ".venv", "*.egg-info", "__pycache__", ".*_cache", "runs", "outputs")
+    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(*junk))
+    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(tmp_path), str(src)]
     _run(cmd, tmp_path, env)
     (wheel,) = tmp_path.glob("afsmc_gym-*.whl")
     names = zipfile.ZipFile(wheel).namelist()

@@ -1,5 +1,6 @@
 """Command line: ``afsmc-gym evaluate`` (Tables 2-3 and Figures 1-4), ``afsmc-gym report`` (docs/reproduction.md),
-``afsmc-gym fit`` (the VUFSW-fit preset), ``afsmc-gym robustness`` and ``afsmc-gym leaderboard``.
+``afsmc-gym fit`` (the VUFSW-fit preset), ``afsmc-gym robustness``, ``afsmc-gym leaderboard`` and ``afsmc-gym warmup``
+(compile the kernels into the cache).
 
 Also runnable as ``python -m afsmc_gym.cli``. ``evaluate`` runs the controllers (CSW, FSW, VUFSW and the fitted
 VUFSW-fit unless ``--policy`` picks some) and the SB3 agents given by ``--agent PATH`` or found under
@@ -15,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from afsmc_gym.argtypes import positive_float, positive_int
-from afsmc_gym.checks import CLI_ERRORS
+from afsmc_gym.validation import CLI_ERRORS
 
 __all__ = ["build_parser", "main"]
 
@@ -30,7 +31,7 @@ def note(message: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``afsmc-gym`` argument parser."""
-    from afsmc_gym import __version__
+    from afsmc_gym._version import __version__
 
     parser = argparse.ArgumentParser(prog="afsmc-gym", description=__doc__.split("\n\n")[0])
     parser.add_argument("--version", action="version", version=f"afsmc-gym {__version__}")
@@ -42,7 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         metavar="NAME",
-        help="a controller to run: CSW, FSW, VUFSW or VUFSW-fit (repeatable; default: all four)",
+        help="a controller to run: CSW, FSW, VUFSW, VUFSW-fit or a reference (PD, CTC, CTC-plain, NMPC, NMPC-plain, "
+        "CTC-oracle; docs/references.md) (repeatable). With no --policy and no --agent: every controller of the paper "
+        "and the agents found under --agents-dir; with either, exactly the policies named",
     )
     ev.add_argument(
         "--agent", action="append", default=[], metavar="PATH", help="an SB3 agent run folder or zip (repeatable)"
@@ -54,6 +57,11 @@ def build_parser() -> argparse.ArgumentParser:
         f"(default: {DEFAULT_AGENTS_DIR}, relative to the current folder; a folder given here must exist)",
     )
     ev.add_argument("--no-discover", action="store_true", help="do not look for agents in --agents-dir")
+    ev.add_argument(
+        "--discover",
+        action="store_true",
+        help="look for agents in --agents-dir even when --policy or --agent names the policies",
+    )
     ev.add_argument(
         "--horizons",
         nargs="+",
@@ -97,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     ft.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs)")
     ft.add_argument("--quick", action="store_true", help="3 x 3 grids over 2 s: to check the machinery only")
     ft.add_argument("--no-progress", action="store_true", help="print nothing while the grids run")
+    wu = sub.add_parser("warmup", help="compile every kernel into numba's cache (the install step runs it)")
+    wu.add_argument("--quiet", action="store_true", help="print nothing")
     from afsmc_gym.robustness.cli import add_subparser as add_robustness
 
     add_robustness(sub)
@@ -107,29 +117,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from afsmc_gym.checks import check_input_dir, check_output_dir, cleanup_on_failure
     from afsmc_gym.config import load_configs
-    from afsmc_gym.evaluation import (
-        default_jobs,
-        discover_agents,
-        evaluate,
-        resolve_specs,
-        sb3_missing,
-        write_results,
-    )
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.paper.results import write_results
+    from afsmc_gym.sim import default_jobs, discover_agents, evaluate, resolve_specs, sb3_missing
+    from afsmc_gym.sim.policies import AgentSpec
+    from afsmc_gym.validation import check_input_dir, check_output_dir, cleanup_on_failure
 
     # every input and output is checked here, before any run starts
     check_output_dir(args.out, "--out")
     configs = load_configs(args.config) if args.config else None
-    specs = resolve_specs(args.policy, args.agent, configs)
+    # explicit policies mean exactly those: discovery only when none is named, or when asked for
+    named = bool(args.policy or args.agent)
+    specs = resolve_specs(args.policy if args.policy or not args.agent else [], args.agent, configs)
     if args.agent and sb3_missing():
         raise ImportError(
             "scoring SB3 agents (--agent) needs stable-baselines3, which is not installed: pip install -e '.[rl]'"
         )
-    if args.no_discover and args.agents_dir is not None:
-        raise ValueError("--agents-dir and --no-discover contradict each other: give one of them")
-    if not args.no_discover:
+    if args.no_discover and (args.agents_dir is not None or args.discover):
+        flag = "--agents-dir" if args.agents_dir is not None else "--discover"
+        raise ValueError(f"{flag} and --no-discover contradict each other: give one of them")
+    if args.discover or args.agents_dir is not None or not (named or args.no_discover):
         agents_dir = DEFAULT_AGENTS_DIR if args.agents_dir is None else args.agents_dir
         if args.agents_dir is not None:
             check_input_dir(args.agents_dir, "--agents-dir")
@@ -166,8 +173,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from afsmc_gym.checks import check_output_dir
-    from afsmc_gym.evaluation.report import build_report
+    from afsmc_gym.paper.report import build_report
+    from afsmc_gym.validation import check_output_dir
 
     check_output_dir(args.out, "--out")
     path = build_report(args.out, jobs=args.jobs, quick=args.quick, progress=not args.no_progress, fit=not args.no_fit)
@@ -176,9 +183,9 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from afsmc_gym.checks import check_output_dir
-    from afsmc_gym.evaluation.fit_report import write_fit
-    from afsmc_gym.evaluation.harness import default_jobs
+    from afsmc_gym.paper.fit_report import write_fit
+    from afsmc_gym.sim.harness import default_jobs
+    from afsmc_gym.validation import check_output_dir
 
     check_output_dir(args.out, "--out")
     jobs = args.jobs or default_jobs(2)
@@ -190,6 +197,15 @@ def _fit(args: argparse.Namespace) -> int:
         f"(published M = (2, 2): x{float(study.vufsw_coarse.distance[0, 0]):.4f}); "
         f"{study.elapsed:.0f} s of grids; wrote {Path(args.out) / 'fit.md'} and {Path(args.out) / 'fit'}/"
     )
+    return 0
+
+
+def _warmup(args: argparse.Namespace) -> int:
+    from afsmc_gym.kernels.warmup import warmup
+
+    seconds = warmup(verbose=not args.quiet)
+    if not args.quiet:
+        print(f"afsmc-gym warmup: {len(seconds)} kernels in {sum(seconds.values()):.1f} s", file=sys.stderr)
     return 0
 
 
@@ -206,6 +222,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _evaluate(args)
         if args.command == "fit":
             return _fit(args)
+        if args.command == "warmup":
+            return _warmup(args)
         if args.command == "robustness":
             from afsmc_gym.robustness.cli import run as run_robustness
 
