@@ -110,9 +110,12 @@ def build_parser() -> argparse.ArgumentParser:
     from afsmc_gym.robustness.cli import add_subparser as add_robustness
 
     add_robustness(sub)
-    from afsmc_gym.leaderboard.cli import add_subparser as add_leaderboard
+    from afsmc_gym.robustness.leaderboard.cli import add_subparser as add_leaderboard
 
     add_leaderboard(sub)
+    from afsmc_gym.paper.front import add_subparser as add_front
+
+    add_front(sub)
     return parser
 
 
@@ -229,9 +232,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return run_robustness(args)
         if args.command == "leaderboard":
-            from afsmc_gym.leaderboard.cli import run as run_leaderboard
+            from afsmc_gym.robustness.leaderboard.cli import run as run_leaderboard
 
             return run_leaderboard(args)
+        if args.command == "front":
+            from afsmc_gym.paper.front import run as run_front
+
+            return run_front(args)
         return _report(args)
     except CLI_ERRORS as exc:
         print(f"afsmc-gym: error: {exc}", file=sys.stderr)
