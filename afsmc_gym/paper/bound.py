@@ -689,7 +689,7 @@ def write_bound(
         trade = data.setdefault("trade", {"horizon": 20.0, "budgets": list(trade_budgets), "solutions": []})
         first = None  # every weighting starts from the equal weights' solution (a chain can strand in a poor optimum)
         for w in TRADE_WEIGHTS:
-            rec, sol = run(nlp, tuple(trade_budgets), w, first)
+            rec, sol = run(nlp, (trade_budgets[0], trade_budgets[1]), w, first)
             if sol is not None:
                 trade["solutions"].append(rec)
                 save()

@@ -537,7 +537,7 @@ def write_page(
         ]
         scored = [s for s in trade["solutions"] if s.get("env")]
         iae = np.array([[s["env"]["rod1"]["IAE"], s["env"]["rod2"]["IAE"]] for s in scored])
-        poor = dominated(iae) if len(scored) else []
+        poor: Sequence[bool] = list(dominated(iae)) if len(scored) else []
         for s, bad in zip(scored, poor, strict=True):
             e = s["env"]
             note = "a poor local optimum: another weighting's solution is better on both joints" if bad else ""
