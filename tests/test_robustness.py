@@ -861,3 +861,19 @@ def test_cli_refuses_an_output_folder_in_use(tmp_path: Path, capsys: pytest.Capt
         assert "is in use by another run" in capsys.readouterr().err
         assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME]  # nothing written beside the holder's lock
     assert not out.joinpath(LOCK_NAME).exists()
+
+
+@pytest.mark.parametrize("n_scenarios", [1, 3])
+def test_controllers_run_together_score_as_alone(n_scenarios: int) -> None:
+    """Several controllers in one compiled call each start from the scenarios' own initial state: with one scenario
+    the plants' state slices are contiguous views of the shared initial observations unless copied, and CSW after
+    VUFSW-fit then started where VUFSW-fit ended (joint-1 IAE 0.560 against 0.497 over 1 s)."""
+    from afsmc_gym.robustness.runner import run_controllers
+
+    cfg = RobustnessConfig.from_dict({"horizon": 0.5, "monte_carlo": {"n": 2}, "sweeps": None, "policies": ["CSW"]})
+    scenarios = generate_scenarios(cfg)[:n_scenarios]
+    alone = run_controllers(["CSW"], scenarios, cfg)["CSW"]
+    together = run_controllers(["VUFSW-fit", "FSW", "CSW"], scenarios, cfg)["CSW"]
+    for key in ("IAE", "ITAE", "ISV"):
+        np.testing.assert_array_equal(together.indices[key], alone.indices[key])
+    np.testing.assert_array_equal(together.peak_torque, alone.peak_torque)

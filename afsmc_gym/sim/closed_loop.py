@@ -52,10 +52,12 @@ class PlantState:
     def start(cls, obs: FloatArray) -> PlantState:
         """The state at step 0 from the initial observations ``obs`` (N, 14)."""
         n = obs.shape[0]
+        # copies, always: for N = 1 the slices are already contiguous, and ascontiguousarray would hand back views
+        # of ``obs``, so that several plants started from one ``obs`` would share (and overwrite) one state
         return cls(
-            x=np.ascontiguousarray(obs[:, 0:4]),
+            x=np.array(obs[:, 0:4], dtype=np.float64, order="C"),
             k=np.zeros(n, dtype=np.int64),
-            e=np.ascontiguousarray(obs[:, 4:6]),
+            e=np.array(obs[:, 4:6], dtype=np.float64, order="C"),
             iae=np.zeros((n, 2)),
             itae=np.zeros((n, 2)),
             isv=np.zeros((n, 2)),
