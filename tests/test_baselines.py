@@ -161,7 +161,10 @@ def test_train_save_load_and_score_by_the_harness(algo: str, residual: str | Non
     with zipfile.ZipFile(run_dir / "best_model.zip") as zf:
         assert not any("replay_buffer" in n for n in zf.namelist())
     meta = yaml.safe_load((run_dir / "config.yaml").read_text())["run"]
-    assert meta["seed"] == 0 and meta["timesteps"] == 200 and "torch" in meta["versions"]
+    assert meta["seed"] == 0 and meta["timesteps_requested"] == 200 and "torch" in meta["versions"]
+    # the steps trained: whole rollouts (PPO here: 8 envs x 64 steps), one env step at a time for SAC and TD3
+    assert meta["timesteps"] == (512 if algo == "ppo" else 200) and meta["status"] == "finished"
+    assert (run_dir / "agent.json").is_file() and (run_dir / "status.json").is_file()
     with open(run_dir / "evaluations.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert float(rows[0]["timesteps"]) == 0.0 and len(rows) >= 3
