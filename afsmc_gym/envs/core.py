@@ -187,8 +187,9 @@ class PlantCore:
     Arrays (one row per env, advanced in place by the kernel; :attr:`arrays` is the kernel's view of them): the
     state ``x`` (N, 4), the held torque ``u``, the errors ``e``, the midpoint disturbance ``d`` and the running
     ``iae``, ``itae``, ``isv`` (N, 2 each, views of one buffer ``buf`` (6, N, 2) in that order), the plant step
-    counts ``k`` and the control step counts ``steps`` (N,), the observations ``obs`` (N, 14). Arrays handed out
-    (observations, ``info``) are always copies.
+    counts ``k`` and the control step counts ``steps`` (N,) of :meth:`step` (the single env counts its own, in a
+    Python int: cheaper per step), the observations ``obs`` (N, 14). Arrays handed out (observations, ``info``)
+    are always copies.
 
     ``params`` is one :class:`~afsmc_gym.dynamics.PlantParams` per env (the task's if None). The vector autoreset
     state (``prev_done``, ``ended``) and ``autoreset`` (a mode of :func:`autoreset_mode`) are used by
@@ -393,6 +394,15 @@ class PlantCore:
         dist, ref, ofs = self.signals(active)
         act = self.all_active if active is None else active
         return int(plant_step(self.arrays, self.a_kernel, dist, ref, ofs, self.lim, act, self.diverged, self.reward))
+
+    def integrate_one(self) -> None:
+        """:meth:`integrate` of a core of one env (the single env's step): the same kernel call, without the
+        batch's bookkeeping (one env is always in lockstep)."""
+        dist, ref, ofs = self.table.window(int(self.k[0]), self.substeps)
+        self.ofs[0] = ofs
+        plant_step(
+            self.arrays, self.a_kernel, dist, ref, self.ofs, self.lim, self.all_active, self.diverged, self.reward
+        )
 
     # ------------------------------------------------------------------ episode rules
     def truncation(self, steps: Any) -> Any:

@@ -347,7 +347,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         core = self.core
         plant = core.plant
         steps = self.inner_steps
-        done_before = int(plant.steps[0])
+        done_before = inner._steps
         if inner.max_steps is not None:
             steps = min(steps, inner.max_steps - done_before)
         k0 = int(plant.k[0])
@@ -368,8 +368,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
                 "reset() the env"
             )
         done = steps if status == RUNNING else int(when[0]) - k0
-        inner_steps = done_before + done + (status == DIVERGED)
-        plant.steps[0] = inner_steps
+        inner_steps = inner._steps = done_before + done + (status == DIVERGED)
         lim = inner.spec_task.max_torque
         saturated = abs(ub1 + r1) > lim or abs(ub2 + r2) > lim
         terminated = status == DIVERGED

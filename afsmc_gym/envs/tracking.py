@@ -147,6 +147,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self._effects: tuple[PortEffect, ...] = ()
         self._renderer: ArmRenderer | None = None
         self._next_frame = 0  # the index j of the next frame instant j / render_fps
+        self._steps = 0  # control steps of the episode (a Python int: the core's ``steps`` counts a batch's)
         self._needs_reset = True
 
     # ------------------------------------------------------------------ effects
@@ -183,6 +184,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         params = [as_params(opts["params"])] if "params" in opts else None
         state = as_state(opts["state"], "options['state']")[None, :] if "state" in opts else None
         self.core.reset_all(params, state, task.episode_signals(opts), rng=lambda i: self.np_random)
+        self._steps = 0
         self._needs_reset = False
         self._next_frame = 0
         obs = self.core.obs[0].copy()
@@ -213,23 +215,24 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         u = core.u
         u[0, 0] = u1
         u[0, 1] = u2
-        core.integrate()
-        steps = int(core.steps[0]) + 1
-        core.steps[0] = steps
+        core.integrate_one()
+        steps = self._steps = self._steps + 1
         if core.diverged[0]:
             self._needs_reset = True
             obs = core.obs[0].copy()
-            for effect in effects:
-                obs = effect.on_obs(obs)
+            if effects:
+                for effect in effects:
+                    obs = effect.on_obs(obs)
             return obs, core.divergence_reward(steps), True, False, core.info_one(saturated, True)
-        truncated = core.truncation(steps)
+        truncated = self.max_steps is not None and steps >= self.max_steps  # core.truncation, for one env
         if truncated:
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
         obs = core.obs[0].copy()
-        for effect in effects:
-            obs = effect.on_obs(obs)
+        if effects:
+            for effect in effects:
+                obs = effect.on_obs(obs)
         return obs, float(core.reward[0]), False, truncated, core.info_one(saturated, False)
 
     # ------------------------------------------------------------------ contracts
@@ -310,14 +313,6 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
     @property
     def _lim(self) -> FloatArray:
         return self.core.lim
-
-    @property
-    def _steps(self) -> int:
-        return int(self.core.steps[0])
-
-    @_steps.setter
-    def _steps(self, value: int) -> None:
-        self.core.steps[0] = value
 
     # ------------------------------------------------------------------ rendering
     def frame(self) -> NDArray[np.uint8]:
