@@ -364,7 +364,7 @@ class CTCOracleController:
         history: ControllerHistory | None = None,
         num_envs: int | None = None,
     ) -> None:
-        from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+        from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 
         if env is None:
             raise ValueError(

@@ -26,7 +26,7 @@ from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.info import StepInfo
 from afsmc_gym.envs.tables import SignalTable, signal_rows
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state
-from afsmc_gym.kernels.plant import plant_limits, plant_step
+from afsmc_gym.kernels.plant import plant_step
 from afsmc_gym.observation import OBS_DIM
 
 __all__ = [
@@ -209,7 +209,7 @@ class PlantCore:
         self.h = task.plant_step
         self.substeps = task.substeps
         self.max_steps = task.max_steps
-        self.lim = plant_limits(task)
+        self.lim = task.kernel_limits()
         self.x = np.zeros((n, 4))
         self.x[:] = task.initial_state
         self.k = np.zeros(n, dtype=np.int64)

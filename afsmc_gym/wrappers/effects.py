@@ -355,7 +355,7 @@ def physical_env(env: gym.Env[Any, Any]) -> Any:
     """The ``TwoLinkTrackingEnv`` whose ``step`` takes the applied torque (N*m) and whose observation is the
     14-entry physical one: ``env.unwrapped``, or its ``inner`` plant env for ``TwoLinkTrackingResidual-v0``."""
     from afsmc_gym.envs.residual import TwoLinkTrackingResidualEnv
-    from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
+    from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 
     base = env.unwrapped
     if isinstance(base, TwoLinkTrackingResidualEnv):

@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from numpy.typing import NDArray
 
-from afsmc_gym.envs.two_link_tracking_vector import TwoLinkTrackingVectorEnv
+from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
 from afsmc_gym.robustness.leaderboard.protocol import Point, Protocol
 from afsmc_gym.wrappers.effects import (
     MEASUREMENT_STREAM,
