@@ -29,6 +29,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -52,6 +53,7 @@ __all__ = [
     "paper_reference",
     "reference_from_config",
     "signal_from_config",
+    "sin_cos",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -78,6 +80,27 @@ def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegati
     if nonnegative and np.any(arr < 0):
         raise ValueError(f"{name} must be >= 0, got {arr.tolist()}")
     return arr
+
+
+def _sincos_kernel(x: FloatArray, s: FloatArray, c: FloatArray) -> None:
+    for i in range(x.size):
+        s[i], c[i] = sincos(x[i])
+
+
+try:  # compiled once into the package's cache (the same bits as sincos's numpy form, about 8x np.sin's speed)
+    _sincos_loop = numba.njit(cache=True, error_model="numpy")(_sincos_kernel)
+except RuntimeError:  # no cache location (a read-only install without NUMBA_CACHE_DIR): compiled in memory
+    _sincos_loop = numba.njit(error_model="numpy")(_sincos_kernel)
+
+
+def sin_cos(arg: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """``(sin arg, cos arg)`` element by element, by :func:`afsmc_gym.dynamics.sincos` compiled over the flattened
+    array: the same bits as ``sincos``'s numpy form on every machine (no libm call), each of ``arg``'s shape."""
+    a = np.asarray(arg, dtype=np.float64)
+    flat = np.ascontiguousarray(a).reshape(-1)
+    s, c = np.empty_like(flat), np.empty_like(flat)
+    _sincos_loop(flat, s, c)
+    return s.reshape(a.shape), c.reshape(a.shape)
 
 
 def _times(t: ArrayLike) -> FloatArray:
@@ -132,7 +155,8 @@ class Sinusoid(Signal, Reference):
     """``A sin(w t + phi) + c`` per joint; ``frequency`` w in rad/s. Also usable as a reference.
 
     The sine and cosine are :func:`~afsmc_gym.dynamics.sincos` (at most 1 ulp from glibc's for ``|w t + phi| <
-    1.6e6``; the same bits on every machine), so the tables do not depend on the C library the process loaded.
+    1.6e6``; the same bits on every machine), compiled by :func:`sin_cos`, so the tables do not depend on the C
+    library the process loaded.
     """
 
     def __init__(
@@ -148,11 +172,11 @@ class Sinusoid(Signal, Reference):
         self.offset = _per_joint("offset", offset)
 
     def value(self, t: ArrayLike) -> FloatArray:
-        return self.amplitude * sincos(self.frequency * _times(t) + self.phase)[0] + self.offset
+        return self.amplitude * sin_cos(self.frequency * _times(t) + self.phase)[0] + self.offset
 
     def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         arg = self.frequency * _times(t) + self.phase
-        s, c = sincos(arg)
+        s, c = sin_cos(arg)
         w = self.frequency
         return self.amplitude * s + self.offset, self.amplitude * w * c, -self.amplitude * w * w * s
 

@@ -60,7 +60,8 @@ HORIZONS = ("20", "100")
 #: go through MKL, whose kernels depend on the CPU, and each closed loop carries a last-bit change of an action on
 #: as its policy amplifies it. Measured: the committed ``results.json`` against a re-run on another machine (every
 #: seed and index at 20 s and 100 s) differ by up to 7.1e-3 for TD3 (TD3-s0's ISV of rod2 at 20 s), 1.5e-3 for
-#: PPO-residual-fit, 1.5e-5 for SAC, 3e-6 for SAC-residual-fit and at most 6e-8 for every other group
+#: PPO-residual-fit, 1.5e-5 for SAC, 3e-6 for SAC-residual-fit and at most 6e-8 for every other group; a re-run
+#: with ``MKL_CBWR=COMPATIBLE`` against the default path: 4.9e-3, 2.4e-3, 1.2e-5, 3.3e-6, at most 1.1e-7
 #: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
 #: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
 #: are held to 1e-9 (``afsmc_gym.paper.digits.TOLERANCE``).

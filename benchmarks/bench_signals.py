@@ -7,8 +7,9 @@ The reference table of the paper's scenario takes ``sin`` and ``cos`` of ``k h``
 machine) instead of ``np.sin``/``np.cos`` (glibc's, picked by CPU). Prints, for one table block (the block size
 :class:`afsmc_gym.envs.tables.SignalTable` uses for a shared signal) and for the 100 s of the paper's scenario:
 
-- ``np.sin`` + ``np.cos`` against ``sincos`` on the same times (the raw ratio);
-- ``Sinusoid.grid_evaluate`` as the tables call it (it now runs ``sincos``), against the same arithmetic with
+- ``np.sin`` + ``np.cos`` against :func:`afsmc_gym.signals.sin_cos` (``sincos`` compiled over the array, what
+  the tables run) and against ``sincos``'s numpy form, on the same times (the raw ratios);
+- ``Sinusoid.grid_evaluate`` as the tables call it (it now runs ``sin_cos``), against the same arithmetic with
   ``np.sin``/``np.cos``;
 - the wall time of one compiled 100 s closed loop of VUFSW (:func:`afsmc_gym.sim.harness.run_spec`,
   tables included), so the table cost can be read against a whole run.
@@ -26,7 +27,7 @@ import numpy as np
 
 from afsmc_gym.dynamics import sincos
 from afsmc_gym.envs.tables import SignalTable
-from afsmc_gym.signals import Sinusoid, paper_disturbance, paper_reference
+from afsmc_gym.signals import Sinusoid, paper_disturbance, paper_reference, sin_cos
 from afsmc_gym.sim import ControllerSpec, run_spec
 
 
@@ -59,12 +60,14 @@ def main() -> None:
     for label, n in (("one block", block), ("100 s", int(100 / h))):
         t = np.arange(n, dtype=np.float64) * h
         t_np = best(lambda t=t: (np.sin(t), np.cos(t)), args.repeats)
-        t_sc = best(lambda t=t: sincos(t), args.repeats)
+        t_sc = best(lambda t=t: sin_cos(t), args.repeats)
+        t_np_form = best(lambda t=t: sincos(t), args.repeats)
         e_np = best(lambda t=t: numpy_evaluate(ref, t), args.repeats)
         e_sc = best(lambda t=t: ref.grid_evaluate(t), args.repeats)
         print(
-            f"{label:>9}: np.sin+np.cos {1e6 * t_np:9.1f} us, sincos {1e6 * t_sc:9.1f} us (x{t_sc / t_np:.2f}); "
-            f"reference table np {1e6 * e_np:9.1f} us, sincos {1e6 * e_sc:9.1f} us (x{e_sc / e_np:.2f}; "
+            f"{label:>9}: np.sin+np.cos {1e6 * t_np:9.1f} us, sin_cos {1e6 * t_sc:9.1f} us (x{t_sc / t_np:.2f}), "
+            f"sincos's numpy form {1e6 * t_np_form:9.1f} us (x{t_np_form / t_np:.2f}); "
+            f"reference table np {1e6 * e_np:9.1f} us, sin_cos {1e6 * e_sc:9.1f} us (x{e_sc / e_np:.2f}; "
             f"+{1e9 * (e_sc - e_np) / n:.1f} ns per plant step)"
         )
     run_spec(ControllerSpec("VUFSW"), (1.0,), record=False)  # compile outside the timing
@@ -72,7 +75,7 @@ def main() -> None:
     t = np.arange(int(100 / h), dtype=np.float64) * h
     extra = best(lambda: ref.grid_evaluate(t), args.repeats) - best(lambda: numpy_evaluate(ref, t), args.repeats)
     print(
-        f"VUFSW 100 s closed loop (compiled, tables included): {loop:.3f} s; the sincos tables add "
+        f"VUFSW 100 s closed loop (compiled, tables included): {loop:.3f} s; the sin_cos tables add "
         f"{1e3 * extra:.2f} ms to it ({100 * extra / loop:.1f} %)"
     )
 

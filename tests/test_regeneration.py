@@ -12,8 +12,8 @@ A printed number passes when ``|printed - recomputed| <= half a unit of its last
 - ``baselines/trained/RESULTS.md``: the controllers' rows and the rows of one single-seed agent group
   (PPO-residual) and one three-seed group (PPO: mean and sample standard deviation) at 20 s and 100 s, to
   :func:`baselines.report.agent_tolerance` for the agents;
-- ``docs/leaderboard.json``: the nominal point's IAE of every controller entry (to ``TOLERANCE``) and of the agent
-  entries PPO-s0 and TD3-s2 (to :data:`LEADERBOARD_AGENT_RTOL`).
+- ``docs/leaderboard.json``: the nominal point's IAE of the paper's controllers' entries (to ``TOLERANCE``) and of
+  the agent entries PPO-s0 and TD3-s2 (to :data:`LEADERBOARD_AGENT_RTOL`).
 
 :func:`test_an_edited_number_fails` edits one committed number of each table in memory and checks the comparison
 then fails, so none of the checks above can pass whatever the files say.
@@ -236,11 +236,12 @@ def leaderboard_pairs(board: Nested) -> Pairs:
     nominal = evaluation_points(protocol)[:1]
     assert nominal[0].group == "nominal"
     entries = {e["name"]: e for e in board["entries"]}
-    presets = [e["preset"] for e in entries.values() if e["kind"] == "controller"]
+    # the paper's controllers (the references PD, CTC, NMPC, CTC-oracle are not in the sample)
+    presets = [e["preset"] for e in entries.values() if e["kind"] == "controller" and e["preset"] in CONTROLLERS]
     ran = run_controllers(presets, nominal, protocol)
     pairs = []
     for e in entries.values():
-        if e["kind"] == "controller":
+        if e["kind"] == "controller" and e["preset"] in CONTROLLERS:
             got, rtol = ran[e["preset"]].outcomes[0].iae, TOLERANCE
         elif e["name"] in ("PPO-s0", "TD3-s2"):
             got, rtol = (
