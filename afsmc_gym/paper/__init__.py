@@ -4,6 +4,11 @@
 - :mod:`~afsmc_gym.paper.plotting`: :func:`plot_quantity` (Figures 1-4), :func:`plot_ratios`, :func:`plot_grid`.
 - :mod:`~afsmc_gym.paper.report`: :func:`build_report` (``docs/reproduction.md``).
 - :mod:`~afsmc_gym.paper.fit` and :mod:`~afsmc_gym.paper.fit_report`: the fitted bound of ``VUFSW-fit``.
+- :mod:`~afsmc_gym.paper.bound`: the clairvoyant bound, the least IAE any controller could reach under per-joint
+  ISV budgets, by open-loop optimal control with the true plant and the known disturbance (CasADi, extra ``[mpc]``).
+- :mod:`~afsmc_gym.paper.pareto`: Pareto dominance over IAE-ISV points, as pure functions.
+- :mod:`~afsmc_gym.paper.front`: ``afsmc-gym front``, every family swept along its trade-off on the IAE-ISV plane
+  with the bound as its floor (docs/front.md).
 
 Submodules are imported on use: ``import afsmc_gym.paper`` stays light.
 """
