@@ -229,8 +229,8 @@ def results_pairs(text: str, controllers: Nested, agents: Nested) -> Pairs:
 
 def leaderboard_pairs(board: Nested) -> Pairs:
     from afsmc_gym.agents import load_agent
-    from afsmc_gym.leaderboard.protocol import Protocol, evaluation_points
-    from afsmc_gym.leaderboard.runner import run_agent, run_controllers
+    from afsmc_gym.robustness.leaderboard.protocol import Protocol, evaluation_points
+    from afsmc_gym.robustness.leaderboard.runner import run_agent, run_controllers
 
     protocol = Protocol.from_dict(board["protocol"])
     nominal = evaluation_points(protocol)[:1]
