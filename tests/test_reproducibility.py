@@ -38,8 +38,9 @@ POLICIES = ("CSW", "FSW", "VUFSW", "VUFSW-fit")
 #: The controllers whose kernels call libm's ``exp`` (the variable universe): bit-identical across numba targets
 #: and numpy's dispatch, within :data:`EXP_RTOL` across glibc's CPU variants.
 LIBM_EXP_POLICIES = ("VUFSW", "VUFSW-fit")
-#: Relative tolerance for :data:`LIBM_EXP_POLICIES` under glibc's SSE2 variant: measured 2e-14 at most (VUFSW-fit's
-#: ISV at 100 s), and the runs are contracting (one ulp of an input stays at 1e-15 of the state), so 1e-12.
+#: Relative tolerance for :data:`LIBM_EXP_POLICIES` under glibc's SSE2 variant: measured 5e-16 at most (VUFSW;
+#: VUFSW-fit gave the same bits), and the runs are contracting (one ulp of an input stays at 1e-15 of the state),
+#: so 1e-12.
 EXP_RTOL = 1e-12
 
 #: Run by the subprocesses: the indices (as hex) and the reference table's hash, as JSON on stdout.
