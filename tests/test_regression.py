@@ -9,12 +9,18 @@ The references (``tests/data/regression_references.json``) come in two sets:
   fdlibm's algorithm as branch-free arithmetic, which LLVM vectorises over envs; at most 1 ulp from glibc's, 3 % of
   the values 1 ulp off).
 
+- ``reference_sincos``: recorded when the reference ``sin t`` also took its sine from ``dynamics.sincos``
+  (:func:`afsmc_gym.signals.sin_cos`, instead of ``np.sin``, which calls glibc and follows its CPU variant:
+  ``docs/reproducibility.md``). It moved the paper's scenario by at most 3.7e-11 (CSW, 100 s) and the sensitive
+  robustness scenarios by up to 2.8e-9 (FSW, scenario 195).
+
 What holds them:
 
-- the package as it is gives the ``sincos`` set to 1e-9 (the same arithmetic: on this machine the same bits);
-- the package with libm's sine put back in the plant gives the ``glibc`` set to 1e-9 (measured: the same bits, every
-  value), in a subprocess that compiles the kernels afresh: every law, the plant, the index integrals and the
-  robustness runner are what they were, and the sine is the one change between the two sets;
+- the package as it is gives the ``reference_sincos`` set to 1e-9 (the same arithmetic: the same bits);
+- the package with libm's sine put back in the plant and in the reference gives the ``glibc`` set to 1e-9
+  (measured: the same bits, every value), in a subprocess that compiles the kernels afresh: every law, the plant,
+  the index integrals and the robustness runner are what they were, and the sine is the one change between the
+  two sets;
 - the two sets are apart by no more than ten times what a change of one ulp of the initial angle ``q1(0)`` moves
   the same run (measured live here). That is at most 2e-13 relative at 20 s on the paper's scenario; over 100 s,
   CSW's ``sign(s)`` switching amplifies last bits, and the sine moves it by 2.8e-8 where one ulp of ``q1(0)`` moves
@@ -134,7 +140,7 @@ def robustness() -> Nested:
 @pytest.mark.parametrize("horizon", HORIZONS)
 @pytest.mark.parametrize("policy", POLICIES)
 def test_paper_scenario_references(paper: Nested, policy: str, horizon: str) -> None:
-    ref = REFERENCES["paper"]["sincos"][horizon][policy]
+    ref = REFERENCES["paper"]["reference_sincos"][horizon][policy]
     for joint in JOINTS:
         for index in INDICES:
             got = paper[horizon][policy][joint][index]
@@ -143,7 +149,7 @@ def test_paper_scenario_references(paper: Nested, policy: str, horizon: str) -> 
 
 @pytest.mark.parametrize("policy", POLICIES)
 def test_robustness_references(robustness: Nested, policy: str) -> None:
-    ref = REFERENCES["robustness"]["sincos"][policy]
+    ref = REFERENCES["robustness"]["reference_sincos"][policy]
     assert sorted(robustness[policy]) == sorted(ref)
     for sid in ref:
         assert relative_distance(robustness[policy][sid], ref[sid]) <= RTOL, (policy, sid)
@@ -160,6 +166,9 @@ def libm_sincos(x):
     return math.sin(x), math.cos(x)
 
 dynamics.sincos = libm_sincos  # before any kernel compiles: the plant inlines dynamics' global
+import numpy as np
+import afsmc_gym.signals as signals
+signals.sin_cos = lambda a: (np.sin(a), np.cos(a))  # the reference's sine from libm too, as when recorded
 sys.path.insert(0, sys.argv[1])
 from test_regression import paper_indices, robustness_indices
 
