@@ -149,7 +149,7 @@ def build(
 
     # an oracle reference (ORACLE_NAMES: not a fair entry) is built from the env it reads; every other controller
     # sees only the observation
-    scenario = {"env": env} if spec.name in ORACLE_NAMES else {}
+    scenario: dict[str, Any] = {"env": env} if spec.name in ORACLE_NAMES else {}
     controller = make_controller(spec.name, spec.config, **dict(spec.overrides), dt=control_period, **scenario)
     lam = tuple(float(v) for v in getattr(controller.config, "lam", (5.0, 5.0)))
     meta = {"config": controller.config.to_dict(), "dt": controller.dt}
