@@ -136,7 +136,7 @@ def load_agent(path: str, loader: str | None = None, env: gym.Env[Any, Any] | No
             f"scoring the agent at {path!r} needs an agent loader, and the entry-point group "
             f"{AGENT_LOADER_GROUP!r} has none: install the repository with its training package "
             f"(pip install -e '.[rl]' in the clone, again after pyproject.toml changes; it declares "
-            f"{SB3_LOADER} = baselines.agents:load_agent), or call "
+            f"{SB3_LOADER} = afsmc_baselines.agents:load_agent), or call "
             "afsmc_gym.agents.register_agent_loader(name, loader)"
         )
     agent = agent_loader(name)(str(path))

@@ -13,7 +13,7 @@ import gymnasium as gym
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env ids)
-from afsmc_gym.sim.policies import load_agent as harness_load_agent
+from afsmc_gym.agents import load_agent as harness_load_agent
 from baselines.agents import load_agent
 from baselines.scoring import rollout_indices
 from baselines.spec import make_spec_env, read_agent_spec, spec_mismatches

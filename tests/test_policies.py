@@ -148,16 +148,19 @@ def test_missing_path_and_missing_sb3_keep_their_errors(
 
 
 def test_the_repository_declares_its_sb3_loader() -> None:
-    """pyproject.toml registers baselines.agents:load_agent as "sb3", and the entry point resolves to it."""
+    """pyproject.toml registers afsmc_baselines.agents:load_agent as "sb3" (the clone's baselines/ under the name
+    the wheel installs it as, setup.py), and the entry point resolves to the function of baselines/agents.py."""
+    import inspect
+
     pytest.importorskip("stable_baselines3")
     tomllib = pytest.importorskip("tomllib")  # Python 3.11
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     declared = meta["project"]["entry-points"][AGENT_LOADER_GROUP]
-    assert declared == {agents.SB3_LOADER: "baselines.agents:load_agent"}
-    from baselines.agents import load_agent as sb3_load_agent
-
+    assert declared == {agents.SB3_LOADER: "afsmc_baselines.agents:load_agent"}
+    pytest.importorskip("afsmc_baselines", reason="the clone is installed with an older pyproject.toml: pip install -e")
     ep = EntryPoint(name=agents.SB3_LOADER, value=declared[agents.SB3_LOADER], group=AGENT_LOADER_GROUP)
-    assert ep.load() is sb3_load_agent
+    source = inspect.getsourcefile(ep.load())
+    assert source is not None and Path(source).name == "agents.py" and Path(source).parent.name == "baselines"
 
 
 BLOCKED = """
