@@ -17,8 +17,8 @@ by content): a change of any of them recompiles every kernel.
 and the kernels' arithmetic is element by element, so the target changes the speed, not the bits: compiled for
 numba's generic x86-64 target (``NUMBA_CPU_NAME=generic``, SSE2) the regression references come out bit for bit
 the same (``docs/performance.md``). What does differ between x86-64 machines is the C library's ``exp``, ``sin``
-and ``cos`` (glibc picks an FMA or a plain variant by CPU): the kernels' ``exp`` (the variable universe) and
-numpy's ``sin``/``cos`` of the reference signal. numba keys every cache entry by the CPU name and features it
+and ``cos`` (glibc picks an FMA or a plain variant by CPU): here, the kernels' ``exp`` (the variable universe).
+numba keys every cache entry by the CPU name and features it
 was compiled for, so code for two targets never mixes in one cache.
 
 **The first compilation** of a kernel in a process (not a load from the cache) logs one line, once per process:
