@@ -19,6 +19,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from afsmc_gym import signals
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.kernels import loop, plant
 from afsmc_gym.observation import OBS_DIM
@@ -28,14 +29,16 @@ __all__ = ["VARIANTS", "warmup"]
 #: The forms of the signal tables ``(dist, ref)`` the callers pass: the tables of one block (read-only views),
 #: several blocks concatenated (writable), and the closed loop's env-major layout of per-env tables (a transposed
 #: view, neither C- nor F-contiguous).
-SIGNAL_FORMS = ("block", "concatenated", "env-major")
+SIGNAL_FORMS = ("block", "concatenated", "env-major", "flat")
 
 #: ``kernel name -> the signal forms it is compiled for``.
 VARIANTS: dict[str, tuple[str, ...]] = {
     "plant_envs": ("block", "concatenated"),
     "plant_lockstep": ("block", "concatenated"),
     "controller_step": ("block",),
-    "closed_loop": SIGNAL_FORMS,
+    "closed_loop": ("block", "concatenated", "env-major"),
+    # the signal tables' sine and cosine (afsmc_gym.signals.sin_cos): flat float64 arrays, no signal table
+    "sin_cos": ("flat",),
 }
 
 
@@ -85,6 +88,8 @@ def _arguments(kernel: str, form: str) -> tuple[Any, ...]:
             np.empty((0, 2)), np.empty(0), np.zeros((n, 2)), *ints, np.zeros((1, n, 6)), np.empty((0, 0, OBS_DIM)),
             np.empty((0, 0, 2)), np.zeros(64), np.zeros(16, dtype=np.int64), np.zeros(n), 0, 1,
         )  # fmt: skip
+    if kernel == "sin_cos":
+        return (np.zeros(4), np.zeros(4), np.zeros(4))
     raise ValueError(f"unknown kernel {kernel!r}; expected one of {sorted(VARIANTS)}")
 
 
@@ -94,6 +99,7 @@ def _dispatcher(kernel: str) -> Any:
         "plant_lockstep": plant.plant_lockstep,
         "controller_step": kc.controller_step,
         "closed_loop": loop.closed_loop,
+        "sin_cos": signals._sincos_loop,
     }[kernel]
 
 
