@@ -439,8 +439,10 @@ def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
     """Score a run's ``best_model.zip``, ``final_model.zip`` and checkpoints with the evaluation harness at 20 s and
     100 s; writes and returns ``run/scores.json`` (``{"best": indices, "final": ..., "checkpoints": {steps: ...}}``)."""
     from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.evaluation.policies import AgentSpec, register_agent_loader
+    from baselines.agents import load_agent
 
+    register_agent_loader("sb3", load_agent)  # this checkout's loader, whatever the installed entry point names
     ck = run / "checkpoints"
     import yaml
 
@@ -625,6 +627,7 @@ def plot_curves(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
     b = base["20"]
@@ -652,6 +655,7 @@ def plot_curves(
         ax.axhline(0, color="k", lw=0.8)
         ax.set_title(f"{title}: % against VUFSW-fit")
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
         ax.grid(alpha=0.3)
     for ax in axes[2:]:
         ax.axhline(5, color="r", lw=0.8, ls="--")
