@@ -53,27 +53,45 @@ def test_dominance_rejects_bad_points(bad: object) -> None:
 
 
 # ---------------------------------------------------------------------- the bound table's interpolation
-def _solution(isv: tuple[float, float], iae: tuple[float, float], converged: bool = True) -> dict:
+def _solution(
+    isv: tuple[float, float],
+    iae: tuple[float, float],
+    converged: bool = True,
+    weights: tuple[float, float] = (1.0, 1.0),
+    budgets: tuple[float, float] | None = None,
+) -> dict:
     env = {j: {"IAE": iae[c], "ITAE": 0.0, "ISV": isv[c]} for c, j in enumerate(("rod1", "rod2"))}
-    return {"converged": converged, "env": env, "status": "Solve_Succeeded" if converged else "Infeasible"}
+    return {
+        "converged": converged,
+        "env": env,
+        "status": "Solve_Succeeded" if converged else "Infeasible",
+        "weights": list(weights),
+        "budgets": list(budgets or isv),
+    }
 
 
 def test_bound_table_nodes_take_the_least_solution_within_budgets() -> None:
+    alone1 = (1.0, 1e-3)
     table = BoundTable(
         horizon=20.0,
         index="IAE",
         budgets1=[1000.0, 4000.0],
         budgets2=[100.0, 400.0],
         solutions=[
-            _solution((1000.0, 100.0), (0.8, 0.4)),
-            _solution((4000.0, 100.0), (0.2, 0.5)),
-            _solution((990.0, 390.0), (0.7, 0.1)),
+            _solution((1000.0, 100.0), (0.8, 0.4), weights=alone1),
+            _solution((4000.0, 100.0), (0.2, 0.5), weights=alone1),
+            _solution((990.0, 390.0), (0.7, 0.1), weights=alone1, budgets=(1000.0, 400.0)),
             _solution((3900.0, 400.0), (0.01, 0.01), converged=False),  # not converged: never used
+            _solution((1000.0, 100.0), (0.05, 0.45)),  # equal weights: counts for the sum, not for a joint
+            # beaten on both joints by the equal weights' solution of the same budgets: a poor local optimum
+            _solution((1000.0, 100.0), (0.06, 0.5), weights=alone1),
         ],
     )
     rod1 = table.node_values("rod1")
     np.testing.assert_array_equal(rod1, [[0.8, 0.7], [0.2, 0.2]])
-    np.testing.assert_allclose(table.node_values("sum"), [[1.2, 0.8], [0.7, 0.7]], rtol=1e-15)  # sums of floats
+    np.testing.assert_allclose(table.node_values("sum"), [[0.5, 0.5], [0.5, 0.5]], rtol=1e-15)
+    assert np.all(np.isnan(table.node_values("rod2")))  # no solution weights joint 2 alone
+    assert table.least("rod2", 1000.0, 100.0) is None
     # at a node the interpolation is the node's value; half-way (in log) between two nodes, their geometric mean
     assert table.least("rod1", 1000.0, 100.0) == pytest.approx(0.8, rel=1e-12)
     assert table.least("rod1", 2000.0, 100.0) == pytest.approx(np.sqrt(0.8 * 0.2), rel=1e-12)
@@ -177,7 +195,14 @@ def test_front_analysis_dominance_and_distance_to_the_bound() -> None:
         index="IAE",
         budgets1=[1000.0, 4000.0],
         budgets2=[100.0, 400.0],
-        solutions=[_solution((1000.0, 100.0), (0.2, 0.1)), _solution((4000.0, 400.0), (0.05, 0.02))],
+        solutions=[
+            _solution((1000.0, 100.0), (0.2, 0.3), weights=(1.0, 1e-3)),
+            _solution((1000.0, 100.0), (0.3, 0.1), weights=(1e-3, 1.0)),
+            _solution((1000.0, 100.0), (0.22, 0.12)),
+            _solution((4000.0, 400.0), (0.05, 0.2), weights=(1.0, 1e-3)),
+            _solution((4000.0, 400.0), (0.2, 0.02), weights=(1e-3, 1.0)),
+            _solution((4000.0, 400.0), (0.06, 0.03)),
+        ],
     )
     points = [
         pt("A", "controller", (0.4, 0.2), (1000.0, 100.0)),
@@ -190,7 +215,8 @@ def test_front_analysis_dominance_and_distance_to_the_bound() -> None:
     assert [rows[n]["dominated"] for n in "ABCX"] == [False, True, False, False]
     assert rows["O"]["dominated"] is None
     assert rows["A"]["ratio_to_bound"]["rod1"] == pytest.approx(0.4 / 0.2, rel=1e-12)
-    assert rows["A"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.3, rel=1e-12)
+    assert rows["A"]["ratio_to_bound"]["rod2"] == pytest.approx(0.2 / 0.1, rel=1e-12)
+    assert rows["A"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.34, rel=1e-12)
     assert rows["C"]["ratio_to_bound"]["rod2"] == pytest.approx(0.1 / 0.02, rel=1e-12)
     assert rows["X"]["ratio_to_bound"]["sum"] is None
     assert best_at(list(rows.values()), (1000.0, 100.0))["name"] == "A"  # the oracle is left out

@@ -64,6 +64,8 @@ FloatArray = NDArray[np.float64]
 BOUND_INDICES = ("IAE", "ITAE")
 #: The env's torque limit (N*m), ``TaskSpec.max_torque``: the bound's input bounds.
 MAX_TORQUE = 100.0
+#: A solution weights a joint alone when the other joint's weight is at most this fraction of it.
+ALONE = 1e-3
 #: The Ipopt return statuses that count as converged.
 CONVERGED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
@@ -514,11 +516,11 @@ class BoundTable:
     """The bound's solutions on a budget grid, as committed (docs/front/bound.json), with the least index per
     joint (and of the sum of the joints) at any budget pair.
 
-    :meth:`least` answers "the least ``index`` of ``what`` ("rod1", "rod2" or "sum") that any solution reached
-    within the budgets ``(B1, B2)``": for every grid node, the minimum of the env-scored value over the converged
-    solutions (every weight) whose env-scored ISV lies within that node's budgets (so the node's value is
+    :meth:`least` answers "the least ``index`` of ``what`` ("rod1", "rod2" or "sum") that a solution reached
+    within the budgets ``(B1, B2)``": for every grid node, the minimum of the env-scored value over the
+    :meth:`usable` solutions whose env-scored ISV lies within that node's budgets (so the node's value is
     non-increasing in each budget, as the true bound is); between nodes, bilinear interpolation of its logarithm in
-    ``(log B1, log B2)``. Outside the grid it returns None (no extrapolation).
+    ``(log B1, log B2)``. Outside the grid, or next to a node without a usable solution, it returns None.
     """
 
     horizon: float
@@ -527,15 +529,37 @@ class BoundTable:
     budgets2: list[float]
     solutions: list[dict[str, Any]]
 
-    def node_values(self, what: str) -> FloatArray:
-        """The least value of ``what`` at every grid node, shape ``(len(budgets1), len(budgets2))`` (NaN where no
-        converged solution lies within the node's budgets)."""
+    def usable(self, what: str) -> list[dict[str, Any]]:
+        """The solutions that count for ``what``: converged, scored on the env, and not a poor local optimum (beaten
+        on both joints' index by another solution of the same budgets); for a joint, only the solutions that weight
+        that joint alone (the other joint's weight at most :data:`ALONE` of it), so that a joint's bound is never
+        the by-product of another weighting; for "sum", every weighting."""
         if what not in (*JOINTS, "sum"):
             raise ValueError(f"what must be one of {[*JOINTS, 'sum']}, got {what!r}")
+        ok = [s for s in self.solutions if s.get("converged") and s.get("env")]
+        idx = self.index
+
+        def beaten(s: Mapping[str, Any]) -> bool:
+            e = s["env"]
+            return any(
+                o is not s
+                and tuple(o["budgets"]) == tuple(s["budgets"])
+                and o["env"]["rod1"][idx] < e["rod1"][idx]
+                and o["env"]["rod2"][idx] < e["rod2"][idx]
+                for o in ok
+            )
+
+        ok = [s for s in ok if not beaten(s)]
+        if what == "sum":
+            return ok
+        c = JOINTS.index(what)
+        return [s for s in ok if s["weights"][1 - c] <= ALONE * s["weights"][c]]
+
+    def node_values(self, what: str) -> FloatArray:
+        """The least value of ``what`` at every grid node, shape ``(len(budgets1), len(budgets2))``, over the
+        :meth:`usable` solutions whose env-scored ISV lies within the node's budgets (NaN where there is none)."""
         grid = np.full((len(self.budgets1), len(self.budgets2)), np.nan)
-        for s in self.solutions:
-            if not s.get("converged") or not s.get("env"):
-                continue
+        for s in self.usable(what):
             env = s["env"]
             v = env["rod1"][self.index] + env["rod2"][self.index] if what == "sum" else env[what][self.index]
             isv1, isv2 = env["rod1"]["ISV"], env["rod2"]["ISV"]

@@ -301,10 +301,8 @@ def best_at(rows: Sequence[Mapping[str, Any]], isv: tuple[float, float], slack: 
 
 # ---------------------------------------------------------------------- figures
 def _bound_floor(table: BoundTable, joint: str) -> tuple[list[float], list[float]]:
-    """The per-joint floor: the non-dominated (ISV_j, IAE_j) of every converged bound solution (env-scored)."""
-    pts = [
-        (s["env"][joint]["ISV"], s["env"][joint]["IAE"]) for s in table.solutions if s.get("converged") and s.get("env")
-    ]
+    """The per-joint floor: the non-dominated (ISV_j, IAE_j) of the usable bound solutions (env-scored)."""
+    pts = [(s["env"][joint]["ISV"], s["env"][joint]["IAE"]) for s in table.usable("sum")]
     if not pts:
         return [], []
     arr = np.array(pts)
@@ -492,18 +490,27 @@ def write_page(
         "env's torque limit (100 N m). Each solution's torque sequence is then played, held over each 10 ms, on "
         "`TwoLinkTracking-v0` at its 1 ms plant step and scored with the env's indices: that env-scored value is "
         "the bound, and the budgets are checked on it. The NLP integrates one RK4 step per 10 ms period and samples "
-        "the error every 10 ms (a 1 ms grid in the NLP, ten times the cost, gave the same IAE to 1e-5 on a 2 s "
-        "problem); the env's 1 ms score is what is reported either way. An NLP optimum is local, so the bound is "
-        "the least IAE found, an achievable trajectory. The paper's controllers act every 1 ms, a finer torque "
-        "than the bound's 10 ms.",
+        "the error every 10 ms (a 1 ms grid in the NLP costs ten times as much; on a 2 s problem it gave the same "
+        "IAE to 1e-5). At large budgets the optimiser uses torques whose 1 ms response differs from the NLP's 10 ms "
+        "one, and the env-scored IAE is then above the NLP's (the gaps are given below): the bound reported is the "
+        "env's score, an achievable trajectory, so it is looser there, never optimistic. An NLP optimum is local: "
+        "the bound is the least IAE found, an upper estimate of the true infimum; a weighting whose solution is "
+        "beaten on both joints by another solution of the same budgets is a poor local optimum and is not used. "
+        "The paper's controllers act every 1 ms, a finer torque than the bound's 10 ms.",
         "",
         "The distance to the bound is a policy's IAE over the bound's least IAE at the policy's own ISV per joint: "
-        "at every node of the budget grid, the least env-scored IAE (per joint, or of the sum) over the converged "
-        "solutions of every weight whose env-scored ISV lies within the node's budgets; between nodes, bilinear "
-        "interpolation of log IAE in (log B1, log B2); outside the grid, no value (`-`). The floor drawn per joint is "
-        "the non-dominated set of the bound's solutions on (ISV_i, IAE_i), over every budget of the other joint.",
+        "at every node of the budget grid, the least env-scored IAE over the usable solutions whose env-scored ISV "
+        "lies within the node's budgets (for the sum of the joints: every weighting; for one joint: only the "
+        "solutions that weight that joint alone, 1 : 0.001, so that a joint's bound is never the by-product of "
+        "another weighting); between nodes, bilinear interpolation of log IAE in (log B1, log B2); outside the grid, "
+        "or next to a node without a usable solution, no value (`-`). The floor drawn per joint is the "
+        "non-dominated set of the usable solutions on (ISV_i, IAE_i), over every budget of the other joint.",
         "",
     ]
+    for note in bound_raw.get("notes", []):
+        lines += [f"- {note}"]
+    if bound_raw.get("notes"):
+        lines.append("")
     for h in analysis:
         table = bounds.get((h, "IAE"))
         if table is not None:
@@ -512,16 +519,21 @@ def write_page(
             for s in sols:
                 statuses[s["status"]] = statuses.get(s["status"], 0) + 1
             over = sum(1 for s in sols if s.get("within_budgets") is False)
-            gap = max(
-                (abs(s["env"][j]["IAE"] - s["predicted"][j]["IAE"]) for s in sols if s.get("env") for j in JOINTS),
-                default=float("nan"),
+            gaps = sorted(s["env"][j]["IAE"] - s["predicted"][j]["IAE"] for s in table.usable("sum") for j in JOINTS)
+            gap_txt = (
+                f"env IAE minus NLP IAE over the usable solutions' joints: median {gaps[len(gaps) // 2]:.2g}, "
+                f"largest {gaps[-1]:.2g} rad s"
+                if gaps
+                else "no usable solution"
             )
+            alone = {j: len(table.usable(j)) for j in JOINTS}
             weights = sorted({tuple(s["weights"]) for s in sols})
             lines += [
                 f"Bound at {h} s: {len(sols)} solves on budgets {table.budgets1} x {table.budgets2} with weights "
                 f"{[list(w) for w in weights]}; solver status: "
                 + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
-                + f"; env-scored ISV over its budget: {over}; largest |env IAE - NLP IAE| {gap:.2g} rad s.",
+                + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions weighting one joint "
+                f"alone: rod1 {alone['rod1']}, rod2 {alone['rod2']}.",
                 "",
             ]
     trade = bound_raw.get("trade")
@@ -584,6 +596,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "instead of running them",
     )
     p.add_argument("--jobs", type=positive_int, default=1, help="worker processes (default: 1)")
+    p.add_argument(
+        "--reuse-points",
+        action="store_true",
+        help="take the points of OUT/front/front.json (a previous run) and redo only the analysis and the page",
+    )
     p.add_argument("--quick", action="store_true", help="2 s and 4 s horizons, two values per sweep: machinery only")
 
 
@@ -592,6 +609,22 @@ def add_subparser(sub: Any) -> argparse.ArgumentParser:
     p = sub.add_parser("front", help="the IAE-ISV front of every policy with the clairvoyant bound (docs/front.md)")
     add_arguments(p)
     return p
+
+
+def _load_points(path: Path) -> list[FrontPoint]:
+    """The points of a front.json that this command wrote."""
+    if not path.is_file():
+        raise FileNotFoundError(f"--reuse-points needs {path} (written by a previous afsmc-gym front)")
+    data = json.loads(path.read_text(encoding="utf-8"))
+    out = []
+    for d in data["points"]:
+        value = tuple(d["value"]) if isinstance(d["value"], list) else d["value"]
+        out.append(FrontPoint(d["name"], d["family"], d["kind"], d["knob"], value, d["indices"]))
+    return out
+
+
+def _load_command(path: Path) -> str:
+    return str(json.loads(path.read_text(encoding="utf-8"))["command"])
 
 
 def build_front(args: argparse.Namespace, say: Callable[[str], None] = print) -> dict[str, Path]:
@@ -606,8 +639,20 @@ def build_front(args: argparse.Namespace, say: Callable[[str], None] = print) ->
     if not bounds:
         say(f"front: no bound at {bound_path}: the floor and the distances are left out")
     horizons = (2.0, 4.0) if args.quick else HORIZONS
+    if args.agents and args.agents_from:
+        raise ValueError("--agents runs the agents and --agents-from reads their indices: give one of them")
+    if args.reuse_points:
+        points = _load_points(out / "front" / "front.json")
+        analysis = analyse(points, bounds)
+        return write_page(out, points, analysis, bounds, bound_path, _load_command(out / "front" / "front.json"))
     points = collect_points(
-        agents=args.agents, agents_dir=args.agents_dir, horizons=horizons, jobs=args.jobs, quick=args.quick, say=say
+        agents=args.agents,
+        agents_dir=args.agents_dir,
+        agents_from=args.agents_from,
+        horizons=horizons,
+        jobs=args.jobs,
+        quick=args.quick,
+        say=say,
     )
     analysis = analyse(points, bounds)
     command = (
