@@ -32,10 +32,12 @@ plugins:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - The environment: environment.md
   - The paper:
       - Controllers and readings: readings.md
       - Reproduction: reproduction.md
       - The fitted bound: fit.md
+  - Model-based references: references.md
   - Robustness:
       - Robustness study: robustness.md
       - Leaderboard: leaderboard.md

@@ -6,8 +6,11 @@ Usage::
     python -m baselines.report [--collect runs/benchmark] [--trained baselines/trained] [--jobs 2]
 
 ``--collect DIR`` first copies each finished run of ``DIR`` (``best_model.zip``, ``config.yaml``,
-``evaluations.csv``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1`` on the published VUFSW,
-``sac-residual-fit-s2`` on VUFSW-fit). Then every agent under ``--trained`` is scored by
+``evaluations.csv``, ``agent.json``, ``status.json``) to ``<trained>/<agent name>/`` (``ppo-s0``, ``sac-residual-s1``
+on the published VUFSW, ``sac-residual-fit-s2`` on VUFSW-fit), refusing, with the reason, a run whose training
+failed or did not finish and a degenerate one (its indices those of its base controller alone, or of zero torque,
+within 1e-6 relative: :func:`degenerate_reason`); an agent under ``--trained`` that would be refused stops the
+report with an error naming it. Then every agent under ``--trained`` is scored by
 :func:`afsmc_gym.sim.evaluate` on the paper's scenario (20 s and 100 s) beside CSW, FSW, VUFSW and VUFSW-fit,
 and the command writes
 
@@ -46,16 +49,30 @@ __all__ = [
     "collect",
     "crossover",
     "crossover_table",
+    "degenerate_reason",
     "group_of",
     "learning_curves",
     "load_curves",
     "main",
     "markdown",
+    "refusal",
     "score",
+    "tabulated",
     "targets",
 ]
 
 HORIZONS = ("20", "100")
+#: Verification tolerance (relative) of the agents' figures in ``RESULTS.md``, per group: torch's matrix products
+#: go through MKL, whose kernels depend on the CPU, and each closed loop carries a last-bit change of an action on
+#: as its policy amplifies it. Measured: the committed ``results.json`` against a re-run on another machine (every
+#: seed and index at 20 s and 100 s) differ by up to 7.1e-3 for TD3 (TD3-s0's ISV of rod2 at 20 s), 1.5e-3 for
+#: PPO-residual-fit, 1.5e-5 for SAC, 3e-6 for SAC-residual-fit and at most 6e-8 for every other group
+#: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
+#: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
+#: are held to 1e-9 (``afsmc_gym.paper.digits.TOLERANCE``).
+AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005}
+#: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).
+DEFAULT_AGENT_TOLERANCE = 1e-4
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
 #: Table order of the agent groups.
 GROUP_ORDER = (
@@ -71,19 +88,109 @@ GROUP_ORDER = (
 )
 
 
+#: Relative tolerance under which an agent's indices count as equal to its zero action's (:func:`degenerate_reason`).
+DEGENERATE_RTOL = 1e-6
+#: Files of a run folder that ``--collect`` copies (those present).
+RUN_FILES = ("best_model.zip", "config.yaml", "evaluations.csv", "agent.json", "status.json")
+
+
+class ZeroAction:
+    """The policy that always acts 0 (SB3's ``predict``): in a residual agent's env its base controller alone, in
+    a plain agent's env zero torque."""
+
+    def __init__(self, action_shape: tuple[int, ...]) -> None:
+        self.action_shape = action_shape
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Zeros of the action's shape (with the batch axis of ``observation`` if it has one)."""
+        batch = np.shape(observation)[:-1]
+        return np.zeros((*batch, *self.action_shape), dtype=np.float32), state
+
+
+def degenerate_reason(path: str | Path, horizon: float = 20.0) -> str | None:
+    """Why the agent at ``path`` must not be collected or published, or None if it may.
+
+    It may not if its parameters are not finite, or if its indices over ``horizon`` s of the paper's scenario (all
+    six: IAE, ITAE, ISV of both joints) equal, within :data:`DEGENERATE_RTOL` relative, those of the zero action
+    in its own env: for a residual agent its base controller alone (an untrained or collapsed residual), for a
+    plain agent zero torque. A diverged episode (NaN indices) is never equal."""
+    from .agents import load_agent
+    from .guard import NonFiniteTrainingError, check_model
+    from .scoring import rollout_indices
+
+    agent = load_agent(path)
+    try:
+        check_model(agent.model)
+    except NonFiniteTrainingError as exc:
+        return str(exc)
+    env = agent.make_env(horizon)
+    try:
+        got, _ = rollout_indices(agent, env, (horizon,), strict=False)
+        zero, _ = rollout_indices(ZeroAction(tuple(env.action_space.shape or ())), env, (horizon,), strict=False)
+    finally:
+        env.close()
+    key = f"{horizon:g}"
+    a = np.array([got[key][j][i] for j in JOINTS for i in INDICES])
+    b = np.array([zero[key][j][i] for j in JOINTS for i in INDICES])
+    with np.errstate(invalid="ignore"):
+        equal = bool(np.all(np.isfinite(a) & np.isfinite(b) & (np.abs(a - b) <= DEGENERATE_RTOL * np.abs(b))))
+    if not equal:
+        return None
+    base = agent.config.residual.base_controller if agent.config.residual is not None else None
+    what = f"its base controller {base} alone" if base is not None else "the zero-torque policy"
+    worst = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), np.finfo(float).tiny)))
+    return (
+        f"degenerate: its {key} s indices equal those of {what} (the zero action in its env) within "
+        f"{DEGENERATE_RTOL:g} relative (largest difference {worst:.1e}; rod1 IAE {a[0]:.6g}): an untrained or "
+        "collapsed policy"
+    )
+
+
+def refusal(run: Path) -> str | None:
+    """Why the run folder ``run`` is not collected (failed, unfinished, without model, degenerate), or None."""
+    from .agents import run_status
+
+    status = run_status(run)
+    if status.get("status") == "failed":
+        return f"the training failed: {status.get('error')}"
+    doc = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8")) or {}
+    meta = doc.get("run") or {}
+    if status.get("status") == "running" or "wall_time_s" not in meta:
+        return "the training has not finished"
+    if not (run / "best_model.zip").is_file():
+        return "no best_model.zip"
+    return degenerate_reason(run)
+
+
 def collect(runs: Path, trained: Path) -> list[Path]:
-    """Copy each finished run of ``runs`` into ``trained/<agent name lower-case>/``; returns the folders."""
+    """Copy each finished run of ``runs`` into ``trained/<agent name lower-case>/``; returns the folders.
+
+    A run is refused, with its reason printed to stderr, when its training failed (``status.json``), has not
+    finished, saved no model, or is degenerate (:func:`degenerate_reason`)."""
     out = []
-    for run in sorted(p for p in runs.iterdir() if (p / "config.yaml").is_file() and (p / "best_model.zip").is_file()):
-        doc = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
-        meta = doc.get("run") or {}
-        if "wall_time_s" not in meta:
-            print(f"skipping unfinished run {run}", file=sys.stderr)
+    for run in sorted(p for p in runs.iterdir() if (p / "config.yaml").is_file()):
+        why = refusal(run)
+        if why is not None:
+            print(f"refusing run {run}: {why}", file=sys.stderr)
             continue
+        meta = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]
         dest = trained / str(meta["name"]).lower()
         dest.mkdir(parents=True, exist_ok=True)
-        for name in ("best_model.zip", "config.yaml", "evaluations.csv"):
-            shutil.copy2(run / name, dest / name)
+        for name in RUN_FILES:
+            if (run / name).is_file():
+                shutil.copy2(run / name, dest / name)
+        if not (dest / "agent.json").is_file():  # a run of a training command that did not write it yet
+            from .agents import load_agent
+            from .spec import write_agent_spec
+
+            agent = load_agent(dest)
+            write_agent_spec(dest, agent.config, agent.name)
         out.append(dest)
     return out
 
@@ -102,25 +209,76 @@ def reference_of(group: str) -> str:
     return "CSW"
 
 
+def _publishable(trained: Path) -> list[Path]:
+    """The agent folders under ``trained``; ``ValueError`` naming each one :func:`refusal` refuses."""
+    folders = [p for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
+    refused = [f"{p.name}: {why}" for p in folders if (why := refusal(p)) is not None]
+    if refused:
+        raise ValueError(f"{trained} holds agents that must not be published; remove them: " + "; ".join(refused))
+    return folders
+
+
+def tabulated(results: Path, trained: Path) -> Table:
+    """The table of a ``results.json`` (the harness layout) restricted to the controllers and the agents under
+    ``trained`` (refused ones raise as in :func:`score`): re-tabulating committed numbers without re-scoring. An
+    agent under ``trained`` missing from ``results`` raises ``ValueError`` naming it."""
+    import json
+
+    from afsmc_gym.sim.indices import IndexTable
+
+    data = IndexTable.from_dict(json.loads(results.read_text(encoding="utf-8"))).to_dict()
+    names = [
+        str(yaml.safe_load((p / "config.yaml").read_text(encoding="utf-8"))["run"]["name"])
+        for p in _publishable(trained)
+    ]
+    keep = [*CONTROLLER_NAMES, *names]
+    for h in HORIZONS:
+        missing = [n for n in keep if n not in data.get(h, {})]
+        if missing:
+            raise ValueError(f"{results} has no {h} s indices of {missing}: score them (without --table)")
+    return {h: {n: data[h][n] for n in keep} for h in HORIZONS}
+
+
 def score(trained: Path, jobs: int = 1) -> Table:
-    """The harness's table for the controllers and every agent under ``trained``."""
+    """The harness's table for the controllers and every agent under ``trained``; ``ValueError`` naming each agent
+    that :func:`refusal` refuses (failed, unfinished, degenerate) instead of scoring it."""
     from afsmc_gym.sim import evaluate
     from afsmc_gym.sim.policies import AgentSpec
 
-    agents = [AgentSpec(str(p)) for p in sorted(trained.iterdir()) if (p / "config.yaml").is_file()]
+    agents = [AgentSpec(str(p)) for p in _publishable(trained)]
     ev = evaluate([*CONTROLLER_NAMES, *agents], horizons=(20.0, 100.0), record=False, jobs=jobs)
     return ev.to_dict()
 
 
-def _fmt(v: float) -> str:
+def agent_tolerance(group: str) -> float:
+    """The verification tolerance of an agent group's figures (:data:`AGENT_TOLERANCE`); 1e-9 for a controller."""
+    if group in CONTROLLER_NAMES:
+        return 1e-9
+    return AGENT_TOLERANCE.get(group, DEFAULT_AGENT_TOLERANCE)
+
+
+def _fmt(v: float, rtol: float = 0.0) -> str:
+    """About 4 significant digits, and none below the tolerance ``|v| rtol`` (see :data:`AGENT_TOLERANCE`)."""
     if not math.isfinite(v):
         return "diverged"
     a = abs(v)
-    if a >= 1000:
-        return f"{v:.0f}"
-    if a >= 100:
-        return f"{v:.1f}"
-    return f"{v:.2f}" if a >= 10 else f"{v:.3f}"
+    decimals = 0 if a >= 1000 else 1 if a >= 100 else 2 if a >= 10 else 3
+    if rtol > 0 and a > 0 and 10.0**-decimals <= a * rtol:
+        from afsmc_gym.paper.digits import surviving
+
+        return surviving(v, rtol, 4)
+    return f"{v:.{decimals}f}"
+
+
+def _change(mean: float, ref: float, rtol: float) -> str:
+    """``mean / ref - 1`` in whole per cent, or to the digits that survive ``mean``'s tolerance ``rtol``."""
+    change = 100 * (mean / ref - 1)
+    err = 100 * abs(mean / ref) * rtol
+    if err < 0.5:
+        return f"{change:+.0f} %"
+    from afsmc_gym.paper.digits import surviving
+
+    return f"{surviving(change, err / abs(change) if change else 1.0, sign=True)} %"
 
 
 def _order(g: str) -> tuple[int, str]:
@@ -141,13 +299,16 @@ def _stats(table: Table, horizon: str) -> dict[str, tuple[dict[tuple[str, str], 
     return {g: (groups[g], counts[g]) for g in sorted(groups, key=_order)}
 
 
-def _cell(v: np.ndarray, n: int) -> str:
+def _cell(v: np.ndarray, n: int, rtol: float = 0.0) -> str:
     if n == 1:
-        return _fmt(float(v[0]))
+        return _fmt(float(v[0]), rtol)
     if not np.all(np.isfinite(v)):
         ok = v[np.isfinite(v)]
-        return f"{_fmt(float(ok.mean())) if ok.size else '-'} ({int(np.sum(~np.isfinite(v)))} diverged)"
-    return f"{_fmt(float(v.mean()))} ± {_fmt(float(v.std(ddof=1)))}"
+        return f"{_fmt(float(ok.mean()), rtol) if ok.size else '-'} ({int(np.sum(~np.isfinite(v)))} diverged)"
+    sd = float(v.std(ddof=1))
+    # each seed within rtol moves the sample sd by up to about 2 rtol of the largest seed
+    sd_rtol = 2 * rtol * float(np.max(np.abs(v))) / sd if rtol and sd else 0.0
+    return f"{_fmt(float(v.mean()), rtol)} ± {_fmt(sd, sd_rtol)}"
 
 
 def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) -> str:
@@ -158,6 +319,13 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "IAE in rad*s, ITAE in rad*s^2, ISV in N^2*m^2*s. Agents: mean ± sample standard deviation over n seeds "
         "(one deterministic episode each). 'diverged': the episode ended early (|q| > 100 rad or |dq| > 1000 rad/s).",
         "",
+        "Verification tolerance: a re-run on another x86-64 machine gives the controllers' figures within 1e-9 "
+        "relative (the same bits by design) and the agents' within "
+        + ", ".join(f"{t:.1%} ({g})" for g, t in AGENT_TOLERANCE.items())
+        + f" and {DEFAULT_AGENT_TOLERANCE:.0e} (the other groups): torch's matrix products depend on the CPU "
+        "through MKL. Agents' figures are printed only to the digits that survive their tolerance "
+        "(docs/reproducibility.md; checked by tests/test_regeneration.py).",
+        "",
     ]
     header = "| policy | n | " + " | ".join(f"{j} {i}" for j in JOINTS for i in INDICES) + " |"
     rule = "|---|---|" + "---|" * (len(JOINTS) * len(INDICES))
@@ -165,7 +333,8 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         stats = _stats(table, h)
         lines += [f"### {h} s", "", header, rule]
         for g, (vals, n) in stats.items():
-            cells = [_cell(np.asarray(vals[(j, i)]), n) for j in JOINTS for i in INDICES]
+            rtol = 0.0 if g in CONTROLLER_NAMES else agent_tolerance(g)
+            cells = [_cell(np.asarray(vals[(j, i)]), n, rtol) for j in JOINTS for i in INDICES]
             lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
         for c in CONTROLLER_NAMES:
             if c in paper.get(h, {}):
@@ -188,7 +357,7 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
                 for i in INDICES:
                     v = np.asarray(vals[(j, i)])
                     cells.append(
-                        f"{100 * (float(np.mean(v)) / ref[j][i] - 1):+.0f} %" if np.all(np.isfinite(v)) else "—"
+                        _change(float(np.mean(v)), ref[j][i], agent_tolerance(g)) if np.all(np.isfinite(v)) else "—"
                     )
             lines.append(f"| {g} | {reference_of(g)} | " + " | ".join(cells) + " |")
         lines.append("")
@@ -201,7 +370,8 @@ def markdown(table: Table, paper: Table, meta: Mapping[str, Mapping[str, Any]]) 
         "|---|---|---|" + "---|" * (len(HORIZONS) * len(JOINTS) * len(INDICES)),
     ]
     for name, m in meta.items():
-        row = [_fmt(table[h][name][j][i]) for h in HORIZONS for j in JOINTS for i in INDICES]
+        rtol = agent_tolerance(group_of(name))
+        row = [_fmt(table[h][name][j][i], rtol) for h in HORIZONS for j in JOINTS for i in INDICES]
         lines.append(f"| {name} | {m.get('timesteps')} | {m.get('wall_time_s')} s | " + " | ".join(row) + " |")
     lines.append("")
     return "\n".join(lines)
@@ -474,17 +644,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--collect", default=None, help="copy the finished runs of this folder first")
     p.add_argument("--trained", default="baselines/trained", help="folder of committed agents")
     p.add_argument("--jobs", type=int, default=1, help="worker processes for the harness")
+    p.add_argument(
+        "--table",
+        default=None,
+        help="take the indices from this results.json instead of scoring (re-tabulate committed numbers; the "
+        "agents under --trained must be in it)",
+    )
     args = p.parse_args(argv)
     trained = Path(args.trained)
     trained.mkdir(parents=True, exist_ok=True)
     if args.collect:
         for d in collect(Path(args.collect), trained):
             print(f"collected {d}")
+    try:
+        table = tabulated(Path(args.table), trained) if args.table else score(trained, jobs=args.jobs)
+    except ValueError as exc:
+        print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
+        return 2
     from afsmc_gym.io import write_json
     from afsmc_gym.sim.indices import IndexTable
     from afsmc_gym.sim.paper_tables import paper_table
 
-    table = score(trained, jobs=args.jobs)
     write_json(trained / "results.json", IndexTable.from_dict(table).to_json())  # schema 2: strict JSON
     meta = {}
     for run in sorted(trained.iterdir()):

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from afsmc_gym._version import __version__
+from afsmc_gym.paper.digits import CHAOTIC_TOLERANCE, TOLERANCE, surviving
 from afsmc_gym.paper.fit_report import write_fit
 from afsmc_gym.paper.plotting import plot_ratios
 from afsmc_gym.paper.results import write_figures
@@ -27,7 +28,7 @@ from afsmc_gym.sim.paper_tables import paper_table
 from afsmc_gym.sim.policies import ControllerSpec
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS, atomic_write
 
-__all__ = ["ABLATIONS", "Variant", "build_report", "paper_distance"]
+__all__ = ["ABLATIONS", "CHAOTIC_TOLERANCE", "TOLERANCE", "Variant", "build_report", "paper_distance", "surviving"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,13 @@ class Variant:
     overrides: dict[str, Any] = field(default_factory=dict)
     control_period: float = 1e-3
     substeps: int = 1
+    #: The run is chaotic (see :data:`CHAOTIC_TOLERANCE`): its figures are verified to that tolerance only.
+    chaotic: bool = False
+
+    @property
+    def rtol(self) -> float:
+        """The verification tolerance of the variant's figures (:data:`TOLERANCE` or :data:`CHAOTIC_TOLERANCE`)."""
+        return CHAOTIC_TOLERANCE if self.chaotic else TOLERANCE
 
     @property
     def is_default(self) -> bool:
@@ -105,7 +113,10 @@ ABLATIONS: tuple[Group, ...] = (
         tuple(
             v
             for name in CONTROLLER_NAMES
-            for v in (_defaults(name), Variant(f"{name}, projection=False", name, {"projection": False}))
+            for v in (
+                _defaults(name),
+                Variant(f"{name}, projection=False", name, {"projection": False}, chaotic=name.startswith("VUFSW")),
+            )
         ),
         "projection",
     ),
@@ -129,16 +140,24 @@ ABLATIONS: tuple[Group, ...] = (
 )
 
 
-def _f(v: float) -> str:
-    if math.isnan(v):
-        return "NaN"
-    return f"{v:.5g}" if abs(v) < 1e4 else f"{v:.0f}"
+def _f(v: float, rtol: float = TOLERANCE) -> str:
+    return surviving(v, rtol)
 
 
-def _pct(new: float, old: float) -> str:
+def _distance(d: float, rtol: float) -> str:
+    """A distance to the paper (``x`` factor) to 2 decimals, or to the digits that survive a chaotic tolerance."""
+    return f"{d:.2f}" if rtol <= TOLERANCE else surviving(d, rtol, 4)
+
+
+def _pct(new: float, old: float, rtol: float = TOLERANCE) -> str:
+    """The change ``new / old - 1`` in per cent, to the digits that survive ``new``'s tolerance ``rtol``."""
     if old == 0 or math.isnan(new) or math.isnan(old):
         return "n/a"
-    return f"{100.0 * (new / old - 1.0):+.1f} %"
+    change = 100.0 * (new / old - 1.0)
+    if rtol <= TOLERANCE:
+        return f"{change:+.1f} %"
+    err = 100.0 * abs(new / old) * rtol  # the change's own uncertainty, in points
+    return f"{surviving(change, err / abs(change) if change else 1.0, sign=True)} %"
 
 
 def _variant_key(v: Variant) -> tuple[str, tuple[tuple[str, Any], ...], float, int]:
@@ -172,8 +191,8 @@ def _group_markdown(group: Group, results: dict[tuple[Any, ...], dict[str, Indic
         ind = results[_variant_key(v)]
         dist = paper_distance(ind, v.controller)
         for n, h in enumerate(horizons):
-            cells = [_f(ind[h][j][i]) for j in JOINTS for i in INDICES]
-            label = f"**{v.label}**" if v.is_default else v.label
+            cells = [_f(ind[h][j][i], v.rtol) for j in JOINTS for i in INDICES]
+            label = f"**{v.label}**" if v.is_default else v.label + (" *(chaotic)*" if v.chaotic else "")
             lines.append(
                 "| "
                 + " | ".join(
@@ -181,7 +200,7 @@ def _group_markdown(group: Group, results: dict[tuple[Any, ...], dict[str, Indic
                         label if n == 0 else "",
                         h,
                         *cells,
-                        (f"x{dist:.2f}" if math.isfinite(dist) else "-") if n == 0 else "",
+                        (f"x{_distance(dist, v.rtol)}" if math.isfinite(dist) else "-") if n == 0 else "",
                     ]
                 )
                 + " |"
@@ -210,17 +229,18 @@ def _group_sentences(group: Group, results: dict[tuple[Any, ...], dict[str, Indi
                 closer = "as far from"
             else:
                 closer = "closer to" if d_new < d_old else "further from"
-            verdict = f"; it is {closer} the paper (x{d_new:.2f} against x{d_old:.2f} for the default)"
+            verdict = f"; it is {closer} the paper (x{_distance(d_new, v.rtol)} against x{d_old:.2f} for the default)"
         else:
             verdict = ""
         if all(abs(c) < 1e-3 for c in changes.values()):
             what = f"changes no index by more than 0.1 % at {h} s"
         else:
             what = (
-                f"moves IAE by {_pct(ind['rod1']['IAE'], base['rod1']['IAE'])} (rod1) and "
-                f"{_pct(ind['rod2']['IAE'], base['rod2']['IAE'])} (rod2), ISV by "
-                f"{_pct(ind['rod1']['ISV'], base['rod1']['ISV'])} and {_pct(ind['rod2']['ISV'], base['rod2']['ISV'])} "
-                f"at {h} s (largest change: {worst[1]} {worst[0]}, {100 * changes[worst]:+.1f} %)"
+                f"moves IAE by {_pct(ind['rod1']['IAE'], base['rod1']['IAE'], v.rtol)} (rod1) and "
+                f"{_pct(ind['rod2']['IAE'], base['rod2']['IAE'], v.rtol)} (rod2), ISV by "
+                f"{_pct(ind['rod1']['ISV'], base['rod1']['ISV'], v.rtol)} and "
+                f"{_pct(ind['rod2']['ISV'], base['rod2']['ISV'], v.rtol)} at {h} s (largest change: {worst[1]} "
+                f"{worst[0]}, {_pct(ind[worst[0]][worst[1]], base[worst[0]][worst[1]], v.rtol)})"
             )
         sentences.append(f"*{v.label}* {what}{verdict}.")
     return " ".join(sentences)
@@ -306,7 +326,8 @@ def _summary_projection(group: Group, results: Results) -> str:
         if abs(change) < 1e-3:
             parts.append(f"{name}'s figures do not move (the projection never acts in the run)")
         else:
-            parts.append(f"{name} moves by up to {100 * change:+.0f} % ({where})")
+            pct = _pct(1.0 + change, 1.0, variants[1].rtol).replace(".0 %", " %") if variants[1].chaotic else None
+            parts.append(f"{name} moves by up to {pct or f'{100 * change:+.0f} %'} ({where})")
     return "Without the projection, " + "; ".join(parts) + "."
 
 
@@ -417,6 +438,12 @@ def build_report(
         f"(afsmc-gym {__version__}, Python {platform.python_version()}; {elapsed:.0f} s of runs). "
         + ("**Quick mode: short horizons, not the paper's; do not commit.** " if quick else "")
         + "Do not edit by hand: regenerate.",
+        "",
+        f"**Verification tolerance.** A re-run on any x86-64 machine gives every controller figure here within "
+        f"{TOLERANCE:.0e} relative (they are the same bits by design: [reproducibility.md](reproducibility.md)); "
+        "the rows marked *chaotic* (VUFSW without the projection, where a last-bit change of any input grows by "
+        f"about 10^9 in 10 s) only within {CHAOTIC_TOLERANCE:.0%}, and are printed to the digits that survive it. "
+        "`tests/test_regeneration.py` recomputes a sample of these figures against this file.",
         "",
         "Scenario of section 5: the two-link arm (5.1)-(5.3) from `x0 = [1, 0, 1, 0]`, tracking `y_d = sin t` "
         "under `d = square(2 pi t)`; RK4 at 1 ms with the torque held over each 1 ms control period; the "
