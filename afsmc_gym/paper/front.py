@@ -328,6 +328,9 @@ def plot_front(analysis: Mapping[str, Any], bounds: Mapping[tuple[str, str], Bou
         if table is not None:
             x, y = _bound_floor(table, j)
             if x:
+                # the floor holds beyond the largest budget solved: more energy can only do as well
+                right = max([r["indices"][j]["ISV"] for r in rows] + x) * 1.5
+                x, y = [*x, right], [*y, y[-1]]
                 ax.step(x, y, where="post", color="k", lw=1.6, label="clairvoyant bound (floor)")
                 ax.fill_between(x, y, [min(y) * 0.5] * len(y), step="post", color="0.85", zorder=0)
         for fam in families:
