@@ -82,16 +82,19 @@ def test_bound_table_nodes_take_the_least_solution_within_budgets() -> None:
             _solution((4000.0, 100.0), (0.2, 0.5), weights=alone1),
             _solution((990.0, 390.0), (0.7, 0.1), weights=alone1, budgets=(1000.0, 400.0)),
             _solution((3900.0, 400.0), (0.01, 0.01), converged=False),  # not converged: never used
-            _solution((1000.0, 100.0), (0.05, 0.45)),  # equal weights: counts for the sum, not for a joint
-            # beaten on both joints by the equal weights' solution of the same budgets: a poor local optimum
+            _solution((1000.0, 100.0), (0.05, 0.45), weights=(1e-3, 1.0)),  # joint 2 alone: not for joint 1
+            # beaten on both joints by the joint-2 solution of the same budgets: a poor local optimum
             _solution((1000.0, 100.0), (0.06, 0.5), weights=alone1),
         ],
     )
     rod1 = table.node_values("rod1")
     np.testing.assert_array_equal(rod1, [[0.8, 0.7], [0.2, 0.2]])
     np.testing.assert_allclose(table.node_values("sum"), [[0.5, 0.5], [0.5, 0.5]], rtol=1e-15)
-    assert np.all(np.isnan(table.node_values("rod2")))  # no solution weights joint 2 alone
-    assert table.least("rod2", 1000.0, 100.0) is None
+    np.testing.assert_array_equal(table.node_values("rod2"), [[0.45, 0.45], [0.45, 0.45]])
+    # the beaten solution (0.06, 0.5) would be the least rod2 at no node anyway; drop the only rod2 solution:
+    only1 = BoundTable(20.0, "IAE", [1000.0, 4000.0], [100.0, 400.0], table.solutions[:3])
+    assert np.all(np.isnan(only1.node_values("rod2")))  # every solution weights joint 1 alone
+    assert only1.least("rod2", 1000.0, 100.0) is None
     # at a node the interpolation is the node's value; half-way (in log) between two nodes, their geometric mean
     assert table.least("rod1", 1000.0, 100.0) == pytest.approx(0.8, rel=1e-12)
     assert table.least("rod1", 2000.0, 100.0) == pytest.approx(np.sqrt(0.8 * 0.2), rel=1e-12)

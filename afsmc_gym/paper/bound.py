@@ -64,8 +64,6 @@ FloatArray = NDArray[np.float64]
 BOUND_INDICES = ("IAE", "ITAE")
 #: The env's torque limit (N*m), ``TaskSpec.max_torque``: the bound's input bounds.
 MAX_TORQUE = 100.0
-#: A solution weights a joint alone when the other joint's weight is at most this fraction of it.
-ALONE = 1e-3
 #: The Ipopt return statuses that count as converged.
 CONVERGED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
@@ -532,8 +530,8 @@ class BoundTable:
     def usable(self, what: str) -> list[dict[str, Any]]:
         """The solutions that count for ``what``: converged, scored on the env, and not a poor local optimum (beaten
         on both joints' index by another solution of the same budgets); for a joint, only the solutions that weight
-        that joint alone (the other joint's weight at most :data:`ALONE` of it), so that a joint's bound is never
-        the by-product of another weighting; for "sum", every weighting."""
+        it at least as much as the other joint (equal weights, or that joint alone), so that a joint's bound is
+        never the by-product of a weighting that favours the other joint; for "sum", every weighting."""
         if what not in (*JOINTS, "sum"):
             raise ValueError(f"what must be one of {[*JOINTS, 'sum']}, got {what!r}")
         ok = [s for s in self.solutions if s.get("converged") and s.get("env")]
@@ -553,7 +551,7 @@ class BoundTable:
         if what == "sum":
             return ok
         c = JOINTS.index(what)
-        return [s for s in ok if s["weights"][1 - c] <= ALONE * s["weights"][c]]
+        return [s for s in ok if s["weights"][1 - c] <= s["weights"][c]]
 
     def node_values(self, what: str) -> FloatArray:
         """The least value of ``what`` at every grid node, shape ``(len(budgets1), len(budgets2))``, over the

@@ -503,9 +503,10 @@ def write_page(
         "",
         "The distance to the bound is a policy's IAE over the bound's least IAE at the policy's own ISV per joint: "
         "at every node of the budget grid, the least env-scored IAE over the usable solutions whose env-scored ISV "
-        "lies within the node's budgets (for the sum of the joints: every weighting; for one joint: only the "
-        "solutions that weight that joint alone, 1 : 0.001, so that a joint's bound is never the by-product of "
-        "another weighting); between nodes, bilinear interpolation of log IAE in (log B1, log B2); outside the grid, "
+        "lies within the node's budgets (for the sum of the joints: every weighting; for one joint: the weightings "
+        "that weight it at least as much as the other joint, equal or that joint alone at 1 : 0.001, so that a "
+        "joint's bound is never the by-product of a weighting that favours the other); between nodes, bilinear "
+        "interpolation of log IAE in (log B1, log B2); outside the grid, "
         "or next to a node without a usable solution, no value (`-`). The floor drawn per joint is the "
         "non-dominated set of the usable solutions on (ISV_i, IAE_i), over every budget of the other joint.",
         "",
@@ -535,8 +536,8 @@ def write_page(
                 f"Bound at {h} s: {len(sols)} solves on budgets {table.budgets1} x {table.budgets2} with weights "
                 f"{[list(w) for w in weights]}; solver status: "
                 + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
-                + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions weighting one joint "
-                f"alone: rod1 {alone['rod1']}, rod2 {alone['rod2']}.",
+                + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions for one joint: rod1 "
+                f"{alone['rod1']}, rod2 {alone['rod2']}.",
                 "",
             ]
     trade = bound_raw.get("trade")
