@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -196,7 +198,13 @@ def _compiled(ca: Any, fn: Any) -> Any:
             fn.call(fn.sx_in()),
             fn.name_in(),
             fn.name_out(),
-            {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}},
+            {
+                "jit": True,
+                "jit_cleanup": True,
+                "compiler": "shell",
+                # the generated C goes to the temporary folder, not the current one
+                "jit_options": {"flags": ["-O1"], "verbose": False, "directory": tempfile.gettempdir() + os.sep},
+            },
         )
         out(*[np.zeros(fn.size_in(i)) for i in range(fn.n_in())])  # compile now, fail here if it cannot
         return out
