@@ -225,3 +225,17 @@ def test_front_analysis_dominance_and_distance_to_the_bound() -> None:
     assert best_at(list(rows.values()), (1000.0, 100.0))["name"] == "A"  # the oracle is left out
     with pytest.raises(ValueError, match="no point within"):
         best_at(list(rows.values()), (10.0, 10.0))
+
+
+def test_the_package_imports_without_casadi_and_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from afsmc_gym.paper import bound
+
+    monkeypatch.setitem(sys.modules, "casadi", None)  # import casadi now raises ImportError
+    import afsmc_gym.paper.front  # noqa: F401  (no casadi at import time)
+
+    with pytest.raises(ImportError, match=r"afsmc-gym\[mpc\]"):
+        bound.require_casadi()
+    with pytest.raises(ImportError, match=r"\[mpc\]"):
+        bound.BoundProblem(2.0)

@@ -74,7 +74,7 @@ def require_casadi() -> Any:
     """The ``casadi`` module, or ``ImportError`` saying which extra to install."""
     try:
         import casadi
-    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    except ImportError as exc:
         raise ImportError(
             "the clairvoyant bound needs CasADi, which is not installed: pip install 'afsmc-gym[mpc]' "
             "(or pip install casadi)"
