@@ -5,12 +5,18 @@ PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.installed
 
-.PHONY: install run report test pytest lint format check-codestyle type bench clean
+.PHONY: install run report test pytest lint format check-codestyle type bench docs clean
+
+# torch's CPU build. Empty: pip's own indexes (here a local CPU wheel). On a machine without one, the public
+# index's torch==2.13.0 for Linux is the CUDA build: make install TORCH_INDEX=https://download.pytorch.org/whl/cpu
+# (PyTorch's CPU wheel index, used for the torch line only; see constraints.txt).
+TORCH_INDEX ?=
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install -c constraints.txt torch==2.13.0
-	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed]"
+	$(PIP) install -c constraints.txt $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX)) torch==2.13.0
+	$(PIP) install -c constraints.txt -e ".[rl,dev,zoo,distributed,docs,mpc]"
+	$(PY) -m afsmc_gym.cli warmup
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -23,8 +29,8 @@ run: $(STAMP)
 report: $(STAMP)
 	$(PY) -m afsmc_gym.cli report --out docs
 
-## The whole test suite (what CI runs).
-test: $(STAMP)
+## The whole test suite, after the linter and the type checker (what CI runs).
+test: $(STAMP) lint type
 	$(PY) -m pytest -q
 
 pytest: test
@@ -49,5 +55,9 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_residual.py
 	$(PY) benchmarks/bench_robustness.py --monte-carlo --jobs 2 --no-steps
 
+## The docs site (mkdocs-material + mkdocstrings): a broken link or a missing reference fails the build.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) build site *.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -7,10 +7,10 @@ Importing the package registers ``TwoLinkTracking-v0`` (single env and native ve
 
 from gymnasium.envs.registration import register, registry
 
+from afsmc_gym._version import __version__
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 
-__version__ = "0.5.1"
 __all__ = [
     "PlantParams",
     "TwoLinkTrackingEnv",
@@ -24,8 +24,8 @@ if "TwoLinkTracking-v0" not in registry:
     # period changes.
     register(
         id="TwoLinkTracking-v0",
-        entry_point="afsmc_gym.envs.two_link_tracking:TwoLinkTrackingEnv",
-        vector_entry_point="afsmc_gym.envs.two_link_tracking_vector:TwoLinkTrackingVectorEnv",
+        entry_point="afsmc_gym.envs.tracking:TwoLinkTrackingEnv",
+        vector_entry_point="afsmc_gym.envs.tracking:TwoLinkTrackingVectorEnv",
     )
 
 # Residual RL on top of VUFSW: TwoLinkTrackingResidual-v0 (imports the controllers, so it comes last).

@@ -22,7 +22,7 @@ import numpy as np
 
 import afsmc_gym  # noqa: F401  (registers the env)
 from afsmc_gym.controllers import make_controller
-from afsmc_gym.evaluation import evaluate
+from afsmc_gym.sim import evaluate
 
 
 def best_of(repeats: int, fn: object) -> float:
@@ -68,7 +68,7 @@ def main() -> None:
     args = p.parse_args()
     hs = (20.0, args.horizon)
     names = ["CSW", "FSW", "VUFSW", "VUFSW-fit"]
-    print(f"CPUs: {os.cpu_count()}; load average {os.getloadavg()[0]:.2f}")
+    print(f"CPUs: {os.cpu_count()}; busy: {os.getloadavg()[0]:.2f} runnable processes (1 min mean)")
     evaluate(names, (1.0,), jobs=1, record=False)  # warm-up: the kernels loaded (or compiled) once
     rows = []
     for jobs in (1, 2):

@@ -1,9 +1,12 @@
-"""Robustness benchmark: every policy over seeded, perturbed scenarios, batched on the native vector env.
+"""The robustness app: every policy over seeded, perturbed scenarios (sweeps and Monte Carlo, batched on the
+native vector env), and the robustness leaderboard (:mod:`afsmc_gym.robustness.leaderboard`).
 
->>> from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark, summarize
->>> cfg = RobustnessConfig.from_dict({"horizon": 2.0, "monte_carlo": {"n": 50}})   # doctest: +SKIP
->>> result = run_benchmark(cfg, generate_scenarios(cfg), jobs=2)                    # doctest: +SKIP
->>> summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]                  # doctest: +SKIP
+```python
+from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark, summarize
+cfg = RobustnessConfig.from_dict({"horizon": 2.0, "monte_carlo": {"n": 50}})
+result = run_benchmark(cfg, generate_scenarios(cfg), jobs=2)
+summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]
+```
 
 - :mod:`~afsmc_gym.robustness.config`: :class:`RobustnessConfig` (YAML, ``configs/robustness.yaml``).
 - :mod:`~afsmc_gym.robustness.scenarios`: :class:`Scenario` and :func:`generate_scenarios` (nominal, one factor
@@ -18,6 +21,10 @@
 - :mod:`~afsmc_gym.robustness.files`: :func:`run_rows`, :func:`write_results`, :func:`load_results`,
   :func:`write_docs`.
 - :mod:`~afsmc_gym.robustness.cli`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
+- :mod:`~afsmc_gym.robustness.leaderboard`: the leaderboard, the app's second protocol (fixed evaluation
+  points, entries re-run and scored), ``afsmc-gym leaderboard``; ``afsmc_gym.leaderboard`` is its old path.
+  Both protocols share the effects (:mod:`afsmc_gym.wrappers.effects`), the CVaR (:func:`~.stats.cvar`), the
+  command-line options (:mod:`afsmc_gym.cliargs`) and the output lock and writers (:mod:`afsmc_gym.io`).
 """
 
 from afsmc_gym.robustness.config import (
