@@ -438,9 +438,10 @@ def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int 
 def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
     """Score a run's ``best_model.zip``, ``final_model.zip`` and checkpoints with the evaluation harness at 20 s and
     100 s; writes and returns ``run/scores.json`` (``{"best": indices, "final": ..., "checkpoints": {steps: ...}}``)."""
-    from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec, register_agent_loader
-    from baselines.agents import load_agent
+    from afsmc_gym.agents import register_agent_loader
+    from afsmc_gym.sim import AgentSpec, evaluate
+
+    from .agents import load_agent
 
     register_agent_loader("sb3", load_agent)  # this checkout's loader, whatever the installed entry point names
     ck = run / "checkpoints"
@@ -476,7 +477,7 @@ BEATS = {"IAE": 0.0, "ITAE": 0.0, "ISV": 0.05}
 
 def base_indices(base: str = "VUFSW-fit") -> dict[str, dict[str, dict[str, float]]]:
     """The base controller's harness indices at 20 s and 100 s."""
-    from afsmc_gym.evaluation import evaluate
+    from afsmc_gym.sim import evaluate
 
     table = evaluate([base], horizons=(20.0, 100.0), record=False).to_dict()
     return {h: rows[base] for h, rows in table.items()}
