@@ -575,7 +575,7 @@ def time_to_beat(
 
 
 def _pct(v: float) -> str:
-    return f"{100 * v:+.0f}"
+    return f"{round(100 * v):+d}"
 
 
 def _pair(rel: Mapping[str, Any], h: str, k: str) -> str:
