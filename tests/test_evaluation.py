@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
-from afsmc_gym.paper import results as results_mod
+from afsmc_gym import io as afsmc_io
 from afsmc_gym.paper.results import write_results
 from afsmc_gym.sim import (
     AgentSpec,
@@ -203,7 +203,7 @@ def test_atomic_write_keeps_the_previous_file(tmp_path: Path, monkeypatch: pytes
         fh.write('{"20": {"CSW": ')  # a partial write, then the serialiser fails
         raise RuntimeError("serialiser failed")
 
-    monkeypatch.setattr(results_mod.json, "dump", broken_dump)
+    monkeypatch.setattr(afsmc_io.json, "dump", broken_dump)  # the strict JSON writer of afsmc_gym.io
     with pytest.raises(RuntimeError, match="serialiser failed"):
         write_results(ev, tmp_path, figures=False)
     assert (tmp_path / "results.json").read_bytes() == before
