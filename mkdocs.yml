@@ -42,6 +42,7 @@ nav:
       - Robustness study: robustness.md
       - Leaderboard: leaderboard.md
       - Protocol: protocol.md
+  - The IAE-ISV front: front.md
   - Distributed runs: distributed.md
   - API reference:
       - Environments: api/envs.md
