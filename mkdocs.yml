@@ -44,6 +44,7 @@ nav:
       - Protocol: protocol.md
   - The IAE-ISV front: front.md
   - Distributed runs: distributed.md
+  - Performance: performance.md
   - API reference:
       - Environments: api/envs.md
       - Controllers: api/controllers.md
