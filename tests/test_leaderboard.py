@@ -573,3 +573,20 @@ def test_reference_rows_are_labelled_and_not_ranked(tmp_path: Path) -> None:
     assert back[2].entry.reference and "Rows marked *reference, not ranked* (ORACLE)" in (
         tmp_path / "leaderboard.md"
     ).read_text(encoding="utf-8")
+
+
+def test_oracle_entries_are_references_and_run_on_their_own_env() -> None:
+    """CTC-oracle reads the env it runs in: it may only enter as a reference, and the board runs it one point at a
+    time on its own env (it cannot share the batch), scoring it like every entry."""
+    from afsmc_gym.leaderboard.board import run_board
+    from afsmc_gym.leaderboard.entries import Entry
+
+    with pytest.raises(ValueError, match="reference: true"):
+        Entry("CTC-oracle", "controller", preset="CTC-oracle")
+    proto = quick_protocol()
+    oracle = Entry("CTC-oracle", "controller", preset="ctc-ORACLE", reference=True)
+    rows, _ = run_board([oracle, Entry("CSW", "controller", preset="CSW")], proto)
+    assert [r.entry.name for r in rows] == ["CSW", "CTC-oracle"] and rows[1].entry.reference
+    assert rows[1].outcomes.meta["control_period"] == pytest.approx(proto.controller_period)
+    assert len(rows[1].outcomes.outcomes) == len(evaluation_points(proto))
+    assert all(math.isfinite(v) for v in rows[1].score.nominal_iae)
