@@ -22,20 +22,48 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 import afsmc_gym  # noqa: F401  (registers TwoLinkTracking-v0)
 from afsmc_gym.envs.residual import register_residual
 from afsmc_gym.wrappers import RandomizedActuator, ScaleObservation, TrackingTraining
-from baselines.config import TrainConfig
-from baselines.vec_env import VectorEnvAdapter
 
-__all__ = ["ScaleObservation", "make_agent_env", "make_training_vec_env", "native_vector_applies"]
+from .config import TrainConfig
+from .vec_env import VectorEnvAdapter
+
+__all__ = [
+    "ScaleObservation",
+    "env_kwargs_of",
+    "make_agent_env",
+    "make_training_vec_env",
+    "native_vector_applies",
+    "training_env_id",
+]
+
+#: The registered id of the plain agents' training set-up (``TwoLinkTracking-v0`` + ``TrackingTraining``).
+TRAINING_ENV_ID = "TwoLinkTrackingTrain-v0"
 
 register_residual()
 
 
-def _env_kwargs(config: TrainConfig, horizon: float | None) -> dict[str, Any]:
+def env_kwargs_of(config: TrainConfig) -> dict[str, Any]:
+    """The keyword arguments of ``config``'s env id, residual settings included, horizon excluded."""
     kwargs: dict[str, Any] = dict(config.env_kwargs)
     if config.residual is not None:
         kwargs.update(config.residual.env_kwargs())
+    return kwargs
+
+
+def _env_kwargs(config: TrainConfig, horizon: float | None) -> dict[str, Any]:
+    kwargs = env_kwargs_of(config)
     kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
     return kwargs
+
+
+def training_env_id(config: TrainConfig) -> str:
+    """The env an agent of ``config`` trains on: ``TwoLinkTrackingResidual-v0`` for a residual agent,
+    ``TwoLinkTrackingTrain-v0`` (the paper's env under :class:`afsmc_gym.wrappers.TrackingTraining`) for a plain
+    agent with a ``training`` section, else ``config.env_id`` itself; ``+actuator`` when an ``actuator`` section
+    randomises the training envs. Scoring is always on ``config.env_id`` (the paper's scenario)."""
+    env_id = config.env_id
+    if config.residual is None and config.training is not None:
+        env_id = TRAINING_ENV_ID
+    return env_id + ("+actuator" if config.actuator else "")
 
 
 def native_vector_applies(config: TrainConfig) -> bool:
@@ -66,7 +94,9 @@ def make_training_vec_env(config: TrainConfig, seed: int) -> VecEnv:
         autoreset_mode=AutoresetMode.SAME_STEP,
         **_env_kwargs(config, config.train_horizon),
     )
-    env = VecMonitor(VectorEnvAdapter(venv, config.obs_scale))
+    from .residual_design import wrap_training_vec_env
+
+    env = VecMonitor(wrap_training_vec_env(VectorEnvAdapter(venv, config.obs_scale), config))
     env.seed(seed)
     return env
 
@@ -82,7 +112,10 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
     actuator = dict(config.actuator or {}) if training else {}
     if "param_noise" in actuator:
         kwargs["param_noise"] = float(actuator.pop("param_noise"))
+    from .residual_design import wrap_agent_env
+
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
+    env = wrap_agent_env(env, config, training=training, stage="plant")  # the residual's training reward
     if config.residual is None:
         env = RescaleAction(env, np.float32(-1.0), np.float32(1.0))  # type: ignore[arg-type]
     if training and config.training is not None:
@@ -91,4 +124,4 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
         env = RandomizedActuator(env, **actuator)
     if config.obs_scale is not None:
         env = ScaleObservation(env, config.obs_scale)
-    return env
+    return wrap_agent_env(env, config, training=training, stage="agent")  # the residual's observation selection

@@ -14,7 +14,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import PlantParams
@@ -23,6 +22,7 @@ from afsmc_gym.envs.core import autoreset_mode as parse_autoreset_mode
 from afsmc_gym.envs.rendering import ArmRenderer
 from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
+from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
 from afsmc_gym.validation import action_pair
 
@@ -147,6 +147,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         self._effects: tuple[PortEffect, ...] = ()
         self._renderer: ArmRenderer | None = None
         self._next_frame = 0  # the index j of the next frame instant j / render_fps
+        self._steps = 0  # control steps of the episode (a Python int: the core's ``steps`` counts a batch's)
         self._needs_reset = True
 
     # ------------------------------------------------------------------ effects
@@ -183,6 +184,7 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         params = [as_params(opts["params"])] if "params" in opts else None
         state = as_state(opts["state"], "options['state']")[None, :] if "state" in opts else None
         self.core.reset_all(params, state, task.episode_signals(opts), rng=lambda i: self.np_random)
+        self._steps = 0
         self._needs_reset = False
         self._next_frame = 0
         obs = self.core.obs[0].copy()
@@ -213,23 +215,24 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         u = core.u
         u[0, 0] = u1
         u[0, 1] = u2
-        core.integrate()
-        steps = int(core.steps[0]) + 1
-        core.steps[0] = steps
+        core.integrate_one()
+        steps = self._steps = self._steps + 1
         if core.diverged[0]:
             self._needs_reset = True
             obs = core.obs[0].copy()
-            for effect in effects:
-                obs = effect.on_obs(obs)
+            if effects:
+                for effect in effects:
+                    obs = effect.on_obs(obs)
             return obs, core.divergence_reward(steps), True, False, core.info_one(saturated, True)
-        truncated = core.truncation(steps)
+        truncated = self.max_steps is not None and steps >= self.max_steps  # core.truncation, for one env
         if truncated:
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
         obs = core.obs[0].copy()
-        for effect in effects:
-            obs = effect.on_obs(obs)
+        if effects:
+            for effect in effects:
+                obs = effect.on_obs(obs)
         return obs, float(core.reward[0]), False, truncated, core.info_one(saturated, False)
 
     # ------------------------------------------------------------------ contracts
@@ -311,14 +314,6 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
     def _lim(self) -> FloatArray:
         return self.core.lim
 
-    @property
-    def _steps(self) -> int:
-        return int(self.core.steps[0])
-
-    @_steps.setter
-    def _steps(self, value: int) -> None:
-        self.core.steps[0] = value
-
     # ------------------------------------------------------------------ rendering
     def frame(self) -> NDArray[np.uint8]:
         """The current frame (an RGB array): the arm, its reference pose (dashed) and the time."""
@@ -350,6 +345,17 @@ class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def batched_spaces(task: TaskSpec, num_envs: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """The vector env's ``(action_space, observation_space)``: the single env's spaces batched, equal to
+    ``gymnasium.vector.utils.batch_space`` of them, built from their scalar bounds (``batch_space`` tiles and
+    casts the bound arrays, seconds for 10^6 envs)."""
+    lim = np.float32(task.max_torque)
+    return (
+        gym.spaces.Box(-lim, lim, shape=(num_envs, 2), dtype=np.float32),
+        gym.spaces.Box(-np.inf, np.inf, shape=(num_envs, OBS_DIM), dtype=np.float64),
+    )
 
 
 class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
@@ -397,8 +403,7 @@ class TwoLinkTrackingVectorEnv(VectorEnv[FloatArray, FloatArray, FloatArray]):
         self.h = task.plant_step
         self.max_steps = task.max_steps
         self.single_action_space, self.single_observation_space = task.spaces()
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space, self.observation_space = batched_spaces(task, self.num_envs)
         #: The batch plant core this env is the N adapter of.
         plants = params_per_env(params, self.num_envs) if per_env else None
         self.core = PlantCore(task, self.num_envs, plants, autoreset=self.autoreset_mode)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from afsmc_gym.io import write_json
+from afsmc_gym.paper.digits import TOLERANCE
 from afsmc_gym.paper.fit import QUICK_HORIZONS, FitStudy, GridResult, run_fit_study
 from afsmc_gym.paper.plotting import plot_grid
 from afsmc_gym.sim.indices import Indices, paper_distance
@@ -225,6 +226,11 @@ def fit_markdown(study: FitStudy, checks: FitChecks, figures: str = "figures", c
         "unknown of two dimensions: every cell of the grid below ran 100 s on the paper's scenario (one vector env "
         "of one plant per cell, one batched controller with its bounds set env by env), scored by the distance "
         "`exp(mean |log(ours/paper)|)` over the 12 cells of Tables 2-3 (1 = the paper exactly).",
+        "",
+        f"**Verification tolerance.** A re-run on any x86-64 machine gives every index and distance here within "
+        f"{TOLERANCE:.0e} relative (the controllers' runs are the same bits by design: "
+        "[reproducibility.md](reproducibility.md)), so every printed digit survives it and the cell counts and best "
+        "cells are exact; `tests/test_regeneration.py` recomputes the fitted cell and the published distances.",
         "",
         f"![distance over (M_1, M_2)]({figures}/fit_vufsw.png)",
         "",
