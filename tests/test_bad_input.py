@@ -15,11 +15,11 @@ import pytest
 import afsmc_gym  # noqa: F401  (registers the envs)
 from afsmc_gym import validation as checks
 from afsmc_gym.cli import main
+from afsmc_gym.cli import robustness as rcli
 from afsmc_gym.config import load_configs
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
-from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.robustness.config import load_config
 from afsmc_gym.signals import reference_from_config, signal_from_config
 

@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from afsmc_gym.cli import robustness as rcli
 from afsmc_gym.robustness import RobustnessConfig, generate_scenarios, run_benchmark
-from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.vocabulary import INDICES
 
 ray = pytest.importorskip("ray")

@@ -14,8 +14,15 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "afsmc_gym"
 
 #: Old module paths kept for one minor version: each is an alias of its new module (afsmc_gym._moved).
-LEGACY = {"afsmc_gym.checks", "afsmc_gym.workers", "afsmc_gym._moved"}
-LEGACY_PACKAGES = ("afsmc_gym.evaluation",)
+LEGACY = {
+    "afsmc_gym.checks",
+    "afsmc_gym.workers",
+    "afsmc_gym._moved",
+    "afsmc_gym.cliargs",
+    "afsmc_gym.robustness.cli",
+    "afsmc_gym.robustness.leaderboard.cli",
+}
+LEGACY_PACKAGES = ("afsmc_gym.evaluation", "afsmc_gym.leaderboard")
 
 #: The layers, bottom up: a module may import modules of its own layer or below. Apps (layer 5) do not import
 #: each other; the CLI (layer 6) is the one place that calls them.
@@ -91,7 +98,7 @@ def import_graph() -> dict[str, set[str]]:
 
 def layer_of(module: str) -> tuple[str, int]:
     parts = module.split(".")
-    if module in ("afsmc_gym", "afsmc_gym.__main__"):
+    if module in ("afsmc_gym", "afsmc_gym.__main__") or module.endswith(".__main__"):
         return "top", LAYERS["top"]
     group = parts[1] if len(parts) > 1 and parts[1] in LAYERS else "core"
     return group, LAYERS[group]

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
+from afsmc_gym.cli import robustness as rcli
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.two_link_tracking import TwoLinkTrackingEnv
@@ -39,7 +40,6 @@ from afsmc_gym.robustness import (
     summarize,
     write_results,
 )
-from afsmc_gym.robustness import cli as rcli
 from afsmc_gym.robustness.noise import noisy_observation
 from afsmc_gym.robustness.scenarios import HeldSine, MixedDisturbance
 from afsmc_gym.robustness.tables import summary_markdown

@@ -107,10 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
     ft.add_argument("--no-progress", action="store_true", help="print nothing while the grids run")
     wu = sub.add_parser("warmup", help="compile every kernel into numba's cache (the install step runs it)")
     wu.add_argument("--quiet", action="store_true", help="print nothing")
-    from afsmc_gym.robustness.cli import add_subparser as add_robustness
+    from afsmc_gym.cli.robustness import add_subparser as add_robustness
 
     add_robustness(sub)
-    from afsmc_gym.robustness.leaderboard.cli import add_subparser as add_leaderboard
+    from afsmc_gym.cli.leaderboard import add_subparser as add_leaderboard
 
     add_leaderboard(sub)
     from afsmc_gym.paper.front import add_subparser as add_front
@@ -228,11 +228,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "warmup":
             return _warmup(args)
         if args.command == "robustness":
-            from afsmc_gym.robustness.cli import run as run_robustness
+            from afsmc_gym.cli.robustness import run as run_robustness
 
             return run_robustness(args)
         if args.command == "leaderboard":
-            from afsmc_gym.robustness.leaderboard.cli import run as run_leaderboard
+            from afsmc_gym.cli.leaderboard import run as run_leaderboard
 
             return run_leaderboard(args)
         if args.command == "front":

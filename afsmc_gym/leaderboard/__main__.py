@@ -2,6 +2,6 @@
 
 import sys
 
-from afsmc_gym.robustness.leaderboard.cli import main
+from afsmc_gym.cli.leaderboard import main
 
 sys.exit(main())

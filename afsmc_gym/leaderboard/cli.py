@@ -1,5 +1,5 @@
-"""Deprecated: moved to :mod:`afsmc_gym.robustness.leaderboard.cli`."""
+"""Deprecated: moved to :mod:`afsmc_gym.cli.leaderboard`."""
 
 from afsmc_gym._moved import alias
 
-alias(__name__, "afsmc_gym.robustness.leaderboard.cli")
+alias(__name__, "afsmc_gym.cli.leaderboard")

@@ -20,11 +20,11 @@ summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]
 - :mod:`~afsmc_gym.robustness.plots`: :func:`plot_sweeps`, :func:`plot_monte_carlo`.
 - :mod:`~afsmc_gym.robustness.files`: :func:`run_rows`, :func:`write_results`, :func:`load_results`,
   :func:`write_docs`.
-- :mod:`~afsmc_gym.robustness.cli`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
+- :mod:`~afsmc_gym.cli.robustness`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
 - :mod:`~afsmc_gym.robustness.leaderboard`: the leaderboard, the app's second protocol (fixed evaluation
   points, entries re-run and scored), ``afsmc-gym leaderboard``; ``afsmc_gym.leaderboard`` is its old path.
   Both protocols share the effects (:mod:`afsmc_gym.wrappers.effects`), the CVaR (:func:`~.stats.cvar`), the
-  command-line options (:mod:`afsmc_gym.cliargs`) and the output lock and writers (:mod:`afsmc_gym.io`).
+  command-line options (:mod:`afsmc_gym.cli.args`) and the output lock and writers (:mod:`afsmc_gym.io`).
 """
 
 from afsmc_gym.robustness.config import (

@@ -1,7 +1,7 @@
-"""``python -m afsmc_gym.robustness``: see :mod:`afsmc_gym.robustness.cli`."""
+"""``python -m afsmc_gym.robustness``: see :mod:`afsmc_gym.cli.robustness`."""
 
 import sys
 
-from afsmc_gym.robustness.cli import main
+from afsmc_gym.cli.robustness import main
 
 sys.exit(main())

@@ -15,7 +15,7 @@ listed, per-axis scores and their mean. ``afsmc_gym.leaderboard`` is its old pat
 - :mod:`~afsmc_gym.robustness.leaderboard.entries`: entry folders ``leaderboard/entries/<name>/entry.yaml``.
 - :mod:`~afsmc_gym.robustness.leaderboard.board`: :func:`run_board`, :func:`write_board`, :func:`load_board` and
   :func:`merge_rows` (re-run some entries without dropping the others).
-- :mod:`~afsmc_gym.robustness.leaderboard.cli`: ``afsmc-gym leaderboard``.
+- :mod:`~afsmc_gym.cli.leaderboard`: ``afsmc-gym leaderboard``.
 """
 
 from afsmc_gym.robustness.leaderboard.board import (
