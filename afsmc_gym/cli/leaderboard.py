@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         earlier = load_board(out, protocol) if args.entry else []
         rows, elapsed = run_board(entries, protocol, repo=args.repo, jobs=args.jobs, say=say, command=command)
         board_command, board_elapsed = command, elapsed
-        if earlier:  # the board stays the earlier run's, with these rows re-run and merged into it
+        if earlier:  # the board already in --out stays, with these rows re-run and merged into it
             rows = merge_rows(earlier, rows)
             board_command, board_elapsed = board_header(out)
         paths = write_board(

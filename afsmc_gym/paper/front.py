@@ -603,7 +603,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--reuse-points",
         action="store_true",
-        help="take the points of OUT/front/front.json (a previous run) and redo only the analysis and the page",
+        help="take the points of OUT/front/front.json (written before) and redo the analysis and page only",
     )
     p.add_argument("--quick", action="store_true", help="2 s and 4 s horizons, two values per sweep: machinery only")
 
