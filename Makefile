@@ -29,8 +29,8 @@ run: $(STAMP)
 report: $(STAMP)
 	$(PY) -m afsmc_gym.cli report --out docs
 
-## The whole test suite, after the linter and the type checker (what CI runs).
-test: $(STAMP) lint type
+## The whole test suite, after the linter, the type checker and the strict docs build (what CI runs).
+test: $(STAMP) lint type docs
 	$(PY) -m pytest -q
 
 pytest: test

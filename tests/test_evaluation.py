@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -222,3 +223,24 @@ def test_figures_are_written(tmp_path: Path) -> None:
     assert len(fig.axes) == 2
     with pytest.raises(ValueError, match="valid ones"):
         plot_quantity(list(ev.rollouts.values()), "energy")
+
+
+def test_figures_stay_legible_with_many_policies() -> None:
+    """The legend of Figures 1-4 stands below the axes whatever the number of policies (with 25 it used to cover
+    the curves), and more than ten policies get distinct colour-and-line styles."""
+    from afsmc_gym.paper.plotting import plot_quantity
+
+    ev = evaluate(["CSW"], horizons=(0.2,))
+    base = ev.rollouts["CSW"]
+    many = [dataclasses.replace(base, name=f"policy-{k}") for k in range(25)]
+    fig = plot_quantity(many, "tracking")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legend = fig.legends[0].get_window_extent(renderer)
+    for ax in fig.axes:
+        assert not legend.overlaps(ax.get_window_extent(renderer))
+    styles = {(tuple(line.get_color()), line.get_linestyle()) for line in fig.axes[0].lines[:25]}
+    assert len(styles) == 25

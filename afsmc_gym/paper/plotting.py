@@ -70,22 +70,31 @@ def plot_quantity(
 ) -> Figure:
     """One figure with two subplots (joint 1, joint 2) of ``quantity`` for every rollout, over ``[0, t_max]``.
 
-    ``quantity`` is one of :data:`QUANTITIES`; ``t_max=None`` draws whole runs.
+    ``quantity`` is one of :data:`QUANTITIES`; ``t_max=None`` draws whole runs. The legend stands below the
+    axes, never over the curves, and the figure grows by its rows; beyond ten policies the curves take the 20
+    colours of ``tab20`` and alternate solid and dashed lines, so that every one stays distinguishable.
     """
     if quantity not in QUANTITIES:
         raise ValueError(f"unknown quantity {quantity!r}; valid ones are {list(QUANTITIES)}")
     from matplotlib.figure import Figure
 
     number, title, ylabel, _ = QUANTITIES[quantity]
-    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    shown = [r for r in rollouts if r.t.size]
+    entries = len(shown) + (quantity == "tracking")
+    ncol = min(5, max(entries, 1))
+    rows = -(-entries // ncol)
+    fig = Figure(figsize=(figsize[0], figsize[1] + 0.25 * rows), dpi=dpi, layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     drawn = False
-    for r in rollouts:
-        if r.t.size == 0:
-            continue
+    many = len(shown) > 10
+    for k, r in enumerate(shown):
         t, y = _series(r, quantity)
         sel = slice(None) if t_max is None else t <= t_max + 1e-12
         style = _STYLES.get(r.name, {})
+        if many:
+            import matplotlib
+
+            style = {"color": matplotlib.colormaps["tab20"](k % 20), "linestyle": ("-", "--")[(k // 20 + k) % 2]}
         for j, ax in enumerate(axes):
             ax.plot(t[sel], y[sel, j], label=r.name, linewidth=0.9, **style)
         if quantity == "tracking" and not drawn:
@@ -98,7 +107,8 @@ def plot_quantity(
         if quantity in ("error", "sliding"):
             ax.axhline(0.0, color="0.5", linewidth=0.5)
     axes[-1].set_xlabel("t (s)")
-    axes[0].legend(loc="upper right", fontsize="small", ncol=4)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize="small", ncol=ncol, frameon=False)
     fig.suptitle(f"Figure {number}: {title}")
     return fig
 
