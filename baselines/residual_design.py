@@ -438,9 +438,12 @@ def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int 
 def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
     """Score a run's ``best_model.zip``, ``final_model.zip`` and checkpoints with the evaluation harness at 20 s and
     100 s; writes and returns ``run/scores.json`` (``{"best": indices, "final": ..., "checkpoints": {steps: ...}}``)."""
-    from afsmc_gym.evaluation import evaluate
-    from afsmc_gym.evaluation.policies import AgentSpec
+    from afsmc_gym.agents import register_agent_loader
+    from afsmc_gym.sim import AgentSpec, evaluate
 
+    from .agents import load_agent
+
+    register_agent_loader("sb3", load_agent)  # this checkout's loader, whatever the installed entry point names
     ck = run / "checkpoints"
     import yaml
 
@@ -474,7 +477,7 @@ BEATS = {"IAE": 0.0, "ITAE": 0.0, "ISV": 0.05}
 
 def base_indices(base: str = "VUFSW-fit") -> dict[str, dict[str, dict[str, float]]]:
     """The base controller's harness indices at 20 s and 100 s."""
-    from afsmc_gym.evaluation import evaluate
+    from afsmc_gym.sim import evaluate
 
     table = evaluate([base], horizons=(20.0, 100.0), record=False).to_dict()
     return {h: rows[base] for h, rows in table.items()}
@@ -572,7 +575,7 @@ def time_to_beat(
 
 
 def _pct(v: float) -> str:
-    return f"{100 * v:+.0f}"
+    return f"{round(100 * v):+d}"
 
 
 def _pair(rel: Mapping[str, Any], h: str, k: str) -> str:
@@ -625,6 +628,7 @@ def plot_curves(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
     b = base["20"]
@@ -652,6 +656,7 @@ def plot_curves(
         ax.axhline(0, color="k", lw=0.8)
         ax.set_title(f"{title}: % against VUFSW-fit")
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
         ax.grid(alpha=0.3)
     for ax in axes[2:]:
         ax.axhline(5, color="r", lw=0.8, ls="--")

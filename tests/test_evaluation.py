@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 import afsmc_gym  # noqa: F401  (registers the env)
-from afsmc_gym.paper import results as results_mod
+from afsmc_gym import io as afsmc_io
 from afsmc_gym.paper.results import write_results
 from afsmc_gym.sim import (
     AgentSpec,
@@ -203,7 +204,7 @@ def test_atomic_write_keeps_the_previous_file(tmp_path: Path, monkeypatch: pytes
         fh.write('{"20": {"CSW": ')  # a partial write, then the serialiser fails
         raise RuntimeError("serialiser failed")
 
-    monkeypatch.setattr(results_mod.json, "dump", broken_dump)
+    monkeypatch.setattr(afsmc_io.json, "dump", broken_dump)  # the strict JSON writer of afsmc_gym.io
     with pytest.raises(RuntimeError, match="serialiser failed"):
         write_results(ev, tmp_path, figures=False)
     assert (tmp_path / "results.json").read_bytes() == before
@@ -222,3 +223,24 @@ def test_figures_are_written(tmp_path: Path) -> None:
     assert len(fig.axes) == 2
     with pytest.raises(ValueError, match="valid ones"):
         plot_quantity(list(ev.rollouts.values()), "energy")
+
+
+def test_figures_stay_legible_with_many_policies() -> None:
+    """The legend of Figures 1-4 stands below the axes whatever the number of policies (with 25 it used to cover
+    the curves), and more than ten policies get distinct colour-and-line styles."""
+    from afsmc_gym.paper.plotting import plot_quantity
+
+    ev = evaluate(["CSW"], horizons=(0.2,))
+    base = ev.rollouts["CSW"]
+    many = [dataclasses.replace(base, name=f"policy-{k}") for k in range(25)]
+    fig = plot_quantity(many, "tracking")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legend = fig.legends[0].get_window_extent(renderer)
+    for ax in fig.axes:
+        assert not legend.overlaps(ax.get_window_extent(renderer))
+    styles = {(tuple(line.get_color()), line.get_linestyle()) for line in fig.axes[0].lines[:25]}
+    assert len(styles) == 25
