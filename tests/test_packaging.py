@@ -80,7 +80,7 @@ def test_lint_and_type_run_with_pinned_tools_before_the_tests() -> None:
     assert pins["ruff"] == version("ruff") and pins["mypy"] == version("mypy")
     makefile = (ROOT / "Makefile").read_text()
     (rule,) = [line for line in makefile.splitlines() if line.startswith("test:")]
-    assert rule.split(":", 1)[1].split() == ["$(STAMP)", "lint", "type"]
+    assert rule.split(":", 1)[1].split() == ["$(STAMP)", "lint", "type", "docs"]
     assert "make test" in (ROOT / ".ci" / "run").read_text()
     lint = subprocess.run(
         [sys.executable, "-m", "ruff", "check", "afsmc_gym", "baselines", "tests", "benchmarks"],
