@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
+import afsmc_gym
 from afsmc_gym.leaderboard.protocol import (
     PROTOCOL,
     PROTOCOL_1,
@@ -305,6 +306,7 @@ def test_board_quick_with_a_controller_and_a_tiny_agent(tmp_path: Path) -> None:
         assert len(e["points"]) == len(evaluation_points(quick_protocol()))
     md = (out / "leaderboard.md").read_text(encoding="utf-8")
     assert "| tiny | agent |" in md and f"{quick} |" in md
+    assert f"(afsmc-gym {afsmc_gym.__version__})" in md  # the version from the one source, never typed
     assert (out / "leaderboard.csv").read_text(encoding="utf-8").splitlines()[0].startswith("entry,kind,overall,")
     assert (out / "figures" / "leaderboard.png").stat().st_size > 0
     # the same board from one process: the numbers do not depend on --jobs
@@ -416,6 +418,7 @@ def test_entry_is_merged_into_the_board_and_keeps_the_other_rows(
     md = (out / "leaderboard.md").read_text(encoding="utf-8")
     assert "| VUFSW | controller |" in md and "| **CSW** | controller |" in md
     assert "re-run since, and merged into this board: CSW by" in md
+    assert f"(afsmc-gym {afsmc_gym.__version__})" in md
     assert len((out / "leaderboard.csv").read_text(encoding="utf-8").splitlines()) == 3
     # a board of another protocol is not merged into: refused before anything runs
     doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
+from afsmc_gym._version import __version__ as afsmc_version
 from afsmc_gym.cli import robustness as rcli
 from afsmc_gym.controllers import make_controller
 from afsmc_gym.dynamics import PlantParams
@@ -747,6 +748,7 @@ def test_cli_writes_the_docs_page(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     assert rcli.main(argv) == 0
     page = (tmp_path / "docs" / "robustness.md").read_text()
     assert f"`python -m afsmc_gym.robustness {' '.join(argv)}`" in page
+    assert f"afsmc-gym {afsmc_version}" in page  # the version from afsmc_gym/_version.py
     assert "## Findings" in page and "figures/robustness_sweeps.png" in page
     for stem in ("robustness_sweeps", "robustness_monte_carlo"):
         png = tmp_path / "docs" / "figures" / f"{stem}.png"
