@@ -547,3 +547,27 @@ def test_leaderboard_entries_of_the_references() -> None:
         assert entries[name].kind == "controller" and entries[name].preset == name
         assert entries[name].reference is (name in ORACLE_NAMES)
         assert (REPO / "leaderboard" / "entries" / name / "README.md").is_file()
+
+
+def test_nmpc_hands_on_a_failed_solve_as_a_non_finite_torque(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A solve that returns a non-finite solution (an overflow on a perturbed plant) is the run's failure, not an
+    exception that ends a whole leaderboard: the torque handed on is non-finite, which the runners record as a
+    divergence of that run."""
+    pytest.importorskip("casadi", reason="NMPC needs the optional extra [mpc] (CasADi)")
+    env = gym.make("TwoLinkTracking-v0", horizon=1.0)
+    ctrl = make_controller("NMPC", horizon=5, codegen=False)
+    obs, _ = env.reset()
+    u, _ = ctrl.predict(obs)
+    assert np.isfinite(u).all()
+    solver = ctrl._solver
+
+    def failing(**args: Any) -> dict[str, Any]:
+        sol = solver(**args)
+        return {**sol, "x": np.full(np.asarray(sol["x"]).shape, np.nan)}
+
+    failing.stats = solver.stats  # type: ignore[attr-defined]
+    monkeypatch.setattr(ctrl, "_solver", failing)
+    for _ in range(10):  # the next solve is at step 10
+        obs, *_ = env.step(u)
+        u, _ = ctrl.predict(obs)
+    assert not np.isfinite(u).any()

@@ -520,9 +520,11 @@ class NMPCController:
         self.solve_log.add(seconds, self._solver.stats())
         u_opt = np.asarray(sol["x"], dtype=np.float64).ravel()
         if not np.isfinite(u_opt).all():
-            raise ValueError(
-                f"NMPC: the solver returned a non-finite torque ({self._solver.stats().get('return_status')})"
-            )
+            # the solve failed on this env (e.g. an overflow on a perturbed plant): hand on a non-finite torque,
+            # which the runners record as the run's divergence, as the compiled loop does for the other
+            # controllers; the warm start stays the last finite solution
+            self._u[i] = np.full(2, np.nan)
+            return
         self._warm[i] = u_opt
         self._lam[i] = np.asarray(sol["lam_x"], dtype=np.float64).ravel()
         self._u[i] = np.clip(u_opt[0:2], -c.u_max, c.u_max)
