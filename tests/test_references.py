@@ -549,7 +549,8 @@ def test_leaderboard_entries_of_the_references() -> None:
         assert (REPO / "leaderboard" / "entries" / name / "README.md").is_file()
 
 
-def test_nmpc_hands_on_a_failed_solve_as_a_non_finite_torque(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("failure", ["non-finite", "singular"])
+def test_nmpc_hands_on_a_failed_solve_as_a_non_finite_torque(monkeypatch: pytest.MonkeyPatch, failure: str) -> None:
     """A solve that returns a non-finite solution (an overflow on a perturbed plant) is the run's failure, not an
     exception that ends a whole leaderboard: the torque handed on is non-finite, which the runners record as a
     divergence of that run."""
@@ -562,6 +563,8 @@ def test_nmpc_hands_on_a_failed_solve_as_a_non_finite_torque(monkeypatch: pytest
     solver = ctrl._solver
 
     def failing(**args: Any) -> dict[str, Any]:
+        if failure == "singular":
+            raise np.linalg.LinAlgError("Singular matrix")
         sol = solver(**args)
         return {**sol, "x": np.full(np.asarray(sol["x"]).shape, np.nan)}
 

@@ -515,10 +515,13 @@ class NMPCController:
         if c.solver == "ipopt":
             args["lam_x0"] = np.concatenate([self._lam[i][2:], self._lam[i][-2:]])
         t0 = time.perf_counter()
-        sol = self._solver(**args)
+        try:
+            sol = self._solver(**args)
+        except np.linalg.LinAlgError:  # the box QP met a singular system: the same failure as a non-finite one
+            sol = None
         seconds = time.perf_counter() - t0
         self.solve_log.add(seconds, self._solver.stats())
-        u_opt = np.asarray(sol["x"], dtype=np.float64).ravel()
+        u_opt = np.full(2, np.nan) if sol is None else np.asarray(sol["x"], dtype=np.float64).ravel()
         if not np.isfinite(u_opt).all():
             # the solve failed on this env (e.g. an overflow on a perturbed plant): hand on a non-finite torque,
             # which the runners record as the run's divergence, as the compiled loop does for the other
