@@ -369,6 +369,37 @@ _register(
     _STUDY,
     "residual scale (40, 20) N*m (from (20, 10))",
 )
+_register(
+    "ppo-w0",
+    "ppo_residual_fit.yaml",
+    {},
+    {**_STUDY, "env_kwargs": {"reward_weights": [1.0, 0.0]}},
+    "today's reward with energy weight 0 (from 5e-5)",
+)
+_register(
+    "ppo-short-1s",
+    "ppo_residual_fit.yaml",
+    {},
+    {**_STUDY, "train_horizon": 1.0},
+    "1 s training episodes (from 5 s): the first 0.5 s transient is half the data instead of a tenth",
+)
+
+
+def _register_tuned(path: Path) -> None:
+    """``ppo-tuned``: the best trial of the tuning (``tune --write``), when its summary file exists."""
+    if not path.is_file():
+        return
+    best = json.loads(path.read_text(encoding="utf-8"))["best"]
+    residual, top = params_changes(best["params"])
+    p = best["params"]
+    what = (
+        f"optuna's best trial ({best['number']}): lr {p['learning_rate']:.2g}, n_steps {p['n_steps']}, batch "
+        f"{p['batch_size']}, gamma {p['gamma']}, GAE {p['gae_lambda']}, ent {p['ent_coef']:.1g}, width "
+        f"{p['net_width']}, scale x{p['scale_factor']:g}, w_u {p['energy_weight']:g}"
+    )
+    _register("ppo-tuned", "ppo_residual_fit.yaml", residual, {**_STUDY, **top}, what)
+
+
 _register("sac-today", "sac_residual_fit.yaml", {}, _SAC_STUDY, "today's SAC set-up (configs/sac_residual_fit.yaml)")
 _register(
     "sac-warmup",
@@ -399,19 +430,20 @@ DESIGN_RUNS = Path("runs/design")
 
 def variant_config(name: str) -> Any:
     """The :class:`~baselines.config.TrainConfig` of the study's design ``name``."""
-    from .config import CONFIG_DIR, load_train_config
-
     if name not in VARIANTS:
         raise ValueError(f"unknown design {name!r}; the designs are {list(VARIANTS)}")
     file, residual, top, _ = VARIANTS[name]
-    config = load_train_config(CONFIG_DIR / file)
-    d = config.to_dict()
+    return _design_config(file, residual, top, f"design {name}")
+
+
+def _design_config(file: str, residual: Mapping[str, Any], top: Mapping[str, Any], where: str) -> Any:
+    from .config import CONFIG_DIR, TrainConfig, load_train_config
+
+    d = load_train_config(CONFIG_DIR / file).to_dict()
     d["residual"] = {**d["residual"], **residual}
     for key, value in top.items():
         d[key] = {**d[key], **value} if isinstance(value, dict) and isinstance(d.get(key), dict) else value
-    from .config import TrainConfig
-
-    return TrainConfig.from_dict(d, where=f"design {name}")
+    return TrainConfig.from_dict(d, where=where)
 
 
 def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int | None = None) -> Path:
@@ -433,6 +465,32 @@ def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int 
     args = Args(algo=config.algo, residual=base, config=str(path), seed=seed, out=str(out),
                 name=f"{name}-s{seed}", progress=False)  # fmt: skip
     return train(args, argv)
+
+
+def run_designs(names: Sequence[str], seeds: Sequence[int], out: Path = DESIGN_RUNS) -> list[Path]:
+    """Train and score every design of ``names`` with every seed of ``seeds`` (design by design), skipping runs that
+    are scored already and scoring runs that finished without scores; a run folder left by an interrupted training
+    (status not ``finished``) is removed and trained again. Returns the run folders."""
+    bad = [n for n in names if n not in VARIANTS]
+    if bad:
+        raise ValueError(f"unknown design(s) {bad}; the designs are {list(VARIANTS)}")
+    done: list[Path] = []
+    for name in names:
+        for seed in seeds:
+            run = out / f"{name}-s{seed}"
+            if (run / "scores.json").is_file():
+                done.append(run)
+                continue
+            status = run / "status.json"
+            finished = status.is_file() and json.loads(status.read_text(encoding="utf-8")).get("status") == "finished"
+            if run.exists() and not finished:
+                shutil.rmtree(run)
+            if not finished:
+                train_variant(name, seed, out)
+            score_run(run)
+            print(f"scored {run}", flush=True)
+            done.append(run)
+    return done
 
 
 def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
@@ -467,6 +525,239 @@ def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
     (run / "scores.json").write_text(json.dumps(out, indent=1), encoding="utf-8")
     return out
 
+
+# ---------------------------------------------------------------------------------------------- tuning
+#: The tuning objective's held-out scenarios: the paper's plant, reference and disturbance, from initial states
+#: ``x0 + U(-TUNE_INIT_NOISE, TUNE_INIT_NOISE)^4`` drawn by the env's own generator seeded ``TUNE_SEED + k``
+#: (``init_noise`` of the env), ``TUNE_HORIZON`` s each. The paper's scenario (x0 exactly, 20 s and 100 s) is never
+#: seen by the objective; the training envs' seeds are the trial's seed + i, far from these.
+TUNE_SEED = 20_000
+TUNE_SCENARIOS = 4
+TUNE_INIT_NOISE = 0.5
+TUNE_HORIZON = 10.0
+#: The tuned variant's set-up (the best trial's parameters and the study's record), written by ``tune --write``.
+TUNED_FILE = Path(__file__).resolve().parent / "residual_study" / "ppo_tuned.json"
+#: The PPO set-up of configs/ppo_residual_fit.yaml in the tuning's parameters (trial 0 of every study).
+TODAY_PARAMS: dict[str, Any] = {
+    "learning_rate": 3.0e-4,
+    "n_steps": 512,
+    "batch_size": 256,
+    "gamma": 0.99,
+    "gae_lambda": 0.975,
+    "ent_coef": 1e-8,
+    "net_width": 64,
+    "scale_factor": 1.0,
+    "energy_weight": 5.0e-5,
+}
+
+
+def sample_ppo_residual(trial: Any) -> dict[str, Any]:
+    """PPO's residual set-up drawn from ``trial`` (an ``optuna.Trial``): rl-zoo3's PPO ranges where they apply
+    (log-uniform learning rate and entropy coefficient, categorical rollout and batch sizes, gamma, GAE lambda, net
+    width), the residual's scale as a factor of (20, 10) N*m and the reward's energy weight ``w_u``. ``ent_coef``
+    1e-8 stands for today's 0 (a log range excludes 0)."""
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 3e-5, 3e-3, log=True),
+        "n_steps": trial.suggest_categorical("n_steps", [128, 256, 512, 1024]),
+        "batch_size": trial.suggest_categorical("batch_size", [64, 128, 256, 512]),
+        "gamma": trial.suggest_categorical("gamma", [0.98, 0.99, 0.995, 0.999]),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.975, 0.99]),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
+        "net_width": trial.suggest_categorical("net_width", [64, 128, 256]),
+        "scale_factor": trial.suggest_categorical("scale_factor", [0.5, 1.0, 2.0]),
+        "energy_weight": trial.suggest_categorical("energy_weight", [0.0, 2.5e-5, 5.0e-5, 1.0e-4]),
+    }
+
+
+def params_changes(params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The tuning's ``params`` as changes of configs/ppo_residual_fit.yaml: (residual section, top level)."""
+    from .config import CONFIG_DIR, load_train_config
+
+    missing = [k for k in TODAY_PARAMS if k not in params]
+    if missing:
+        raise ValueError(f"tuning parameters without {missing}; expected the keys {list(TODAY_PARAMS)}")
+    policy_kwargs = dict(load_train_config(CONFIG_DIR / "ppo_residual_fit.yaml").hyperparams.get("policy_kwargs", {}))
+    policy_kwargs["net_arch"] = [int(params["net_width"])] * 2
+    f = float(params["scale_factor"])
+    hp = {k: params[k] for k in ("learning_rate", "n_steps", "batch_size", "gamma", "gae_lambda", "ent_coef")}
+    top = {
+        "env_kwargs": {"reward_weights": [1.0, float(params["energy_weight"])]},
+        "hyperparams": {**hp, "policy_kwargs": policy_kwargs},
+    }
+    return {"residual_scale": [20.0 * f, 10.0 * f]}, top
+
+
+def params_config(params: Mapping[str, Any], **top: Any) -> Any:
+    """The :class:`~baselines.config.TrainConfig` of the study's PPO set-up (``ppo-today``) with the tuning's
+    ``params`` applied, and the top-level changes ``top`` (e.g. ``n_timesteps``, ``n_envs``)."""
+    residual, changes = params_changes(params)
+    return _design_config("ppo_residual_fit.yaml", residual, {**_STUDY, **changes, **top}, "tuned PPO residual")
+
+
+def held_out_indices(
+    model: BaseAlgorithm | None,
+    config: Any,
+    *,
+    n_scenarios: int = TUNE_SCENARIOS,
+    horizon: float = TUNE_HORIZON,
+    init_noise: float = TUNE_INIT_NOISE,
+    seed: int = TUNE_SEED,
+) -> np.ndarray:
+    """The indices ``[IAE, ITAE, ISV] x [rod1, rod2]`` of ``model`` (deterministic; None: the zero residual, i.e.
+    the base alone) on the held-out scenarios, shape ``(n_scenarios, 3, 2)``; an episode that ends early (the
+    env's divergence) gives NaN."""
+    from .config import TrainConfig
+
+    if int(n_scenarios) < 2:
+        raise ValueError(f"n_scenarios must be at least 2 (the batched env), got {n_scenarios!r}")
+    d = config.to_dict()
+    d["env_kwargs"] = {**d["env_kwargs"], "init_noise": float(init_noise)}
+    d.update(n_envs=int(n_scenarios), train_horizon=float(horizon))
+    venv = _make_vec(TrainConfig.from_dict(d, where="held-out scenarios"), seed)
+    out = np.full((int(n_scenarios), 3, 2), np.nan)
+    ended = np.zeros(int(n_scenarios), dtype=bool)
+    obs = venv.reset()
+    while not ended.all():
+        if model is None:
+            action = np.zeros((int(n_scenarios), 2), dtype=np.float32)
+        else:
+            action, _ = model.predict(np.asarray(obs), deterministic=True)
+        obs, _, dones, infos = venv.step(action)
+        for i in np.flatnonzero(dones & ~ended):
+            ended[i] = True
+            if infos[i].get("TimeLimit.truncated", False):
+                out[i] = [infos[i][k] for k in ("IAE", "ITAE", "ISV")]
+    venv.close()
+    return out
+
+
+def _make_vec(config: Any, seed: int) -> VecEnv:
+    from .envs import make_training_vec_env
+
+    return make_training_vec_env(config, seed)
+
+
+def tuning_objective(indices: np.ndarray, base: np.ndarray, isv_limit: float = 0.05, penalty: float = 4.0) -> float:
+    """The value a trial minimises: the mean over the two joints and over IAE and ITAE of the ratio to the base
+    (each index summed over the held-out scenarios), plus ``penalty`` times each joint's ISV ratio above
+    ``1 + isv_limit``. The base scores 1; NaN (a diverged scenario) stays NaN, which optuna records as a failed
+    trial."""
+    ratio = np.sum(indices, axis=0) / np.sum(base, axis=0)  # (3, 2)
+    excess = np.maximum(ratio[2] - (1.0 + isv_limit), 0.0)
+    return float(np.mean(ratio[:2]) + penalty * np.sum(excess))
+
+
+def tune(
+    out: Path = DESIGN_RUNS / "tune",
+    *,
+    n_trials: int = 12,
+    timesteps: int = 100_000,
+    n_evals: int = 4,
+    seed: int = 0,
+    n_envs: int | None = None,
+    n_scenarios: int = TUNE_SCENARIOS,
+    horizon: float = TUNE_HORIZON,
+) -> dict[str, Any]:
+    """An optuna study of PPO's residual set-up on VUFSW-fit, as rl-zoo3's ``-optimize`` runs one: a TPE sampler
+    seeded with ``seed``, a median pruner on ``n_evals`` intermediate evaluations of each trial (every
+    ``timesteps / n_evals`` steps), ``n_trials`` trials of ``timesteps`` agent steps, trial 0 today's set-up; the
+    objective :func:`tuning_objective` on the held-out scenarios (:func:`held_out_indices`), never the paper's.
+    The trials are stored in ``out/study.db`` (resumable) and summarised in ``out/trials.json``; returns the
+    summary (``best`` holds the best trial's parameters)."""
+    import optuna
+
+    from .agents import build_model
+
+    for what, v in (("n_trials", n_trials), ("timesteps", timesteps), ("n_evals", n_evals)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{what} must be a whole number >= 1, got {v!r}")
+    out.mkdir(parents=True, exist_ok=True)
+    top: dict[str, Any] = {} if n_envs is None else {"n_envs": int(n_envs)}
+    base_cfg = params_config(TODAY_PARAMS, **top)
+    base = held_out_indices(None, base_cfg, n_scenarios=n_scenarios, horizon=horizon)
+    chunk = max(timesteps // n_evals, 1)
+
+    def objective(trial: optuna.Trial) -> float:
+        params = sample_ppo_residual(trial)
+        config = params_config(params, n_timesteps=timesteps, **top)
+        torch.set_num_threads(1)
+        venv = _make_vec(config, seed + 1_000 * trial.number)
+        model = build_model(config, venv, seed + 1_000 * trial.number)  # type: ignore[arg-type]  # a VecEnv, as in train
+        value = float("nan")
+        try:
+            for k in range(n_evals):
+                model.learn(chunk, reset_num_timesteps=(k == 0))
+                ind = held_out_indices(model, config, n_scenarios=n_scenarios, horizon=horizon)
+                value = tuning_objective(ind, base)
+                if not np.isfinite(value):
+                    return float("nan")
+                trial.report(value, step=int(model.num_timesteps))
+                if trial.should_prune():
+                    raise optuna.TrialPruned()
+        finally:
+            venv.close()
+        return value
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        study_name="ppo-residual-fit",
+        storage=f"sqlite:///{out / 'study.db'}",
+        load_if_exists=True,
+        direction="minimize",
+        sampler=optuna.samplers.TPESampler(seed=seed, n_startup_trials=max(n_trials // 3, 1)),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=max(n_trials // 3, 1), n_warmup_steps=chunk),
+    )
+    if not study.trials:
+        study.enqueue_trial(dict(TODAY_PARAMS))
+    remaining = n_trials - len([t for t in study.trials if t.state.is_finished()])
+    if remaining > 0:
+        study.optimize(objective, n_trials=remaining, catch=(ValueError,))
+    summary = _tuning_summary(study, base, n_trials=n_trials, timesteps=timesteps, n_evals=n_evals, seed=seed,
+                              n_scenarios=n_scenarios, horizon=horizon)  # fmt: skip
+    (out / "trials.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
+    return summary
+
+
+def _tuning_summary(study: Any, base: np.ndarray, **setup: Any) -> dict[str, Any]:
+    trials = [
+        {
+            "number": t.number,
+            "state": t.state.name,
+            "value": t.value,
+            "params": t.params,
+            "intermediate": {str(k): v for k, v in sorted(t.intermediate_values.items())},
+            "wall_s": None if t.datetime_complete is None else (t.datetime_complete - t.datetime_start).total_seconds(),
+        }
+        for t in study.trials
+    ]
+    complete = [t for t in trials if t["state"] == "COMPLETE" and t["value"] is not None]
+    best = min(complete, key=lambda t: t["value"]) if complete else None
+    return {
+        "setup": {
+            **setup,
+            "sampler": "TPESampler",
+            "pruner": "MedianPruner",
+            "init_noise": TUNE_INIT_NOISE,
+            "scenario_seed": TUNE_SEED,
+            "objective": "mean of IAE and ITAE ratios to VUFSW-fit over both joints + 4 x ISV ratio above 1.05",
+        },
+        "base_indices": base.tolist(),
+        "trials": trials,
+        "best": None if best is None else {"number": best["number"], "value": best["value"], "params": best["params"]},
+    }
+
+
+def write_tuned(summary: Mapping[str, Any], path: Path = TUNED_FILE) -> Path:
+    """Write the tuning's summary (the best trial's parameters under ``best``) to ``path``, the tuned variant's
+    source; ``ValueError`` if no trial completed."""
+    if not summary.get("best"):
+        raise ValueError("the tuning has no completed trial: nothing to write")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+_register_tuned(TUNED_FILE)
 
 JOINT_NAMES = ("rod1", "rod2")
 #: The issue's targets against the base: IAE at least 20 % and ITAE at least 50 % lower, ISV at most 5 % higher,
@@ -725,14 +1016,35 @@ def main(argv: list[str] | None = None) -> int:
     r = sub.add_parser("report", help="tables and figures from the scored runs")
     r.add_argument("--runs", default=str(DESIGN_RUNS))
     r.add_argument("--figures", default="docs/figures")
+    q = sub.add_parser("run", help="train and score designs over seeds (resumable)")
+    q.add_argument("names", nargs="+", choices=list(VARIANTS))
+    q.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    q.add_argument("--out", default=str(DESIGN_RUNS))
+    o = sub.add_parser("tune", help="optuna study of PPO's residual set-up (held-out objective)")
+    o.add_argument("--trials", type=int, default=12)
+    o.add_argument("--timesteps", type=int, default=100_000)
+    o.add_argument("--evals", type=int, default=4, help="intermediate evaluations per trial (the pruner's)")
+    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--out", default=str(DESIGN_RUNS / "tune"))
+    o.add_argument("--write", action="store_true", help=f"write the summary to {TUNED_FILE} (ppo-tuned's set-up)")
     sub.add_parser("list", help="the designs")
     ns = p.parse_args(argv)
+    torch.set_num_threads(1)
     if ns.cmd == "train":
         train_variant(ns.name, ns.seed, Path(ns.out), ns.timesteps)
     elif ns.cmd == "score":
         for run in ns.runs:
             score_run(Path(run))
             print(f"scored {run}")
+    elif ns.cmd == "tune":
+        summary = tune(Path(ns.out), n_trials=ns.trials, timesteps=ns.timesteps, n_evals=ns.evals, seed=ns.seed)
+        for t in summary["trials"]:
+            print(f"trial {t['number']:2d} {t['state']:8s} {t['value']} {t['params']}")
+        print(f"best: {summary['best']}")
+        if ns.write:
+            print(f"wrote {write_tuned(summary)}")
+    elif ns.cmd == "run":
+        run_designs(ns.names, ns.seeds, Path(ns.out))
     elif ns.cmd == "report":
         print(report(Path(ns.runs), Path(ns.figures)))
     else:

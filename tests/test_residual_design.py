@@ -3,6 +3,7 @@ the base warm-up, LayerNorm critics, and a tiny training of each algorithm with 
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -16,14 +17,21 @@ from baselines.envs import make_agent_env, make_training_vec_env
 from baselines.residual_design import (
     BEATS,
     TARGET,
+    TODAY_PARAMS,
     BaseWarmupSAC,
     LayerNormCritic,
     VecIndexReward,
     aligned_reward,
+    held_out_indices,
     meets,
+    params_changes,
+    params_config,
     relative,
     time_to_beat,
+    tune,
+    tuning_objective,
     variant_config,
+    write_tuned,
 )
 from baselines.train import Args, train
 
@@ -281,3 +289,70 @@ def test_time_to_beat_reads_the_seed_mean_of_the_curves_and_checkpoints() -> Non
     assert t["20"] == (10, 60.0) and t["both"] == (20, 120.0)
     runs[1]["curve"] = curve([1.0, 1.2, 1.3])
     assert time_to_beat(runs, base)["20"] is None
+
+
+def test_held_out_scenarios_are_seeded_and_not_the_papers() -> None:
+    """The tuning's scenarios: reproducible from their seed, distinct initial states, none the paper's x0."""
+    config = params_config(TODAY_PARAMS)
+    a = held_out_indices(None, config, n_scenarios=2, horizon=0.2)
+    b = held_out_indices(None, config, n_scenarios=2, horizon=0.2)
+    paper = held_out_indices(None, config, n_scenarios=2, horizon=0.2, init_noise=0.0)
+    np.testing.assert_array_equal(a, b)
+    assert np.all(np.isfinite(a)) and a.shape == (2, 3, 2)
+    assert not np.allclose(a[0], a[1])  # two different initial states
+    np.testing.assert_array_equal(paper[0], paper[1])  # no noise: both are the paper's x0
+    assert not np.any(np.isclose(a[:, 0], paper[0, 0], rtol=1e-9))
+
+
+def test_tuning_objective_is_one_for_the_base_and_penalises_energy() -> None:
+    base = np.ones((2, 3, 2))
+    assert tuning_objective(base, base) == 1.0
+    better = base.copy()
+    better[:, :2] *= 0.8
+    assert tuning_objective(better, base) == pytest.approx(0.8, rel=1e-12)
+    costly = better.copy()
+    costly[:, 2, 1] = 1.15  # joint 2's ISV +15 %: 10 % above the limit, times the penalty 4
+    assert tuning_objective(costly, base) == pytest.approx(0.8 + 0.4, rel=1e-12)
+    nan = base.copy()
+    nan[1, 0, 0] = np.nan
+    assert np.isnan(tuning_objective(nan, base))
+
+
+def test_params_config_applies_every_tuned_parameter() -> None:
+    params = {**TODAY_PARAMS, "scale_factor": 2.0, "energy_weight": 0.0, "net_width": 128, "n_steps": 256}
+    config = params_config(params)
+    assert config.residual.residual_scale == (40.0, 20.0)  # type: ignore[union-attr]
+    assert config.env_kwargs["reward_weights"] == [1.0, 0.0]
+    assert config.hyperparams["policy_kwargs"] == {"net_arch": [128, 128], "log_std_init": -1.0}
+    assert config.hyperparams["n_steps"] == 256 and config.n_timesteps == 160_000
+    today = variant_config("ppo-today")
+    same = params_config(TODAY_PARAMS)
+    assert same.residual == today.residual and same.env_kwargs == today.env_kwargs
+    assert {k: v for k, v in same.hyperparams.items() if k != "ent_coef"} == {
+        k: v for k, v in today.hyperparams.items() if k != "ent_coef"
+    }
+    with pytest.raises(ValueError, match="without"):
+        params_config({"learning_rate": 1e-3})
+
+
+@pytest.mark.slow
+def test_tune_runs_two_seeded_trials_and_writes_the_best(tmp_path: Path) -> None:
+    """Two trials of a few hundred steps: trial 0 is today's set-up, the summary is complete, and the same seed
+    draws the same second trial."""
+    kw = {"n_trials": 2, "timesteps": 256, "n_evals": 2, "n_envs": 2, "n_scenarios": 2, "horizon": 0.2}
+    summary = tune(tmp_path / "a", **kw)  # type: ignore[arg-type]
+    trials = summary["trials"]
+    assert [t["number"] for t in trials] == [0, 1]
+    assert trials[0]["params"] == TODAY_PARAMS
+    assert all(t["state"] in ("COMPLETE", "PRUNED") for t in trials)
+    done = [t for t in trials if t["state"] == "COMPLETE"]
+    assert done and all(np.isfinite(t["value"]) and len(t["intermediate"]) == 2 for t in done)
+    assert summary["best"]["value"] == min(t["value"] for t in done)
+    assert (tmp_path / "a" / "study.db").is_file()
+    again = tune(tmp_path / "b", **kw)  # type: ignore[arg-type]
+    assert again["trials"][1]["params"] == trials[1]["params"]
+    path = write_tuned(summary, tmp_path / "tuned.json")
+    residual, top = params_changes(json.loads(path.read_text())["best"]["params"])
+    assert len(residual["residual_scale"]) == 2 and "learning_rate" in top["hyperparams"]
+    with pytest.raises(ValueError, match="no completed trial"):
+        write_tuned({"best": None}, tmp_path / "none.json")
