@@ -877,24 +877,96 @@ def _when(t: tuple[int, float] | None) -> str:
     return "not within budget" if t is None else f"{t[0]:,} steps, {t[1] / 60:.1f} min"
 
 
+CELLS = [(h, k, j) for h in ("20", "100") for k in ("IAE", "ITAE", "ISV") for j in JOINT_NAMES]
+
+
+def relative_per_seed(runs: Sequence[Mapping[str, Any]], base: Mapping[str, Any], model: str = "best") -> np.ndarray:
+    """Each run's change against ``base`` per cell of :data:`CELLS` (horizon, index, joint): shape (runs, 12)."""
+    rows = []
+    for r in runs:
+        rel = relative(r["scores"][model], base)
+        rows.append([rel[h][j][k] for h, k, j in CELLS])
+    return np.array(rows, dtype=float)
+
+
+def mean_std(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column means and sample standard deviations (ddof 1; NaN for a single row)."""
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 2 or v.shape[0] < 1:
+        raise ValueError(f"mean_std needs a (runs, cells) array with at least one run, got shape {v.shape}")
+    std = np.std(v, axis=0, ddof=1) if v.shape[0] > 1 else np.full(v.shape[1], np.nan)
+    return np.mean(v, axis=0), std
+
+
+def _ms(mean: float, std: float) -> str:
+    return f"{round(100 * mean):+d}" if not np.isfinite(std) else f"{round(100 * mean):+d} ± {round(100 * std)}"
+
+
 def study_table(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], model: str = "best") -> str:
-    """The design study's table (markdown): seed-mean changes against the base, per joint, of ``model`` (``best`` or
-    ``final``)."""
+    """The design study's table (markdown): per cell, the seed mean ± sample standard deviation (percentage points)
+    of the change against the base, rod1 / rod2, of ``model`` (``best`` or ``final``); ``n`` seeds."""
     head = (
         "| design | what changes | n | steps | wall (min) | 20 s IAE | 20 s ITAE | 20 s ISV | 100 s IAE | 100 s ITAE "
         "| 100 s ISV | 20 s IAE sum | target |\n|" + "---|" * 13
     )
     lines = [head]
     for name, runs in study.items():
+        mean, std = mean_std(relative_per_seed(runs, base, model))
         ind = _mean_indices([r["scores"][model] for r in runs])
         rel = relative(ind, base)
         what = VARIANTS[name][3] if name in VARIANTS else name
-        iae_sum = ind["20"]["rod1"]["IAE"] + ind["20"]["rod2"]["IAE"]
+        iae = [r["scores"][model]["20"]["rod1"]["IAE"] + r["scores"][model]["20"]["rod2"]["IAE"] for r in runs]
+        iae_sum = f"{np.mean(iae):.3f}" + (f" ± {np.std(iae, ddof=1):.3f}" if len(iae) > 1 else "")
+        cells = []
+        for i in range(0, len(CELLS), 2):
+            cells.append(f"{_ms(mean[i], std[i])} / {_ms(mean[i + 1], std[i + 1])}")
         lines.append(
             f"| {name} | {what} | {len(runs)} | {runs[0]['steps']:,} | {np.mean([r['wall'] for r in runs]) / 60:.1f} | "
-            + " | ".join(_pair(rel, h, k) for h in ("20", "100") for k in ("IAE", "ITAE", "ISV"))
-            + f" | {iae_sum:.3f} | {'met' if meets(rel, TARGET) else 'missed'} |"
+            + " | ".join(cells)
+            + f" | {iae_sum} | {'met' if meets(rel, TARGET) else 'missed'} |"
         )
+    return "\n".join(lines)
+
+
+def beyond_spread(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per column, whether the seeds of ``a`` and of ``b`` (rows) do not overlap: every value of one above every
+    value of the other. False where either has fewer than 2 seeds (no spread to compare with)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape[0] < 2 or b.shape[0] < 2:
+        return np.zeros(a.shape[1], dtype=bool)
+    return (a.min(axis=0) > b.max(axis=0)) | (a.max(axis=0) < b.min(axis=0))
+
+
+def compare_table(
+    study: Mapping[str, Sequence[Mapping[str, Any]]],
+    base: Mapping[str, Any],
+    reference: str = "ppo-today",
+    model: str = "best",
+) -> str:
+    """Each design against ``reference`` (markdown): the difference of the seed means of the change against the
+    base, in percentage points, rod1 / rod2; **bold** where the two designs' seeds do not overlap
+    (:func:`beyond_spread`)."""
+    if reference not in study:
+        raise ValueError(f"the reference design {reference!r} has no scored runs")
+    ref = relative_per_seed(study[reference], base, model)
+    head = (
+        f"| design | n | against {reference} (n={len(ref)}): 20 s IAE | 20 s ITAE | 20 s ISV | 100 s IAE | 100 s ITAE "
+        "| 100 s ISV | cells beyond the seed spread |\n|" + "---|" * 9
+    )
+    lines = [head]
+    for name, runs in study.items():
+        if name == reference:
+            continue
+        rel = relative_per_seed(runs, base, model)
+        diff = np.mean(rel, axis=0) - np.mean(ref, axis=0)
+        apart = beyond_spread(rel, ref)
+
+        def cell(i: int, diff: np.ndarray = diff, apart: np.ndarray = apart) -> str:
+            t = f"{round(100 * diff[i]):+d}"
+            return f"**{t}**" if apart[i] else t
+
+        cells = [f"{cell(i)} / {cell(i + 1)}" for i in range(0, len(CELLS), 2)]
+        lines.append(f"| {name} | {len(runs)} | " + " | ".join(cells) + f" | {int(apart.sum())} of {len(CELLS)} |")
     return "\n".join(lines)
 
 
@@ -913,45 +985,50 @@ def beat_table(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[s
 def plot_curves(
     study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], path: Path, names: Sequence[str]
 ) -> Path:
-    """Learning curves of the designs ``names``: the seed mean of the periodic 20 s evaluation's IAE (both joints
-    summed), ITAE sum and the ISV of each joint, relative to the base."""
+    """Learning curves of the designs ``names``: the periodic 20 s evaluation's IAE (both joints summed), ITAE sum and
+    the ISV of each joint, relative to the base; the seed mean as a line, +- one sample standard deviation over the
+    seeds as a band."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FuncFormatter
 
-    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    fig, axes = plt.subplots(1, 4, figsize=(18, 4.6))
     b = base["20"]
-    for name in names:
-        if name not in study:
-            continue
+    colours = plt.get_cmap("tab20")
+    for c_i, name in enumerate(n for n in names if n in study):
         curves = [r["curve"] for r in study[name]]
         n = min(len(c["timesteps"]) for c in curves)
         x = curves[0]["timesteps"][:n]
 
-        def mean(key: str, curves: list[dict[str, np.ndarray]] = curves, n: int = n) -> np.ndarray:
-            return np.mean([c[key][:n] for c in curves], axis=0)
+        def rel(c: dict[str, np.ndarray], n: int = n) -> list[np.ndarray]:
+            return [
+                (c["IAE_rod1"][:n] + c["IAE_rod2"][:n]) / (b["rod1"]["IAE"] + b["rod2"]["IAE"]) - 1,
+                (c["ITAE_rod1"][:n] + c["ITAE_rod2"][:n]) / (b["rod1"]["ITAE"] + b["rod2"]["ITAE"]) - 1,
+                c["ISV_rod1"][:n] / b["rod1"]["ISV"] - 1,
+                c["ISV_rod2"][:n] / b["rod2"]["ISV"] - 1,
+            ]
 
-        iae = (mean("IAE_rod1") + mean("IAE_rod2")) / (b["rod1"]["IAE"] + b["rod2"]["IAE"]) - 1
-        itae = (mean("ITAE_rod1") + mean("ITAE_rod2")) / (b["rod1"]["ITAE"] + b["rod2"]["ITAE"]) - 1
-        label = f"{name} (n={len(curves)})"
-        for ax, y in zip(
-            axes,
-            (iae, itae, mean("ISV_rod1") / b["rod1"]["ISV"] - 1, mean("ISV_rod2") / b["rod2"]["ISV"] - 1),
-            strict=True,
-        ):
-            ax.plot(x, 100 * y, label=label)
+        per_seed = np.array([rel(c) for c in curves])  # (seeds, 4, n)
+        mean = per_seed.mean(axis=0)
+        colour = colours(c_i % 20)
+        for k, ax in enumerate(axes):
+            ax.plot(x, 100 * mean[k], color=colour, label=f"{name} (n={len(curves)})")
+            if len(curves) > 1:
+                sd = per_seed[:, k].std(axis=0, ddof=1)
+                ax.fill_between(x, 100 * (mean[k] - sd), 100 * (mean[k] + sd), color=colour, alpha=0.15, lw=0)
     titles = ("20 s IAE, rod1 + rod2", "20 s ITAE, rod1 + rod2", "20 s ISV rod1", "20 s ISV rod2")
     for ax, title in zip(axes, titles, strict=True):
         ax.axhline(0, color="k", lw=0.8)
-        ax.set_title(f"{title}: % against VUFSW-fit")
+        ax.set_title(f"{title}: % against VUFSW-fit", fontsize=9)
         ax.set_xlabel("env steps")
         ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
         ax.grid(alpha=0.3)
     for ax in axes[2:]:
         ax.axhline(5, color="r", lw=0.8, ls="--")
     axes[0].legend(fontsize=7)
+    fig.suptitle("seed mean (line) +- one sample standard deviation over the seeds (band)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
@@ -960,26 +1037,37 @@ def plot_curves(
 
 
 def plot_front(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], path: Path) -> Path:
-    """Each design's seed-mean 20 s IAE sum against its largest per-joint ISV change (the energy axis)."""
+    """Each design's seed-mean 20 s IAE sum against its largest per-joint ISV change (the energy axis), with each
+    seed as a small dot."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
     b = base["20"]
     for name, runs in study.items():
-        ind = _mean_indices([r["scores"]["best"] for r in runs])["20"]
-        isv = max(ind[j]["ISV"] / b[j]["ISV"] - 1 for j in JOINT_NAMES)
-        ax.scatter(100 * isv, ind["rod1"]["IAE"] + ind["rod2"]["IAE"], s=25)
-        ax.annotate(name, (100 * isv, ind["rod1"]["IAE"] + ind["rod2"]["IAE"]), fontsize=7)
+        pts = []
+        for r in runs:
+            ind = r["scores"]["best"]["20"]
+            pts.append(
+                (
+                    max(ind[j]["ISV"] / b[j]["ISV"] - 1 for j in JOINT_NAMES),
+                    ind["rod1"]["IAE"] + ind["rod2"]["IAE"],
+                )
+            )
+        p = np.array(pts)
+        dots = ax.scatter(100 * p[:, 0], p[:, 1], s=8, alpha=0.5)
+        ax.scatter(100 * p[:, 0].mean(), p[:, 1].mean(), s=30, color=dots.get_facecolor()[0])
+        ax.annotate(name, (100 * p[:, 0].mean(), p[:, 1].mean()), fontsize=7)
     ax.scatter(0, b["rod1"]["IAE"] + b["rod2"]["IAE"], marker="*", s=120, color="k")
     ax.annotate("VUFSW-fit", (0, b["rod1"]["IAE"] + b["rod2"]["IAE"]), fontsize=8)
     ax.axvline(5, color="r", lw=0.8, ls="--")
     ax.axhline(0.47, color="g", lw=0.8, ls=":")
     ax.set_xlabel("largest per-joint 20 s ISV change against VUFSW-fit (%)")
     ax.set_ylabel("20 s IAE, rod1 + rod2 (rad s)")
-    ax.set_title("designs at equal energy (green: the least IAE sum at VUFSW-fit's energy)")
+    title = "designs at equal energy: seed means (labelled) and seeds (green: least IAE sum at VUFSW-fit's energy)"
+    ax.set_title(title, fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -987,11 +1075,53 @@ def plot_front(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[s
     return path
 
 
-def report(runs: Path = DESIGN_RUNS, figures: Path = Path("docs/figures")) -> str:
-    """The study's tables (markdown) and figures from the scored runs under ``runs``."""
-    study = load_study(runs)
+#: The committed summary of the scored runs (indices and learning curves), from which ``report --summary``
+#: rebuilds the tables and figures without the run folders.
+SUMMARY_FILE = Path(__file__).resolve().parent / "residual_study" / "summary.json"
+
+
+def study_summary(study: Mapping[str, Sequence[Mapping[str, Any]]]) -> dict[str, Any]:
+    """The study as plain data: per design, per seed, the steps, wall time, scores and learning curve."""
+    return {
+        name: [
+            {
+                "seed": r["seed"],
+                "steps": r["steps"],
+                "wall": r["wall"],
+                "scores": r["scores"],
+                "curve": {k: np.asarray(v).tolist() for k, v in r["curve"].items()},
+            }
+            for r in runs
+        ]
+        for name, runs in study.items()
+    }
+
+
+def load_summary(path: Path = SUMMARY_FILE) -> dict[str, list[dict[str, Any]]]:
+    """A study written by :func:`study_summary`, in :func:`load_study`'s form."""
+    data = json.loads(path.read_text(encoding="utf-8"))
+    return {
+        name: [{**r, "run": None, "curve": {k: np.array(v) for k, v in r["curve"].items()}} for r in runs]
+        for name, runs in data.items()
+    }
+
+
+def _ordered(study: Mapping[str, list[dict[str, Any]]]) -> dict[str, list[dict[str, Any]]]:
+    order = {n: i for i, n in enumerate(VARIANTS)}
+    return {n: sorted(study[n], key=lambda r: r["seed"]) for n in sorted(study, key=lambda n: order.get(n, len(order)))}
+
+
+def report(
+    runs: Path = DESIGN_RUNS, figures: Path = Path("docs/figures"), summary: Path | None = None, write: bool = False
+) -> str:
+    """The study's tables (markdown) and figures from the scored runs under ``runs`` (or from the committed
+    ``summary`` file); ``write`` also writes the summary file (:data:`SUMMARY_FILE`) from the runs."""
+    study = _ordered(load_summary(summary) if summary is not None else load_study(runs))
     if not study:
         raise FileNotFoundError(f"no scored runs under {runs} (run `score` first)")
+    if write and summary is None:
+        SUMMARY_FILE.parent.mkdir(parents=True, exist_ok=True)
+        SUMMARY_FILE.write_text(json.dumps(study_summary(study), indent=None) + "\n", encoding="utf-8")
     base = base_indices()
     ppo = [n for n in study if n.startswith("ppo")]
     off = [n for n in study if not n.startswith("ppo")]
@@ -999,7 +1129,11 @@ def report(runs: Path = DESIGN_RUNS, figures: Path = Path("docs/figures")) -> st
     if off:
         plot_curves(study, base, figures / "residual_offpolicy.png", off)
     plot_front(study, base, figures / "residual_front.png")
-    return "\n\n".join([study_table(study, base, "best"), study_table(study, base, "final"), beat_table(study, base)])
+    parts = [study_table(study, base, "best"), study_table(study, base, "final")]
+    if "ppo-today" in study:
+        parts.append(compare_table(study, base))
+    parts.append(beat_table(study, base))
+    return "\n\n".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -1016,6 +1150,8 @@ def main(argv: list[str] | None = None) -> int:
     r = sub.add_parser("report", help="tables and figures from the scored runs")
     r.add_argument("--runs", default=str(DESIGN_RUNS))
     r.add_argument("--figures", default="docs/figures")
+    r.add_argument("--summary", default=None, help=f"read the study from this summary file (e.g. {SUMMARY_FILE.name})")
+    r.add_argument("--write-summary", action="store_true", help=f"write {SUMMARY_FILE} from the runs")
     q = sub.add_parser("run", help="train and score designs over seeds (resumable)")
     q.add_argument("names", nargs="+", choices=list(VARIANTS))
     q.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -1046,7 +1182,8 @@ def main(argv: list[str] | None = None) -> int:
     elif ns.cmd == "run":
         run_designs(ns.names, ns.seeds, Path(ns.out))
     elif ns.cmd == "report":
-        print(report(Path(ns.runs), Path(ns.figures)))
+        summary = None if ns.summary is None else Path(ns.summary)
+        print(report(Path(ns.runs), Path(ns.figures), summary, ns.write_summary))
     else:
         for name, (file, _res, _top, what) in VARIANTS.items():
             print(f"{name:20s} {file:24s} {what}")

@@ -22,11 +22,17 @@ from baselines.residual_design import (
     LayerNormCritic,
     VecIndexReward,
     aligned_reward,
+    beyond_spread,
+    compare_table,
     held_out_indices,
+    load_summary,
+    mean_std,
     meets,
     params_changes,
     params_config,
     relative,
+    study_summary,
+    study_table,
     time_to_beat,
     tune,
     tuning_objective,
@@ -356,3 +362,39 @@ def test_tune_runs_two_seeded_trials_and_writes_the_best(tmp_path: Path) -> None
     assert len(residual["residual_scale"]) == 2 and "learning_rate" in top["hyperparams"]
     with pytest.raises(ValueError, match="no completed trial"):
         write_tuned({"best": None}, tmp_path / "none.json")
+
+
+def test_mean_std_and_beyond_spread() -> None:
+    v = np.array([[0.1, -0.2], [0.3, -0.4], [0.2, -0.3]])
+    mean, std = mean_std(v)
+    np.testing.assert_allclose(mean, [0.2, -0.3], rtol=1e-12)
+    np.testing.assert_allclose(std, [0.1, 0.1], rtol=1e-12)  # sample std (ddof 1)
+    assert np.isnan(mean_std(v[:1])[1]).all()
+    other = np.array([[0.25, -0.1], [0.5, -0.15], [0.6, -0.05]])
+    np.testing.assert_array_equal(beyond_spread(v, other), [False, True])  # 0.25 < 0.3 overlaps; -0.2 < -0.15
+    np.testing.assert_array_equal(beyond_spread(v[:1], other), [False, False])  # one seed: no spread
+    with pytest.raises(ValueError, match="at least one run"):
+        mean_std(np.zeros((0, 2)))
+
+
+def test_study_summary_round_trip_gives_the_same_tables(tmp_path: Path) -> None:
+    base = _cells(1.0, 1.0, 100.0)
+    keys = ["timesteps", "wall_s"] + [f"{i}_{j}" for j in ("rod1", "rod2") for i in ("IAE", "ITAE", "ISV")]
+    curve = {k: np.array([0.0, 10.0]) for k in keys}
+
+    def runs(iae: float, isv: float) -> list[dict[str, object]]:
+        return [
+            {"seed": s, "steps": 10, "wall": 60.0, "scores": {"best": _cells(iae + 0.01 * s, 0.8, isv)}, "curve": curve}
+            for s in range(3)
+        ]
+
+    study = {"ppo-today": runs(0.9, 101.0), "ppo-w0": runs(0.7, 99.0)}
+    path = tmp_path / "summary.json"
+    path.write_text(json.dumps(study_summary(study)), encoding="utf-8")
+    again = load_summary(path)
+    assert study_table(again, base) == study_table(study, base)
+    table = compare_table(again, base)
+    # ppo-w0's IAE is 20 points below ppo-today's on every IAE cell, beyond the seed spread (0.70-0.72 vs 0.90-0.92)
+    assert "| ppo-w0 | 3 | **-20** / **-20** | +0 / +0 | **-2** / **-2** | **-20** / **-20** |" in table
+    assert "4 of 12" not in table and "8 of 12" in table  # IAE and ISV cells (8), not ITAE (equal)
+    assert "| -9 ± 1 / -9 ± 1 |" in study_table(study, base)  # ppo-today's IAE: -10, -9, -8 %
