@@ -31,8 +31,9 @@ from typing import Any
 
 import numpy as np
 from numba.extending import register_jitable
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number
 
 __all__ = [
@@ -45,8 +46,6 @@ __all__ = [
     "sincos",
     "state_derivative",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
+
+from afsmc_gym.typing import FloatArray, IndexArray
 
 __all__ = [
     "ProductBasis",
@@ -47,9 +49,6 @@ __all__ = [
     "equivalent_control_basis",
     "switching_partition",
 ]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.intp]
 
 
 @dataclass(frozen=True)
@@ -94,7 +93,7 @@ class TriangularPartition:
             zz = np.clip(zz, self.lo, self.hi)
         return np.maximum(0.0, 1.0 - np.abs(zz[..., None] - self.centres) / self.width)
 
-    def active(self, z: ArrayLike) -> tuple[IntArray, FloatArray]:
+    def active(self, z: ArrayLike) -> tuple[IndexArray, FloatArray]:
         """Sparse memberships: ``(k, f)`` with ``A_k(z) = 1 - f``, ``A_{k+1}(z) = f`` and all others 0.
 
         ``k`` is in ``[0, n - 2]`` and ``f`` in ``[0, 1]``; shapes are ``z.shape``. Only defined with
@@ -193,7 +192,7 @@ class ProductBasis:
             out = (out[..., :, None] * m[..., None, :]).reshape(*z.shape[:-1], -1)
         return out
 
-    def sparse(self, z: ArrayLike) -> tuple[IntArray, FloatArray]:
+    def sparse(self, z: ArrayLike) -> tuple[IndexArray, FloatArray]:
         """The ``2^m`` possibly nonzero entries: ``(indices, weights)``, each of shape
         ``z.shape[:-1] + (2^m,)``.
 

@@ -31,9 +31,10 @@ from typing import Any
 
 import numba
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from afsmc_gym.dynamics import sincos
+from afsmc_gym.typing import FloatArray, IntArray
 from afsmc_gym.validation import is_whole_multiple
 
 __all__ = [
@@ -55,9 +56,6 @@ __all__ = [
     "signal_from_config",
     "sin_cos",
 ]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 
 def _per_joint(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> FloatArray:

@@ -1,8 +1,9 @@
 """The names every part of the benchmark speaks in, defined once: controllers, joints, indices, the predict
 protocol, and the atomic file write.
 
-This module imports nothing from the rest of the package, so that any module (the env, the harness, the
-robustness and leaderboard runners, the training package ``baselines``) can import it without a cycle.
+This module imports nothing from the rest of the package but :mod:`afsmc_gym.typing` (which imports nothing),
+so that any module (the env, the harness, the robustness and leaderboard runners, the training package
+``baselines``) can import it without a cycle.
 
 - :data:`CONTROLLER_NAMES`: the controller policies in table order, the paper's three (section 5) and then the
   presets; :func:`canonical_name` spells one canonically, case-insensitively. The configurations behind the
@@ -11,7 +12,8 @@ robustness and leaderboard runners, the training package ``baselines``) can impo
   accepted by name too (:data:`KNOWN_CONTROLLER_NAMES`); :data:`ORACLE_NAMES` are never ranked.
 - :data:`JOINTS` and :data:`INDICES`: the keys of every table of indices (``results.json``, the training
   evaluations, the robustness runs).
-- :class:`PolicyPredictor`: SB3's ``predict`` protocol, which the controllers and the agents implement;
+- :class:`PolicyPredictor` (defined in :mod:`afsmc_gym.typing`, re-exported here): SB3's ``predict`` protocol,
+  which the controllers and the agents implement;
   :class:`TrainedAgent`, a predictor that also rebuilds its own env, and :class:`AgentLoader`, what turns a path
   into one (registered in the entry-point group ``afsmc_gym.agent_loaders``, see
   :func:`afsmc_gym.sim.policies.load_agent`).
@@ -24,11 +26,9 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, Protocol
+from typing import IO, Any
 
-if TYPE_CHECKING:
-    import gymnasium as gym
-    import numpy as np
+from afsmc_gym.typing import AgentLoader, PolicyPredictor, TrainedAgent
 
 __all__ = [
     "CONTROLLER_NAMES",
@@ -84,36 +84,6 @@ def canonical_name(name: object, what: str = "controller") -> str:
         f"unknown {what} {name!r}; valid names are {list(CONTROLLER_NAMES)} or a reference {list(REFERENCE_NAMES)} "
         "(case-insensitive)"
     )
-
-
-class PolicyPredictor(Protocol):
-    """SB3's ``PolicyPredictor`` protocol (``stable_baselines3.common.type_aliases``)."""
-
-    def predict(
-        self,
-        observation: Any,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]: ...
-
-
-class TrainedAgent(PolicyPredictor, Protocol):
-    """What the harness, the robustness runner and the leaderboard need of a trained agent: SB3's ``predict``
-    on the observation of its own env, that env (wrappers included) truncated at ``horizon`` seconds, and the
-    ``name`` it is reported under (e.g. ``"SAC-residual-s0"``)."""
-
-    name: str
-
-    def make_env(self, horizon: float) -> gym.Env[Any, Any]: ...
-
-
-class AgentLoader(Protocol):
-    """A callable that loads the trained agent stored at ``path`` (a run folder or a model file), e.g.
-    ``baselines.agents.load_agent``; a missing path raises ``FileNotFoundError``, an unreadable one
-    ``ValueError``."""
-
-    def __call__(self, path: str, /) -> TrainedAgent: ...
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], *, binary: bool = False) -> Path:

@@ -46,12 +46,13 @@ from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, NoReturn
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from afsmc_gym.config import ControllerConfig
 from afsmc_gym.fuzzy import ProductBasis, equivalent_control_basis
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number
 
 __all__ = [
@@ -68,8 +69,6 @@ __all__ = [
 GUARD_OBSERVATION = 1e6
 #: The step (s) of a controller's adaptation laws when its builder gives none: the paper's 1 ms control period.
 DEFAULT_DT = 1e-3
-
-FloatArray = NDArray[np.float64]
 
 
 def sliding_surface(e: ArrayLike, de: ArrayLike, lam: ArrayLike) -> FloatArray:

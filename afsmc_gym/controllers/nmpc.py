@@ -48,16 +48,16 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from afsmc_gym.config import NMPCConfig
 from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory
 from afsmc_gym.controllers.references import _episode_starts, check_observation
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number
 
 __all__ = ["MPC_EXTRA_HINT", "NMPCController", "SolveRecord", "box_qp", "casadi_available"]
 
-FloatArray = NDArray[np.float64]
 
 #: What to install for NMPC.
 MPC_EXTRA_HINT = "NMPC needs CasADi, the optional extra [mpc]: pip install -e '.[mpc]' (or pip install casadi)"

@@ -48,6 +48,7 @@ from afsmc_gym.dynamics import sincos
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.kernels import references as kr
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number
 
 __all__ = [
@@ -58,8 +59,6 @@ __all__ = [
     "check_observation",
     "nominal_terms",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def nominal_terms(q2: ArrayLike, dq: ArrayLike, a: ArrayLike) -> tuple[FloatArray, FloatArray]:

@@ -20,7 +20,6 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
-from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.info import StepInfo
@@ -28,6 +27,7 @@ from afsmc_gym.envs.tables import SignalTable, signal_rows
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state
 from afsmc_gym.kernels.plant import plant_step
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.typing import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "EnvStreams",
@@ -42,9 +42,6 @@ __all__ = [
     "params_per_env",
 ]
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 #: The seed of env ``i`` (``None``: fresh entropy), as a function of ``i``.
 SeedRule = Callable[[int], "int | None"]
 

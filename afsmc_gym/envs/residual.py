@@ -29,6 +29,7 @@ from afsmc_gym.envs.task import TaskSpec
 from afsmc_gym.envs.tracking import TwoLinkTrackingEnv, TwoLinkTrackingVectorEnv
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, AgentPeriod
 from afsmc_gym.observation import DE, DYD, OBS_DIM, YD, E
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import action_pair, check_number, whole_steps
 from afsmc_gym.vocabulary import canonical_name
 
@@ -43,7 +44,6 @@ __all__ = [
     "residual_observation",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The registered id of :class:`TwoLinkTrackingResidualEnv`.
 RESIDUAL_ENV_ID = "TwoLinkTrackingResidual-v0"

@@ -15,10 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.signals import Reference, Signal
+from afsmc_gym.typing import FloatArray
 
 __all__ = ["SignalTable", "disturbance_stages", "signal_rows"]
 
-FloatArray = NDArray[np.float64]
 Stage = tuple[float, float]
 
 #: Table entries (floats) per block and part; a block holds ``block * 6 * rows`` of them.

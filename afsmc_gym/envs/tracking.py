@@ -24,11 +24,10 @@ from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state, check_options
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.signals import Reference, Signal
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import action_pair
 
 __all__ = ["TwoLinkTrackingEnv", "TwoLinkTrackingVectorEnv"]
-
-FloatArray = NDArray[np.float64]
 
 
 class TwoLinkTrackingEnv(gym.Env[FloatArray, FloatArray]):

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.references import REFERENCE_KIND0, reference_env
 from afsmc_gym.observation import DE, STATE, E
+from afsmc_gym.typing import FloatArray, IntArray
 
 __all__ = [
     "CSW",
@@ -94,8 +95,6 @@ N_PARAMS = P_TS0
 #: Index of the bounds in the ``bounds`` array (N, 3, 2): Me, Ms (FSW), M (VUFSW).
 B_ME, B_MS, B_M = 0, 1, 2
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 #: A controller's state as the kernels take it: ``(p, theta_e, omega_hat, theta_s, beta, bounds, parts)`` with the
 #: parameter vector ``p``, ``theta_e`` (N, 2, R), ``omega_hat`` (N, 2), ``theta_s`` (N, 2, n_s) and ``beta``

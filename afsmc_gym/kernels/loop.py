@@ -40,11 +40,10 @@ from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, ControllerState, contr
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
 from afsmc_gym.observation import DE, OBS_DIM, STATE, E
+from afsmc_gym.typing import FloatArray, IntArray
 
 __all__ = ["HELD", "RUNNING", "AgentPeriod", "KernelController", "closed_loop"]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 # The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
 _X0, _E0, _DE0 = STATE.start, E.start, DE.start

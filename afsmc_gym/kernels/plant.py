@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 from afsmc_gym import dynamics, observation
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
 from afsmc_gym.kernels.jit import jit, twin
+from afsmc_gym.typing import FloatArray
 
 __all__ = [
     "N_LIMITS",
@@ -56,7 +57,6 @@ __all__ = [
     "rk4",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The plant state of N envs as the kernels take it: ``(x, u, k, e, iae, itae, isv, dmid, obs)`` with the state
 #: ``x`` (N, 4), the held torque ``u`` (N, 2), the plant step counts ``k`` (N,), the errors ``e`` (N, 2) at ``k h``,

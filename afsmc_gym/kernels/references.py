@@ -26,11 +26,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from numpy.typing import NDArray
-
 from afsmc_gym.dynamics import sincos
 from afsmc_gym.kernels.jit import jit
+from afsmc_gym.typing import FloatArray
 
 __all__ = [
     "CTC",
@@ -58,8 +56,6 @@ R_DT, R_A, R_KP, R_KD, R_KI, R_ALPHA, R_UMAX = 0, 1, 5, 9, 13, 15, 16
 N_REF_PARAMS = 17
 #: Entries per joint of the observer's memory ``theta_s``: q_prev, dq_prev, u_prev, d_hat, primed.
 N_MEMORY = 5
-
-FloatArray = NDArray[np.float64]
 
 
 @jit(cache=True, inline="always")

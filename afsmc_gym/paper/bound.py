@@ -40,11 +40,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.task import PAPER_INITIAL_STATE
 from afsmc_gym.signals import paper_disturbance, paper_reference
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number, whole_steps
 from afsmc_gym.vocabulary import JOINTS
 
@@ -60,7 +60,6 @@ __all__ = [
     "solve_grid",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The indices the bound can minimise.
 BOUND_INDICES = ("IAE", "ITAE")

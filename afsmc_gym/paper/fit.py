@@ -32,14 +32,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.sim.indices import horizon_key
 from afsmc_gym.sim.paper_tables import paper_table
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.vocabulary import INDICES, JOINTS
 
 if TYPE_CHECKING:
     pass
 
 __all__ = ["GridResult", "bound_grid", "grid_distance"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass

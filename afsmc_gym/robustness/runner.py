@@ -43,6 +43,7 @@ from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
 from afsmc_gym.sim.rollout import episode
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.vocabulary import INDICES, PolicyPredictor
 
 __all__ = [
@@ -57,7 +58,6 @@ __all__ = [
     "run_controllers",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Status of a run.
 OK, DIVERGED, SKIPPED = "ok", "diverged", "skipped"

@@ -32,6 +32,7 @@ from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.task import PAPER_INITIAL_STATE
 from afsmc_gym.robustness.config import PLANT_FIELDS, RobustnessConfig
 from afsmc_gym.signals import NoiseSignal, Signal, Sinusoid, SquareWave, Step, Zero
+from afsmc_gym.typing import FloatArray
 
 __all__ = [
     "PIECEWISE_SHAPES",
@@ -43,7 +44,6 @@ __all__ = [
     "nominal_scenario",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Shapes the env samples once per plant step, at its midpoint (all of them: the sinusoid is held, see HeldSine).
 PIECEWISE_SHAPES: frozenset[str] = frozenset({"square", "sine", "noise", "step", "none"})

@@ -20,10 +20,10 @@ from afsmc_gym.envs.tables import SignalTable
 from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, closed_loop
 from afsmc_gym.kernels.plant import PlantArrays
 from afsmc_gym.observation import OBS_DIM
+from afsmc_gym.typing import FloatArray
 
 __all__ = ["DIVERGED", "NON_FINITE_TORQUE", "RUNNING", "LoopResult", "PlantState", "run_closed_loop"]
 
-FloatArray = NDArray[np.float64]
 
 #: Table entries (floats) of the signals fetched for one chunk of steps (it bounds the chunk's memory).
 CHUNK_ENTRIES = 1 << 21

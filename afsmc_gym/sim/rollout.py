@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
 
 from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
 from afsmc_gym.sim.indices import Indices, horizon_key
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import whole_steps
 from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
 
@@ -37,7 +37,6 @@ if TYPE_CHECKING:
 
 __all__ = ["EpisodeStep", "Rollout", "episode", "horizon_steps", "simulate"]
 
-FloatArray = NDArray[np.float64]
 
 #: Steps between two progress callbacks.
 PROGRESS_CHUNK = 1024

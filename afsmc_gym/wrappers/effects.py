@@ -53,6 +53,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.signals import BLOCK
+from afsmc_gym.typing import FloatArray, IntArray
 from afsmc_gym.validation import check_number, whole_steps
 
 __all__ = [
@@ -80,8 +81,6 @@ __all__ = [
     "sensor_observation",
 ]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 #: The longest delay line, in control periods (100 s at 1 ms): a longer delay is a mistake, not a plant, and its
 #: ring buffer would take memory without bound (a delay of 1e12 periods asked for terabytes).

@@ -25,11 +25,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
+
+from afsmc_gym.typing import FloatArray
 
 __all__ = ["IndexReward", "IndexRewardWeights", "index_reward", "relative_weights"]
 
-FloatArray = NDArray[np.float64]
 _KEYS = ("iae", "itae", "isv")
 
 

@@ -39,6 +39,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from afsmc_gym.signals import Sinusoid
+from afsmc_gym.typing import FloatArray
 
 __all__ = [
     "AGENT_OBS_DTYPE",
@@ -49,7 +50,6 @@ __all__ = [
     "make_training_env",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The registered training env of the plain agents.
 TRAIN_ENV_ID = "TwoLinkTrackingTrain-v0"

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
 from afsmc_gym.robustness.leaderboard.protocol import Point, Protocol
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.wrappers.effects import (
     MEASUREMENT_STREAM,
     TORQUE_STREAM,
@@ -47,8 +48,6 @@ __all__ = ["Outcome", "Outcomes", "effect_settings", "predict_cost", "run_agent"
 
 #: Plant steps of the single-env run that :func:`run_controllers` times each controller's ``predict`` on.
 COST_STEPS = 2000
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass
