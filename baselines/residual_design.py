@@ -468,8 +468,9 @@ def train_variant(name: str, seed: int, out: Path = DESIGN_RUNS, timesteps: int 
 
 
 def run_designs(names: Sequence[str], seeds: Sequence[int], out: Path = DESIGN_RUNS) -> list[Path]:
-    """Train and score every design of ``names`` with every seed of ``seeds`` (design by design), skipping runs that
-    are scored already and scoring runs that finished without scores; a run folder left by an interrupted training
+    """Train and score (best and final model, :func:`score_run` without the intermediate checkpoints) every design of
+    ``names`` with every seed of ``seeds`` (design by design), skipping runs that are scored already and scoring runs
+    that finished without scores; a run folder left by an interrupted training
     (status not ``finished``) is removed and trained again. Returns the run folders."""
     bad = [n for n in names if n not in VARIANTS]
     if bad:
@@ -487,15 +488,16 @@ def run_designs(names: Sequence[str], seeds: Sequence[int], out: Path = DESIGN_R
                 shutil.rmtree(run)
             if not finished:
                 train_variant(name, seed, out)
-            score_run(run)
+            score_run(run, checkpoints=False)
             print(f"scored {run}", flush=True)
             done.append(run)
     return done
 
 
-def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
-    """Score a run's ``best_model.zip``, ``final_model.zip`` and checkpoints with the evaluation harness at 20 s and
-    100 s; writes and returns ``run/scores.json`` (``{"best": indices, "final": ..., "checkpoints": {steps: ...}}``)."""
+def score_run(run: Path, jobs: int = 1, checkpoints: bool = True) -> dict[str, Any]:
+    """Score a run's ``best_model.zip``, ``final_model.zip`` and (with ``checkpoints``) its checkpoints with the
+    evaluation harness at 20 s and 100 s; writes and returns ``run/scores.json`` (``{"best": indices, "final": ...,
+    "checkpoints": {steps: ...}}``; without ``checkpoints`` the final model is the one checkpoint, at its steps)."""
     from afsmc_gym.agents import register_agent_loader
     from afsmc_gym.sim import AgentSpec, evaluate
 
@@ -507,7 +509,7 @@ def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
 
     steps = int(yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["run"]["timesteps"])
     zips: dict[str, Path] = {"best": run / "best_model.zip"}
-    if ck.is_dir():
+    if ck.is_dir() and checkpoints:
         shutil.copy(run / "config.yaml", ck / "config.yaml")
         for z in sorted(ck.glob("model_*_steps.zip")):
             zips[z.stem.split("_")[1]] = z
@@ -522,6 +524,7 @@ def score_run(run: Path, jobs: int = 1) -> dict[str, Any]:
             slot[horizon] = joints
     if not out["final"]:
         out["final"] = out["checkpoints"][str(steps)]
+    out["checkpoints"].setdefault(str(steps), out["final"])
     (run / "scores.json").write_text(json.dumps(out, indent=1), encoding="utf-8")
     return out
 
