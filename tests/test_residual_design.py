@@ -18,6 +18,7 @@ from baselines.residual_design import (
     BEATS,
     TARGET,
     TODAY_PARAMS,
+    TUNED_FILE,
     BaseWarmupSAC,
     LayerNormCritic,
     VecIndexReward,
@@ -214,6 +215,20 @@ def test_study_designs_build() -> None:
     assert variant_config("ppo-today").n_timesteps == 160_000
     with pytest.raises(ValueError, match="unknown design"):
         variant_config("nope")
+    assert variant_config("ppo-w0").env_kwargs["reward_weights"] == [1.0, 0.0]
+    assert variant_config("ppo-short-1s").train_horizon == 1.0
+
+
+def test_tuned_design_is_the_committed_best_trial() -> None:
+    summary = json.loads(TUNED_FILE.read_text(encoding="utf-8"))
+    done = [t for t in summary["trials"] if t["state"] == "COMPLETE"]
+    assert summary["best"]["value"] == min(t["value"] for t in done)
+    assert summary["trials"][0]["params"] == TODAY_PARAMS  # trial 0 is today's set-up
+    p = summary["best"]["params"]
+    config = variant_config("ppo-tuned")
+    assert config.residual.residual_scale == (20.0 * p["scale_factor"], 10.0 * p["scale_factor"])  # type: ignore[union-attr]
+    assert config.hyperparams["learning_rate"] == p["learning_rate"] and config.n_timesteps == 160_000
+    assert config.hyperparams["policy_kwargs"]["net_arch"] == [p["net_width"]] * 2
 
 
 @pytest.mark.slow
