@@ -907,14 +907,19 @@ def _ms(mean: float, std: float) -> str:
 
 def study_table(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], model: str = "best") -> str:
     """The design study's table (markdown): per cell, the seed mean ± sample standard deviation (percentage points)
-    of the change against the base, rod1 / rod2, of ``model`` (``best`` or ``final``); ``n`` seeds."""
+    of the change against the base, rod1 / rod2, of ``model`` (``best`` or ``final``); ``n`` seeds, of which
+    "at base" are the base itself (every cell within 1e-9 relative: a best model that is the initial zero
+    residual)."""
     head = (
-        "| design | what changes | n | steps | wall (min) | 20 s IAE | 20 s ITAE | 20 s ISV | 100 s IAE | 100 s ITAE "
-        "| 100 s ISV | 20 s IAE sum | target |\n|" + "---|" * 13
+        "| design | what changes | n | at base | steps | wall (min) | 20 s IAE | 20 s ITAE | 20 s ISV | 100 s IAE "
+        "| 100 s ITAE | 100 s ISV | 20 s IAE sum | target |\n|" + "---|" * 14
     )
     lines = [head]
     for name, runs in study.items():
-        mean, std = mean_std(relative_per_seed(runs, base, model))
+        per_seed = relative_per_seed(runs, base, model)
+        mean, std = mean_std(per_seed)
+        at_base = int(np.sum(np.all(np.abs(per_seed) < 1e-9, axis=1)))
+        wall = np.mean([r["wall"] for r in runs]) / 60
         ind = _mean_indices([r["scores"][model] for r in runs])
         rel = relative(ind, base)
         what = VARIANTS[name][3] if name in VARIANTS else name
@@ -924,7 +929,7 @@ def study_table(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[
         for i in range(0, len(CELLS), 2):
             cells.append(f"{_ms(mean[i], std[i])} / {_ms(mean[i + 1], std[i + 1])}")
         lines.append(
-            f"| {name} | {what} | {len(runs)} | {runs[0]['steps']:,} | {np.mean([r['wall'] for r in runs]) / 60:.1f} | "
+            f"| {name} | {what} | {len(runs)} | {at_base} | {runs[0]['steps']:,} | {wall:.1f} | "
             + " | ".join(cells)
             + f" | {iae_sum} | {'met' if meets(rel, TARGET) else 'missed'} |"
         )

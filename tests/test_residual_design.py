@@ -412,4 +412,7 @@ def test_study_summary_round_trip_gives_the_same_tables(tmp_path: Path) -> None:
     # ppo-w0's IAE is 20 points below ppo-today's on every IAE cell, beyond the seed spread (0.70-0.72 vs 0.90-0.92)
     assert "| ppo-w0 | 3 | **-20** / **-20** | +0 / +0 | **-2** / **-2** | **-20** / **-20** |" in table
     assert "4 of 12" not in table and "8 of 12" in table  # IAE and ISV cells (8), not ITAE (equal)
-    assert "| -9 ± 1 / -9 ± 1 |" in study_table(study, base)  # ppo-today's IAE: -10, -9, -8 %
+    assert "| 3 | 0 | 10 | 1.0 | -9 ± 1 / -9 ± 1 |" in study_table(study, base)  # ppo-today's IAE: -10, -9, -8 %
+    study["ppo-w0"][1]["scores"] = {"best": base}  # one seed's best model is the base itself
+    (row,) = [line for line in study_table(study, base).splitlines() if line.startswith("| ppo-w0 |")]
+    assert "| 3 | 1 | 10 |" in row
