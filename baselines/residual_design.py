@@ -1119,11 +1119,41 @@ def _ordered(study: Mapping[str, list[dict[str, Any]]]) -> dict[str, list[dict[s
     return {n: sorted(study[n], key=lambda r: r["seed"]) for n in sorted(study, key=lambda n: order.get(n, len(order)))}
 
 
+def fill_doc(text: str, tables: Mapping[str, str]) -> str:
+    """``text`` with the block between ``<!-- TABLE:key -->`` and ``<!-- /TABLE:key -->`` (or after a lone
+    ``<!-- TABLE:key -->``) replaced by ``tables[key]``, for every key; ``ValueError`` for a key without a marker."""
+    for key, table in tables.items():
+        start, end = f"<!-- TABLE:{key} -->", f"<!-- /TABLE:{key} -->"
+        if start not in text:
+            raise ValueError(f"no {start} marker in the page")
+        block = f"{start}\n{table}\n{end}"
+        if end in text:
+            i, j = text.index(start), text.index(end, text.index(start)) + len(end)
+            text = text[:i] + block + text[j:]
+        else:
+            text = text.replace(start, block, 1)
+    return text
+
+
+def report_tables(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any]) -> dict[str, str]:
+    """The page's tables by marker key: ``best``, ``final``, ``compare`` (with ``ppo-today`` scored), ``beat``."""
+    tables = {"best": study_table(study, base, "best"), "final": study_table(study, base, "final")}
+    if "ppo-today" in study:
+        tables["compare"] = compare_table(study, base)
+    tables["beat"] = beat_table(study, base)
+    return tables
+
+
 def report(
-    runs: Path = DESIGN_RUNS, figures: Path = Path("docs/figures"), summary: Path | None = None, write: bool = False
+    runs: Path = DESIGN_RUNS,
+    figures: Path = Path("docs/figures"),
+    summary: Path | None = None,
+    write: bool = False,
+    doc: Path | None = None,
 ) -> str:
     """The study's tables (markdown) and figures from the scored runs under ``runs`` (or from the committed
-    ``summary`` file); ``write`` also writes the summary file (:data:`SUMMARY_FILE`) from the runs."""
+    ``summary`` file); ``write`` also writes the summary file (:data:`SUMMARY_FILE`) from the runs, ``doc`` fills
+    the tables into that page's markers (:func:`fill_doc`)."""
     study = _ordered(load_summary(summary) if summary is not None else load_study(runs))
     if not study:
         raise FileNotFoundError(f"no scored runs under {runs} (run `score` first)")
@@ -1137,11 +1167,10 @@ def report(
     if off:
         plot_curves(study, base, figures / "residual_offpolicy.png", off)
     plot_front(study, base, figures / "residual_front.png")
-    parts = [study_table(study, base, "best"), study_table(study, base, "final")]
-    if "ppo-today" in study:
-        parts.append(compare_table(study, base))
-    parts.append(beat_table(study, base))
-    return "\n\n".join(parts)
+    tables = report_tables(study, base)
+    if doc is not None:
+        doc.write_text(fill_doc(doc.read_text(encoding="utf-8"), tables), encoding="utf-8")
+    return "\n\n".join(tables.values())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -1160,6 +1189,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--figures", default="docs/figures")
     r.add_argument("--summary", default=None, help=f"read the study from this summary file (e.g. {SUMMARY_FILE.name})")
     r.add_argument("--write-summary", action="store_true", help=f"write {SUMMARY_FILE} from the runs")
+    r.add_argument("--doc", default=None, help="fill the tables into this page's markers (docs/residual.md)")
     q = sub.add_parser("run", help="train and score designs over seeds (resumable)")
     q.add_argument("names", nargs="+", choices=list(VARIANTS))
     q.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -1191,7 +1221,8 @@ def main(argv: list[str] | None = None) -> int:
         run_designs(ns.names, ns.seeds, Path(ns.out))
     elif ns.cmd == "report":
         summary = None if ns.summary is None else Path(ns.summary)
-        print(report(Path(ns.runs), Path(ns.figures), summary, ns.write_summary))
+        doc = None if ns.doc is None else Path(ns.doc)
+        print(report(Path(ns.runs), Path(ns.figures), summary, ns.write_summary, doc))
     else:
         for name, (file, _res, _top, what) in VARIANTS.items():
             print(f"{name:20s} {file:24s} {what}")

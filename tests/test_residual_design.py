@@ -25,6 +25,7 @@ from baselines.residual_design import (
     aligned_reward,
     beyond_spread,
     compare_table,
+    fill_doc,
     held_out_indices,
     load_summary,
     mean_std,
@@ -416,3 +417,16 @@ def test_study_summary_round_trip_gives_the_same_tables(tmp_path: Path) -> None:
     study["ppo-w0"][1]["scores"] = {"best": base}  # one seed's best model is the base itself
     (row,) = [line for line in study_table(study, base).splitlines() if line.startswith("| ppo-w0 |")]
     assert "| 3 | 1 | 10 |" in row
+
+
+def test_fill_doc_replaces_the_marked_tables_and_can_refill_them() -> None:
+    page = "intro\n<!-- TABLE:best -->\n\nmiddle\n<!-- TABLE:beat -->\nend\n"
+    once = fill_doc(page, {"best": "| a |", "beat": "| b |"})
+    assert once == (
+        "intro\n<!-- TABLE:best -->\n| a |\n<!-- /TABLE:best -->\n\nmiddle\n"
+        "<!-- TABLE:beat -->\n| b |\n<!-- /TABLE:beat -->\nend\n"
+    )
+    twice = fill_doc(once, {"best": "| c |\n| d |"})
+    assert "| a |" not in twice and "| c |\n| d |\n<!-- /TABLE:best -->" in twice and "| b |" in twice
+    with pytest.raises(ValueError, match="no <!-- TABLE:final --> marker"):
+        fill_doc(page, {"final": "x"})
