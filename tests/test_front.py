@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from afsmc_gym.paper.bound import BoundTable, HeldTorque
+from afsmc_gym.paper.bound import BoundTable, HeldTorque, PointFloor
 from afsmc_gym.paper.pareto import dominated, dominates, dominators, non_dominated
 
 # ---------------------------------------------------------------------- dominance (pure, no solver)
@@ -114,6 +114,8 @@ def test_held_torque_holds_each_torque_for_its_period() -> None:
 
 # ---------------------------------------------------------------------- the bound, solved (CasADi)
 HORIZON = 2.0
+#: The receding horizon's energy prices in its test (IAE per N^2 m^2 s).
+RH_PRICES = (1e-3, 1e-3)
 
 
 @pytest.fixture(scope="module")
@@ -140,6 +142,14 @@ def problem():  # type: ignore[no-untyped-def]
     from afsmc_gym.paper.bound import BoundProblem
 
     return BoundProblem(HORIZON, "IAE")
+
+
+@pytest.fixture(scope="module")
+def problem_itae():  # type: ignore[no-untyped-def]
+    pytest.importorskip("casadi", reason="the clairvoyant bound needs the extra [mpc] (casadi)")
+    from afsmc_gym.paper.bound import BoundProblem
+
+    return BoundProblem(HORIZON, "ITAE")
 
 
 def test_short_bound_converges_and_the_env_reproduces_it(problem) -> None:  # type: ignore[no-untyped-def]
@@ -175,6 +185,33 @@ def test_no_controller_lies_below_the_bound_at_its_energy(problem, controllers_2
             assert sj.env[j]["IAE"] < ind[j]["IAE"], (name, j, sj.env[j]["IAE"], ind[j]["IAE"])
 
 
+def test_itae_objective_is_the_time_weighted_trapezoid(problem, problem_itae) -> None:  # type: ignore[no-untyped-def]
+    sol = problem_itae.solve((2000.0, 300.0), (1.0, 1.0))
+    assert sol.status == "Solve_Succeeded", sol.status
+    assert sol.index == "ITAE" and sol.within_budgets()
+    for j in ("rod1", "rod2"):
+        # the NLP samples |e| every 10 ms, the env every 1 ms: they agree to 1e-4 (measured 2e-5 on this problem)
+        assert sol.env[j]["ITAE"] == pytest.approx(sol.predicted[j]["ITAE"], abs=1e-4)
+    other = problem.solve((2000.0, 300.0), (1.0, 1.0))
+
+    def total(s: object, i: str) -> float:
+        return s.env["rod1"][i] + s.env["rod2"][i]  # type: ignore[attr-defined]
+
+    # the ITAE optimum has the lower ITAE sum, the IAE optimum of the same budgets the lower IAE sum
+    assert total(sol, "ITAE") < total(other, "ITAE")
+    assert total(sol, "IAE") > total(other, "IAE")
+
+
+def test_no_controller_lies_below_the_itae_bound_at_its_energy(problem_itae, controllers_2s) -> None:  # type: ignore[no-untyped-def]
+    for name, ind in controllers_2s.items():
+        budgets = (ind["rod1"]["ISV"], ind["rod2"]["ISV"])
+        sol = problem_itae.solve(budgets, (1.0, 1.0))
+        assert sol.converged, (name, sol.status)
+        assert sol.within_budgets(), name
+        bound = sol.env["rod1"]["ITAE"] + sol.env["rod2"]["ITAE"]
+        assert bound < ind["rod1"]["ITAE"] + ind["rod2"]["ITAE"], (name, bound, ind)
+
+
 def test_bad_budgets_raise(problem) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ValueError, match="budgets"):
         problem.solve((2000.0,), (1.0, 1.0))
@@ -182,6 +219,53 @@ def test_bad_budgets_raise(problem) -> None:  # type: ignore[no-untyped-def]
         problem.solve((2000.0, -1.0), (1.0, 1.0))
     with pytest.raises(ValueError, match="weights must not both be 0"):
         problem.solve((2000.0, 300.0), (0.0, 0.0))
+
+
+def test_point_floor_is_the_least_point_within_the_energy() -> None:
+    floor = PointFloor.from_receding(
+        {
+            "solutions": [
+                {"weights": [1.0, 1.0], "env": {"100": _solution((1000.0, 200.0), (0.5, 0.2))["env"]}},
+                {"weights": [1.0, 1.0], "env": {"100": _solution((3000.0, 300.0), (0.3, 0.1))["env"]}},
+                {"weights": [1.0, 1.0], "env": {"20": _solution((900.0, 100.0), (0.01, 0.01))["env"]}},  # not 100
+            ]
+        },
+        "100",
+    )
+    assert len(floor.solutions) == 2
+    assert floor.least("sum", 1000.0, 200.0) == pytest.approx(0.7, rel=1e-15)
+    assert floor.least("sum", 2999.0, 1e6) == pytest.approx(0.7, rel=1e-15)  # the second is over its ISV_1
+    assert floor.least("rod1", 5000.0, 400.0) == pytest.approx(0.3, rel=1e-15)
+    assert floor.least("sum", 999.0, 1e6) is None  # no point within: no floor, no ratio
+    with pytest.raises(ValueError, match="what must be"):
+        floor.least("rod3", 1.0, 1.0)
+
+
+def test_receding_horizon_plays_on_the_env_and_no_controller_lies_below_it(controllers_2s) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("casadi", reason="the clairvoyant receding horizon needs the extra [mpc] (casadi)")
+    from afsmc_gym.paper.bound import RecedingHorizon
+
+    rh = RecedingHorizon(HORIZON, window=1.0, apply=0.5)
+    # a price high enough that the run spends less energy than most controllers here on both joints
+    sol = rh.run(RH_PRICES, (1.0, 1.0))
+    assert sol.converged, sol.status_counts()
+    assert len(sol.statuses) == 4  # 2 s in steps of 0.5 s
+    assert np.all(np.abs(sol.u) <= 100.0)
+    (env,) = sol.env.values()
+    # the replay of the torques played scores exactly what the env reported while the receding horizon played
+    for j in ("rod1", "rod2"):
+        for i in ("IAE", "ITAE", "ISV"):
+            assert env[j][i] == sol.played[j][i], (j, i)
+    compared = 0
+    for name, ind in controllers_2s.items():
+        if ind["rod1"]["ISV"] >= env["rod1"]["ISV"] and ind["rod2"]["ISV"] >= env["rod2"]["ISV"]:
+            compared += 1
+            assert env["rod1"]["IAE"] + env["rod2"]["IAE"] < ind["rod1"]["IAE"] + ind["rod2"]["IAE"], name
+    assert compared >= 3, compared  # the comparison is not empty
+    with pytest.raises(ValueError, match="apply"):
+        RecedingHorizon(HORIZON, window=0.5, apply=1.0)
+    with pytest.raises(ValueError, match="prices"):
+        rh.run((1e-3,), (1.0, 1.0))
 
 
 # ---------------------------------------------------------------------- the front's analysis on synthetic points

@@ -107,6 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
     ft.add_argument("--no-progress", action="store_true", help="print nothing while the grids run")
     wu = sub.add_parser("warmup", help="compile every kernel into numba's cache (the install step runs it)")
     wu.add_argument("--quiet", action="store_true", help="print nothing")
+    wu.add_argument(
+        "--mpc",
+        action="store_true",
+        help="also build NMPC's generated C code for NMPC and NMPC-plain into ~/.cache/afsmc_gym/nmpc (needs the "
+        "extra [mpc] and gcc; minutes the first time, cached by content after)",
+    )
     from afsmc_gym.cli.robustness import add_subparser as add_robustness
 
     add_robustness(sub)
@@ -209,6 +215,16 @@ def _warmup(args: argparse.Namespace) -> int:
     seconds = warmup(verbose=not args.quiet)
     if not args.quiet:
         print(f"afsmc-gym warmup: {len(seconds)} kernels in {sum(seconds.values()):.1f} s", file=sys.stderr)
+    if args.mpc:
+        import time
+
+        from afsmc_gym.controllers import make_controller
+
+        for name in ("NMPC", "NMPC-plain"):
+            t0 = time.perf_counter()
+            make_controller(name)  # builds (or finds in the cache) the generated C of its solver
+            if not args.quiet:
+                print(f"afsmc-gym warmup: {name} built in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
 

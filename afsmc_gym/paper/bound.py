@@ -54,8 +54,12 @@ __all__ = [
     "BoundSolution",
     "BoundTable",
     "HeldTorque",
+    "PointFloor",
+    "RecedingHorizon",
+    "RecedingSolution",
     "require_casadi",
     "score_on_env",
+    "score_on_env_at",
     "solve_bound",
     "solve_grid",
 ]
@@ -461,20 +465,27 @@ def score_on_env(
     """Play the torques ``u`` (N, 2), each held over ``control_period``, on ``TwoLinkTracking-v0`` (the paper's
     scenario, control period ``plant_step``, true plant and disturbance) and score them with the env's indices
     at ``horizon`` s: joint -> index -> value."""
+    (ind,) = score_on_env_at(u, control_period, [horizon], plant_step=plant_step).values()
+    return ind
+
+
+def score_on_env_at(
+    u: FloatArray, control_period: float, horizons: Sequence[float], *, plant_step: float = 1e-3
+) -> dict[str, dict[str, dict[str, float]]]:
+    """:func:`score_on_env` at several ``horizons`` from one episode: horizon key (``"20"``) -> joint -> index."""
     import gymnasium as gym
 
     from afsmc_gym.sim.rollout import simulate
 
     hold = whole_steps(control_period, plant_step, what="control_period", unit="plant steps")
-    env = gym.make("TwoLinkTracking-v0", control_period=plant_step, horizon=horizon)
+    env = gym.make("TwoLinkTracking-v0", control_period=plant_step, horizon=max(horizons))
     try:
-        roll = simulate(HeldTorque(u, hold), env, [horizon], raw_observation=True, record=False, seed=0)
+        roll = simulate(HeldTorque(u, hold), env, list(horizons), raw_observation=True, record=False, seed=0)
     finally:
         env.close()
     if roll.diverged_at is not None:
         raise ValueError(f"the torque sequence diverges on the env at t = {roll.diverged_at:g} s")
-    (ind,) = roll.indices.values()
-    return {j: dict(ind[j]) for j in JOINTS}
+    return {h: {j: dict(ind[j]) for j in JOINTS} for h, ind in roll.indices.items()}
 
 
 def solve_grid(
@@ -514,6 +525,254 @@ def solve_grid(
                         f"ISV = ({e['rod1']['ISV']:.1f}, {e['rod2']['ISV']:.1f})"
                     )
     return out
+
+
+# ---------------------------------------------------------------------- the clairvoyant receding horizon (100 s)
+@dataclass
+class RecedingSolution:
+    """One clairvoyant receding-horizon run (:class:`RecedingHorizon`): its energy prices and weights, every
+    window's Ipopt status, the torques played and the env's indices at each scored horizon."""
+
+    horizon: float
+    window: float
+    apply: float
+    prices: tuple[float, float]
+    weights: tuple[float, float]
+    statuses: list[str]
+    iterations: list[int]
+    solve_seconds: float
+    u: FloatArray
+    #: horizon key -> joint -> index, the torques played on the env (the run itself is on the env).
+    env: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+    #: The env's own running indices at the end of the run (joint -> index), as the env's info reported them
+    #: while the receding horizon played: the replay in :attr:`env` must give the same at the horizon.
+    played: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        """Whether every window's solve converged (:data:`CONVERGED`)."""
+        return bool(self.statuses) and all(st in CONVERGED for st in self.statuses)
+
+    def status_counts(self) -> dict[str, int]:
+        """How many windows ended with each Ipopt status."""
+        out: dict[str, int] = {}
+        for st in self.statuses:
+            out[st] = out.get(st, 0) + 1
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready record (without the torques)."""
+        return {
+            "horizon": self.horizon,
+            "window": self.window,
+            "apply": self.apply,
+            "prices": list(self.prices),
+            "weights": list(self.weights),
+            "windows": len(self.statuses),
+            "statuses": self.status_counts(),
+            "converged": self.converged,
+            "iterations": int(sum(self.iterations)),
+            "solve_seconds": round(self.solve_seconds, 3),
+            "env": self.env,
+        }
+
+
+class RecedingHorizon:
+    """A clairvoyant receding-horizon controller: the bound's problem (true plant, known disturbance and reference,
+    torque held over each 10 ms period, ``|u| <= 100``) over a window of ``window`` s from the env's actual state,
+    with the energy priced instead of budgeted,
+
+        minimise  sum_i  w_i IAE_i(window) + rho_i ISV_i(window),
+
+    re-planned every ``apply`` s and played on the env (the first ``apply`` s of each plan, then a new plan from
+    the state the env reached). It knows what no causal controller may (the plant, the disturbance ahead), so
+    its run is a clairvoyant *achievable* point: an upper estimate of the least IAE at its energy, not a proof
+    that nothing does better. Over 100 s it replaces the full-horizon NLP, whose 10 ms open-loop torque does not
+    reproduce on the env's 1 ms plant (the re-planning from the env's state removes that drift). The windows are
+    multiple shooting as in :class:`BoundProblem` (``nlp_substeps`` RK4 steps per period, |e| by slacks, the
+    trapezoid rule), each warm-started from the previous plan shifted by ``apply``.
+    """
+
+    def __init__(
+        self,
+        horizon: float = 100.0,
+        *,
+        window: float = 3.0,
+        apply: float = 1.0,
+        control_period: float = 0.01,
+        nlp_substeps: int = 1,
+        plant_step: float = 1e-3,
+        params: PlantParams | None = None,
+        max_iter: int = 500,
+        tol: float = 1e-8,
+        jit: bool = True,
+    ) -> None:
+        ca = require_casadi()
+        self.horizon = float(check_number(horizon, "horizon", positive=True))
+        self.window = float(check_number(window, "window", positive=True))
+        self.apply = float(check_number(apply, "apply", positive=True))
+        if self.apply > self.window:
+            raise ValueError(f"apply ({apply!r} s) must not exceed the window ({window!r} s)")
+        self.control_period = float(check_number(control_period, "control_period", positive=True))
+        self.plant_step = float(check_number(plant_step, "plant_step", positive=True))
+        self.hold = whole_steps(self.control_period, self.plant_step, what="control_period", unit="plant steps")
+        check_number(nlp_substeps, "nlp_substeps", integer=True, minimum=1, allow_str=False)
+        self.nlp_substeps = m = int(nlp_substeps)
+        self.n_total = whole_steps(self.horizon, self.control_period, what="horizon")
+        self.n_w = n_w = whole_steps(self.window, self.control_period, what="window")
+        self.n_apply = whole_steps(self.apply, self.control_period, what="apply")
+        self.params = params or PlantParams()
+        self._a = a = self.params.coefficients()
+        h = self.control_period / m
+        # the scenario over the horizon and one window beyond it (the last plans look ahead of the horizon)
+        span = (self.n_total + n_w) * self.control_period
+        yd, _, _ = _scenario(span, h)
+        _, dist_env, _ = _scenario(span, self.plant_step)
+        ratio = round(h / self.plant_step) if h >= self.plant_step else 1
+        dist = dist_env[::ratio] if ratio > 1 else _scenario(span, h)[1]
+        n_all = self.n_total + n_w
+        self._d_all = dist.reshape(n_all, 2 * m).T
+        self._y_all = yd[1:].reshape(n_all, 2 * m).T
+        self.interval = _interval_function(ca, a, h, m)
+        if jit:
+            self.interval = _compiled(ca, self.interval)
+        self._fmap = fmap = self.interval.map(n_w)
+
+        opti = ca.Opti()
+        self._opti = opti
+        self._xs = xs = opti.variable(4, n_w + 1)
+        self._us = us = opti.variable(2, n_w)
+        self._ss = ss = opti.variable(2 * m, n_w)
+        self._x0 = x0 = opti.parameter(4)
+        self._d = d = opti.parameter(2 * m, n_w)
+        self._y = y = opti.parameter(2 * m, n_w)
+        self._prices = prices = opti.parameter(2)
+        self._weights = weights = opti.parameter(2)
+        x_end, errs = fmap(xs[:, :-1], us, d, y)
+        opti.subject_to(xs[:, 0] == x0)
+        opti.subject_to(xs[:, 1:] == x_end)
+        opti.subject_to(ca.vec(ss - errs) >= 0)
+        opti.subject_to(ca.vec(ss + errs) >= 0)
+        opti.subject_to(opti.bounded(-MAX_TORQUE, ca.vec(us), MAX_TORQUE))
+        tw = np.full(n_w * m, h)
+        tw[-1] = 0.5 * h
+        w_mat = ca.DM(tw.reshape(n_w, m).T)
+        cost = 0
+        for c in range(2):
+            cost = cost + weights[c] * ca.sum1(ca.sum2(w_mat * ss[c::2, :]))
+            cost = cost + prices[c] * self.control_period * ca.sumsqr(us[c, :])
+        opti.minimize(cost)
+        opti.solver(
+            "ipopt",
+            {"print_time": False},
+            {"print_level": 0, "max_iter": int(max_iter), "tol": float(tol), "sb": "yes"},
+        )
+
+    def _inverse_dynamics(self, k0: int, x0: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """A first guess for the window starting at period ``k0``: the reference and its inverse dynamics with the
+        disturbance cancelled, from ``x0``."""
+        from afsmc_gym.dynamics import coriolis_matrix, mass_matrix
+
+        t = (k0 + np.arange(self.n_w + 1, dtype=np.float64)) * self.control_period
+        yd, dyd, ddyd = paper_reference().evaluate(t)
+        xs = np.stack([yd[:, 0], dyd[:, 0], yd[:, 1], dyd[:, 1]], axis=-1)
+        xs[0] = x0
+        dd = self._d_all[:2, k0 : k0 + self.n_w].T
+        mm = mass_matrix(xs[:-1, 2], self._a)
+        cc = coriolis_matrix(xs[:-1], self._a)
+        u = np.einsum("nij,nj->ni", mm, ddyd[:-1] - dd) + np.einsum("nij,nj->ni", cc, xs[:-1][:, 1::2])
+        return xs.T.copy(), np.clip(u, -MAX_TORQUE, MAX_TORQUE).T.copy()
+
+    def run(
+        self,
+        prices: Sequence[float],
+        weights: Sequence[float] = (1.0, 1.0),
+        *,
+        score_horizons: Sequence[float] | None = None,
+        progress: Callable[[str], None] | None = None,
+    ) -> RecedingSolution:
+        """Play the receding horizon with energy ``prices`` (rho_1, rho_2; IAE per N^2 m^2 s) and joint ``weights``
+        on ``TwoLinkTracking-v0`` for :attr:`horizon` s, and score the torques played at ``score_horizons``
+        (default: the horizon) with the env's indices. A window that does not converge is played as Ipopt left it
+        and its status is kept; torques that make the env diverge raise ``ValueError``."""
+        import gymnasium as gym
+
+        rho = _check_pair(prices, "prices", positive=False)
+        w = _check_pair(weights, "weights", positive=False)
+        if w[0] + w[1] <= 0.0:
+            raise ValueError(f"weights must not both be 0, got {weights!r}")
+        opti = self._opti
+        opti.set_value(self._prices, rho)
+        opti.set_value(self._weights, w)
+        env = gym.make("TwoLinkTracking-v0", control_period=self.plant_step, horizon=self.horizon)
+        statuses: list[str] = []
+        iters: list[int] = []
+        u_played = np.zeros((self.n_total, 2))
+        elapsed = 0.0
+        try:
+            env.reset(seed=0)
+            base = env.unwrapped
+            x = np.asarray(base.state, dtype=np.float64).copy()
+            k = 0
+            plan: tuple[FloatArray, FloatArray] | None = None
+            while k < self.n_total:
+                if plan is None:
+                    x_init, u_init = self._inverse_dynamics(k, x)
+                else:
+                    xp, up = plan
+                    s = self.n_apply
+                    x_init = np.concatenate([xp[:, s:], np.repeat(xp[:, -1:], s, axis=1)], axis=1)
+                    u_init = np.concatenate([up[:, s:], np.repeat(up[:, -1:], s, axis=1)], axis=1)
+                    x_init[:, 0] = x
+                d_k = self._d_all[:, k : k + self.n_w]
+                y_k = self._y_all[:, k : k + self.n_w]
+                opti.set_value(self._x0, x)
+                opti.set_value(self._d, d_k)
+                opti.set_value(self._y, y_k)
+                opti.set_initial(self._xs, x_init)
+                opti.set_initial(self._us, u_init)
+                e_init = np.asarray(self._fmap(x_init[:, :-1], u_init, d_k, y_k)[1])
+                opti.set_initial(self._ss, np.abs(e_init) + 1e-3)
+                t0 = time.perf_counter()
+                sol = opti.solve_limited()
+                elapsed += time.perf_counter() - t0
+                stats = opti.stats()
+                statuses.append(str(stats.get("return_status", "unknown")))
+                iters.append(int(stats.get("iter_count", -1)))
+                xp = np.asarray(sol.value(self._xs), dtype=np.float64).reshape(4, self.n_w + 1)
+                up = np.asarray(sol.value(self._us), dtype=np.float64).reshape(2, self.n_w)
+                plan = (xp, up)
+                n = min(self.n_apply, self.n_total - k)
+                for j in range(n):
+                    torque = up[:, j].copy()
+                    u_played[k + j] = torque
+                    for _ in range(self.hold):
+                        _, _, _, _, info = env.step(torque)
+                x = np.asarray(base.state, dtype=np.float64).copy()
+                if not np.all(np.isfinite(x)):
+                    raise ValueError(f"the receding horizon diverges on the env at t = {base.time:g} s")
+                k += n
+                if progress is not None:
+                    progress(f"t = {k * self.control_period:g} s: {statuses[-1]} in {iters[-1]} it")
+        finally:
+            env.close()
+        out = RecedingSolution(
+            horizon=self.horizon,
+            window=self.window,
+            apply=self.apply,
+            prices=rho,
+            weights=w,
+            statuses=statuses,
+            iterations=iters,
+            solve_seconds=elapsed,
+            u=u_played,
+            played={
+                j: {i: float(np.asarray(info[i])[c]) for i in ("IAE", "ITAE", "ISV")} for c, j in enumerate(JOINTS)
+            },
+        )
+        horizons = list(score_horizons) if score_horizons is not None else [self.horizon]
+        out.env = score_on_env_at(u_played, self.control_period, horizons, plant_step=self.plant_step)
+        return out
 
 
 # ---------------------------------------------------------------------- the committed table and its interpolation
@@ -623,9 +882,57 @@ class BoundTable:
             raise ValueError(f"a bound table needs horizon, index, budgets1, budgets2, solutions: {exc}") from exc
 
 
+class PointFloor(BoundTable):
+    """A floor made of achievable points rather than of a budget grid (the 100 s clairvoyant receding horizon,
+    :class:`RecedingHorizon`): :meth:`least` is the least env-scored value of ``what`` over the points whose ISV
+    is within ``(B1, B2)`` on both joints, a step floor with no interpolation (None when no point is within).
+    Every point is an env trajectory of a clairvoyant controller, so the floor is an upper estimate of the least
+    IAE at that energy. ``budgets1``/``budgets2`` are the points' own ISVs (sorted)."""
+
+    def usable(self, what: str) -> list[dict[str, Any]]:
+        """The points scored on the env (whatever their windows' statuses: each is a trajectory the env ran), for
+        a joint only those whose weights favour it at least as much as the other joint."""
+        if what not in (*JOINTS, "sum"):
+            raise ValueError(f"what must be one of {[*JOINTS, 'sum']}, got {what!r}")
+        ok = [s for s in self.solutions if s.get("env")]
+        if what == "sum":
+            return ok
+        c = JOINTS.index(what)
+        return [s for s in ok if s["weights"][1 - c] <= s["weights"][c]]
+
+    def least(self, what: str, isv1: float, isv2: float) -> float | None:
+        """The least ``what`` ("rod1", "rod2", "sum") over the points within the ISV ``(isv1, isv2)``, or None."""
+        best: float | None = None
+        for s in self.usable(what):
+            e = s["env"]
+            if e["rod1"]["ISV"] > isv1 * (1.0 + 1e-6) or e["rod2"]["ISV"] > isv2 * (1.0 + 1e-6):
+                continue
+            v = e["rod1"][self.index] + e["rod2"][self.index] if what == "sum" else e[what][self.index]
+            best = v if best is None or v < best else best
+        return best
+
+    @classmethod
+    def from_receding(cls, data: Mapping[str, Any], horizon_key: str) -> PointFloor:
+        """The floor at ``horizon_key`` (IAE) from bound.json's ``"receding"`` entry (its runs' env indices at that
+        horizon; the runs that were not scored there are left out)."""
+        sols = []
+        for run in data.get("solutions", []):
+            env = run.get("env", {}).get(horizon_key)
+            if env:
+                sols.append({**run, "env": env, "budgets": [env["rod1"]["ISV"], env["rod2"]["ISV"]]})
+        return cls(
+            horizon=float(horizon_key),
+            index="IAE",
+            budgets1=sorted(s["budgets"][0] for s in sols),
+            budgets2=sorted(s["budgets"][1] for s in sols),
+            solutions=sols,
+        )
+
+
 def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
     """The bound tables of a bound JSON by (horizon key, index): ``{("20", "IAE"): BoundTable, ...}``; the 20 s
-    table holds the trade's solutions too."""
+    tables hold the trade's solutions too (by their index), and the 100 s IAE floor is the :class:`PointFloor` of
+    the clairvoyant receding horizon's runs (``"receding"``)."""
     from afsmc_gym.sim.indices import horizon_key
 
     data = json.loads(Path(path).read_text(encoding="utf-8"))
@@ -633,25 +940,33 @@ def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
     trade = data.get("trade")
     if trade:
         # the trade's solutions are solutions of the same problem: they count at every node whose budgets hold them
-        key = (horizon_key(float(trade["horizon"])), "IAE")
-        if key in tables:
-            tables[key].solutions = [*tables[key].solutions, *trade["solutions"]]
+        for sol in trade["solutions"]:
+            key = (horizon_key(float(trade["horizon"])), str(sol.get("index", "IAE")))
+            if key in tables:
+                tables[key].solutions = [*tables[key].solutions, sol]
+    receding = data.get("receding")
+    if receding:
+        # the 100 s floor: the clairvoyant receding horizon's runs, scored at 100 s (not at 20 s: there the
+        # full-horizon bound is the floor, and the runs' 20 s prefixes are its calibration)
+        key = (horizon_key(float(receding["horizon"])), "IAE")
+        if key not in tables:
+            tables[key] = PointFloor.from_receding(receding, key[0])
     return tables
 
 
 # ---------------------------------------------------------------------- the committed JSON
-#: The budget grids (N^2 m^2 s per joint) and weights of docs/front/bound.json, per horizon key. The grids span
-#: the ISV of the paper's rows and most controllers and agents (by factors of 2 to 3); 100 s has the sum's
-#: weights only, on a 2 x 2 grid (a 100 s solve costs about five 20 s solves).
-DEFAULT_GRIDS: dict[str, dict[str, Any]] = {
-    "20": {
+#: The budget grids (N^2 m^2 s per joint) and weights of docs/front/bound.json, per (horizon key, index). The IAE
+#: grid spans the ISV of the paper's rows and most controllers and agents (by factors of 2 to 3); the ITAE grid is
+#: 3 x 3 with equal weights only (its trade between the joints is traced at VUFSW-fit's ISV).
+DEFAULT_GRIDS: dict[tuple[str, str], dict[str, Any]] = {
+    ("20", "IAE"): {
         "budgets1": [1000.0, 2000.0, 4000.0, 8000.0],
         "budgets2": [150.0, 400.0, 1000.0, 2500.0],
         "weights": [[1.0, 1.0], [1.0, 0.001], [0.001, 1.0]],
     },
-    "100": {
-        "budgets1": [6000.0, 18000.0],
-        "budgets2": [1000.0, 4000.0],
+    ("20", "ITAE"): {
+        "budgets1": [1000.0, 3000.0, 8000.0],
+        "budgets2": [150.0, 500.0, 2500.0],
         "weights": [[1.0, 1.0]],
     },
 }
@@ -667,14 +982,15 @@ def _key(sol: Mapping[str, Any]) -> tuple[Any, ...]:
 
 def write_bound(
     path: str | Path,
-    horizons: Sequence[str] = ("20", "100"),
+    horizons: Sequence[str] = ("20",),
     *,
+    indices: Sequence[str] = ("IAE",),
     trade_budgets: tuple[float, float] | None = None,
     cold: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Solve the grids of :data:`DEFAULT_GRIDS` for ``horizons`` (IAE) and the :data:`TRADE_WEIGHTS` at
-    ``trade_budgets`` (20 s), writing ``path`` after every solve; solves already in ``path`` (same horizon,
+    """Solve the grids of :data:`DEFAULT_GRIDS` for ``horizons`` and ``indices`` and the :data:`TRADE_WEIGHTS` at
+    ``trade_budgets`` (20 s, each index), writing ``path`` after every solve; solves already in ``path`` (same horizon,
     index, budgets, weights) are kept, not redone (the file is the cache). ``cold``: every grid solve starts from
     the reference's inverse dynamics instead of its neighbour's solution. Returns the file's content."""
     from afsmc_gym.io import atomic_write
@@ -707,15 +1023,18 @@ def write_bound(
         elif progress is not None:
             e = sol.env
             progress(
-                f"{nlp.horizon:g} s w={tuple(w)} B={budgets}: {sol.status} in {sol.iterations} it, "
+                f"{nlp.horizon:g} s {nlp.index} w={tuple(w)} B={budgets}: {sol.status} in {sol.iterations} it, "
                 f"{sol.solve_seconds:.1f} s; IAE = ({e['rod1']['IAE']:.4f}, {e['rod2']['IAE']:.4f}), "
+                f"ITAE = ({e['rod1']['ITAE']:.4f}, {e['rod2']['ITAE']:.4f}), "
                 f"ISV = ({e['rod1']['ISV']:.1f}, {e['rod2']['ISV']:.1f})"
             )
         return rec, sol
 
-    tables = {horizon_key_str(t["horizon"]): t for t in data.get("tables", [])}
-    if trade_budgets is not None:
-        nlp = BoundProblem(20.0, "IAE", jit=True)
+    tables = {(horizon_key_str(t["horizon"]), t["index"]): t for t in data.get("tables", [])}
+    for index in indices:
+        if trade_budgets is None:
+            break
+        nlp = BoundProblem(20.0, index, jit=True)
         trade = data.setdefault("trade", {"horizon": 20.0, "budgets": list(trade_budgets), "solutions": []})
         first = None  # every weighting starts from the equal weights' solution (a chain can strand in a poor optimum)
         for w in TRADE_WEIGHTS:
@@ -726,30 +1045,104 @@ def write_bound(
                 if first is None and sol.converged and sol.env:
                     first = sol
     for hk in horizons:
-        grid = DEFAULT_GRIDS[hk]
-        nlp = BoundProblem(float(hk), "IAE", jit=True)
-        table = tables.setdefault(
-            hk,
-            {
-                "horizon": float(hk),
-                "index": "IAE",
-                "budgets1": grid["budgets1"],
-                "budgets2": grid["budgets2"],
-                "solutions": [],
-            },
-        )
-        data["tables"] = list(tables.values())
-        for w in grid["weights"]:
-            prev = None
-            for i, b1 in enumerate(grid["budgets1"]):
-                row = grid["budgets2"] if i % 2 == 0 else grid["budgets2"][::-1]
-                for b2 in row:
-                    rec, sol = run(nlp, (b1, b2), w, None if cold else prev)
-                    if sol is not None:
-                        table["solutions"].append(rec)
-                        save()
-                        prev = sol if sol.converged and sol.env else prev
+        for index in indices:
+            grid = DEFAULT_GRIDS.get((hk, index))
+            if grid is None:
+                raise ValueError(f"no grid for horizon {hk!r} and index {index!r}; grids: {sorted(DEFAULT_GRIDS)}")
+            nlp = BoundProblem(float(hk), index, jit=True)
+            table = tables.setdefault(
+                (hk, index),
+                {
+                    "horizon": float(hk),
+                    "index": index,
+                    "budgets1": grid["budgets1"],
+                    "budgets2": grid["budgets2"],
+                    "solutions": [],
+                },
+            )
+            data["tables"] = list(tables.values())
+            for w in grid["weights"]:
+                prev = None
+                for i, b1 in enumerate(grid["budgets1"]):
+                    row = grid["budgets2"] if i % 2 == 0 else grid["budgets2"][::-1]
+                    for b2 in row:
+                        rec, sol = run(nlp, (b1, b2), w, None if cold else prev)
+                        if sol is not None:
+                            table["solutions"].append(rec)
+                            save()
+                            prev = sol if sol.converged and sol.env else prev
     save()
+    return data
+
+
+#: The clairvoyant receding horizon of docs/front/bound.json: 100 s, windows of 3 s re-planned every 1 s, equal
+#: joint weights, and the energy prices (rho_1, rho_2) in IAE per N^2 m^2 s that trace its trade with ISV.
+RECEDING: dict[str, Any] = {
+    "horizon": 100.0,
+    "window": 3.0,
+    "apply": 1.0,
+    "weights": [1.0, 1.0],
+    "prices": [[1e-4, 1e-4], [3e-4, 3e-4], [3e-5, 3e-5], [1e-3, 1e-3]],
+    "score_horizons": [20.0, 100.0],
+}
+
+
+def write_receding(
+    path: str | Path,
+    *,
+    prices: Sequence[Sequence[float]] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run the clairvoyant receding horizon of :data:`RECEDING` (``prices``: its energy prices instead) and store
+    each run in ``path``'s ``"receding"`` entry, writing the file after every run; a run already there (same
+    horizon, window, apply, prices, weights) is kept, not redone. Returns the file's content."""
+    from afsmc_gym.io import atomic_write
+
+    p = Path(path)
+    data: dict[str, Any] = json.loads(p.read_text(encoding="utf-8")) if p.exists() else {}
+    cfg = RECEDING
+    entry = data.setdefault(
+        "receding",
+        {
+            "horizon": cfg["horizon"],
+            "window": cfg["window"],
+            "apply": cfg["apply"],
+            "about": (
+                "The 100 s floor: a clairvoyant receding horizon (afsmc_gym.paper.bound.RecedingHorizon), the "
+                "bound's true-plant, known-disturbance problem over 3 s windows with the energy priced, re-planned "
+                "every 1 s from the env's actual state and played on TwoLinkTracking-v0 at 1 ms; each run is an "
+                "achievable clairvoyant point (an upper estimate of the least IAE at its energy), scored by the env."
+            ),
+            "solutions": [],
+        },
+    )
+
+    def key(r: Mapping[str, Any]) -> tuple[Any, ...]:
+        return (
+            float(r["horizon"]),
+            float(r["window"]),
+            float(r["apply"]),
+            tuple(float(v) for v in r["prices"]),
+            tuple(float(v) for v in r["weights"]),
+        )
+
+    done = {key(r) for r in entry["solutions"]}
+    rh = RecedingHorizon(cfg["horizon"], window=cfg["window"], apply=cfg["apply"])
+    for rho in prices if prices is not None else cfg["prices"]:
+        k = (cfg["horizon"], cfg["window"], cfg["apply"], tuple(float(v) for v in rho), tuple(cfg["weights"]))
+        if k in done:
+            continue
+        sol = rh.run(rho, cfg["weights"], score_horizons=cfg["score_horizons"])
+        entry["solutions"].append(sol.to_dict())
+        done.add(k)
+        atomic_write(p, lambda f: f.write(json.dumps(data, indent=1)))
+        if progress is not None:
+            e = sol.env[horizon_key_str(cfg["horizon"])]
+            progress(
+                f"receding {cfg['horizon']:g} s rho={tuple(rho)}: {sol.status_counts()} over {len(sol.statuses)} "
+                f"windows, {sol.solve_seconds:.1f} s; IAE = ({e['rod1']['IAE']:.4f}, {e['rod2']['IAE']:.4f}), "
+                f"ISV = ({e['rod1']['ISV']:.1f}, {e['rod2']['ISV']:.1f})"
+            )
     return data
 
 
@@ -767,7 +1160,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m afsmc_gym.paper.bound", description=main.__doc__)
     parser.add_argument("--out", default="docs/front/bound.json", help="the JSON (read first: the cache)")
-    parser.add_argument("--horizons", nargs="+", default=["20", "100"], choices=sorted(DEFAULT_GRIDS))
+    parser.add_argument("--horizons", nargs="+", default=["20"], choices=sorted({h for h, _ in DEFAULT_GRIDS}))
+    parser.add_argument("--indices", nargs="+", default=["IAE"], choices=list(BOUND_INDICES), help="the objectives")
     parser.add_argument(
         "--trade-budgets",
         nargs=2,
@@ -778,7 +1172,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--no-trade", action="store_true", help="skip the trade between the joints")
     parser.add_argument("--cold", action="store_true", help="no warm starts on the grids")
+    parser.add_argument(
+        "--receding",
+        action="store_true",
+        help="run the 100 s clairvoyant receding horizon (RECEDING) instead of the grids",
+    )
     args = parser.parse_args(argv)
+    if args.receding:
+        write_receding(args.out, progress=lambda m: print(m, file=sys.stderr, flush=True))
+        print(f"wrote {args.out}")
+        return 0
     trade = None
     if not args.no_trade:
         if args.trade_budgets is not None:
@@ -792,6 +1195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_bound(
         args.out,
         args.horizons,
+        indices=args.indices,
         trade_budgets=trade,
         cold=args.cold,
         progress=lambda m: print(m, file=sys.stderr, flush=True),

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from afsmc_gym.paper.bound import BoundTable, load_bound
+from afsmc_gym.paper.bound import BOUND_INDICES, BoundTable, PointFloor, load_bound
 from afsmc_gym.paper.pareto import dominated
 from afsmc_gym.sim.indices import horizon_key
 from afsmc_gym.vocabulary import JOINTS, ORACLE_NAMES
@@ -45,7 +45,7 @@ SWEEPS: dict[str, tuple[str, list[Any]]] = {
     "PD": ("wn", [2.0, 5.0, 10.0, 20.0, 40.0]),
     "CTC": ("wn", [2.0, 5.0, 10.0, 20.0, 40.0]),
     # NMPC's input weight
-    "NMPC": ("r", [1e-3, 1e-2, 1e-1]),
+    "NMPC": ("r", [1e-3, 1e-2, 1e-1, 0.3, 1.0]),
 }
 #: The controllers that know what no fair controller may (labelled on the front, never compared as entries).
 ORACLES = frozenset(ORACLE_NAMES)
@@ -256,17 +256,21 @@ def analyse(points: Sequence[FrontPoint], bounds: Mapping[tuple[str, str], Bound
             for j in JOINTS
         }
         index_of = {id(p): k for k, p in enumerate(fair)}
-        table = bounds.get((h, "IAE"))
+        tables = {index: bounds.get((h, index)) for index in BOUND_INDICES}
         for p in pts:
             ind = p.indices[h]
             i1, i2 = ind["rod1"]["ISV"], ind["rod2"]["ISV"]
-            ratio: dict[str, float | None] = {}
-            least: dict[str, float | None] = {}
-            for what in (*JOINTS, "sum"):
-                lv = table.least(what, i1, i2) if table is not None else None
-                iae = ind["rod1"]["IAE"] + ind["rod2"]["IAE"] if what == "sum" else ind[what]["IAE"]
-                least[what] = lv
-                ratio[what] = iae / lv if lv else None
+            ratios: dict[str, dict[str, float | None]] = {}
+            leasts: dict[str, dict[str, float | None]] = {}
+            for index, table in tables.items():
+                ratio: dict[str, float | None] = {}
+                least: dict[str, float | None] = {}
+                for what in (*JOINTS, "sum"):
+                    lv = table.least(what, i1, i2) if table is not None else None
+                    val = ind["rod1"][index] + ind["rod2"][index] if what == "sum" else ind[what][index]
+                    least[what] = lv
+                    ratio[what] = val / lv if lv else None
+                ratios[index], leasts[index] = ratio, least
             k = index_of.get(id(p))
             rows.append(
                 {
@@ -276,8 +280,10 @@ def analyse(points: Sequence[FrontPoint], bounds: Mapping[tuple[str, str], Bound
                     "indices": ind,
                     "dominated": None if k is None else bool(dom4[k]),
                     "dominated_per_joint": None if k is None else {j: bool(dom_j[j][k]) for j in JOINTS},
-                    "bound": least,
-                    "ratio_to_bound": ratio,
+                    "bound": leasts["IAE"],
+                    "ratio_to_bound": ratios["IAE"],
+                    "bound_ITAE": leasts["ITAE"],
+                    "ratio_to_bound_ITAE": ratios["ITAE"],
                 }
             )
         out[h] = rows
@@ -516,62 +522,35 @@ def write_page(
     if bound_raw.get("notes"):
         lines.append("")
     for h in analysis:
-        table = bounds.get((h, "IAE"))
-        if table is not None:
-            sols = table.solutions
-            statuses: dict[str, int] = {}
-            for s in sols:
-                statuses[s["status"]] = statuses.get(s["status"], 0) + 1
-            over = sum(1 for s in sols if s.get("within_budgets") is False)
-            gaps = sorted(s["env"][j]["IAE"] - s["predicted"][j]["IAE"] for s in table.usable("sum") for j in JOINTS)
-            gap_txt = (
-                f"env IAE minus NLP IAE over the usable solutions' joints: median {gaps[len(gaps) // 2]:.2g}, "
-                f"largest {gaps[-1]:.2g} rad s"
-                if gaps
-                else "no usable solution"
-            )
-            alone = {j: len(table.usable(j)) for j in JOINTS}
-            weights = sorted({tuple(s["weights"]) for s in sols})
-            lines += [
-                f"Bound at {h} s: {len(sols)} solves on budgets {table.budgets1} x {table.budgets2} with weights "
-                f"{[list(w) for w in weights]}; solver status: "
-                + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
-                + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions for one joint: rod1 "
-                f"{alone['rod1']}, rod2 {alone['rod2']}.",
-                "",
-            ]
+        for index in BOUND_INDICES:
+            table = bounds.get((h, index))
+            if table is None or isinstance(table, PointFloor):
+                continue
+            lines += _grid_status(h, table)
     trade = bound_raw.get("trade")
     if trade:
-        lines += [
-            "## The trade between the joints at VUFSW-fit's ISV (20 s)",
-            "",
-            f"Budgets ({trade['budgets'][0]:g}, {trade['budgets'][1]:g}); each row one weighting of the joints' IAE "
-            "(env-scored):",
-            "",
-            "| weights (rod1, rod2) | status | rod1 IAE | rod2 IAE | sum | rod1 ISV | rod2 ISV | note |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        scored = [s for s in trade["solutions"] if s.get("env")]
-        iae = np.array([[s["env"]["rod1"]["IAE"], s["env"]["rod2"]["IAE"]] for s in scored])
-        poor: Sequence[bool] = list(dominated(iae)) if len(scored) else []
-        for s, bad in zip(scored, poor, strict=True):
-            e = s["env"]
-            note = "a poor local optimum: another weighting's solution is better on both joints" if bad else ""
-            lines.append(
-                f"| ({s['weights'][0]:g}, {s['weights'][1]:g}) | {s['status']} | {e['rod1']['IAE']:.4f} | "
-                f"{e['rod2']['IAE']:.4f} | {e['rod1']['IAE'] + e['rod2']['IAE']:.4f} | {e['rod1']['ISV']:.1f} | "
-                f"{e['rod2']['ISV']:.1f} | {note} |"
-            )
-        lines.append("")
+        for index in BOUND_INDICES:
+            lines += _trade_lines(trade, index)
+    receding = bound_raw.get("receding")
+    if receding:
+        lines += _receding_lines(receding, bounds)
+    if "20" in analysis and bounds.get(("20", "ITAE")) is not None:
+        lines += _itae_lines(analysis["20"])
     for h in analysis:
         rows = analysis[h]
+        floor = bounds.get((h, "IAE"))
+        what = (
+            "the clairvoyant receding horizon's least IAE within the point's ISV (an achievable upper estimate)"
+            if isinstance(floor, PointFloor)
+            else "the clairvoyant bound's least IAE at the point's ISV"
+        )
         lines += [
             f"## {h} s",
             "",
             f"![IAE against ISV per joint at {h} s](figures/front_{h}.png)",
             "",
-            "Non-dominated points (on the four indices IAE_1, IAE_2, ISV_1, ISV_2 among the fair entries; the "
-            "paper's rows are its printed figures):",
+            f"Ratios: the point's IAE over {what}. Non-dominated points (on the four indices IAE_1, IAE_2, ISV_1, "
+            "ISV_2 among the fair entries; the paper's rows are its printed figures):",
             "",
             HEADER,
         ]
@@ -582,6 +561,128 @@ def write_page(
     page = out / "front.md"
     atomic_write(page, lambda f: f.write("\n".join(lines)))
     return {"page": page, "json": json_path, **{f"figure_{h}": p for h, p in figs.items()}}
+
+
+def _grid_status(h: str, table: BoundTable) -> list[str]:
+    """The lines that say how the bound's grid at ``h`` was solved: statuses, budgets, gaps."""
+    sols = table.solutions
+    statuses: dict[str, int] = {}
+    for s in sols:
+        statuses[s["status"]] = statuses.get(s["status"], 0) + 1
+    over = sum(1 for s in sols if s.get("within_budgets") is False)
+    idx = table.index
+    gaps = sorted(s["env"][j][idx] - s["predicted"][j][idx] for s in table.usable("sum") for j in JOINTS)
+    gap_txt = (
+        f"env {idx} minus NLP {idx} over the usable solutions' joints: median {gaps[len(gaps) // 2]:.2g}, "
+        f"largest {gaps[-1]:.2g}"
+        if gaps
+        else "no usable solution"
+    )
+    alone = {j: len(table.usable(j)) for j in JOINTS}
+    weights = sorted({tuple(s["weights"]) for s in sols})
+    return [
+        f"{idx} bound at {h} s: {len(sols)} solves (the grid's and the trade's) on budgets {table.budgets1} x "
+        f"{table.budgets2} with weights {[list(w) for w in weights]}; solver status: "
+        + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
+        + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions for one joint: rod1 "
+        f"{alone['rod1']}, rod2 {alone['rod2']}.",
+        "",
+    ]
+
+
+def _trade_lines(trade: Mapping[str, Any], index: str) -> list[str]:
+    """The table of the joints' trade at VUFSW-fit's 20 s ISV for the bound of ``index``."""
+    scored = [s for s in trade["solutions"] if s.get("env") and s.get("index", "IAE") == index]
+    if not scored:
+        return []
+    lines = [
+        f"## The trade between the joints at VUFSW-fit's ISV (20 s, {index})",
+        "",
+        f"Budgets ({trade['budgets'][0]:g}, {trade['budgets'][1]:g}); each row one weighting of the joints' {index} "
+        "(env-scored):",
+        "",
+        f"| weights (rod1, rod2) | status | rod1 {index} | rod2 {index} | sum | rod1 ISV | rod2 ISV | note |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    vals = np.array([[s["env"]["rod1"][index], s["env"]["rod2"][index]] for s in scored])
+    poor = list(dominated(vals))
+    for s, bad in zip(scored, poor, strict=True):
+        e = s["env"]
+        note = "a poor local optimum: another weighting's solution is better on both joints" if bad else ""
+        lines.append(
+            f"| ({s['weights'][0]:g}, {s['weights'][1]:g}) | {s['status']} | {e['rod1'][index]:.4f} | "
+            f"{e['rod2'][index]:.4f} | {e['rod1'][index] + e['rod2'][index]:.4f} | {e['rod1']['ISV']:.1f} | "
+            f"{e['rod2']['ISV']:.1f} | {note} |"
+        )
+    lines.append("")
+    return lines
+
+
+def _receding_lines(receding: Mapping[str, Any], bounds: Mapping[tuple[str, str], BoundTable]) -> list[str]:
+    """The 100 s floor's section: what it is, every run's windows and statuses, its indices, and its 20 s prefix
+    against the 20 s bound (how far the receding horizon is from the full-horizon optimum)."""
+    b20 = bounds.get(("20", "IAE"))
+    lines = [
+        f"## The {receding['horizon']:g} s floor: a clairvoyant receding horizon",
+        "",
+        "The full-horizon NLP is not the 100 s floor: its 10 ms open-loop torque does not reproduce on the env's "
+        "1 ms plant over 100 s (see the notes above). A control engineer closes that loop: the same clairvoyant "
+        f"problem (true plant, disturbance and reference known in advance, torque held over 10 ms, |u| <= 100) is "
+        f"solved over a {receding['window']:g} s window from the env's actual state, its first "
+        f"{receding['apply']:g} s is played on `TwoLinkTracking-v0` at 1 ms, and the next window is planned from "
+        "the state the env reached (`afsmc_gym.paper.bound.RecedingHorizon`). Each window minimises "
+        "IAE_1 + IAE_2 + rho_1 ISV_1 + rho_2 ISV_2 (the energy priced, since a per-window share of a 100 s budget "
+        "is not known in advance); the prices trace the trade. **What the 100 s floor is:** each run is an "
+        "achievable clairvoyant point, an *upper estimate* of the least IAE at its energy, not a proof that no "
+        "controller does better; the 100 s ratios are a policy's IAE over the least IAE of the runs whose ISV is "
+        "within the policy's on both joints (a step floor, no interpolation; `-` when no run is within). Every "
+        "value is the env's score of the torques played.",
+        "",
+        "| prices (rho_1, rho_2) | windows | solver status | 100 s IAE (rod1, rod2) | 100 s ISV | 20 s IAE sum "
+        "| 20 s bound at its 20 s ISV | 20 s prefix / bound |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in receding.get("solutions", []):
+        e100 = r["env"].get(horizon_key(float(receding["horizon"])), {})
+        e20 = r["env"].get("20")
+        st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
+        s20 = e20["rod1"]["IAE"] + e20["rod2"]["IAE"] if e20 else None
+        b = b20.least("sum", e20["rod1"]["ISV"], e20["rod2"]["ISV"]) if (e20 and b20 is not None) else None
+        lines.append(
+            f"| ({r['prices'][0]:g}, {r['prices'][1]:g}) | {r['windows']} | {st} | "
+            f"{_fmt(e100['rod1']['IAE'])}, {_fmt(e100['rod2']['IAE'])} | "
+            f"{_fmt(e100['rod1']['ISV'])}, {_fmt(e100['rod2']['ISV'])} | {_fmt(s20)} | {_fmt(b)} | "
+            f"{_fmt(s20 / b if (s20 is not None and b) else None)} |"
+        )
+    lines += [
+        "",
+        "The last column compares the same runs over their first 20 s with the full-horizon 20 s bound at the "
+        "runs' own 20 s energy: it measures how far the receding horizon is from the open-loop optimum (a ratio "
+        "above 1 is the receding horizon's loss; below 1, where the 20 s bound's solver found a poor optimum).",
+        "",
+    ]
+    return lines
+
+
+def _itae_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The ITAE bound's ratios at 20 s for every point."""
+    lines = [
+        "## ITAE at 20 s",
+        "",
+        "The ITAE bound is the same problem with ITAE (int t |e| dt) as the objective, on its own budget grid and "
+        "trade (statuses above). Ratios: the point's ITAE over the ITAE bound at its ISV (interpolated as for IAE).",
+        "",
+        "| policy | kind | rod1 ITAE | rod2 ITAE | rod1 / bound | rod2 / bound | sum / bound |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ind, ratio = r["indices"], r.get("ratio_to_bound_ITAE") or {}
+        lines.append(
+            f"| {r['name']} | {r['kind']} | {_fmt(ind['rod1']['ITAE'])} | {_fmt(ind['rod2']['ITAE'])} | "
+            f"{_fmt(ratio.get('rod1'))} | {_fmt(ratio.get('rod2'))} | {_fmt(ratio.get('sum'))} |"
+        )
+    lines.append("")
+    return lines
 
 
 # ---------------------------------------------------------------------- command line
