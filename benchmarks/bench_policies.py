@@ -4,7 +4,9 @@
                                         [--histogram docs/figures/nmpc_solve_times.png]
 
 Each policy runs one episode of the paper's scenario (``--seconds`` long) through SB3's ``predict`` on one env,
-and every ``predict`` call is timed (``time.perf_counter_ns``): the paper's controllers (CSW, FSW, VUFSW,
+and every ``predict`` call is timed twice: wall time (``time.perf_counter_ns``) and the process's CPU time
+(``time.process_time_ns``, which does not advance while the process is descheduled, so the two separate the
+solver's own cost from the shared machine's scheduling): the paper's controllers (CSW, FSW, VUFSW,
 VUFSW-fit), the references (PD, CTC, CTC-plain, CTC-oracle, NMPC, NMPC-plain: docs/references.md) and one
 committed SB3 agent. The table gives, per policy, its control period, the median and 99th percentile of the
 compute time per control step in microseconds (a control step is one decision: one call for the 1 ms controllers,
@@ -34,27 +36,32 @@ PAPER = ["CSW", "FSW", "VUFSW", "VUFSW-fit"]
 REFERENCES = ["PD", "CTC", "CTC-plain", "CTC-oracle", "NMPC", "NMPC-plain"]
 
 
-def timed_episode(policy: Any, env: gym.Env[Any, Any], steps: int) -> tuple[np.ndarray, dict[str, Any]]:
-    """``steps`` control steps of ``policy`` on ``env`` from its reset; the ns of every ``predict`` call and the
-    last step's info."""
+def timed_episode(policy: Any, env: gym.Env[Any, Any], steps: int) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """``steps`` control steps of ``policy`` on ``env`` from its reset; the wall ns and the process CPU ns of every
+    ``predict`` call, and the last step's info."""
     obs, info = env.reset()
     ns = np.empty(steps, dtype=np.int64)
+    cpu = np.empty(steps, dtype=np.int64)
     start = np.ones(1, dtype=bool)
-    clock = time.perf_counter_ns
+    clock, cpu_clock = time.perf_counter_ns, time.process_time_ns
     for k in range(steps):
-        t0 = clock()
+        c0, t0 = cpu_clock(), clock()
         action, _ = policy.predict(obs, episode_start=start, deterministic=True)
-        ns[k] = clock() - t0
+        ns[k], cpu[k] = clock() - t0, cpu_clock() - c0
         start = None
         obs, _, term, trunc, info = env.step(action)
         if term or trunc:
-            return ns[: k + 1], info
-    return ns, info
+            return ns[: k + 1], cpu[: k + 1], info
+    return ns, cpu, info
 
 
-def row(name: str, period: float, per_step_us: np.ndarray, extra: str = "") -> str:
-    med, p99 = np.median(per_step_us), np.percentile(per_step_us, 99)
-    return f"| {name} | {period * 1e3:g} | {med:.1f} | {p99:.1f} | {med / (period * 1e6):.4f} | {extra} |"
+def row(name: str, period: float, wall_us: np.ndarray, cpu_us: np.ndarray, extra: str = "") -> str:
+    med, p99 = np.median(wall_us), np.percentile(wall_us, 99)
+    cmed, cp99 = np.median(cpu_us), np.percentile(cpu_us, 99)
+    return (
+        f"| {name} | {period * 1e3:g} | {med:.1f} | {p99:.1f} | {cmed:.1f} | {cp99:.1f} | "
+        f"{med / (period * 1e6):.4f} | {extra} |"
+    )
 
 
 def indices(info: dict[str, Any]) -> str:
@@ -74,27 +81,28 @@ def main() -> None:
     dt = 1e-3
     steps = round(args.seconds / dt)
     print(f"compute per control step, one env, {args.seconds:g} s of the paper's scenario per policy\n")
-    print("| policy | period (ms) | median (us) | p99 (us) | median / period | |")
-    print("|---|---|---|---|---|---|")
-    nmpc_solves: np.ndarray | None = None
+    cols = ["policy", "period (ms)", "wall median (us)", "wall p99 (us)", "CPU median (us)", "CPU p99 (us)"]
+    print("| " + " | ".join([*cols, "wall median / period", ""]) + " |")
+    print("|---|---|---|---|---|---|---|---|")
+    nmpc_solves: tuple[np.ndarray, np.ndarray] | None = None
     for name in PAPER + REFERENCES:
         env = gym.make("TwoLinkTracking-v0", horizon=None)
         kw: dict[str, Any] = {"env": env} if name == "CTC-oracle" else {}
         policy = make_controller(name, dt=dt, **kw)
         timed_episode(policy, env, 50)  # compile, build, warm the caches
         policy = make_controller(name, dt=dt, **kw)
-        ns, info = timed_episode(policy, env, steps)
-        us = ns / 1e3
+        ns, cpu, info = timed_episode(policy, env, steps)
+        us, cpu_us = ns / 1e3, cpu / 1e3
         if name.startswith("NMPC"):
             hold = policy.hold
-            solves = us[::hold]
+            solves, cpu_solves = us[::hold], cpu_us[::hold]
             held = np.delete(us, np.s_[::hold])
             extra = f"held calls: median {np.median(held):.1f} us; {indices(info)}"
-            print(row(name, hold * dt, solves, extra))
+            print(row(name, hold * dt, solves, cpu_solves, extra))
             if name == "NMPC":
-                nmpc_solves = np.array(policy.solve_log.seconds) * 1e6
+                nmpc_solves = (solves, cpu_solves)
         else:
-            print(row(name, dt, us, indices(info)))
+            print(row(name, dt, us, cpu_us, indices(info)))
     agent_path = Path(args.agent)
     if agent_path.exists():
         from baselines.agents import load_agent  # the repository's SB3 loader (needs the extra [rl])
@@ -105,15 +113,18 @@ def main() -> None:
         period = float(env.unwrapped.control_period)
         n = round(args.seconds / period)
         timed_episode(agent, env, 20)
-        ns, info = timed_episode(agent, env, n)
-        print(row(f"{agent.name} (SB3)", period, ns / 1e3))
+        ns, cpu, info = timed_episode(agent, env, n)
+        print(row(f"{agent.name} (SB3)", period, ns / 1e3, cpu / 1e3))
     if nmpc_solves is not None:
-        med, p99 = np.median(nmpc_solves), np.percentile(nmpc_solves, 99)
-        print(
-            f"\nNMPC solves: {nmpc_solves.size}, median {med:.0f} us, p99 {p99:.0f} us, max {nmpc_solves.max():.0f} us"
-        )
+        wall, cpu_s = nmpc_solves
+        for label, v in (("wall", wall), ("CPU", cpu_s)):
+            print(
+                f"\nNMPC solve steps, {label} time: {v.size}, median {np.median(v):.0f} us, p99 "
+                f"{np.percentile(v, 99):.0f} us, max {v.max():.0f} us, above 5 ms: {int((v > 5000).sum())}"
+            )
+        print(f"p99 wall / p99 CPU: {np.percentile(wall, 99) / np.percentile(cpu_s, 99):.2f}")
         if args.histogram:
-            histogram(nmpc_solves, Path(args.histogram))
+            histogram(wall, cpu_s, Path(args.histogram))
             print(f"histogram: {args.histogram}")
     if args.setups:
         setups(steps, dt)
@@ -131,8 +142,11 @@ def torch_threads() -> None:
 def setups(steps: int, dt: float) -> None:
     """NMPC's solver set-ups over the same episode: solve times and the indices reached."""
     print("\nNMPC solver set-ups (the default config otherwise), over the same episode\n")
-    print("| set-up | solves | median (us) | p99 (us) | mean iterations | success | indices over the episode |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| set-up | solves | wall median (us) | wall p99 (us) | CPU median (us) | CPU p99 (us) | mean iterations "
+        "| success | indices over the episode |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
     for label, kw in (
         ("gn-active, 1 iteration, CasADi VM", {"codegen": False}),
         ("gn-active, 1 iteration, generated C (gcc -O2; the default)", {}),
@@ -145,32 +159,42 @@ def setups(steps: int, dt: float) -> None:
         policy = make_controller("NMPC", dt=dt, **kw)
         built = time.perf_counter() - t0
         env = gym.make("TwoLinkTracking-v0", horizon=None)
-        _, info = timed_episode(policy, env, steps)
+        _, cpu, info = timed_episode(policy, env, steps)
         log = policy.solve_log
         s = np.array(log.seconds) * 1e6
+        c = cpu[:: policy.hold] / 1e3
         print(
             f"| {label} (built in {built:.1f} s) | {s.size} | {np.median(s):.0f} | {np.percentile(s, 99):.0f} | "
-            f"{np.mean(log.iterations):.2f} | {np.mean(log.success):.3f} | {indices(info)} |"
+            f"{np.median(c):.0f} | {np.percentile(c, 99):.0f} | {np.mean(log.iterations):.2f} | "
+            f"{np.mean(log.success):.3f} | {indices(info)} |"
         )
 
 
-def histogram(solves_us: np.ndarray, path: Path) -> None:
+def histogram(wall_us: np.ndarray, cpu_us: np.ndarray, path: Path) -> None:
+    """NMPC's solve steps: wall time and process CPU time, on one log axis."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    bins = np.logspace(np.log10(max(solves_us.min(), 1.0)), np.log10(solves_us.max() * 1.05), 60)
-    ax.hist(solves_us, bins=bins, color="#4477aa")
+    lo = max(min(wall_us.min(), cpu_us.min()), 1.0)
+    bins = np.logspace(np.log10(lo), np.log10(max(wall_us.max(), cpu_us.max()) * 1.05), 60)
+    ax.hist(wall_us, bins=bins, color="#4477aa", alpha=0.7, label="wall time")
+    ax.hist(cpu_us, bins=bins, color="#ee6677", alpha=0.6, label="process CPU time")
     ax.set_xscale("log")
-    med, p99 = np.median(solves_us), np.percentile(solves_us, 99)
-    for v, lab, ls in ((med, "median", "-"), (p99, "99th percentile", "--"), (1000.0, "1 ms target", ":")):
-        ax.axvline(v, color="k", ls=ls, lw=1, label=f"{lab} {v:.0f} us" if lab != "1 ms target" else lab)
-    ax.set_xlabel("NMPC solve time per 10 ms control step (us)")
+    for v, lab, ls, col in (
+        (np.median(wall_us), "wall median", "-", "#224466"),
+        (np.percentile(wall_us, 99), "wall p99", "--", "#224466"),
+        (np.percentile(cpu_us, 99), "CPU p99", "--", "#aa3344"),
+        (1000.0, "1 ms target", ":", "k"),
+        (5000.0, "5 ms target", "-.", "k"),
+    ):
+        ax.axvline(v, color=col, ls=ls, lw=1, label=f"{lab} {v:.0f} us" if "target" not in lab else lab)
+    ax.set_xlabel("NMPC compute per 10 ms control step (us)")
     ax.set_ylabel("solves")
     ax.set_title("NMPC (default set-up) on the paper's scenario")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -337,8 +337,13 @@ def plot_front(analysis: Mapping[str, Any], bounds: Mapping[tuple[str, str], Bou
                 # the floor holds beyond the largest budget solved: more energy can only do as well
                 right = max([r["indices"][j]["ISV"] for r in rows] + x) * 1.5
                 x, y = [*x, right], [*y, y[-1]]
-                ax.step(x, y, where="post", color="k", lw=1.6, label="clairvoyant bound (floor)")
-                ax.fill_between(x, y, [min(y) * 0.5] * len(y), step="post", color="0.85", zorder=0)
+                if isinstance(table, PointFloor):
+                    label = "clairvoyant receding horizon (achievable: an upper estimate of the floor)"
+                    ax.step(x, y, where="post", color="k", lw=1.6, ls="--", label=label)
+                    ax.plot(x[:-1], y[:-1], "k^", ms=6)
+                else:
+                    ax.step(x, y, where="post", color="k", lw=1.6, label="clairvoyant bound (floor)")
+                    ax.fill_between(x, y, [min(y) * 0.5] * len(y), step="post", color="0.85", zorder=0)
         for fam in families:
             sw = [r for r in rows if r["family"] == fam and r["kind"] == "sweep"]
             if sw:
@@ -417,35 +422,52 @@ HEADER = (
 )
 
 
-def summary(analysis: Mapping[str, Any], isv: tuple[float, float]) -> str:
+def summary(analysis: Mapping[str, Any], isv: tuple[float, float], isv100: tuple[float, float] | None = None) -> str:
     """The two sentences: at VUFSW-fit's ISV, which policy tracks best, and how far the paper's controllers and
-    the agents are from the bound (20 s)."""
-    rows = analysis["20"]
-    best = best_at(rows, isv)
-    s_best = best["indices"]["rod1"]["IAE"] + best["indices"]["rod2"]["IAE"]
+    the agents are from the bound (20 s; with ``isv100``, VUFSW-fit's 100 s ISV, the 100 s floor too)."""
     from afsmc_gym.vocabulary import CONTROLLER_NAMES
 
-    paper = [
-        r for r in rows if r["kind"] == "controller" and r["name"] in CONTROLLER_NAMES and r["ratio_to_bound"]["sum"]
-    ]
-    agents = [r for r in rows if r["kind"] == "agent" and r["ratio_to_bound"]["sum"]]
+    def best_txt(h: str, at: tuple[float, float]) -> str:
+        best = best_at(analysis[h], at)
+        ind = best["indices"]
+        total = ind["rod1"]["IAE"] + ind["rod2"]["IAE"]
+        floor = best["bound"]["sum"]
+        name = "the clairvoyant bound" if h == "20" else "the clairvoyant receding horizon (achievable)"
+        return f"{best['name']} (IAE {ind['rod1']['IAE']:.3f} + {ind['rod2']['IAE']:.3f} = {total:.3f}" + (
+            f"; {name} within its ISV: {floor:.3f})" if floor else ")"
+        )
 
-    def span(rs: Sequence[Mapping[str, Any]]) -> str:
-        vals = sorted(r["ratio_to_bound"]["sum"] for r in rs)
+    def span(h: str, kind: str) -> str:
+        rows = analysis.get(h, [])
+        vals = sorted(
+            r["ratio_to_bound"]["sum"]
+            for r in rows
+            if r["kind"] == kind
+            and r["ratio_to_bound"]["sum"]
+            and (kind != "controller" or r["name"] in CONTROLLER_NAMES)
+        )
         return f"{vals[0]:.2f} to {vals[-1]:.2f}" if vals else "(none placed)"
 
-    fit = next((r for r in rows if r["name"] == "VUFSW-fit"), None)
-    fit_txt = f" (VUFSW-fit itself x{fit['ratio_to_bound']['sum']:.2f})" if fit and fit["ratio_to_bound"]["sum"] else ""
-    bound_sum = best["bound"]["sum"]
+    fit = next((r for r in analysis["20"] if r["name"] == "VUFSW-fit"), None)
+    fit_txt = f" (VUFSW-fit x{fit['ratio_to_bound']['sum']:.2f})" if fit and fit["ratio_to_bound"]["sum"] else ""
     lead = (
-        f"At VUFSW-fit's 20 s ISV ({isv[0]:.0f}, {isv[1]:.0f}), the policy that tracks best within that energy per "
-        f"joint is {best['name']} (IAE {best['indices']['rod1']['IAE']:.3f} + {best['indices']['rod2']['IAE']:.3f} "
-        f"= {s_best:.3f}" + (f"; the clairvoyant bound at its ISV is {bound_sum:.3f})." if bound_sum else ").")
+        f"At VUFSW-fit's 20 s ISV ({isv[0]:.0f}, {isv[1]:.0f}), the policy that tracks best within that energy on "
+        f"both joints is {best_txt('20', isv)}"
     )
-    return (
-        f"{lead} On the sum of the joints' 20 s IAE, the paper's controllers (CSW, FSW, VUFSW, VUFSW-fit) lie "
-        f"{span(paper)} times the bound at their own energy{fit_txt}, and the committed agents {span(agents)} times."
+    has100 = isv100 is not None and "100" in analysis
+    if isv100 is not None and has100:
+        lead += f"; at its 100 s ISV ({isv100[0]:.0f}, {isv100[1]:.0f}) it is {best_txt('100', isv100)}"
+    second = (
+        "On the sum of the joints' IAE, the paper's controllers (CSW, FSW, VUFSW, VUFSW-fit) lie "
+        f"{span('20', 'controller')} times the 20 s bound at their own energy{fit_txt} and the committed agents "
+        f"{span('20', 'agent')} times"
     )
+    if has100:
+        second += (
+            f"; at 100 s the paper's controllers lie {span('100', 'controller')} times the clairvoyant receding "
+            f"horizon within their energy and the agents {span('100', 'agent')} times"
+        )
+    return f"{lead}. {second}."
 
 
 def write_page(
@@ -476,8 +498,11 @@ def write_page(
         f"(section 5), scored by the harness at {' s and '.join(analysis)} s.",
         "",
     ]
+    isv100 = (
+        (fit.indices["100"]["rod1"]["ISV"], fit.indices["100"]["rod2"]["ISV"]) if fit and "100" in fit.indices else None
+    )
     if isv is not None and "20" in analysis:
-        lines += ["**" + summary(analysis, isv) + "**", ""]
+        lines += ["**" + summary(analysis, isv, isv100) + "**", ""]
     lines += [
         "## What is on it",
         "",
