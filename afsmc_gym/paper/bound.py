@@ -931,8 +931,9 @@ class PointFloor(BoundTable):
 
 def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
     """The bound tables of a bound JSON by (horizon key, index): ``{("20", "IAE"): BoundTable, ...}``; the 20 s
-    tables hold the trade's solutions too (by their index), and the 100 s IAE floor is the :class:`PointFloor` of
-    the clairvoyant receding horizon's runs (``"receding"``)."""
+    tables hold the trade's solutions too (by their index), the 100 s IAE floor is the :class:`PointFloor` of the
+    clairvoyant receding horizon's runs (``"receding"``), and those runs' first 20 s count in the 20 s IAE table
+    (``"source": "receding"``)."""
     from afsmc_gym.sim.indices import horizon_key
 
     data = json.loads(Path(path).read_text(encoding="utf-8"))
@@ -946,11 +947,29 @@ def load_bound(path: str | Path) -> dict[tuple[str, str], BoundTable]:
                 tables[key].solutions = [*tables[key].solutions, sol]
     receding = data.get("receding")
     if receding:
-        # the 100 s floor: the clairvoyant receding horizon's runs, scored at 100 s (not at 20 s: there the
-        # full-horizon bound is the floor, and the runs' 20 s prefixes are its calibration)
+        # the 100 s floor: the clairvoyant receding horizon's runs, scored at 100 s
         key = (horizon_key(float(receding["horizon"])), "IAE")
         if key not in tables:
             tables[key] = PointFloor.from_receding(receding, key[0])
+        # their first 20 s are clairvoyant env trajectories too: they count at every 20 s node whose budgets hold
+        # them, like the NLP's solutions (marked "source": "receding")
+        t20 = tables.get(("20", "IAE"))
+        if t20 is not None:
+            for run in receding.get("solutions", []):
+                env = run.get("env", {}).get("20")
+                if env:
+                    t20.solutions = [
+                        *t20.solutions,
+                        {
+                            "source": "receding",
+                            "prices": run["prices"],
+                            "weights": run["weights"],
+                            "converged": bool(run.get("converged")),
+                            "status": "receding horizon: " + ", ".join(f"{k} {v}" for k, v in run["statuses"].items()),
+                            "env": env,
+                            "budgets": [env["rod1"]["ISV"], env["rod2"]["ISV"]],
+                        },
+                    ]
     return tables
 
 

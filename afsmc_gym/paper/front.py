@@ -590,27 +590,36 @@ def write_page(
 
 def _grid_status(h: str, table: BoundTable) -> list[str]:
     """The lines that say how the bound's grid at ``h`` was solved: statuses, budgets, gaps."""
-    sols = table.solutions
+    sols = [s for s in table.solutions if s.get("source") != "receding"]
     statuses: dict[str, int] = {}
     for s in sols:
         statuses[s["status"]] = statuses.get(s["status"], 0) + 1
     over = sum(1 for s in sols if s.get("within_budgets") is False)
     idx = table.index
-    gaps = sorted(s["env"][j][idx] - s["predicted"][j][idx] for s in table.usable("sum") for j in JOINTS)
+    gaps = sorted(
+        s["env"][j][idx] - s["predicted"][j][idx] for s in table.usable("sum") if "predicted" in s for j in JOINTS
+    )
     gap_txt = (
         f"env {idx} minus NLP {idx} over the usable solutions' joints: median {gaps[len(gaps) // 2]:.2g}, "
         f"largest {gaps[-1]:.2g}"
         if gaps
         else "no usable solution"
     )
-    alone = {j: len(table.usable(j)) for j in JOINTS}
+    alone = {j: len([s for s in table.usable(j) if s.get("source") != "receding"]) for j in JOINTS}
     weights = sorted({tuple(s["weights"]) for s in sols})
+    rh = [s for s in table.solutions if s.get("source") == "receding"]
+    rh_txt = (
+        f" The table also holds the 20 s prefixes of the {len(rh)} clairvoyant receding-horizon runs below (env "
+        "trajectories within their own 20 s ISV), which count at every node whose budgets hold them."
+        if rh
+        else ""
+    )
     return [
         f"{idx} bound at {h} s: {len(sols)} solves (the grid's and the trade's) on budgets {table.budgets1} x "
         f"{table.budgets2} with weights {[list(w) for w in weights]}; solver status: "
         + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
         + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions for one joint: rod1 "
-        f"{alone['rod1']}, rod2 {alone['rod2']}.",
+        f"{alone['rod1']}, rod2 {alone['rod2']}." + rh_txt,
         "",
     ]
 
@@ -646,7 +655,19 @@ def _trade_lines(trade: Mapping[str, Any], index: str) -> list[str]:
 def _receding_lines(receding: Mapping[str, Any], bounds: Mapping[tuple[str, str], BoundTable]) -> list[str]:
     """The 100 s floor's section: what it is, every run's windows and statuses, its indices, and its 20 s prefix
     against the 20 s bound (how far the receding horizon is from the full-horizon optimum)."""
-    b20 = bounds.get(("20", "IAE"))
+    full = bounds.get(("20", "IAE"))
+    # the calibration is against the full-horizon NLP's solutions alone (the prefixes themselves are in the table)
+    b20 = (
+        None
+        if full is None
+        else BoundTable(
+            full.horizon,
+            full.index,
+            full.budgets1,
+            full.budgets2,
+            [s for s in full.solutions if s.get("source") != "receding"],
+        )
+    )
     lines = [
         f"## The {receding['horizon']:g} s floor: a clairvoyant receding horizon",
         "",
@@ -664,7 +685,7 @@ def _receding_lines(receding: Mapping[str, Any], bounds: Mapping[tuple[str, str]
         "value is the env's score of the torques played.",
         "",
         "| prices (rho_1, rho_2) | windows | solver status | 100 s IAE (rod1, rod2) | 100 s ISV | 20 s IAE sum "
-        "| 20 s bound at its 20 s ISV | 20 s prefix / bound |",
+        "| full-horizon NLP at its 20 s ISV | 20 s prefix / NLP |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in receding.get("solutions", []):
@@ -681,9 +702,11 @@ def _receding_lines(receding: Mapping[str, Any], bounds: Mapping[tuple[str, str]
         )
     lines += [
         "",
-        "The last column compares the same runs over their first 20 s with the full-horizon 20 s bound at the "
-        "runs' own 20 s energy: it measures how far the receding horizon is from the open-loop optimum (a ratio "
-        "above 1 is the receding horizon's loss; below 1, where the 20 s bound's solver found a poor optimum).",
+        "The last column compares the same runs over their first 20 s with the full-horizon 20 s NLP's grid "
+        "(interpolated as for the ratios) at the runs' own 20 s energy: a ratio above 1 would be the receding "
+        "horizon's loss against the open-loop optimum; below 1, the full-horizon NLP's solutions there are poorer "
+        "local optima than the receding horizon's plan (both are clairvoyant and achievable, neither is a proof of "
+        "the infimum), and the 20 s floor takes the better of the two at every node.",
         "",
     ]
     return lines
