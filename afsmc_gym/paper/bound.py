@@ -350,11 +350,12 @@ class BoundProblem:
         budgets: Sequence[float],
         weights: Sequence[float] = (1.0, 1.0),
         *,
-        warm: BoundSolution | None = None,
+        warm: BoundSolution | RecedingSolution | None = None,
         check: bool = True,
     ) -> BoundSolution:
         """Solve for per-joint ISV ``budgets`` (N^2 m^2 s over the horizon) and joint ``weights`` of the index;
-        ``warm`` is a previous solution of this problem to start from (its torques and the states they give);
+        ``warm`` is a previous solution of this problem, or a receding-horizon run over the same horizon, to start
+        from (its torques and the states they give);
         ``check`` plays the optimal torques on the env and fills :attr:`BoundSolution.env`. A solve that does not
         converge is returned with Ipopt's status, not raised."""
         b = _check_pair(budgets, "budgets", positive=True)
@@ -1094,13 +1095,28 @@ def write_bound(
 
 
 #: The clairvoyant receding horizon of docs/front/bound.json: 100 s, windows of 3 s re-planned every 1 s, equal
-#: joint weights, and the energy prices (rho_1, rho_2) in IAE per N^2 m^2 s that trace its trade with ISV.
+#: joint weights, and the energy prices (rho_1, rho_2) in IAE per N^2 m^2 s that trace its trade with ISV (the
+#: floor is a step over these points, so they are dense where the policies' energies are).
 RECEDING: dict[str, Any] = {
     "horizon": 100.0,
     "window": 3.0,
     "apply": 1.0,
     "weights": [1.0, 1.0],
-    "prices": [[1e-4, 1e-4], [3e-4, 3e-4], [3e-5, 3e-5], [1e-3, 1e-3]],
+    "prices": [
+        [1e-4, 1e-4],
+        [3e-4, 3e-4],
+        [3e-5, 3e-5],
+        [1e-3, 1e-3],
+        # a second pass, denser where the policies' 100 s energies are (ISV_1 7000-14000, ISV_2 1000-2500)
+        [1e-4, 3e-4],
+        [5e-5, 1e-4],
+        [1e-5, 3e-5],
+        [2e-4, 3e-4],
+        [5e-5, 3e-4],
+        [1e-4, 1e-3],
+        [3e-5, 1e-4],
+        [2e-4, 1e-3],
+    ],
     "score_horizons": [20.0, 100.0],
 }
 
@@ -1164,6 +1180,63 @@ def write_receding(
     return data
 
 
+def write_polish(
+    path: str | Path,
+    indices: Sequence[str] = ("IAE", "ITAE"),
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Re-solve every node of the 20 s grids (equal weights) warm-started from a clairvoyant receding-horizon run
+    over 20 s (:data:`RECEDING`'s window, re-planning and prices): at each node, the run within the node's budgets
+    with the least sum of the index. The solutions go into the same table with ``"warm_start"`` naming the run
+    (a solution beaten on both joints by another of the same budgets is then left out as a poor local optimum,
+    :meth:`BoundTable.usable`); a node with such a solution already is skipped (the file is the cache)."""
+    from afsmc_gym.io import atomic_write
+
+    p = Path(path)
+    data: dict[str, Any] = json.loads(p.read_text(encoding="utf-8"))
+    cfg = RECEDING
+    rh = RecedingHorizon(20.0, window=cfg["window"], apply=cfg["apply"])
+    starts: list[RecedingSolution] = []
+    for rho in cfg["prices"]:
+        run = rh.run(rho, cfg["weights"])
+        starts.append(run)
+        if progress is not None:
+            e = run.env["20"]
+            progress(
+                f"receding 20 s rho={tuple(rho)}: {run.status_counts()}; IAE = ({e['rod1']['IAE']:.4f}, "
+                f"{e['rod2']['IAE']:.4f}), ISV = ({e['rod1']['ISV']:.1f}, {e['rod2']['ISV']:.1f})"
+            )
+    for index in indices:
+        table = next((t for t in data.get("tables", []) if float(t["horizon"]) == 20.0 and t["index"] == index), None)
+        if table is None:
+            continue
+        nlp = BoundProblem(20.0, index, jit=True)
+        for b1 in table["budgets1"]:
+            for b2 in table["budgets2"]:
+                done = any(
+                    tuple(s["budgets"]) == (b1, b2) and s.get("warm_start") and s["weights"] == [1.0, 1.0]
+                    for s in table["solutions"]
+                )
+                within = [r for r in starts if r.env["20"]["rod1"]["ISV"] <= b1 and r.env["20"]["rod2"]["ISV"] <= b2]
+                if done or not within:
+                    continue
+                best = min(within, key=lambda r: r.env["20"]["rod1"][index] + r.env["20"]["rod2"][index])
+                sol = nlp.solve((b1, b2), (1.0, 1.0), warm=best)
+                rec = sol.to_dict()
+                rec["warm_start"] = f"receding horizon over 20 s, prices {list(best.prices)}"
+                table["solutions"].append(rec)
+                atomic_write(p, lambda f: f.write(json.dumps(data, indent=1)))
+                if progress is not None:
+                    e = sol.env or sol.predicted
+                    progress(
+                        f"polish 20 s {index} B=({b1:g}, {b2:g}) from rho={list(best.prices)}: {sol.status} in "
+                        f"{sol.iterations} it, {sol.solve_seconds:.1f} s; {index} = ({e['rod1'][index]:.4f}, "
+                        f"{e['rod2'][index]:.4f}), ISV = ({e['rod1']['ISV']:.1f}, {e['rod2']['ISV']:.1f})"
+                    )
+    return data
+
+
 def horizon_key_str(h: Any) -> str:
     """``20.0 -> "20"`` (the results.json key of a horizon)."""
     from afsmc_gym.sim.indices import horizon_key
@@ -1195,7 +1268,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="run the 100 s clairvoyant receding horizon (RECEDING) instead of the grids",
     )
+    parser.add_argument(
+        "--polish",
+        action="store_true",
+        help="re-solve the 20 s grids' nodes (equal weights, --indices) warm-started from receding-horizon runs",
+    )
     args = parser.parse_args(argv)
+    if args.polish:
+        write_polish(args.out, args.indices, progress=lambda m: print(m, file=sys.stderr, flush=True))
+        print(f"wrote {args.out}")
+        return 0
     if args.receding:
         write_receding(args.out, progress=lambda m: print(m, file=sys.stderr, flush=True))
         print(f"wrote {args.out}")

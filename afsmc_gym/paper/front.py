@@ -607,6 +607,14 @@ def _grid_status(h: str, table: BoundTable) -> list[str]:
     )
     alone = {j: len([s for s in table.usable(j) if s.get("source") != "receding"]) for j in JOINTS}
     weights = sorted({tuple(s["weights"]) for s in sols})
+    polished = sum(1 for s in sols if s.get("warm_start"))
+    polish_txt = (
+        f" {polished} of the solves re-solve a node warm-started from a clairvoyant receding-horizon run over 20 s "
+        "(`python -m afsmc_gym.paper.bound --polish`); a solve beaten on both joints by another of the same budgets "
+        "is a poor local optimum and is not used."
+        if polished
+        else ""
+    )
     rh = [s for s in table.solutions if s.get("source") == "receding"]
     rh_txt = (
         f" The table also holds the 20 s prefixes of the {len(rh)} clairvoyant receding-horizon runs below (env "
@@ -619,7 +627,7 @@ def _grid_status(h: str, table: BoundTable) -> list[str]:
         f"{table.budgets2} with weights {[list(w) for w in weights]}; solver status: "
         + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
         + f"; env-scored ISV over its budget: {over}; {gap_txt}; usable solutions for one joint: rod1 "
-        f"{alone['rod1']}, rod2 {alone['rod2']}." + rh_txt,
+        f"{alone['rod1']}, rod2 {alone['rod2']}." + polish_txt + rh_txt,
         "",
     ]
 
