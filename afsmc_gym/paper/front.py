@@ -510,9 +510,13 @@ def write_page(
         + "; ".join(f"{n}: `{k}` over {', '.join(_value_label(v) for v in vals)}" for n, (k, vals) in SWEEPS.items())
         + " (families missing from this version are skipped);",
         "- the paper's Tables 2-3 (open squares), and the committed agents (crosses) with `--agents`;",
-        "- the clairvoyant bound (black, grey below it): the least IAE that any controller could reach within the "
-        "ISV budgets, by open-loop optimal control with the true plant and the disturbance known in advance "
-        "(`afsmc_gym.paper.bound`). No causal controller lies below it.",
+        "- at 20 s, the clairvoyant bound (black, grey below it): the least IAE that a controller knowing the true "
+        "plant and the disturbance in advance reached within the ISV budgets, by open-loop optimal control "
+        "(`afsmc_gym.paper.bound`); the solver's optima are local, so it is the least IAE found, an upper estimate "
+        "of the true floor, and a causal controller below it would be a finding (each horizon's section counts "
+        "them);",
+        "- at 100 s, the clairvoyant receding horizon (dashed, triangles): achievable clairvoyant points, an upper "
+        "estimate of the floor (its section below says why and how).",
         "",
         "## How the bound is made",
         "",
@@ -569,10 +573,24 @@ def write_page(
             if isinstance(floor, PointFloor)
             else "the clairvoyant bound's least IAE at the point's ISV"
         )
+        below = [
+            f"{r['name']} ({w}: {r['ratio_to_bound'][w]:.3f})"
+            for r in rows
+            if r["kind"] != "oracle"
+            for w in (*JOINTS, "sum")
+            if r["ratio_to_bound"][w] is not None and r["ratio_to_bound"][w] < 1.0
+        ]
+        below_txt = (
+            f"Fair points below the floor at their energy (a ratio under 1): {len(below)}: " + "; ".join(below) + "."
+            if below
+            else "Fair points below the floor at their energy (a ratio under 1): none."
+        )
         lines += [
             f"## {h} s",
             "",
             f"![IAE against ISV per joint at {h} s](figures/front_{h}.png)",
+            "",
+            below_txt,
             "",
             f"Ratios: the point's IAE over {what}. Non-dominated points (on the four indices IAE_1, IAE_2, ISV_1, "
             "ISV_2 among the fair entries; the paper's rows are its printed figures):",
@@ -727,6 +745,19 @@ def _itae_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         "",
         "The ITAE bound is the same problem with ITAE (int t |e| dt) as the objective, on its own budget grid and "
         "trade (statuses above). Ratios: the point's ITAE over the ITAE bound at its ISV (interpolated as for IAE).",
+        "",
+    ]
+    below = [
+        f"{r['name']} ({w}: {r['ratio_to_bound_ITAE'][w]:.3f})"
+        for r in rows
+        if r["kind"] != "oracle" and r.get("ratio_to_bound_ITAE")
+        for w in (*JOINTS, "sum")
+        if r["ratio_to_bound_ITAE"][w] is not None and r["ratio_to_bound_ITAE"][w] < 1.0
+    ]
+    lines += [
+        f"Fair points below the ITAE bound at their energy: {len(below)}"
+        + (": " + "; ".join(below) if below else "")
+        + ".",
         "",
         "| policy | kind | rod1 ITAE | rod2 ITAE | rod1 / bound | rod2 / bound | sum / bound |",
         "|---|---|---|---|---|---|---|",
