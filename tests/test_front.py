@@ -323,3 +323,25 @@ def test_the_package_imports_without_casadi_and_names_the_extra(monkeypatch: pyt
         bound.require_casadi()
     with pytest.raises(ImportError, match=r"\[mpc\]"):
         bound.BoundProblem(2.0)
+
+
+def test_no_committed_point_lies_below_the_committed_floor() -> None:
+    """The committed front (docs/front/front.json's points) against the committed bound (docs/front/bound.json):
+    every fair point's IAE (per joint and summed) at 20 s and 100 s, and its ITAE at 20 s, is at or above the
+    floor at its energy wherever the floor has a value, and the 20 s and 100 s floors have a value for most
+    points (the comparison is not empty)."""
+    from pathlib import Path
+
+    from afsmc_gym.paper.bound import load_bound
+    from afsmc_gym.paper.front import _load_points, analyse
+
+    docs = Path(__file__).resolve().parents[1] / "docs" / "front"
+    analysis = analyse(_load_points(docs / "front.json"), load_bound(docs / "bound.json"))
+    for h, keys in (("20", ("ratio_to_bound", "ratio_to_bound_ITAE")), ("100", ("ratio_to_bound",))):
+        rows = [r for r in analysis[h] if r["kind"] != "oracle"]
+        placed = [r for r in rows if r["ratio_to_bound"]["sum"] is not None]
+        assert len(placed) >= len(rows) // 2, (h, len(placed), len(rows))
+        for r in rows:
+            for key in keys:
+                for what, v in r[key].items():
+                    assert v is None or v >= 1.0, (h, key, r["name"], what, v)

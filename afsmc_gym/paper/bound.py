@@ -1116,6 +1116,7 @@ RECEDING: dict[str, Any] = {
         [1e-4, 1e-3],
         [3e-5, 1e-4],
         [2e-4, 1e-3],
+        [3e-6, 1e-5],
     ],
     "score_horizons": [20.0, 100.0],
 }
