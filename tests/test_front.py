@@ -114,8 +114,9 @@ def test_held_torque_holds_each_torque_for_its_period() -> None:
 
 # ---------------------------------------------------------------------- the bound, solved (CasADi)
 HORIZON = 2.0
-#: The receding horizon's energy prices in its test (IAE per N^2 m^2 s).
-RH_PRICES = (1e-3, 1e-3)
+#: The receding horizon's energy prices in its test (IAE per N^2 m^2 s): over 2 s their runs spend (132, 41),
+#: (506, 89) and (1067, 303); every controller here but FSW spends more than one of them on both joints.
+RH_PRICES = [(1e-3, 1e-3), (1e-4, 1e-3), (1e-4, 1e-4)]
 
 
 @pytest.fixture(scope="module")
@@ -246,22 +247,25 @@ def test_receding_horizon_plays_on_the_env_and_no_controller_lies_below_it(contr
     from afsmc_gym.paper.bound import RecedingHorizon
 
     rh = RecedingHorizon(HORIZON, window=1.0, apply=0.5)
-    # a price high enough that the run spends less energy than most controllers here on both joints
-    sol = rh.run(RH_PRICES, (1.0, 1.0))
-    assert sol.converged, sol.status_counts()
-    assert len(sol.statuses) == 4  # 2 s in steps of 0.5 s
-    assert np.all(np.abs(sol.u) <= 100.0)
-    (env,) = sol.env.values()
-    # the replay of the torques played scores exactly what the env reported while the receding horizon played
-    for j in ("rod1", "rod2"):
-        for i in ("IAE", "ITAE", "ISV"):
-            assert env[j][i] == sol.played[j][i], (j, i)
+    runs = [rh.run(rho, (1.0, 1.0)) for rho in RH_PRICES]
+    for sol in runs:
+        assert sol.converged, sol.status_counts()
+        assert len(sol.statuses) == 4  # 2 s in steps of 0.5 s
+        assert np.all(np.abs(sol.u) <= 100.0)
+        (env,) = sol.env.values()
+        # the replay of the torques played scores exactly what the env reported while the receding horizon played
+        for j in ("rod1", "rod2"):
+            for i in ("IAE", "ITAE", "ISV"):
+                assert env[j][i] == sol.played[j][i], (j, i)
+    # the floor as the front reads it: the least IAE of the runs within a controller's ISV on both joints
+    floor = PointFloor.from_receding({"solutions": [r.to_dict() for r in runs]}, "2")
     compared = 0
     for name, ind in controllers_2s.items():
-        if ind["rod1"]["ISV"] >= env["rod1"]["ISV"] and ind["rod2"]["ISV"] >= env["rod2"]["ISV"]:
+        least = floor.least("sum", ind["rod1"]["ISV"], ind["rod2"]["ISV"])
+        if least is not None:
             compared += 1
-            assert env["rod1"]["IAE"] + env["rod2"]["IAE"] < ind["rod1"]["IAE"] + ind["rod2"]["IAE"], name
-    assert compared >= 3, compared  # the comparison is not empty
+            assert ind["rod1"]["IAE"] + ind["rod2"]["IAE"] > least, (name, least, ind)
+    assert compared >= 4, compared  # measured: CSW, VUFSW, VUFSW-fit, PD, CTC (FSW spends less than every run)
     with pytest.raises(ValueError, match="apply"):
         RecedingHorizon(HORIZON, window=0.5, apply=1.0)
     with pytest.raises(ValueError, match="prices"):

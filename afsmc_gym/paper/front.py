@@ -730,9 +730,14 @@ def _receding_lines(receding: Mapping[str, Any], bounds: Mapping[tuple[str, str]
         "",
         "The last column compares the same runs over their first 20 s with the full-horizon 20 s NLP's grid "
         "(interpolated as for the ratios) at the runs' own 20 s energy: a ratio above 1 would be the receding "
-        "horizon's loss against the open-loop optimum; below 1, the full-horizon NLP's solutions there are poorer "
-        "local optima than the receding horizon's plan (both are clairvoyant and achievable, neither is a proof of "
-        "the infimum), and the 20 s floor takes the better of the two at every node.",
+        "horizon's loss against the open-loop optimum. Where it is below 1, two things measured here contribute: "
+        "the grid's nodes are a factor of 2 to 2.5 apart in each budget and the log-bilinear interpolation between "
+        "them lies above what is achievable there; and at large budgets the full-horizon NLP's optimum exploits "
+        "its 10 ms model (it predicts IAE (0.3025, 0.0492) at budgets (4000, 2500), the env scores its torques "
+        "(0.412, 0.244)), while the priced receding horizon does not spend its energy that way. Re-solving every "
+        "20 s node from a receding-horizon plan (`--polish`) converged to the same NLP optima as the grid's own "
+        "solves. Both are clairvoyant and achievable, neither proves the infimum, and the 20 s floor takes the "
+        "better of the two at every node.",
         "",
     ]
     return lines
