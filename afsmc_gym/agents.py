@@ -14,7 +14,7 @@ from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from afsmc_gym.vocabulary import AgentLoader, TrainedAgent
+from afsmc_gym.typing import AgentLoader, TrainedAgent
 
 if TYPE_CHECKING:
     import gymnasium as gym

@@ -1,9 +1,8 @@
-"""The names every part of the benchmark speaks in, defined once: controllers, joints, indices, the predict
-protocol, and the atomic file write.
+"""The names every part of the benchmark speaks in, defined once: controllers, joints, indices, and the
+atomic file write.
 
-This module imports nothing from the rest of the package but :mod:`afsmc_gym.typing` (which imports nothing),
-so that any module (the env, the harness, the robustness and leaderboard runners, the training package
-``baselines``) can import it without a cycle.
+This module imports nothing from the rest of the package, so that any module (the env, the harness, the
+robustness and leaderboard runners, the training package ``baselines``) can import it without a cycle.
 
 - :data:`CONTROLLER_NAMES`: the controller policies in table order, the paper's three (section 5) and then the
   presets; :func:`canonical_name` spells one canonically, case-insensitively. The configurations behind the
@@ -12,11 +11,7 @@ so that any module (the env, the harness, the robustness and leaderboard runners
   accepted by name too (:data:`KNOWN_CONTROLLER_NAMES`); :data:`ORACLE_NAMES` are never ranked.
 - :data:`JOINTS` and :data:`INDICES`: the keys of every table of indices (``results.json``, the training
   evaluations, the robustness runs).
-- :class:`PolicyPredictor` (defined in :mod:`afsmc_gym.typing`, re-exported here): SB3's ``predict`` protocol,
-  which the controllers and the agents implement;
-  :class:`TrainedAgent`, a predictor that also rebuilds its own env, and :class:`AgentLoader`, what turns a path
-  into one (registered in the entry-point group ``afsmc_gym.agent_loaders``, see
-  :func:`afsmc_gym.sim.policies.load_agent`).
+- The predict protocol (``PolicyPredictor``) and the agent protocols are in :mod:`afsmc_gym.typing`.
 - :func:`atomic_write`: every file the package writes goes through it.
 """
 
@@ -28,8 +23,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-from afsmc_gym.typing import AgentLoader, PolicyPredictor, TrainedAgent
-
 __all__ = [
     "CONTROLLER_NAMES",
     "INDICES",
@@ -39,9 +32,6 @@ __all__ = [
     "PAPER_CONTROLLERS",
     "PRESET_NAMES",
     "REFERENCE_NAMES",
-    "AgentLoader",
-    "PolicyPredictor",
-    "TrainedAgent",
     "atomic_write",
     "canonical_name",
 ]

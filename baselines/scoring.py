@@ -16,7 +16,8 @@ from typing import Any
 import gymnasium as gym
 
 from afsmc_gym.sim.rollout import episode
-from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
+from afsmc_gym.typing import PolicyPredictor
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 __all__ = ["rollout_indices"]
 

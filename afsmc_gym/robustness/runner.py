@@ -43,8 +43,8 @@ from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
 from afsmc_gym.sim.rollout import episode
-from afsmc_gym.typing import FloatArray
-from afsmc_gym.vocabulary import INDICES, PolicyPredictor
+from afsmc_gym.typing import FloatArray, PolicyPredictor
+from afsmc_gym.vocabulary import INDICES
 
 __all__ = [
     "BenchmarkResult",

@@ -35,7 +35,8 @@ from afsmc_gym.agents import (
     unregister_agent_loader,
 )
 from afsmc_gym.config import ControllerConfig, config_class
-from afsmc_gym.vocabulary import CONTROLLER_NAMES, ORACLE_NAMES, PolicyPredictor, canonical_name
+from afsmc_gym.typing import PolicyPredictor
+from afsmc_gym.vocabulary import CONTROLLER_NAMES, ORACLE_NAMES, canonical_name
 
 __all__ = [
     "AGENT_LOADER_GROUP",

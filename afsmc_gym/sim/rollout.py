@@ -28,9 +28,9 @@ import numpy as np
 from afsmc_gym.envs.tracking import TwoLinkTrackingEnv
 from afsmc_gym.observation import DYD, OBS_DIM, STATE, YD
 from afsmc_gym.sim.indices import Indices, horizon_key
-from afsmc_gym.typing import FloatArray
+from afsmc_gym.typing import FloatArray, PolicyPredictor
 from afsmc_gym.validation import whole_steps
-from afsmc_gym.vocabulary import INDICES, JOINTS, PolicyPredictor
+from afsmc_gym.vocabulary import INDICES, JOINTS
 
 if TYPE_CHECKING:
     pass
