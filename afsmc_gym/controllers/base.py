@@ -475,7 +475,9 @@ class FuzzySMCController(ABC):
     def kernel_state(self) -> kc.ControllerState:
         """The state as the compiled kernels take it (:data:`afsmc_gym.kernels.controllers.ControllerState`): the
         arrays themselves, advanced in place by a kernel."""
-        return self._params, self._theta_e, self._omega_hat, self._theta_s, self._beta, self._bounds, self._parts
+        return kc.ControllerState(
+            self._params, self._theta_e, self._omega_hat, self._theta_s, self._beta, self._bounds, self._parts
+        )
 
     def _record_before(self) -> dict[str, FloatArray]:
         """The estimates used by this step (before its update), copied, for the history."""

@@ -227,7 +227,9 @@ class KernelReference:
     def kernel_state(self) -> kc.ControllerState:
         """The state as the compiled kernels take it (:data:`afsmc_gym.kernels.controllers.ControllerState`): the
         parameters, the integral in ``omega_hat``'s place, the observer's memory in ``theta_s``'s."""
-        return self._params, self._unused3, self._z, self._mem, self._unused2, self._bounds, self._parts
+        return kc.ControllerState(
+            self._params, self._unused3, self._z, self._mem, self._unused2, self._bounds, self._parts
+        )
 
     # ------------------------------------------------------------------ protocol
     def predict(

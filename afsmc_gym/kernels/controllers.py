@@ -31,21 +31,23 @@ oracle, evaluated on the non-zero entries of ``g`` only.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.references import REFERENCE_KIND0, reference_env
-from afsmc_gym.observation import DE, STATE, E
+from afsmc_gym.observation import LAYOUT
 from afsmc_gym.typing import FloatArray, IntArray
 
 __all__ = [
     "CSW",
     "FSW",
     "KERNEL_OPTIONS",
+    "N_ACTIVE",
     "N_PARAMS",
+    "N_SCRATCH",
     "P_CONTRACT",
     "P_DT",
     "P_EQ_HI",
@@ -71,13 +73,19 @@ __all__ = [
     "P_VU_LAM",
     "VUFSW",
     "ControllerState",
+    "controller_batch",
     "controller_env",
     "controller_step",
     "first_non_finite",
 ]
 
 # The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
-_X0, _E0, _DE0 = STATE.start, E.start, DE.start
+_X0, _E0, _DE0 = LAYOUT.state, LAYOUT.e, LAYOUT.de
+_NJ = LAYOUT.n_joints
+#: The active rules of the product basis (4.9): 2 sets per input, one input per state entry.
+N_ACTIVE = 1 << LAYOUT.n_state
+#: The scratch the laws need: ``w`` (:data:`N_SCRATCH`,) and ``idx`` (:data:`N_ACTIVE`,).
+N_SCRATCH = 2 * N_ACTIVE
 
 #: Controller kinds.
 CSW, FSW, VUFSW = 0, 1, 2
@@ -96,11 +104,23 @@ N_PARAMS = P_TS0
 B_ME, B_MS, B_M = 0, 1, 2
 
 
-#: A controller's state as the kernels take it: ``(p, theta_e, omega_hat, theta_s, beta, bounds, parts)`` with the
-#: parameter vector ``p``, ``theta_e`` (N, 2, R), ``omega_hat`` (N, 2), ``theta_s`` (N, 2, n_s) and ``beta``
-#: (N, 2) (a zero-length last axis where unused), the bounds (N, 3, 2) Me, Ms, M and ``parts`` (N, 4, 2), the
-#: step's ``s, u_eq, u_sw, u_c``.
-ControllerState = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+class ControllerState(NamedTuple):
+    """A controller's state for N envs as the kernels take it, advanced in place: the parameter vector ``p``
+    (layout ``P_*``), ``theta_e`` (N, 2, R), ``omega_hat`` (N, 2), ``theta_s`` (N, 2, n_s) and ``beta`` (N, 2) (a
+    zero-length last axis where unused), the ``bounds`` (N, 3, 2) Me, Ms, M and ``parts`` (N, 4, 2), the step's
+    ``s, u_eq, u_sw, u_c``. The references (:mod:`afsmc_gym.kernels.references`) use the same record.
+
+    The compiled entry points take ``tuple(state)`` and name it again inside, as
+    :class:`~afsmc_gym.kernels.plant.PlantArrays` (numba types a NamedTuple argument in Python at every call)."""
+
+    p: FloatArray
+    theta_e: FloatArray
+    omega_hat: FloatArray
+    theta_s: FloatArray
+    beta: FloatArray
+    bounds: FloatArray
+    parts: FloatArray
+
 
 #: The options of the batch kernels (here, in :mod:`~afsmc_gym.kernels.plant` and :mod:`~afsmc_gym.kernels.loop`):
 #: compiled without reference counting (numba's ``_nrt=False``) since they allocate nothing (the scratch arrays
@@ -203,7 +223,7 @@ def controller_env(
     a1 = 1.0 - f1
     a2 = 1.0 - f2
     a3 = 1.0 - f3
-    for c in range(16):
+    for c in range(N_ACTIVE):
         c0 = (c >> 3) & 1
         c1 = (c >> 2) & 1
         c2 = (c >> 1) & 1
@@ -223,12 +243,12 @@ def controller_env(
         for m in range(nr):
             n2_0 += r0[m] * r0[m]
             n2_1 += r1[m] * r1[m]
-    for j in range(2):
+    for j in range(_NJ):
         s = o[_DE0 + j] + p[P_LAM1 + j] * o[_E0 + j]
         row = th[j]
         # ---- equivalent control and its projected law
         ue = 0.0
-        for c in range(16):
+        for c in range(N_ACTIVE):
             ue += row[idx[c]] * w[c]
         # ---- switching part (and its adaptation)
         if kind == CSW:
@@ -292,7 +312,7 @@ def controller_env(
             fac = 1.0 - dt * (tg / n2) if tg > 0.0 else 1.0
             act2 = 0.0
             new2 = 0.0
-            for c in range(16):
+            for c in range(N_ACTIVE):
                 v = row[idx[c]]
                 e = fac * v + w[c] * dg
                 act2 += v * v
@@ -300,15 +320,15 @@ def controller_env(
             grown = fac * fac * (n2 - act2) + new2
             cs = math.sqrt(n2 / grown) if grown > n2 else 1.0
             full = fac * cs
-            for c in range(16):  # from the active entries' values before the row is scaled
-                w[16 + c] = row[idx[c]] * full + w[c] * dg * cs
+            for c in range(N_ACTIVE):  # from the active entries' values before the row is scaled
+                w[N_ACTIVE + c] = row[idx[c]] * full + w[c] * dg * cs
             if full != 1.0:
                 for m in range(nr):
                     row[m] = row[m] * full
-            for c in range(16):
-                row[idx[c]] = w[16 + c]
+            for c in range(N_ACTIVE):
+                row[idx[c]] = w[N_ACTIVE + c]
         else:
-            for c in range(16):
+            for c in range(N_ACTIVE):
                 row[idx[c]] = row[idx[c]] + w[c] * dg
         if p[P_OMEGA] != 0.0:
             om[j] = om[j] + (dt * p[P_GAMMA]) * s
@@ -326,20 +346,30 @@ def first_non_finite(obs: FloatArray) -> int:
 
 
 @_jit
-def controller_step(
-    kind: int, obs: FloatArray, ctrl: ControllerState, u: FloatArray, w: FloatArray, idx: IntArray
+def controller_batch(
+    kind: int, obs: FloatArray, state: tuple[FloatArray, ...], u: FloatArray, w: FloatArray, idx: IntArray
 ) -> int:
-    """One controller step for the N envs of ``obs`` (N, 14): torques into ``u`` (N, 2), the state ``ctrl``
-    (:data:`ControllerState`) advanced in place; ``w`` (32,) and ``idx`` (16,) are scratch.
-
-    Returns -1, or, if an observation is not finite, the flat index of the first such entry (and then nothing
-    is changed)."""
+    """:func:`controller_step`, compiled: ``state`` is ``tuple(ctrl)`` (:class:`ControllerState`)."""
     bad = first_non_finite(obs)
     if bad >= 0:
         return bad
-    p, theta_e, omega_hat, theta_s, beta, bounds, parts = ctrl
+    ctrl = ControllerState(*state)
+    p, theta_e, omega_hat, theta_s = ctrl.p, ctrl.theta_e, ctrl.omega_hat, ctrl.theta_s
+    beta, bounds, parts = ctrl.beta, ctrl.bounds, ctrl.parts
     for i in range(obs.shape[0]):
         controller_env(
             kind, obs[i], p, theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], u[i], parts[i], w, idx
         )
     return -1
+
+
+def controller_step(
+    kind: int, obs: FloatArray, ctrl: ControllerState, u: FloatArray, w: FloatArray, idx: IntArray
+) -> int:
+    """One controller step for the N envs of ``obs`` (N, 14): torques into ``u`` (N, 2), the state ``ctrl``
+    (:class:`ControllerState`, or a plain tuple of the same arrays) advanced in place; ``w`` (32,) and ``idx``
+    (16,) are scratch.
+
+    Returns -1, or, if an observation is not finite, the flat index of the first such entry (and then nothing
+    is changed)."""
+    return controller_batch(kind, obs, tuple(ctrl), u, w, idx)  # type: ignore[no-any-return]

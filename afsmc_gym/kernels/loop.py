@@ -21,6 +21,12 @@ from the chunk's first plant step, as :func:`~afsmc_gym.kernels.plant.plant_step
 signals, else column ``i`` for env ``i``); the plant coefficients ``a`` are (1, 4) or (N, 4); the measurement
 noise ``noise`` is (N, steps, 4), or empty for none.
 
+The kernel's arguments are five records besides ``kind`` and the step range: the controller's state
+(:class:`~afsmc_gym.kernels.controllers.ControllerState`), the plant's (:class:`~afsmc_gym.kernels.plant.PlantArrays`),
+what the call reads (:class:`LoopInputs`), what it writes (:class:`LoopOutputs`) and its scratch
+(:class:`LoopScratch`). Each is passed as ``tuple(record)``, as the plant kernels take theirs (numba types a
+NamedTuple argument in Python at every call, a plain tuple in C), and named again inside.
+
 The plant is :func:`~afsmc_gym.kernels.plant.plant_env` (the plant kernel's per-env path, with
 :func:`~afsmc_gym.dynamics.sincos` for ``sin q2``, ``cos q2``), inlined here. numba alone would check the on-disk
 cache of :func:`closed_loop` against this file only, not against the files it inlines (:mod:`afsmc_gym.kernels.plant`,
@@ -31,98 +37,145 @@ them, so a change of any recompiles it.
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
 
-from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, ControllerState, controller_env
+from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, N_ACTIVE, N_SCRATCH, ControllerState, controller_env
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
-from afsmc_gym.observation import DE, OBS_DIM, STATE, E
-from afsmc_gym.typing import FloatArray, IntArray
+from afsmc_gym.observation import LAYOUT
+from afsmc_gym.typing import BoolArray, FloatArray, IntArray
 
-__all__ = ["HELD", "RUNNING", "AgentPeriod", "KernelController", "closed_loop"]
-
+__all__ = [
+    "HELD",
+    "N_LOOP_SCRATCH",
+    "RUNNING",
+    "AgentPeriod",
+    "KernelController",
+    "LoopInputs",
+    "LoopOutputs",
+    "LoopScratch",
+    "closed_loop",
+]
 
 # The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
-_X0, _E0, _DE0 = STATE.start, E.start, DE.start
+_X0, _E0, _DE0, _OBS = LAYOUT.state, LAYOUT.e, LAYOUT.de, LAYOUT.dim
+_NJ, _NX = LAYOUT.n_joints, LAYOUT.n_state
 
 #: ``status`` values: still running, ended by a non-finite torque, ended by a plant divergence.
 RUNNING, NON_FINITE_TORQUE, DIVERGED = 0, 1, 2
 #: ``status`` of an env that a call must not advance (it ended and waits for its reset).
 HELD = 3
+#: The length of :attr:`LoopScratch.w`: the observation the controller sees, its torque, the laws' scratch.
+N_LOOP_SCRATCH = LAYOUT.dim + LAYOUT.n_joints + N_SCRATCH
+
+
+class LoopInputs(NamedTuple):
+    """What :func:`closed_loop` reads: the plant coefficients ``a`` (1, 4) or (N, 4), the signal tables ``dist``
+    and ``ref`` (module docstring), the plant kernel's limits ``lim`` (``max_torque`` at index 7), the
+    measurement ``noise`` (N, steps, 4) or empty (none), the ``extra`` torque (N, 2) or empty (none), and the
+    ``marks`` (the control steps, counted from 0, at whose end the indices are copied out)."""
+
+    a: FloatArray
+    dist: FloatArray
+    ref: FloatArray
+    lim: FloatArray
+    noise: FloatArray
+    extra: FloatArray
+    marks: IntArray
+
+
+class LoopOutputs(NamedTuple):
+    """What :func:`closed_loop` writes, per env: ``rsum`` (N,) the sum of the plant steps' rewards (or empty:
+    none), ``peak`` (N, 2) the largest ``|u|``, ``status`` (N,) and ``when`` (N,) how its run ended (read too: only
+    the envs whose ``status`` is :data:`RUNNING` advance), ``out`` (M, N, 6) the indices at the marks
+    ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``, and the traces ``rec_obs`` (N, steps, 14) and ``rec_u``
+    (N, steps, 2), or empty (no recording)."""
+
+    rsum: FloatArray
+    peak: FloatArray
+    status: IntArray
+    when: IntArray
+    out: FloatArray
+    rec_obs: FloatArray
+    rec_u: FloatArray
+
+
+class LoopScratch(NamedTuple):
+    """The scratch of :func:`closed_loop` (it allocates nothing: it is compiled without reference counting, see
+    :mod:`afsmc_gym.kernels.controllers`): ``w`` (:data:`N_LOOP_SCRATCH`,), ``idx`` (16,) and ``reward`` (N,)."""
+
+    w: FloatArray
+    idx: IntArray
+    reward: FloatArray
+
+    @classmethod
+    def allocate(cls, n: int) -> LoopScratch:
+        """The scratch of a call on ``n`` envs."""
+        return cls(np.zeros(N_LOOP_SCRATCH), np.zeros(N_ACTIVE, dtype=np.int64), np.zeros(n))
 
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def closed_loop(
     kind: int,
-    ctrl: ControllerState,
-    plant: PlantArrays,
-    a: FloatArray,
-    dist: FloatArray,
-    ref: FloatArray,
-    lim: FloatArray,
-    noise: FloatArray,
-    extra: FloatArray,
-    rsum: FloatArray,
-    peak: FloatArray,
-    status: IntArray,
-    when: IntArray,
-    marks: IntArray,
-    out: FloatArray,
-    rec_obs: FloatArray,
-    rec_u: FloatArray,
-    scratch: FloatArray,
-    idx: IntArray,
-    reward: FloatArray,
+    ctrl_arrays: tuple[FloatArray, ...],
+    plant_arrays: tuple[FloatArray, ...],
+    inputs_arrays: tuple[FloatArray, ...],
+    outputs_arrays: tuple[FloatArray, ...],
+    scratch_arrays: tuple[FloatArray, ...],
     step0: int,
     steps: int,
 ) -> None:
     """``steps`` control steps (``step0`` to ``step0 + steps - 1``) of the N envs whose ``status`` is 0.
 
-    ``ctrl`` the controller's state (:data:`~afsmc_gym.kernels.controllers.ControllerState`), ``plant`` the plant's
-    (:data:`~afsmc_gym.kernels.plant.PlantArrays`, ``lim`` with ``max_torque`` at index 7; its ``u`` is the applied
-    torque), ``peak`` (N, 2) the largest ``|u|``, all advanced in place. ``extra`` (N, 2) is added to the
-    controller's torque and ``rsum`` (N,) sums the plant steps' rewards; either may be empty (none). At the end of
-    control step ``s`` equal to ``marks[m]`` the indices go to ``out[m, i]`` as
-    ``[IAE_1, IAE_2, ITAE_1, ITAE_2, ISV_1, ISV_2]``. When ``rec_obs`` (N, steps, 14) and ``rec_u`` (N, steps, 2)
-    are not empty, row ``j`` gets the observation after step ``step0 + j`` and its torque.
-    ``scratch`` (64,), ``idx`` (16,) and ``reward`` (N,) are scratch: the kernel allocates nothing (it is compiled
-    without reference counting, see :mod:`afsmc_gym.kernels.controllers`)."""
-    p, theta_e, omega_hat, theta_s, beta, bounds, parts = ctrl
-    x, u, k, e, iae, itae, isv, dmid, obs = plant
-    n = x.shape[0]
+    The records, each as ``tuple(record)``: the controller's state (:class:`~afsmc_gym.kernels.controllers
+    .ControllerState`) and the plant's (:class:`~afsmc_gym.kernels.plant.PlantArrays`, its ``u`` the applied
+    torque), advanced in place; :class:`LoopInputs` (``extra``, if not empty, is added to the controller's
+    torque); :class:`LoopOutputs` (at the end of control step ``s`` equal to ``marks[m]`` the indices go to
+    ``out[m, i]``; when ``rec_obs`` and ``rec_u`` are not empty, row ``j`` gets the observation after step
+    ``step0 + j`` and its torque); :class:`LoopScratch`."""
+    ctrl = ControllerState(*ctrl_arrays)
+    plant = PlantArrays(*plant_arrays)
+    inputs = LoopInputs(*inputs_arrays)
+    outputs = LoopOutputs(*outputs_arrays)
+    scratch = LoopScratch(*scratch_arrays)
+    p, theta_e, omega_hat, theta_s = ctrl.p, ctrl.theta_e, ctrl.omega_hat, ctrl.theta_s
+    beta, bounds, parts = ctrl.beta, ctrl.bounds, ctrl.parts
+    u, k, iae, itae, isv, obs = plant.u, plant.k, plant.iae, plant.itae, plant.isv, plant.obs
+    a, dist, ref, lim, noise, extra, marks = inputs
+    rsum, peak, status, when, out, rec_obs, rec_u = outputs
+    idx, reward = scratch.idx, scratch.reward
+    n = plant.x.shape[0]
     substeps = int(lim[1])
     max_torque = lim[7]
     record = rec_obs.shape[0] > 0
     add = extra.shape[0] > 0
     sums = rsum.shape[0] > 0
-    seen = scratch[0:OBS_DIM]
-    uc = scratch[OBS_DIM : OBS_DIM + 2]
-    w = scratch[OBS_DIM + 2 : OBS_DIM + 34]
+    seen = scratch.w[0:_OBS]
+    uc = scratch.w[_OBS : _OBS + _NJ]
+    w = scratch.w[_OBS + _NJ : _OBS + _NJ + N_SCRATCH]
     for i in range(n):
         if status[i] != RUNNING:
             continue
         o = obs[i]
         th, om, ts, bt, bnd, pt = theta_e[i], omega_hat[i], theta_s[i], beta[i], bounds[i], parts[i]
         for j in range(steps):
-            for m in range(OBS_DIM):
+            for m in range(_OBS):
                 seen[m] = o[m]
             if noise.shape[0] > 0:
                 nz = noise[i, j]
-                for m in range(4):
+                for m in range(_NX):
                     seen[_X0 + m] = seen[_X0 + m] + nz[m]
-                seen[_E0] = seen[_E0] - nz[0]
-                seen[_E0 + 1] = seen[_E0 + 1] - nz[2]
-                seen[_DE0] = seen[_DE0] - nz[1]
-                seen[_DE0 + 1] = seen[_DE0 + 1] - nz[3]
+                for m in range(_NJ):  # e = y_d - q and de = dy_d - dq: the noise of q_m and dq_m, negated
+                    seen[_E0 + m] = seen[_E0 + m] - nz[2 * m]
+                    seen[_DE0 + m] = seen[_DE0 + m] - nz[2 * m + 1]
             controller_env(kind, seen, p, th, om, ts, bt, bnd, uc, pt, w, idx)
             if not (math.isfinite(uc[0]) and math.isfinite(uc[1])):
                 status[i] = NON_FINITE_TORQUE
                 when[i] = step0 + j
                 break
-            for m in range(2):
+            for m in range(_NJ):
                 v = uc[m] + extra[i, m] if add else uc[m]
                 if v > max_torque:
                     v = max_torque
@@ -141,17 +194,15 @@ def closed_loop(
             for mk in range(marks.shape[0]):
                 if marks[mk] == s:
                     row = out[mk, i]
-                    row[0] = iae[i, 0]
-                    row[1] = iae[i, 1]
-                    row[2] = itae[i, 0]
-                    row[3] = itae[i, 1]
-                    row[4] = isv[i, 0]
-                    row[5] = isv[i, 1]
+                    for m in range(_NJ):
+                        row[m] = iae[i, m]
+                        row[_NJ + m] = itae[i, m]
+                        row[2 * _NJ + m] = isv[i, m]
             if record:
-                for m in range(OBS_DIM):
+                for m in range(_OBS):
                     rec_obs[i, j, m] = o[m]
-                rec_u[i, j, 0] = u[i, 0]
-                rec_u[i, j, 1] = u[i, 1]
+                for m in range(_NJ):
+                    rec_u[i, j, m] = u[i, m]
 
 
 class KernelController(Protocol):
@@ -175,20 +226,20 @@ class AgentPeriod:
         self.status = np.zeros(n, dtype=np.int64)
         self.when = np.zeros(n, dtype=np.int64)
         self.rsum = np.zeros(n)
-        self._peak = np.zeros((n, 2))
-        self._reward = np.zeros(n)
-        self._scratch = np.zeros(64)
-        self._idx = np.zeros(16, dtype=np.int64)
-        self._noise = np.empty((0, 0, 4))
+        self._noise = np.empty((0, 0, _NX))
         self._marks = np.empty(0, dtype=np.int64)
-        self._out = np.empty((0, 1, 6))
-        self._rec_obs = np.empty((0, 0, OBS_DIM))
-        self._rec_u = np.empty((0, 0, 2))
-        # closed_loop's arguments after ``rsum``, in order (no marks, no recording)
-        self._rest = (
-            self._peak, self.status, self.when, self._marks, self._out, self._rec_obs, self._rec_u, self._scratch,
-            self._idx, self._reward,
-        )  # fmt: skip
+        outputs = LoopOutputs(
+            rsum=self.rsum,
+            peak=np.zeros((n, _NJ)),
+            status=self.status,
+            when=self.when,
+            out=np.empty((0, 1, 3 * _NJ)),
+            rec_obs=np.empty((0, 0, _OBS)),
+            rec_u=np.empty((0, 0, _NJ)),
+        )
+        # the records' tuples, built once (closed_loop takes plain tuples)
+        self._outputs = tuple(outputs)
+        self._scratch = tuple(LoopScratch.allocate(n))
 
     def run(
         self,
@@ -199,7 +250,7 @@ class AgentPeriod:
         signals: tuple[FloatArray, FloatArray],
         extra: FloatArray,
         steps: int,
-        active: NDArray[np.bool_] | None = None,
+        active: BoolArray | None = None,
     ) -> None:
         """``steps`` control steps of ``controller`` (its state for N envs) on ``plant`` for the envs ``active``
         (all if None), with ``extra`` (N, 2) added to the controller's torque; ``signals`` is ``(dist, ref)``, and
@@ -211,7 +262,14 @@ class AgentPeriod:
         self.when.fill(-1)
         self.rsum.fill(0.0)
         dist, ref = signals
+        inputs = (a, dist, ref, lim, self._noise, extra, self._marks)  # LoopInputs, as a plain tuple
         closed_loop(
-            controller.kind, controller.kernel_state(), plant, a, dist, ref, lim, self._noise, extra, self.rsum,
-            *self._rest, 0, steps,
-        )  # fmt: skip
+            controller.kind,
+            tuple(controller.kernel_state()),
+            tuple(plant),
+            inputs,
+            self._outputs,
+            self._scratch,
+            0,
+            steps,
+        )

@@ -35,15 +35,16 @@ the arithmetic is written once; ``tests/test_vector_env.py`` checks the two path
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from afsmc_gym import dynamics, observation
+from afsmc_gym import dynamics
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
 from afsmc_gym.kernels.jit import jit, twin
-from afsmc_gym.typing import FloatArray
+from afsmc_gym.observation import LAYOUT
+from afsmc_gym.typing import FloatArray, IntArray
 
 __all__ = [
     "N_LIMITS",
@@ -58,18 +59,30 @@ __all__ = [
 ]
 
 
-#: The plant state of N envs as the kernels take it: ``(x, u, k, e, iae, itae, isv, dmid, obs)`` with the state
-#: ``x`` (N, 4), the held torque ``u`` (N, 2), the plant step counts ``k`` (N,), the errors ``e`` (N, 2) at ``k h``,
-#: the running ``IAE``, ``ITAE``, ``ISV`` (N, 2), ``dmid`` (N, 2) the midpoint disturbance of the last plant step
-#: and the observations ``obs`` (N, 14).
-PlantArrays = tuple[
-    FloatArray, FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
-]
+class PlantArrays(NamedTuple):
+    """The plant state of N envs as the kernels take it, advanced in place: the state ``x`` (N, 4), the held torque
+    ``u`` (N, 2), the plant step counts ``k`` (N,), the errors ``e`` (N, 2) at ``k h``, the running ``iae``,
+    ``itae``, ``isv`` (N, 2), ``dmid`` (N, 2) the midpoint disturbance of the last plant step and the observations
+    ``obs`` (N, 14).
+
+    numba takes the record itself, but types a NamedTuple argument in Python at every call (about 5 us), against a
+    plain tuple's C fingerprint (well under 1 us): the compiled entry points are called with ``tuple(record)``
+    (:func:`plant_step` does it) and name the fields again inside (``PlantArrays(*arrays)``, free once compiled)."""
+
+    x: FloatArray
+    u: FloatArray
+    k: IntArray
+    e: FloatArray
+    iae: FloatArray
+    itae: FloatArray
+    isv: FloatArray
+    dmid: FloatArray
+    obs: FloatArray
 
 
 # The observation's layout (:mod:`afsmc_gym.observation`), as the compile-time constants the kernels index with.
-_X0, _E0, _DE0, _YD0 = observation.STATE.start, observation.E.start, observation.DE.start, observation.YD.start
-_N_REF = observation.OBS_DIM - _YD0  # y_d, dy_d, ddy_d: the 6 rows of the reference table, in its order
+_X0, _E0, _DE0, _YD0 = LAYOUT.state, LAYOUT.e, LAYOUT.de, LAYOUT.yd
+_N_REF = LAYOUT.dim - _YD0  # y_d, dy_d, ddy_d: the 6 rows of the reference table, in its order
 
 #: The layout of the plant kernels' limit vector ``lim``.
 L_H, L_SUBSTEPS, L_MAX_ANGLE, L_MAX_VELOCITY, L_ERROR_WEIGHT, L_TORQUE_WEIGHT, L_PERIOD, L_MAX_TORQUE = range(8)
@@ -166,7 +179,17 @@ def plant_env(
     """:func:`plant_step` for env ``i``, whose plant step ``k[i]`` is row ``ofs`` of the signal tables. Returns
     whether it diverged. ``lim`` is ``[h, substeps, max_angle, max_velocity, error_weight, torque_weight,
     control_period, max_torque]``. (Scalars and indices only, no array views: a view costs reference counting.)"""
-    x, u, k, e, iae, itae, isv, dmid, obs = plant
+    x, u, k, e, iae, itae, isv, dmid, obs = (
+        plant.x,
+        plant.u,
+        plant.k,
+        plant.e,
+        plant.iae,
+        plant.itae,
+        plant.isv,
+        plant.dmid,
+        plant.obs,
+    )
     h = lim[0]
     substeps = int(lim[1])
     lim_q = lim[2]
@@ -255,7 +278,7 @@ def plant_env(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_lockstep(
-    plant: PlantArrays,
+    arrays: tuple[FloatArray, ...],
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
@@ -273,15 +296,17 @@ def plant_lockstep(
     increments are 0, as :func:`plant_env` adds them), no call (:func:`~afsmc_gym.dynamics.sincos`, not libm),
     flat indexing of the (N, 4) and (N, 2) arrays (constant strides; numba's 2-D indexing uses the runtime
     strides, which stops the vectoriser) and the observation rows (stride 14, more than LLVM interleaves) written
-    in a second, scalar loop. Returns the number of envs that diverged."""
-    x, u, k, e, iae, itae, isv, dmid, obs = plant
+    in a second, scalar loop. ``arrays`` is ``tuple(plant)`` (:class:`PlantArrays`). Returns the number of envs that
+    diverged."""
+    plant = PlantArrays(*arrays)
+    x, k, obs = plant.x, plant.k, plant.obs
     xf = x.reshape(-1)
-    uf = u.reshape(-1)
-    ef = e.reshape(-1)
-    iaef = iae.reshape(-1)
-    itaef = itae.reshape(-1)
-    isvf = isv.reshape(-1)
-    dmf = dmid.reshape(-1)
+    uf = plant.u.reshape(-1)
+    ef = plant.e.reshape(-1)
+    iaef = plant.iae.reshape(-1)
+    itaef = plant.itae.reshape(-1)
+    isvf = plant.isv.reshape(-1)
+    dmf = plant.dmid.reshape(-1)
     h = lim[0]
     lim_q = lim[2]
     lim_v = lim[3]
@@ -349,7 +374,7 @@ def plant_lockstep(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_envs(
-    plant: PlantArrays,
+    arrays: tuple[FloatArray, ...],
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
@@ -360,8 +385,10 @@ def plant_envs(
     reward: FloatArray,
 ) -> int:
     """:func:`plant_step` by :func:`plant_env`, env after env: every case (any ``substeps``, per-env offsets,
-    signals and plants, any layout). Returns the number of envs that diverged."""
-    x = plant[0]
+    signals and plants, any layout). ``arrays`` is ``tuple(plant)`` (:class:`PlantArrays`). Returns the number of
+    envs that diverged."""
+    plant = PlantArrays(*arrays)
+    x = plant.x
     n_div = 0
     single = ofs.shape[0] == 1
     for i in range(x.shape[0]):
@@ -386,7 +413,7 @@ def plant_step(
     diverged: NDArray[np.bool_],
     reward: FloatArray,
 ) -> int:
-    """One control period of the envs ``active`` (N,) of ``plant`` (:data:`PlantArrays`, advanced in place; the
+    """One control period of the envs ``active`` (N,) of ``plant`` (:class:`PlantArrays`, advanced in place; the
     observation rows of the envs that advanced without diverging are written); ``diverged`` (N,) and ``reward``
     (N,) are written. The layout of the signal tables, ``ofs`` and ``lim``: module docstring and
     :func:`plant_env`. Returns the number of envs that diverged.
@@ -395,15 +422,17 @@ def plant_step(
     vectorised :func:`plant_lockstep`; anything else (fewer envs than one AVX2 vector: the single env, where the
     fast path's set-up costs more than it saves, measured 1050 against 930 ns a call at N = 1): :func:`plant_envs`.
     The two give the same bits. The choice is made here, in Python, so that each kernel compiles only when a
-    call needs it (the single env never compiles :func:`plant_lockstep`)."""
+    call needs it (the single env never compiles :func:`plant_lockstep`). ``plant`` may be a plain tuple of the
+    same arrays, in the same order."""
+    arrays = tuple(plant)  # a plain tuple: numba types it in C (a NamedTuple costs a Python typeof per call)
     if (
-        plant[0].shape[0] >= 4
+        arrays[0].shape[0] >= 4
         and lim[1] == 1.0
         and ofs.shape[0] == 1
         and dist.shape[2] == 1
         and ref.shape[2] == 1
         and a.shape[0] == 1
-        and all(arr.flags.c_contiguous for arr in plant)
+        and all(arr.flags.c_contiguous for arr in arrays)
     ):
-        return plant_lockstep(plant, a, dist, ref, int(ofs[0]), lim, active, diverged, reward)  # type: ignore[no-any-return]
-    return plant_envs(plant, a, dist, ref, ofs, lim, active, diverged, reward)  # type: ignore[no-any-return]
+        return plant_lockstep(arrays, a, dist, ref, int(ofs[0]), lim, active, diverged, reward)  # type: ignore[no-any-return]
+    return plant_envs(arrays, a, dist, ref, ofs, lim, active, diverged, reward)  # type: ignore[no-any-return]

@@ -28,6 +28,7 @@ import math
 
 from afsmc_gym.dynamics import sincos
 from afsmc_gym.kernels.jit import jit
+from afsmc_gym.observation import LAYOUT
 from afsmc_gym.typing import FloatArray
 
 __all__ = [
@@ -57,6 +58,10 @@ N_REF_PARAMS = 17
 #: Entries per joint of the observer's memory ``theta_s``: q_prev, dq_prev, u_prev, d_hat, primed.
 N_MEMORY = 5
 
+# The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
+_X0, _E0, _DE0, _DDYD0 = LAYOUT.state, LAYOUT.e, LAYOUT.de, LAYOUT.ddyd
+_NJ = LAYOUT.n_joints
+
 
 @jit(cache=True, inline="always")
 def _model(q2: float, dq1: float, dq2: float, p: FloatArray) -> tuple[float, float, float, float, float]:
@@ -78,10 +83,10 @@ def reference_env(
 ) -> None:
     """One step of one env: ``o`` (14,) its observation, ``z`` (2,) the integral of the error, ``mem`` (2, 5) the
     observer's memory; writes the torque ``u`` (2,) and ``parts`` (4, 2), and advances ``z`` and ``mem``."""
-    e1 = o[4]
-    e2 = o[5]
-    de1 = o[6]
-    de2 = o[7]
+    e1 = o[_E0]
+    e2 = o[_E0 + 1]
+    de1 = o[_DE0]
+    de2 = o[_DE0 + 1]
     if kind == PD:
         fb1 = p[R_KP] * e1 + p[R_KP + 1] * e2 + p[R_KD] * de1 + p[R_KD + 1] * de2
         fb2 = p[R_KP + 2] * e1 + p[R_KP + 3] * e2 + p[R_KD + 2] * de1 + p[R_KD + 3] * de2
@@ -91,14 +96,14 @@ def reference_env(
         parts[0, 1] = e2
         parts[1, 0] = fb1
         parts[1, 1] = fb2
-        for m in range(2):
+        for m in range(_NJ):
             parts[2, m] = 0.0
             parts[3, m] = 0.0
         return
     dt = p[R_DT]
-    dq1 = o[1]
-    q2 = o[2]
-    dq2 = o[3]
+    dq1 = o[_X0 + 1]
+    q2 = o[_X0 + 2]
+    dq2 = o[_X0 + 3]
     alpha = p[R_ALPHA]
     if alpha > 0.0 and mem[0, 4] != 0.0:
         n11, n12, n22, nc1, nc2 = _model(mem[1, 0], mem[0, 1], mem[1, 1], p)
@@ -116,8 +121,8 @@ def reference_env(
     m11, m12, m22, c1, c2 = _model(q2, dq1, dq2, p)
     w1 = p[R_KP] * e1 + p[R_KP + 1] * e2 + p[R_KD] * de1 + p[R_KD + 1] * de2 + p[R_KI] * z[0]
     w2 = p[R_KP + 2] * e1 + p[R_KP + 3] * e2 + p[R_KD + 2] * de1 + p[R_KD + 3] * de2 + p[R_KI + 1] * z[1]
-    dd1 = o[12]
-    dd2 = o[13]
+    dd1 = o[_DDYD0]
+    dd2 = o[_DDYD0 + 1]
     v1 = dd1 + w1 - d1
     v2 = dd2 + w2 - d2
     u1 = m11 * v1 + m12 * v2 + c1
@@ -133,7 +138,7 @@ def reference_env(
     parts[3, 0] = -(m11 * d1 + m12 * d2)
     parts[3, 1] = -(m12 * d1 + m22 * d2)
     umax = p[R_UMAX]
-    mem[0, 0] = o[0]
+    mem[0, 0] = o[_X0]
     mem[0, 1] = dq1
     mem[1, 0] = q2
     mem[1, 1] = dq2

@@ -79,15 +79,18 @@ def _arguments(kernel: str, form: str) -> tuple[Any, ...]:
     if kernel == "plant_lockstep":
         return (_plant(n), np.zeros((1, 4)), dist, ref, 0, lim, *flags, np.zeros(n))
     if kernel == "controller_step":
-        scratch = np.zeros(32), np.zeros(16, dtype=np.int64)
+        scratch = np.zeros(kc.N_SCRATCH), np.zeros(kc.N_ACTIVE, dtype=np.int64)
         return (kc.VUFSW, np.zeros((n, OBS_DIM)), _controller(n), np.zeros((n, 2)), *scratch)
     if kernel == "closed_loop":
-        ints = [np.zeros(n, dtype=np.int64) for _ in range(3)]  # status, when, marks
-        return (
-            kc.VUFSW, _controller(n), _plant(n), np.zeros((1, 4)), dist, ref, lim, np.empty((0, 0, 4)),
-            np.empty((0, 2)), np.empty(0), np.zeros((n, 2)), *ints, np.zeros((1, n, 6)), np.empty((0, 0, OBS_DIM)),
-            np.empty((0, 0, 2)), np.zeros(64), np.zeros(16, dtype=np.int64), np.zeros(n), 0, 1,
+        status, when, marks = (np.zeros(n, dtype=np.int64) for _ in range(3))
+        inputs = loop.LoopInputs(np.zeros((1, 4)), dist, ref, lim, np.empty((0, 0, 4)), np.empty((0, 2)), marks)
+        outputs = loop.LoopOutputs(
+            np.empty(0), np.zeros((n, 2)), status, when, np.zeros((1, n, 6)), np.empty((0, 0, OBS_DIM)),
+            np.empty((0, 0, 2)),
         )  # fmt: skip
+        scratch = loop.LoopScratch.allocate(n)
+        records = (_controller(n), _plant(n), inputs, outputs, scratch)
+        return (kc.VUFSW, *(tuple(r) for r in records), 0, 1)
     if kernel == "sin_cos":
         return (np.zeros(4), np.zeros(4), np.zeros(4))
     raise ValueError(f"unknown kernel {kernel!r}; expected one of {sorted(VARIANTS)}")
@@ -97,7 +100,7 @@ def _dispatcher(kernel: str) -> Any:
     return {
         "plant_envs": plant.plant_envs,
         "plant_lockstep": plant.plant_lockstep,
-        "controller_step": kc.controller_step,
+        "controller_step": kc.controller_batch,
         "closed_loop": loop.closed_loop,
         "sin_cos": signals._sincos_loop,
     }[kernel]

@@ -17,7 +17,15 @@ from numpy.typing import NDArray
 
 from afsmc_gym.controllers.base import FuzzySMCController
 from afsmc_gym.envs.tables import SignalTable
-from afsmc_gym.kernels.loop import DIVERGED, NON_FINITE_TORQUE, RUNNING, closed_loop
+from afsmc_gym.kernels.loop import (
+    DIVERGED,
+    NON_FINITE_TORQUE,
+    RUNNING,
+    LoopInputs,
+    LoopOutputs,
+    LoopScratch,
+    closed_loop,
+)
 from afsmc_gym.kernels.plant import PlantArrays
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.typing import FloatArray
@@ -46,7 +54,7 @@ class PlantState:
 
     def arrays(self) -> PlantArrays:
         """The arrays as the kernels take them (:data:`afsmc_gym.kernels.plant.PlantArrays`)."""
-        return self.x, self.u, self.k, self.e, self.iae, self.itae, self.isv, self.dmid, self.obs
+        return PlantArrays(self.x, self.u, self.k, self.e, self.iae, self.itae, self.isv, self.dmid, self.obs)
 
     @classmethod
     def start(cls, obs: FloatArray) -> PlantState:
@@ -169,7 +177,7 @@ def run_closed_loop(
     ]
     no_rec_obs, no_rec_u = np.empty((0, 0, OBS_DIM)), np.empty((0, 0, 2))
     no_noise, no_extra, no_rsum = np.empty((0, 0, 4)), np.empty((0, 2)), np.empty(0)
-    scratch, idx, reward = np.zeros(64), np.zeros(16, dtype=np.int64), np.zeros(n)
+    scratch = tuple(LoopScratch.allocate(n))
     s0 = 0
     while s0 < steps and any((r.status == RUNNING).any() for r in res):
         m = min(chunk, steps - s0)
@@ -184,29 +192,13 @@ def run_closed_loop(
             # chunk buffers of their own (C-contiguous: one compiled signature), copied into the traces after
             ch_obs = np.empty((n, m, OBS_DIM)) if record else no_rec_obs
             ch_u = np.empty((n, m, 2)) if record else no_rec_u
+            outputs = LoopOutputs(
+                rsum=no_rsum, peak=r.peak, status=r.status, when=r.when, out=r.indices, rec_obs=ch_obs, rec_u=ch_u
+            )
+            inputs = LoopInputs(a=a, dist=dist, ref=ref, lim=lim, noise=nz, extra=no_extra, marks=mk)
+            # the records as plain tuples, as closed_loop takes them (:mod:`afsmc_gym.kernels.loop`)
             closed_loop(
-                c.kind,
-                c.kernel_state(),
-                plant.arrays(),
-                a,
-                dist,
-                ref,
-                lim,
-                nz,
-                no_extra,
-                no_rsum,
-                r.peak,
-                r.status,
-                r.when,
-                mk,
-                r.indices,
-                ch_obs,
-                ch_u,
-                scratch,
-                idx,
-                reward,
-                s0,
-                m,
+                c.kind, tuple(c.kernel_state()), tuple(plant.arrays()), tuple(inputs), tuple(outputs), scratch, s0, m
             )
             if r.obs is not None and r.u is not None:
                 r.obs[:, s0 : s0 + m] = ch_obs
