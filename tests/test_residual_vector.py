@@ -238,3 +238,74 @@ def test_adapter_rejects_other_autoreset_modes_and_checks_the_scale() -> None:
     with pytest.raises(RuntimeError, match="step_async"):
         adapter.step_wait()
     assert adapter.get_attr("inner_steps", [0, 1]) == [10, 10]
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
+def test_vector_env_of_one_equals_the_single_env_bit_for_bit(mode: AutoresetMode) -> None:
+    """At N = 1 the residual vector env is the single residual env, bit for bit, through episode ends in each
+    autoreset mode (the core's autoreset: NEXT_STEP returns the reset row one step later with reward 0, SAME_STEP
+    in the same step with the last row in ``final_obs``/``final_info``, DISABLED holds the env until a masked
+    reset); the single env is reset by hand where the mode resets."""
+    kwargs: dict[str, Any] = {"horizon": 0.04, "base_controller": "VUFSW", "residual_scale": (20.0, 10.0)}
+    venv = TwoLinkTrackingResidualVectorEnv(num_envs=1, autoreset_mode=mode, **kwargs)
+    env = TwoLinkTrackingResidualEnv(**kwargs)
+    vobs, _ = venv.reset(seed=11)
+    assert_array_equal(vobs[0], env.reset(seed=11)[0])
+    rng = np.random.default_rng(5)
+    done = False
+    ends = 0
+    for _ in range(15):
+        a = rng.uniform(-1.0, 1.0, (1, 2))
+        out = venv.step(a)
+        if done and mode is AutoresetMode.NEXT_STEP:
+            assert_array_equal(out[0][0], env.reset()[0])
+            assert out[1][0] == 0.0 and not out[2][0] and not out[3][0]
+            done = False
+            continue
+        if done and mode is AutoresetMode.DISABLED:  # held: the same row, reward 0, the flags it ended with
+            assert out[1][0] == 0.0 and (out[2][0] or out[3][0])
+            vobs, _ = venv.reset(options={"reset_mask": np.ones(1, dtype=bool)})
+            assert_array_equal(vobs[0], env.reset()[0])
+            done = False
+            continue
+        single = env.step(a[0])
+        if mode is AutoresetMode.SAME_STEP and (single[2] or single[3]):
+            info = out[4]
+            assert info["_final_obs"][0] and info["_final_info"][0]
+            assert_array_equal(info["final_obs"][0], single[0])
+            assert out[1][0] == single[1] and (out[2][0], out[3][0]) == (single[2], single[3])
+            for key in INFO_KEYS:
+                assert_array_equal(np.asarray(single[4][key]), info["final_info"][key][0], err_msg=key)
+            assert_array_equal(out[0][0], env.reset()[0])  # the row is the reset's
+            ends += 1
+            continue
+        _check_row(single, out, 0)
+        done = bool(single[2] or single[3])
+        ends += done
+    assert ends >= 2
+    assert_array_equal(venv.controller.kernel_state().theta_e[0], env.controller.kernel_state().theta_e[0])
+    assert_array_equal(venv.state[0], env.state)
+
+
+def test_plain_and_residual_vector_envs_autoreset_through_the_core(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Both vector envs end and reset their episodes by the plant core's one autoreset
+    (``PlantCore.autoreset_envs``): a step of each calls it once, on the core the env steps."""
+    from afsmc_gym.envs.core import PlantCore
+    from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
+
+    calls: list[PlantCore] = []
+    original = PlantCore.autoreset_envs
+
+    def spy(self: PlantCore, *args: Any, **kwargs: Any) -> dict[str, Any]:
+        calls.append(self)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(PlantCore, "autoreset_envs", spy)
+    plain = TwoLinkTrackingVectorEnv(num_envs=2)
+    plain.reset(seed=0)
+    plain.step(np.zeros((2, 2)))
+    residual = TwoLinkTrackingResidualVectorEnv(num_envs=2, autoreset_mode="same_step")
+    residual.reset(seed=0)
+    residual.step(np.zeros((2, 2)))
+    assert calls == [plain.core, residual.inner.core]
+    assert residual.inner.core.autoreset is AutoresetMode.SAME_STEP

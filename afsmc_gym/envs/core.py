@@ -3,7 +3,8 @@
 :class:`PlantCore` holds what the plant kernel (:func:`afsmc_gym.kernels.plant.plant_step`) advances in place
 (states, torques, step counts, errors, indices, observations), the signal table, the plant coefficients, the
 per-env random streams, the episode rules (truncation at the horizon, the divergence penalty), the reset of any
-subset of envs, the ``info`` of a step and the vector autoreset (``NEXT_STEP`` and ``DISABLED``, with masks).
+subset of envs, the ``info`` of a step and the vector autoreset with its masks (:meth:`PlantCore.autoreset_envs`:
+``NEXT_STEP`` and ``DISABLED``, and ``SAME_STEP`` for the residual vector env), which every vector env uses.
 :class:`~afsmc_gym.envs.tracking.TwoLinkTrackingEnv` is its ``N = 1`` adapter,
 :class:`~afsmc_gym.envs.tracking.TwoLinkTrackingVectorEnv` its ``N`` adapter, and the residual envs
 (:mod:`afsmc_gym.envs.residual`) run their plant on it too.
@@ -25,7 +26,7 @@ from afsmc_gym.dynamics import PlantParams
 from afsmc_gym.envs.info import StepInfo
 from afsmc_gym.envs.tables import SignalTable, signal_rows
 from afsmc_gym.envs.task import TaskSpec, as_params, as_state
-from afsmc_gym.kernels.plant import plant_step
+from afsmc_gym.kernels.plant import PlantArrays, plant_step
 from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.typing import BoolArray, FloatArray, IntArray
 
@@ -219,7 +220,7 @@ class PlantCore:
         self.all_active = np.ones(n, dtype=bool)
         self.ofs = np.zeros(1, dtype=np.int64)
         #: The kernel's view of the plant state (:data:`afsmc_gym.kernels.plant.PlantArrays`).
-        self.arrays = (self.x, self.u, self.k, self.e, self.iae, self.itae, self.isv, self.d, self.obs)
+        self.arrays = PlantArrays(self.x, self.u, self.k, self.e, self.iae, self.itae, self.isv, self.d, self.obs)
         self.base_params: list[PlantParams] = list(params) if params is not None else [task.params] * n
         self.episode_params: list[PlantParams] = list(self.base_params)
         first = self.base_params[0]
@@ -480,22 +481,56 @@ class PlantCore:
         if not any_done_before:
             obs = self.obs.copy()
             info = self.info_batch(saturated, diverged, obs[:, 4:6])
+            self.autoreset_envs(done_before, terminated, truncated, reward, any_done=False)
         else:
             info = self.info_batch(saturated & ~done_before, diverged)
+            self.autoreset_envs(done_before, terminated, truncated, reward, any_done=True)
+            obs = self.obs.copy()
+        return obs, reward, terminated, truncated, info
+
+    def autoreset_envs(
+        self,
+        done_before: BoolArray,
+        terminated: BoolArray,
+        truncated: BoolArray,
+        reward: FloatArray,
+        reset: Callable[[IntArray], None] | None = None,
+        final: Callable[[BoolArray], dict[str, Any]] | None = None,
+        any_done: bool | None = None,
+    ) -> dict[str, Any]:
+        """The vector autoreset of a step (:attr:`autoreset`) and its masks, in place on ``terminated``,
+        ``truncated`` and ``reward`` (N,), after the step's integration: the envs ``done_before`` that ended on the
+        previous step (and were not integrated) get reward 0, and with ``NEXT_STEP`` are reset now (``reset(idx)``,
+        default :meth:`reset_envs`; flags False) or with ``DISABLED`` keep the flags they ended with; with
+        ``SAME_STEP`` (the residual vector env's), the envs that end in this step get ``final(ended)`` (the caller's
+        ``final_obs`` / ``final_info`` entries, taken before the reset) and are reset now. Updates
+        :attr:`prev_done` (and :attr:`ended`); returns ``final``'s entries (empty when nothing ended or for the
+        other modes). ``any_done``: ``done_before.any()``, if the caller knows it."""
+        mode = self.autoreset
+        do_reset = self.reset_envs if reset is None else reset
+        if done_before.any() if any_done is None else any_done:
             idx = np.flatnonzero(done_before)
             reward[idx] = 0.0
-            if self.autoreset is AutoresetMode.NEXT_STEP:
-                self.reset_envs(idx)
+            if mode is AutoresetMode.NEXT_STEP:
+                do_reset(idx)
                 terminated[idx] = False
                 truncated[idx] = False
-            else:  # DISABLED: an ended env stays as it ended until reset(options={"reset_mask": ...})
+            elif mode is AutoresetMode.DISABLED:  # an ended env stays as it ended until a reset with reset_mask
                 terminated[idx] = self.ended[0, idx]
                 truncated[idx] = self.ended[1, idx]
-            obs = self.obs.copy()
-        self.prev_done = terminated | truncated
-        if self.autoreset is AutoresetMode.DISABLED:
+        ended = terminated | truncated
+        entries: dict[str, Any] = {}
+        if mode is AutoresetMode.SAME_STEP:
+            if ended.any():
+                if final is not None:
+                    entries = final(ended)
+                do_reset(np.flatnonzero(ended))
+            self.prev_done = np.zeros(self.num_envs, dtype=bool)
+            return entries
+        self.prev_done = ended
+        if mode is AutoresetMode.DISABLED:
             self.ended = np.stack([terminated, truncated])
-        return obs, reward, terminated, truncated, info
+        return entries
 
     # ------------------------------------------------------------------ reset options of a vector env
     def state_option(self, opts: Mapping[str, Any]) -> FloatArray | None:

@@ -126,7 +126,7 @@ class ResidualCore:
     def base_parts(self) -> FloatArray:
         """``(N, 4, 2)``: ``s``, ``u_eq``, ``u_sw``, ``u_c`` of each env's last controller step (the base torque is
         ``u_eq + u_sw + u_c``)."""
-        return self.controller.kernel_state()[6]  # type: ignore[no-any-return]
+        return self.controller.kernel_state().parts
 
 
 class InnerPlantState:
@@ -474,11 +474,12 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
             base_controller, single.controller.config, dt=self.plant_step
         )
         self.controller.reset(num_envs=n)
+        # The inner env is never stepped (its core is, by the residual closed loop): its core's autoreset and
+        # masks (PlantCore.autoreset_envs) are this env's, in this env's mode.
+        self.inner.core.autoreset = mode
         #: The residual closed loop over the inner env's plant core.
         self.core = ResidualCore(self.inner.core, self.controller, self.inner_steps)
         self._u_base = np.zeros((n, 2))
-        self._prev_done = np.zeros(n, dtype=bool)
-        self._ended = np.zeros((2, n), dtype=bool)
         self._reset_called = False
 
     def _agent_obs(self) -> FloatArray:
@@ -486,12 +487,12 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
 
     # ------------------------------------------------------------------ reset
     def _reset_some(self, mask: NDArray[np.bool_], **opts: Any) -> None:
+        """Reset the envs ``mask``: their plants (the inner env, which clears the core's autoreset flags of them),
+        the base controller's state and the base torque."""
         idx = np.flatnonzero(mask)
         self.inner.reset(options={**opts, "reset_mask": mask})
         self.controller.reset_envs(mask)
         self._u_base[idx] = 0.0
-        self._prev_done[idx] = False
-        self._ended[:, idx] = False
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: Mapping[str, Any] | None = None
@@ -517,8 +518,6 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
             self.inner.reset(options=opts or None)
             self.controller.reset(num_envs=n)
             self._u_base = np.zeros((n, 2))
-            self._prev_done[:] = False
-            self._ended[:] = False
         self._reset_called = True
         zeros = np.zeros(n, dtype=bool)
         return self._agent_obs(), self._info(zeros, zeros, np.zeros((n, 2)))
@@ -536,7 +535,7 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
         inner, n = self.inner, self.num_envs
         plant = self.core.plant
         task = self.spec_task
-        done_before = self._prev_done.copy()
+        done_before = plant.prev_done.copy()
         active = ~done_before
         steps = self.inner_steps
         k0 = plant.k.copy()
@@ -566,35 +565,37 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
         if diverged.any():
             total = np.where(diverged, total - task.divergence_penalty * left, total)
         reward = total / self.inner_steps
-        reward[done_before] = 0.0
-        ended = terminated | truncated
-        final: dict[str, Any] = {}
-        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
-            if done_before.any():  # reset now; their row of this step is the reset's
-                self._reset_some(done_before)
-                residual[done_before] = 0.0
-            self._prev_done = ended
-        elif self.autoreset_mode is AutoresetMode.SAME_STEP:
-            if ended.any():  # the last observation and info go to final_*; the row is the reset's
-                last_obs = self._agent_obs()
-                final_obs = np.full(n, None, dtype=object)
-                for i in np.flatnonzero(ended).tolist():
-                    final_obs[i] = last_obs[i]
-                final = {
-                    "final_obs": final_obs,
-                    "_final_obs": ended.copy(),
-                    "final_info": self._info(saturated, diverged, residual.copy()),
-                    "_final_info": ended.copy(),
-                }
-                self._reset_some(ended)
-                saturated, diverged = saturated & ~ended, diverged & ~ended
-                residual[ended] = 0.0
-        else:  # DISABLED: an ended env stays as it ended until reset(options={"reset_mask": ...})
-            terminated[done_before] = self._ended[0, done_before]
-            truncated[done_before] = self._ended[1, done_before]
-            self._prev_done = terminated | truncated
-            self._ended = np.stack([terminated, truncated])
-        return self._agent_obs(), reward, terminated, truncated, {**self._info(saturated, diverged, residual), **final}
+
+        def reset(idx: NDArray[np.intp]) -> None:  # the row of this step of an env reset now is its reset's
+            mask = np.zeros(n, dtype=bool)
+            mask[idx] = True
+            self._reset_some(mask)
+            residual[idx] = 0.0
+
+        def final(ended: NDArray[np.bool_]) -> dict[str, Any]:  # SAME_STEP: the last observation and info
+            last_obs = self._agent_obs()
+            final_obs = np.full(n, None, dtype=object)
+            for i in np.flatnonzero(ended).tolist():
+                final_obs[i] = last_obs[i]
+            return {
+                "final_obs": final_obs,
+                "_final_obs": ended.copy(),
+                "final_info": self._info(saturated, diverged, residual.copy()),
+                "_final_info": ended.copy(),
+            }
+
+        # the core's autoreset and masks, as the plain vector env's (PlantCore.autoreset_envs)
+        entries = plant.autoreset_envs(done_before, terminated, truncated, reward, reset=reset, final=final)
+        if entries:  # SAME_STEP: the envs reset in this step report their reset's row
+            ended = entries["_final_obs"]
+            saturated, diverged = saturated & ~ended, diverged & ~ended
+        return (
+            self._agent_obs(),
+            reward,
+            terminated,
+            truncated,
+            {**self._info(saturated, diverged, residual), **entries},
+        )
 
     def _info(self, saturated: NDArray[np.bool_], diverged: NDArray[np.bool_], residual: FloatArray) -> dict[str, Any]:
         plant = self.core.plant
