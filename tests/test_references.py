@@ -574,3 +574,19 @@ def test_nmpc_hands_on_a_failed_solve_as_a_non_finite_torque(monkeypatch: pytest
         obs, *_ = env.step(u)
         u, _ = ctrl.predict(obs)
     assert not np.isfinite(u).any()
+
+
+def test_warmup_mpc_builds_both_nmpc_solvers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``afsmc-gym warmup --mpc`` builds NMPC and NMPC-plain (their generated C) after the numba kernels; plain
+    ``warmup`` builds no NMPC. The kernels' warmup and the builds are replaced by recorders here."""
+    import afsmc_gym.controllers as controllers
+    import afsmc_gym.kernels.warmup as kernel_warmup
+    from afsmc_gym.cli.main import main
+
+    built: list[str] = []
+    monkeypatch.setattr(kernel_warmup, "warmup", lambda verbose=True: {})
+    monkeypatch.setattr(controllers, "make_controller", lambda name, **kw: built.append(name))
+    assert main(["warmup", "--quiet"]) == 0
+    assert built == []
+    assert main(["warmup", "--mpc", "--quiet"]) == 0
+    assert built == ["NMPC", "NMPC-plain"]
