@@ -98,7 +98,22 @@ def test_bound_table_nodes_take_the_least_solution_within_budgets() -> None:
     # at a node the interpolation is the node's value; half-way (in log) between two nodes, their geometric mean
     assert table.least("rod1", 1000.0, 100.0) == pytest.approx(0.8, rel=1e-12)
     assert table.least("rod1", 2000.0, 100.0) == pytest.approx(np.sqrt(0.8 * 0.2), rel=1e-12)
-    assert table.least("rod1", 5000.0, 100.0) is None  # outside the grid: no extrapolation
+    # outside the grid no extrapolation: the least solution within the budgets (rod1 0.2 at (4000, 100))
+    assert table.least("rod1", 5000.0, 100.0) == pytest.approx(0.2, rel=1e-15)
+    assert table.least("rod1", 900.0, 100.0) is None  # nothing within, outside the grid
+    # never above a solution within the budgets: a solution at (1500, 100) with rod1 0.1 becomes the node value
+    # at (4000, 100); below 1500 the interpolation holds, from 1500 on the solution itself undercuts it
+    low = BoundTable(
+        20.0,
+        "IAE",
+        table.budgets1,
+        table.budgets2,
+        [*table.solutions[:3], _solution((1500.0, 100.0), (0.1, 0.5), weights=alone1)],
+    )
+    assert low.least("rod1", 1400.0, 100.0) == pytest.approx(
+        0.8 ** (1 - np.log(1.4) / np.log(4)) * 0.1 ** (np.log(1.4) / np.log(4)), rel=1e-12
+    )
+    assert low.least("rod1", 1500.0, 100.0) == pytest.approx(0.1, rel=1e-15)
     with pytest.raises(ValueError, match="what must be"):
         table.node_values("rod3")
 
@@ -300,16 +315,18 @@ def test_front_analysis_dominance_and_distance_to_the_bound() -> None:
         pt("B", "controller", (0.5, 0.3), (1000.0, 100.0)),  # dominated by A
         pt("C", "agent", (0.1, 0.1), (4000.0, 400.0)),
         pt("O", "oracle", (0.01, 0.01), (1000.0, 100.0)),  # not an entry: never dominates, never ranked
-        pt("X", "agent", (0.3, 0.3), (9000.0, 100.0)),  # outside the bound's grid
+        pt("X", "agent", (0.3, 0.3), (9000.0, 100.0)),  # outside the bound's grid: the solutions within it
+        pt("Y", "agent", (0.5, 0.6), (900.0, 100.0)),  # outside, and no solution within it
     ]
     rows = {r["name"]: r for r in analyse(points, {("20", "IAE"): table})["20"]}
-    assert [rows[n]["dominated"] for n in "ABCX"] == [False, True, False, False]
+    assert [rows[n]["dominated"] for n in "ABCXY"] == [False, True, False, False, False]
     assert rows["O"]["dominated"] is None
     assert rows["A"]["ratio_to_bound"]["rod1"] == pytest.approx(0.4 / 0.2, rel=1e-12)
     assert rows["A"]["ratio_to_bound"]["rod2"] == pytest.approx(0.2 / 0.1, rel=1e-12)
     assert rows["A"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.34, rel=1e-12)
     assert rows["C"]["ratio_to_bound"]["rod2"] == pytest.approx(0.1 / 0.02, rel=1e-12)
-    assert rows["X"]["ratio_to_bound"]["sum"] is None
+    assert rows["X"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.34, rel=1e-12)
+    assert rows["Y"]["ratio_to_bound"]["sum"] is None
     assert best_at(list(rows.values()), (1000.0, 100.0))["name"] == "A"  # the oracle is left out
     with pytest.raises(ValueError, match="no point within"):
         best_at(list(rows.values()), (10.0, 10.0))

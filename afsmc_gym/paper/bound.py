@@ -785,7 +785,8 @@ class BoundTable:
     within the budgets ``(B1, B2)``": for every grid node, the minimum of the env-scored value over the
     :meth:`usable` solutions whose env-scored ISV lies within that node's budgets (so the node's value is
     non-increasing in each budget, as the true bound is); between nodes, bilinear interpolation of its logarithm in
-    ``(log B1, log B2)``. Outside the grid, or next to a node without a usable solution, it returns None.
+    ``(log B1, log B2)``; and never above the least value of a solution within ``(B1, B2)`` itself
+    (:meth:`within`), which is the only value outside the grid. None when there is neither.
     """
 
     horizon: float
@@ -836,9 +837,31 @@ class BoundTable:
                         grid[i, j] = v
         return grid
 
+    def within(self, what: str, isv1: float, isv2: float) -> float | None:
+        """The least value of ``what`` ("rod1", "rod2", "sum") over the :meth:`usable` solutions whose env-scored
+        ISV is within ``(isv1, isv2)`` on both joints (each one an achievable clairvoyant trajectory at no more
+        energy), or None when there is none."""
+        best: float | None = None
+        for s in self.usable(what):
+            e = s["env"]
+            if e["rod1"]["ISV"] > isv1 * (1.0 + 1e-6) or e["rod2"]["ISV"] > isv2 * (1.0 + 1e-6):
+                continue
+            v = e["rod1"][self.index] + e["rod2"][self.index] if what == "sum" else e[what][self.index]
+            best = v if best is None or v < best else best
+        return best
+
     def least(self, what: str, isv1: float, isv2: float) -> float | None:
-        """The bound of ``what`` ("rod1", "rod2", "sum") at the budgets ``(isv1, isv2)``, or None outside the grid
-        or where a node around it has no solution."""
+        """The bound of ``what`` ("rod1", "rod2", "sum") at the budgets ``(isv1, isv2)``: the grid's interpolation
+        (None outside the grid or next to a node without a solution), and never above :meth:`within` (a solution
+        found within those budgets), which also gives the value outside the grid; None when neither exists."""
+        direct = self.within(what, isv1, isv2)
+        interp = self._interpolated(what, isv1, isv2)
+        values = [v for v in (interp, direct) if v is not None]
+        return min(values) if values else None
+
+    def _interpolated(self, what: str, isv1: float, isv2: float) -> float | None:
+        """The bilinear interpolation of log node values in (log B1, log B2), or None outside the grid or where a
+        node around it has no solution."""
         g1, g2 = np.log(self.budgets1), np.log(self.budgets2)
         if not (isv1 > 0 and isv2 > 0):
             return None
@@ -902,14 +925,9 @@ class PointFloor(BoundTable):
 
     def least(self, what: str, isv1: float, isv2: float) -> float | None:
         """The least ``what`` ("rod1", "rod2", "sum") over the points within the ISV ``(isv1, isv2)``, or None."""
-        best: float | None = None
-        for s in self.usable(what):
-            e = s["env"]
-            if e["rod1"]["ISV"] > isv1 * (1.0 + 1e-6) or e["rod2"]["ISV"] > isv2 * (1.0 + 1e-6):
-                continue
-            v = e["rod1"][self.index] + e["rod2"][self.index] if what == "sum" else e[what][self.index]
-            best = v if best is None or v < best else best
-        return best
+        if what not in (*JOINTS, "sum"):
+            raise ValueError(f"what must be one of {[*JOINTS, 'sum']}, got {what!r}")
+        return self.within(what, isv1, isv2)
 
     @classmethod
     def from_receding(cls, data: Mapping[str, Any], horizon_key: str) -> PointFloor:

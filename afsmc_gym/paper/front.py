@@ -541,8 +541,10 @@ def write_page(
         "lies within the node's budgets (for the sum of the joints: every weighting; for one joint: the weightings "
         "that weight it at least as much as the other joint, equal or that joint alone at 1 : 0.001, so that a "
         "joint's bound is never the by-product of a weighting that favours the other); between nodes, bilinear "
-        "interpolation of log IAE in (log B1, log B2); outside the grid, "
-        "or next to a node without a usable solution, no value (`-`). The floor drawn per joint is the "
+        "interpolation of log IAE in (log B1, log B2); and never above the least IAE of a usable solution whose "
+        "ISV is within the policy's own on both joints (an achievable trajectory at no more energy), which is also "
+        "the only value outside the grid or next to a node without a usable solution; with neither, no value "
+        "(`-`). The floor drawn per joint is the "
         "non-dominated set of the usable solutions on (ISV_i, IAE_i), over every budget of the other joint.",
         "",
     ]
