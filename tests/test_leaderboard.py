@@ -189,6 +189,93 @@ def test_batched_runner_equals_the_wrappers_bit_for_bit() -> None:
     assert batched.outcomes[1].iae != batched.outcomes[0].iae
 
 
+class _Raises:
+    """A policy that raises ``RuntimeError("QP failed")`` at its call ``at`` (0-based) of an episode, when
+    ``armed``; otherwise it is the policy it wraps."""
+
+    def __init__(self, policy: Any, at: int, armed: bool) -> None:
+        self.policy, self.at, self.armed, self.calls = policy, at, armed, 0
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        if episode_start is not None and np.all(episode_start):
+            self.calls = 0
+        if self.armed and self.calls == self.at:
+            raise RuntimeError("QP failed")
+        self.calls += 1
+        return self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def _fault_points() -> tuple[Protocol, list[Point]]:
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+    keep = [pts[0], next(p for p in pts if p.group == "torque_noise" and p.value > 0)]
+    keep.append(next(p for p in pts if p.group == "action_delay" and p.value > 0))
+    return proto, keep
+
+
+def test_a_batched_controller_that_raises_fails_only_the_point_that_raised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A controller's exception on one point is that point's failure with its message: the batch is run again one
+    point at a time, the other points keep their numbers bit for bit, the other controllers are untouched."""
+    import afsmc_gym.controllers as controllers
+
+    proto, pts = _fault_points()
+    clean = run_controllers(["CSW", "PD"], pts, proto)
+    real = controllers.make_controller
+    alone: list[int] = []
+
+    def make(name: str, config: Any = None, **kw: Any) -> Any:
+        ctrl = real(name, config, **kw)
+        if name != "PD":
+            return ctrl
+        if kw.get("num_envs") == 1:  # the points run again alone, in order: the second one raises at call 7
+            alone.append(1)
+            return _Raises(ctrl, at=7, armed=len(alone) == 2)
+        return _Raises(ctrl, at=3, armed=True)  # the batch raises at call 3
+
+    monkeypatch.setattr(controllers, "make_controller", make)
+    got = run_controllers(["CSW", "PD"], pts, proto)
+    assert len(alone) == len(pts)
+    assert [o.to_dict() for o in got["CSW"].outcomes] == [o.to_dict() for o in clean["CSW"].outcomes]
+    bad = got["PD"].outcomes[1]
+    assert bad.diverged and bad.error == "RuntimeError: QP failed"
+    assert bad.diverged_at == pytest.approx(7 * proto.controller_period, abs=1e-15)
+    assert not bad.success(proto.criterion.threshold) and proto.criterion.credit(True, bad.tail_error) == 0.0
+    for i in (0, 2):
+        assert got["PD"].outcomes[i].to_dict() == clean["PD"].outcomes[i].to_dict()
+        assert not got["PD"].outcomes[i].error
+    assert got["PD"].meta["rerun_alone"] == "RuntimeError: QP failed"
+    # the record: written with the message, read back with it; a run without an exception writes no "error"
+    assert Outcome.from_dict(json.loads(json.dumps(bad.to_dict()))) == bad
+    assert "error" not in clean["PD"].outcomes[0].to_dict()
+
+
+def test_an_agent_that_raises_fails_only_that_point() -> None:
+    """An agent's ``predict`` raising on a point ends that point as a failure naming the exception; the points
+    before and after run as without it."""
+    proto, pts = _fault_points()
+
+    class Faulty(_ControllerAgent):
+        episodes = 0
+
+        def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+            if episode_start is not None:
+                self.episodes += 1
+                self.k = 0
+            self.k += 1
+            if self.episodes == 2 and self.k == 12:
+                raise FloatingPointError("overflow in the solve")
+            return super().predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+    clean = run_agent(_ControllerAgent("PD"), pts, proto)
+    got = run_agent(Faulty("PD"), pts, proto)
+    bad = got.outcomes[1]
+    assert bad.diverged and bad.error == "FloatingPointError: overflow in the solve"
+    assert bad.diverged_at == pytest.approx(11 * proto.controller_period, abs=1e-12)
+    assert math.isnan(bad.iae[0]) and math.isnan(bad.tail_error[1])
+    for i in (0, 2):
+        assert got.outcomes[i].to_dict() == clean.outcomes[i].to_dict()
+
+
 def test_nominal_controllers_succeed_under_the_protocol() -> None:
     """The criterion was chosen so that every controller succeeds on the paper's scenario (measured at 20 s)."""
     pts = [evaluation_points(PROTOCOL)[0]]

@@ -14,6 +14,13 @@ first-order response -> torque noise -> plant -> measurement noise -> observatio
 The noise streams of a point are seeded like the wrappers seed them after ``reset(seed=point.seed)`` on
 ``TwoLinkTracking-v0``, so a controller scored batched and the same controller run through the wrappers give
 the same numbers (tested).
+
+An exception a policy raises on a point (an NMPC solve, an agent's ``predict``, the env's step with the agent's
+action) is that point's failure: the run ends there, counts as diverged (no credit) and its :attr:`Outcome.error`
+names the exception; the other points and entries go on. A batched controller's exception cannot be told apart
+between the points of its batch, so that controller's points are run again one at a time, each on its own
+vector env, where an exception fails only the point that raised it (the points are independent: the same
+numbers as in the batch).
 """
 
 from __future__ import annotations
@@ -43,7 +50,16 @@ from afsmc_gym.wrappers.effects import (
     sensor_observation,
 )
 
-__all__ = ["Outcome", "Outcomes", "effect_settings", "predict_cost", "run_agent", "run_controllers"]
+__all__ = [
+    "Outcome",
+    "Outcomes",
+    "describe_error",
+    "effect_settings",
+    "failed",
+    "predict_cost",
+    "run_agent",
+    "run_controllers",
+]
 
 #: Plant steps of the single-env run that :func:`run_controllers` times each controller's ``predict`` on.
 COST_STEPS = 2000
@@ -54,13 +70,15 @@ FloatArray = NDArray[np.float64]
 @dataclass
 class Outcome:
     """One run of one point: whether it diverged (and when), the mean ``|e_i|`` over the criterion's window and
-    the indices over the horizon (NaN when diverged)."""
+    the indices over the horizon (NaN when diverged). ``error`` is the exception that ended the run
+    (``"TypeName: message"``, the run counted as diverged), empty when none did."""
 
     diverged: bool
     diverged_at: float
     tail_error: tuple[float, float]
     iae: tuple[float, float]
     isv: tuple[float, float]
+    error: str = ""
 
     def success(self, threshold: float) -> bool:
         return (not self.diverged) and all(math.isfinite(e) and e < threshold for e in self.tail_error)
@@ -69,13 +87,16 @@ class Outcome:
         def num(v: float) -> float | None:
             return float(v) if math.isfinite(v) else None
 
-        return {
+        out: dict[str, Any] = {
             "diverged": self.diverged,
             "diverged_at": num(self.diverged_at),
             "tail_error": [num(v) for v in self.tail_error],
             "IAE": [num(v) for v in self.iae],
             "ISV": [num(v) for v in self.isv],
         }
+        if self.error:  # only when a policy raised: the outcomes of every other run are written as before
+            out["error"] = self.error
+        return out
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Outcome:
@@ -83,7 +104,26 @@ class Outcome:
             return math.nan if v is None else float(v)
 
         te, iae, isv = ([num(v) for v in d[k]] for k in ("tail_error", "IAE", "ISV"))
-        return cls(bool(d["diverged"]), num(d["diverged_at"]), (te[0], te[1]), (iae[0], iae[1]), (isv[0], isv[1]))
+        return cls(
+            bool(d["diverged"]),
+            num(d["diverged_at"]),
+            (te[0], te[1]),
+            (iae[0], iae[1]),
+            (isv[0], isv[1]),
+            str(d.get("error", "")),
+        )
+
+
+def describe_error(exc: BaseException) -> str:
+    """How an exception that ended a run is recorded: ``"TypeName: message"`` (the type alone without one)."""
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def failed(at: float, error: str) -> Outcome:
+    """The outcome of a run that a policy's exception ended at time ``at`` (s): diverged, no indices."""
+    nan = (math.nan, math.nan)
+    return Outcome(True, at, nan, nan, nan, error)
 
 
 @dataclass
@@ -229,10 +269,19 @@ def run_controllers(
     iae_start = np.zeros((total, 2))
     u = np.empty((total, 2))
     start: NDArray[np.bool_] | None = np.ones(n, dtype=bool)
+    # controller index -> (time, message, its points still running then) of the exception that stopped it
+    errors: dict[int, tuple[float, str, NDArray[np.bool_]]] = {}
     for k in range(steps):
-        for c, sl in zip(ctrls, slices, strict=True):
-            a, _ = c.predict(seen[sl], state=None, episode_start=start, deterministic=True)
-            u[sl] = a
+        for ci, (c, sl) in enumerate(zip(ctrls, slices, strict=True)):
+            if ci in errors:
+                u[sl] = math.nan  # its runs ended at the exception
+                continue
+            try:
+                a, _ = c.predict(seen[sl], state=None, episode_start=start, deterministic=True)
+                u[sl] = a
+            except Exception as exc:  # a point's failure, never the board's: see the module docstring
+                errors[ci] = (k * dt, describe_error(exc), alive[sl].copy())
+                u[sl] = math.nan  # a non-finite torque: its running points end here
         start = None
         cmd = u
         finite = np.isfinite(cmd).all(axis=1)
@@ -258,12 +307,21 @@ def run_controllers(
     env.close()
     elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = {}
-    for name, sl in zip(names, slices, strict=True):
+    for ci, (name, sl) in enumerate(zip(names, slices, strict=True)):
         idx = range(sl.start, sl.stop)
         outs = [
             _outcome(not alive[i], diverged_at[i], iae_start[i], iae[i], isv[i], protocol.criterion.window) for i in idx
         ]
         meta: dict[str, Any] = {"batched_envs": total}
+        if ci in errors:
+            at, message, running = errors[ci]
+            if n == 1:  # the one point raised: its failure (unless its run had ended before)
+                outs = [failed(at, message) if running[0] else outs[0]]
+            else:  # which point raised is unknown: each point again on its own, where it fails alone
+                config = (configs or {}).get(name)
+                cfg = {name: config} if config is not None else None
+                outs = [run_controllers([name], [p], protocol, configs=cfg)[name].outcomes[0] for p in points]
+                meta["rerun_alone"] = message
         if cost:
             meta["cost"] = predict_cost(name, config=(configs or {}).get(name))
         out[name] = Outcomes(list(points), outs, elapsed=elapsed / m, cpu=cpu / m, meta=meta)
@@ -287,15 +345,23 @@ def run_agent(agent: Any, points: Sequence[Point], protocol: Protocol, *, name: 
         state: Any = None
         start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
         diverged, at = False, math.nan
+        error = ""
         while True:
-            tp = time.perf_counter_ns()
-            action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
-            times.append(time.perf_counter_ns() - tp)
-            start = None
-            if not np.all(np.isfinite(np.asarray(action, dtype=np.float64))):
+            try:  # an exception in the policy (or in the step its action drives) fails this point alone
+                tp = time.perf_counter_ns()
+                action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
+                times.append(time.perf_counter_ns() - tp)
+                start = None
+                finite = bool(np.all(np.isfinite(np.asarray(action, dtype=np.float64))))
+                if finite:
+                    obs, _, terminated, truncated, info = env.step(action)
+            except Exception as exc:
+                diverged, at = True, float(getattr(env.unwrapped, "time", math.nan))
+                error = describe_error(exc)
+                break
+            if not finite:
                 diverged, at = True, float(getattr(env.unwrapped, "time", math.nan))
                 break
-            obs, _, terminated, truncated, info = env.step(action)
             if abs(float(info["time"]) - t_start) < 1e-9:
                 iae_start = np.array(info["IAE"], dtype=np.float64)
             if terminated:
@@ -306,7 +372,9 @@ def run_agent(agent: Any, points: Sequence[Point], protocol: Protocol, *, name: 
         env.close()
         iae = np.asarray(info["IAE"], dtype=np.float64)
         isv = np.asarray(info["ISV"], dtype=np.float64)
-        outs.append(_outcome(diverged, at, iae_start, iae, isv, protocol.criterion.window))
+        outs.append(
+            failed(at, error) if error else _outcome(diverged, at, iae_start, iae, isv, protocol.criterion.window)
+        )
     return Outcomes(
         list(points),
         outs,
