@@ -9,8 +9,9 @@ summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]
 ```
 
 - :mod:`~afsmc_gym.robustness.config`: :class:`RobustnessConfig` (YAML, ``configs/robustness.yaml``).
-- :mod:`~afsmc_gym.robustness.scenarios`: :class:`Scenario` and :func:`generate_scenarios` (nominal, one factor
-  at a time, Monte Carlo), all from the config's seed.
+- :mod:`~afsmc_gym.robustness.scenarios`: :class:`Scenario`, the one record of a run for both protocols (plant,
+  signals, initial state, measurement noise, actuator effects, reset seed), and :func:`generate_scenarios`
+  (nominal, one factor at a time, Monte Carlo), all from the config's seed.
 - :mod:`~afsmc_gym.robustness.noise`: :class:`NoiseSignal` (a seeded, held noise disturbance) and
   :class:`MeasurementNoise` (seeded noise on the observation the policy sees).
 - :mod:`~afsmc_gym.robustness.runner`: :func:`run_benchmark`, :func:`run_controllers` (side by side on one
@@ -23,8 +24,10 @@ summarize(result)["VUFSW"]["indices"]["IAE"]["rod1"]["median"]
 - :mod:`~afsmc_gym.cli.robustness`: ``afsmc-gym robustness`` / ``python -m afsmc_gym.robustness``.
 - :mod:`~afsmc_gym.robustness.leaderboard`: the leaderboard, the app's second protocol (fixed evaluation
   points, entries re-run and scored), ``afsmc-gym leaderboard``; ``afsmc_gym.leaderboard`` is its old path.
-  Both protocols share the effects (:mod:`afsmc_gym.wrappers.effects`), the CVaR (:func:`~.stats.cvar`), the
-  command-line options (:mod:`afsmc_gym.cli.args`) and the output lock and writers (:mod:`afsmc_gym.io`).
+  Both protocols run on the one runner with the one scenario record (the leaderboard's points become
+  :class:`Scenario` records), and share the effects (:mod:`afsmc_gym.wrappers.effects`), the CVaR
+  (:func:`~.stats.cvar`), the command-line options (:mod:`afsmc_gym.cli.args`) and the output lock and writers
+  (:mod:`afsmc_gym.io`).
 """
 
 from afsmc_gym.robustness.config import (

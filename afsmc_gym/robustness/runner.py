@@ -1,9 +1,15 @@
 """Running policies over a set of scenarios: batched on the native vector env, or one env at a time for agents.
 
+The one runner of the robustness app: the Monte Carlo, the sweeps and the leaderboard's points
+(:mod:`afsmc_gym.robustness.leaderboard.runner`, a client) all run here, each run one
+:class:`~afsmc_gym.robustness.scenarios.Scenario`.
+
 - :func:`run_batch` steps one batched policy (SB3's predict protocol on ``(N, 14)`` observations; the paper's
   controllers keep one adaptive state per env) on a :class:`~afsmc_gym.envs.TwoLinkTrackingVectorEnv` holding
   one scenario per env, for the whole horizon. The policy sees the observation with that scenario's
-  measurement noise (:class:`~afsmc_gym.robustness.noise.MeasurementNoise`); the plant and the indices do not.
+  measurement noise (:class:`~afsmc_gym.robustness.noise.MeasurementNoise`) and observation delay, the plant
+  takes its command through the scenario's actuator effects (the batched classes of
+  :mod:`afsmc_gym.wrappers.effects`); the indices use the true state and the applied torque.
 - :func:`run_batches` runs several batched policies side by side on one vector env (each on its own copy of
   the scenarios): the same numbers as each alone, at a lower cost per plant.
 - :func:`run_controllers` builds fresh controllers and runs them in the compiled closed loop
@@ -43,11 +49,21 @@ from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
 from afsmc_gym.sim.rollout import episode
+from afsmc_gym.validation import whole_steps
 from afsmc_gym.vocabulary import INDICES, PolicyPredictor
+from afsmc_gym.wrappers.effects import (
+    TORQUE_STREAM,
+    Delay,
+    FirstOrderLag,
+    GaussianNoise,
+    apply_actuator,
+    effect_period,
+)
 
 __all__ = [
     "BenchmarkResult",
     "PolicyRuns",
+    "describe_error",
     "run_agent",
     "run_batch",
     "run_batches",
@@ -55,6 +71,7 @@ __all__ = [
     "run_compiled",
     "run_controller",
     "run_controllers",
+    "step_cost",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -89,6 +106,13 @@ class PolicyRuns:
     elapsed: float = 0.0
     #: CPU seconds of the process(es) that made the runs (independent of the machine's load).
     cpu: float = 0.0
+    #: The mean ``|e_i|`` over the last ``window`` seconds, ``(n, 2)`` (NaN where a run ended), when the runs were
+    #: asked for it (:func:`run_batches`'s ``window``); None otherwise.
+    tail_error: FloatArray | None = None
+    #: The exception (``"TypeName: message"``) that ended the policy's runs when :func:`run_batches` caught one.
+    error: str = ""
+    #: What the runs measured besides: an agent's ``predict`` cost and control period (:func:`run_agent`).
+    meta: dict[str, Any] = field(default_factory=dict)
 
     @property
     def diverged(self) -> NDArray[np.bool_]:
@@ -130,11 +154,30 @@ class PolicyRuns:
             notes=notes,
             elapsed=sum(p.elapsed for p in parts),
             cpu=sum(p.cpu for p in parts),
+            tail_error=(
+                np.concatenate([p.tail_error for p in parts])[order]
+                if all(p.tail_error is not None for p in parts)
+                else None
+            ),
+            error="; ".join(dict.fromkeys(p.error for p in parts if p.error)),
         )
+
+
+def describe_error(exc: BaseException) -> str:
+    """How an exception that ended a run is recorded: ``"TypeName: message"`` (the type alone without one)."""
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def _steps(config: RobustnessConfig) -> int:
     return round(config.horizon / config.control_period)
+
+
+def _reset_seed(scenarios: Sequence[Scenario], config: RobustnessConfig) -> int | list[int]:
+    """The vector env's reset seed: the config's, or one per env when a scenario has its own."""
+    if all(s.seed is None for s in scenarios):
+        return config.seed
+    return [config.seed if s.seed is None else int(s.seed) for s in scenarios]
 
 
 def _scenario_env(
@@ -152,8 +195,41 @@ def _scenario_env(
         substeps=config.substeps,
         autoreset_mode="disabled",  # a run that ends stays ended: the others keep one time (lockstep)
     )
-    obs, _ = env.reset(seed=config.seed, options={"state": np.array([s.initial_state for s in scenarios])})
+    obs, _ = env.reset(
+        seed=_reset_seed(scenarios, config), options={"state": np.array([s.initial_state for s in scenarios])}
+    )
     return env, obs
+
+
+class _Actuators:
+    """The actuator effects of a batch of scenarios (one row per env) as the batched classes of
+    :mod:`afsmc_gym.wrappers.effects`, in their order: command -> delay -> first-order response -> torque noise
+    -> plant; measurement -> observation delay -> policy. Each is the identity where its setting is zero."""
+
+    def __init__(self, scenarios: Sequence[Scenario], dt: float, obs: FloatArray) -> None:
+        n = len(scenarios)
+        settings = [s.effect_settings(dt) for s in scenarios]
+        holds = {st["torque_noise_hold"] for s, st in zip(scenarios, settings, strict=True) if s.torque_noise > 0}
+        if len(holds) > 1:
+            raise ValueError(f"the scenarios of one batch hold their torque noise over different periods: {holds}")
+        self.action_delay = Delay([st["action_delay"] for st in settings], n, 2, name="action delay")
+        self.observation_delay = Delay(
+            [st["observation_delay"] for st in settings], n, obs.shape[1], name="observation delay"
+        )
+        self.lag = FirstOrderLag([s.torque_tau for s in scenarios], dt, n, 2)
+        self.torque_noise = GaussianNoise(
+            [[s.torque_noise] * 2 for s in scenarios],
+            [s.torque_noise_seed for s in scenarios],
+            width=2,
+            stream=TORQUE_STREAM,
+            hold=holds.pop() if holds else 1,
+        )
+        self.action_delay.reset(0.0)
+        self.lag.reset(0.0)
+
+    def command(self, u: FloatArray) -> FloatArray:
+        """The torque applied over the coming period for the command ``u``."""
+        return self.torque_noise(self.lag(self.action_delay(u)))
 
 
 def run_batch(
@@ -163,13 +239,16 @@ def run_batch(
     *,
     name: str = "policy",
     progress: Callable[[int], None] | None = None,
+    window: float | None = None,
+    catch: bool = False,
 ) -> PolicyRuns:
     """Run a batched ``policy`` on one vector env holding ``scenarios`` (one per env) for ``config.horizon``.
 
     ``policy.predict`` gets ``(N, 14)`` observations,
     ``episode_start`` all true at the first step and None after. ``progress(k)`` is called every 1000 steps.
+    ``window`` and ``catch``: see :func:`run_batches`.
     """
-    return run_batches([(name, policy)], scenarios, config, progress=progress)[0]
+    return run_batches([(name, policy)], scenarios, config, progress=progress, window=window, catch=catch)[0]
 
 
 def run_batches(
@@ -178,6 +257,8 @@ def run_batches(
     config: RobustnessConfig,
     *,
     progress: Callable[[int], None] | None = None,
+    window: float | None = None,
+    catch: bool = False,
 ) -> list[PolicyRuns]:
     """Run several batched policies side by side on one vector env: policy ``p`` of the ``M`` drives envs
     ``p N`` to ``(p + 1) N - 1``, one per scenario (the ``N`` scenarios repeated for each policy).
@@ -186,7 +267,13 @@ def run_batches(
     lockstep), so each policy's numbers are those of :func:`run_batch` with that policy alone, bit for bit;
     one env of ``M N`` plants spreads numpy's per-call cost over more plants and samples each scenario's
     measurement noise once. Each policy's ``cpu`` and ``elapsed`` are its own ``predict`` calls plus an equal
-    share of the rest (the env, the noise).
+    share of the rest (the env, the effects, the noise).
+
+    Each scenario's effects act on its envs (:class:`Scenario`: measurement noise, and the actuator effects
+    through the batched classes of :mod:`afsmc_gym.wrappers.effects`). ``window`` (s): also the mean ``|e_i|``
+    over the last ``window`` seconds, ``PolicyRuns.tail_error``. ``catch``: an exception in a policy's
+    ``predict`` ends that policy's running envs there (diverged, the message in ``PolicyRuns.error`` and in the
+    notes of those scenarios) instead of propagating; the other policies go on.
     """
     t0, c0 = time.perf_counter(), time.process_time()
     n, m = len(scenarios), len(policies)
@@ -194,28 +281,52 @@ def run_batches(
         raise ValueError(f"run_batches needs at least one scenario and one policy, got {n} and {m}")
     total = n * m
     tiled = list(scenarios) * m
+    dt = config.control_period
+    steps = _steps(config)
+    window_start = None
+    if window is not None:
+        window_start = steps - whole_steps(window, dt, what="window", minimum=1)
+        if window_start < 0:
+            raise ValueError(f"window ({window} s) must not be longer than the horizon ({config.horizon} s)")
     env, obs = _scenario_env(tiled, config)
+    effects = _Actuators(tiled, dt, obs)
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
+
+    def measured(k: int, o: FloatArray) -> FloatArray:
+        if not noise.active:
+            return o
+        sample = noise.sample(k)
+        return noisy_observation(o, sample if m == 1 else np.tile(sample, (m, 1)))
+
+    seen = measured(0, obs)
+    effects.observation_delay.reset(seen)
     alive = np.ones(total, dtype=bool)
     all_alive = True
     peak = np.zeros((total, 2))
     diverged_at = np.full(total, math.nan)
+    iae_start = np.zeros((total, 2))
     start: NDArray[np.bool_] | None = np.ones(n, dtype=bool)
-    dt = config.control_period
-    steps = _steps(config)
     own = np.zeros((m, 2))  # each policy's own (cpu, wall) seconds in predict
     u = np.empty((total, 2))
     slices = [slice(p * n, (p + 1) * n) for p in range(m)]
+    errors: dict[int, tuple[str, NDArray[np.bool_]]] = {}  # policy -> (its exception, its envs running then)
+    info: dict[str, Any] = {}
     for k in range(steps):
-        if noise.active:
-            sample = noise.sample(k)
-            seen = noisy_observation(obs, sample if m == 1 else np.tile(sample, (m, 1)))
-        else:
-            seen = obs
         for p, (name, policy) in enumerate(policies):
+            if p in errors:
+                u[slices[p]] = math.nan  # its runs ended at the exception
+                continue
             c, w = time.process_time(), time.perf_counter()
-            a, _ = policy.predict(seen[slices[p]], state=None, episode_start=start, deterministic=True)
-            own[p] += (time.process_time() - c, time.perf_counter() - w)
+            try:
+                a, _ = policy.predict(seen[slices[p]], state=None, episode_start=start, deterministic=True)
+            except Exception as exc:
+                if not catch:
+                    raise
+                errors[p] = (describe_error(exc), alive[slices[p]].copy())
+                u[slices[p]] = math.nan  # a non-finite torque: its running envs end here
+                continue
+            finally:
+                own[p] += (time.process_time() - c, time.perf_counter() - w)
             a = np.asarray(a, dtype=np.float64)
             if a.shape != (n, 2):
                 raise ValueError(f"policy {name!r} returned actions of shape {a.shape}; expected ({n}, 2)")
@@ -230,6 +341,9 @@ def run_batches(
                 alive &= ~bad
                 all_alive = False
             act = np.where(alive[:, None], u, 0.0)
+        act = effects.command(act)
+        if not all_alive:
+            act = np.where(alive[:, None], act, 0.0)
         obs, _, terminated, _, info = env.step(act)
         if all_alive:
             np.maximum(peak, np.abs(info["u"]), out=peak)
@@ -240,6 +354,10 @@ def run_batches(
             diverged_at[newly] = info["time"][newly]
             alive &= ~terminated
             all_alive = bool(alive.all())
+        if k + 1 < steps:
+            seen = effects.observation_delay(measured(k + 1, obs))
+        if k + 1 == window_start:
+            iae_start = np.array(info["IAE"], dtype=np.float64)
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000 * total)
     if progress is not None and steps % 1000:
@@ -255,9 +373,17 @@ def run_batches(
             vals = np.array(info[i][sl], dtype=np.float64)
             vals[~ok] = math.nan
             runs.indices[i] = vals
+        if window is not None:
+            tail = (np.array(info["IAE"][sl], dtype=np.float64) - iae_start[sl]) / window
+            tail[~ok] = math.nan
+            runs.tail_error = tail
         runs.peak_torque = peak[sl].copy()
         runs.diverged_at = diverged_at[sl].copy()
         runs.status = [OK if a else DIVERGED for a in ok.tolist()]
+        if p in errors:
+            runs.error, running = errors[p]
+            for row in np.flatnonzero(running).tolist():
+                runs.notes[scenarios[row].id] = runs.error
         runs.cpu = float(own[p, 0] + shared[0] / m)
         runs.elapsed = float(own[p, 1] + shared[1] / m)
         out.append(runs)
@@ -441,6 +567,76 @@ def _noisy_observation(noise: MeasurementNoise, scale: FloatArray | None) -> Cal
     return observe
 
 
+@dataclass
+class _Episode:
+    """What one agent episode measured."""
+
+    status: str = OK
+    diverged_at: float = math.nan
+    indices: dict[str, FloatArray] = field(default_factory=dict)
+    peak: FloatArray = field(default_factory=lambda: np.zeros(2))
+    tail: FloatArray | None = None
+    error: str = ""
+    period: float = math.nan
+
+
+def _port_episode(
+    agent: Any, scenario: Scenario, config: RobustnessConfig, window: float | None, times: list[int]
+) -> _Episode:
+    """One episode of ``agent`` on a fresh env of its own (``agent.make_env``) with ``scenario``'s effects at the
+    plant's port (:func:`~afsmc_gym.wrappers.effects.apply_actuator`: under any scaling of the agent, on the inner
+    plant of a residual env), reset with ``scenario.seed``; the noise streams are the wrappers' draws from that
+    reset. A non-finite action ends the run (diverged) before it reaches the env; an exception in ``predict`` or in
+    the step its action drives ends it too, named in ``error``. Each ``predict``'s time (ns) goes into
+    ``times``."""
+    base = agent.make_env(config.horizon)
+    out = _Episode(period=effect_period(base))
+    env = apply_actuator(base, **scenario.effect_settings(out.period))
+    obs, info = env.reset(seed=scenario.seed, options=scenario.reset_options())
+    t_start = config.horizon - (window or 0.0)
+    iae_start = np.zeros(2)
+    state: Any = None
+    start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
+    while True:
+        try:  # an exception in the policy (or in the step its action drives) ends the episode alone
+            tp = time.perf_counter_ns()
+            action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
+            times.append(time.perf_counter_ns() - tp)
+            start = None
+            finite = bool(np.all(np.isfinite(np.asarray(action, dtype=np.float64))))
+            if finite:
+                obs, _, terminated, truncated, info = env.step(action)
+        except Exception as exc:
+            out.status, out.error = DIVERGED, describe_error(exc)
+            out.diverged_at = float(getattr(env.unwrapped, "time", math.nan))
+            break
+        if not finite:
+            out.status, out.diverged_at = DIVERGED, float(getattr(env.unwrapped, "time", math.nan))
+            break
+        out.peak = np.maximum(out.peak, np.abs(np.asarray(info["u"], dtype=np.float64)))
+        if window is not None and abs(float(info["time"]) - t_start) < 1e-9:
+            iae_start = np.array(info["IAE"], dtype=np.float64)
+        if terminated:
+            out.status, out.diverged_at = DIVERGED, float(info.get("time", math.nan))
+            break
+        if truncated:
+            break
+    env.close()
+    if out.status == OK:
+        out.indices = {i: np.asarray(info[i], dtype=np.float64) for i in INDICES}
+        if window is not None:
+            out.tail = (out.indices["IAE"] - iae_start) / window
+    return out
+
+
+def step_cost(samples_ns: Sequence[int]) -> dict[str, float]:
+    """Median and 99th percentile (microseconds) of per-step times in nanoseconds, and their count."""
+    if not samples_ns:
+        return {"median_us": math.nan, "p99_us": math.nan, "steps": 0}
+    a = np.asarray(samples_ns, dtype=np.float64) / 1e3
+    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)), "steps": int(a.size)}
+
+
 def run_agent(
     agent: Any,
     scenarios: Sequence[Scenario],
@@ -449,17 +645,28 @@ def run_agent(
     name: str | None = None,
     skip: Collection[int] = (),
     progress: Callable[[int], None] | None = None,
+    window: float | None = None,
 ) -> PolicyRuns:
     """Run a trained agent (a path for :func:`afsmc_gym.sim.policies.load_agent`, or a loaded
     :class:`~afsmc_gym.vocabulary.TrainedAgent`: ``predict`` and ``make_env(horizon)``) on each scenario in
     turn, on its own env with its wrappers.
 
     The scenario's plant, disturbance, reference and initial state go in through ``reset(options=...)``.
-    Measurement noise: for an agent that sees the plain 14-entry ``TwoLinkTracking`` observation it is added
-    to that observation (in physical units, divided by the ``ScaleObservation`` scale if the agent has one);
-    for a residual agent (an env with an ``inner`` ``TwoLinkTracking`` env whose observation feeds both the
-    base controller and the agent) it is added to the inner env's observation; otherwise noisy scenarios are
-    skipped and noted. Scenarios whose id is in ``skip`` are skipped too (noted "not run").
+
+    A scenario with its own reset ``seed`` (a leaderboard point) runs on a fresh ``make_env`` with its effects at
+    the plant's port (:func:`_port_episode`; the noise streams are drawn from that reset, like the batched runs'
+    seeds, :func:`afsmc_gym.robustness.leaderboard.runner.point_scenario`), its ``predict`` timed
+    (``meta["cost"]``: :func:`step_cost` over every call but the first, which may compile; ``meta["control_period"]``
+    its env's), an exception in it failing that scenario alone (noted). ``window`` (s): the tail error as in
+    :func:`run_batches`.
+
+    A scenario without one (the Monte Carlo and the sweeps) is reset with ``config.seed``, and its measurement
+    noise is added where the agent looks: for an agent that sees the plain 14-entry ``TwoLinkTracking``
+    observation it is added to that observation (in physical units, divided by the ``ScaleObservation`` scale if
+    the agent has one); for a residual agent (an env with an ``inner`` ``TwoLinkTracking`` env whose observation
+    feeds both the base controller and the agent) it is added to the inner env's observation; otherwise noisy
+    scenarios are skipped and noted; actuator effects on such a scenario raise ``ValueError``. Scenarios whose id
+    is in ``skip`` are skipped too (noted "not run").
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if isinstance(agent, (str, Path)):
@@ -467,24 +674,49 @@ def run_agent(
 
         agent = load_agent(str(agent))
     label = name or str(getattr(agent, "name", "agent"))
-    env = agent.make_env(config.horizon)
-    base = env.unwrapped
-    plain = (
-        isinstance(base, TwoLinkTrackingEnv)
-        and base.observation_space.shape == (OBS_DIM,)
-        and env.observation_space.shape == (OBS_DIM,)
-    )
-    inner = getattr(base, "inner", None)
-    nested = not plain and isinstance(inner, TwoLinkTrackingEnv)
-    scale = _obs_scale(env) if plain else None
+    for s in scenarios:
+        if s.seed is None and s.has_actuator_effects:
+            raise ValueError(
+                f"scenario {s.id} has actuator effects but no reset seed: an agent takes them at the plant's port, "
+                "seeded from the reset (give the scenario a seed)"
+            )
     runs = PolicyRuns.empty(label, [s.id for s in scenarios])
+    if window is not None:
+        runs.tail_error = np.full((len(scenarios), 2), math.nan)
     status = runs.status
     skip = set(skip)
+    env: Any = None
+    times: list[int] = []
     for row, s in enumerate(scenarios):
         if s.id in skip:
             status[row] = SKIPPED
             runs.notes[s.id] = "not run (agent_monte_carlo limit)"
             continue
+        if s.seed is not None:
+            ep = _port_episode(agent, s, config, window, times)
+            status[row], runs.diverged_at[row], runs.peak_torque[row] = ep.status, ep.diverged_at, ep.peak
+            if ep.error:
+                runs.notes[s.id] = ep.error
+            if ep.status == OK:
+                for i in INDICES:
+                    runs.indices[i][row] = ep.indices[i]
+                if ep.tail is not None and runs.tail_error is not None:
+                    runs.tail_error[row] = ep.tail
+            runs.meta["control_period"] = ep.period
+            if progress is not None:
+                progress(_steps(config))
+            continue
+        if env is None:
+            env = agent.make_env(config.horizon)
+        base = env.unwrapped
+        plain = (
+            isinstance(base, TwoLinkTrackingEnv)
+            and base.observation_space.shape == (OBS_DIM,)
+            and env.observation_space.shape == (OBS_DIM,)
+        )
+        inner = getattr(base, "inner", None)
+        nested = not plain and isinstance(inner, TwoLinkTrackingEnv)
+        scale = _obs_scale(env) if plain else None
         noisy = s.noise_q > 0 or s.noise_dq > 0
         if noisy and not (plain or nested):
             status[row] = SKIPPED
@@ -510,7 +742,10 @@ def run_agent(
                 runs.indices[i][row] = np.asarray(info[i], dtype=np.float64)
         if progress is not None:
             progress(_steps(config))
-    env.close()
+    if env is not None:
+        env.close()
+    if any(s.seed is not None for s in scenarios):
+        runs.meta["cost"] = step_cost(times[1:])
     runs.elapsed = time.perf_counter() - t0
     runs.cpu = time.process_time() - c0
     return runs

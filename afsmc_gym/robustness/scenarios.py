@@ -2,7 +2,11 @@
 
 A scenario fixes everything a run depends on: the plant (:class:`~afsmc_gym.dynamics.PlantParams`, payload
 included), the disturbance (shape, amplitude, period, step time, noise seed), the reference ``y_d = A sin(w t)``
-on both joints, the initial state and the measurement noise (std of the angle and rate noise, seed).
+on both joints, the initial state, the measurement noise (std of the angle and rate noise, seed) and the actuator
+effects of :mod:`afsmc_gym.wrappers.effects` (action and observation delays, a first-order torque response, torque
+noise held over an interval, its seed). It is the one record of a run for both protocols: the Monte Carlo and
+sweeps drawn here, and the leaderboard's points (:func:`afsmc_gym.robustness.leaderboard.runner.point_scenario`),
+which set the actuator effects and their own reset ``seed``.
 :func:`generate_scenarios` returns, in this order,
 
 1. the nominal scenario (the paper's, section 5) with id 0;
@@ -61,8 +65,14 @@ def _seed(*entropy: int) -> int:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One perturbed episode. ``group`` is "nominal", "sweep" or "monte_carlo"; ``factor`` the swept factor
-    ("nominal" or "all" otherwise) and ``level`` its value as written in the config."""
+    """One perturbed episode. ``group`` is "nominal", "sweep" or "monte_carlo" (a leaderboard point: its group);
+    ``factor`` the swept factor ("nominal" or "all" otherwise) and ``level`` its value as written in the config.
+
+    The actuator effects (all zero by default: none) act in the order command -> ``action_delay`` -> first-order
+    response of time constant ``torque_tau`` -> Gaussian torque noise of std ``torque_noise`` N*m per joint, each
+    draw held ``torque_noise_interval`` s (0: one control period), from the stream seeded ``torque_noise_seed`` ->
+    plant -> measurement noise -> ``observation_delay`` -> policy; delays and the hold are whole control periods of
+    the policy. ``seed`` is the env's reset seed (None: the run settings' seed)."""
 
     id: int
     group: str
@@ -80,11 +90,41 @@ class Scenario:
     noise_q: float = 0.0
     noise_dq: float = 0.0
     noise_seed: int = 0
+    action_delay: float = 0.0
+    observation_delay: float = 0.0
+    torque_tau: float = 0.0
+    torque_noise: float = 0.0
+    torque_noise_interval: float = 0.0
+    torque_noise_seed: int = 0
+    seed: int | None = None
 
     @property
     def measurement_std(self) -> tuple[float, float, float, float]:
         """Std of the noise on ``[q1, dq1, q2, dq2]``."""
         return (self.noise_q, self.noise_dq, self.noise_q, self.noise_dq)
+
+    @property
+    def has_actuator_effects(self) -> bool:
+        """Whether any actuator effect (a delay, the torque response, torque noise) is on."""
+        return any(v != 0 for v in (self.action_delay, self.observation_delay, self.torque_tau, self.torque_noise))
+
+    def effect_settings(self, period: float) -> dict[str, Any]:
+        """The keyword arguments of :func:`afsmc_gym.wrappers.effects.apply_actuator` for a policy acting every
+        ``period`` s: the delays and the torque noise's hold in its control periods (``ValueError`` if one is not a
+        whole number of them), the measurement noise on ``[q1, dq1, q2, dq2]``."""
+        from afsmc_gym.wrappers.effects import periods
+
+        action_delay = periods(self.action_delay, period, name="action delay")
+        observation_delay = periods(self.observation_delay, period, name="observation delay")
+        hold = periods(self.torque_noise_interval, period, name="torque noise interval")
+        return {
+            "action_delay": action_delay,
+            "observation_delay": observation_delay,
+            "torque_noise": self.torque_noise,
+            "torque_noise_hold": max(1, hold),
+            "torque_tau": self.torque_tau,
+            "sensor_noise": list(self.measurement_std),
+        }
 
     def disturbance(self) -> Signal:
         """This scenario's disturbance for a single env (parameters of shape (2,))."""
@@ -133,6 +173,11 @@ class Scenario:
             noise_dq=self.noise_dq,
             noise_seed=self.noise_seed,
         )
+        # the actuator effects and the reset seed only when set: the rows of the Monte Carlo and the sweeps (which
+        # set none of them) are the rows they always were
+        for name, default in _EFFECT_DEFAULTS.items():
+            if getattr(self, name) != default:
+                row[name] = getattr(self, name)
         return row
 
     @classmethod
@@ -159,7 +204,26 @@ class Scenario:
             noise_q=_num(row["noise_q"]),
             noise_dq=_num(row["noise_dq"]),
             noise_seed=int(row["noise_seed"]),
+            action_delay=_num(row.get("action_delay", 0.0)),
+            observation_delay=_num(row.get("observation_delay", 0.0)),
+            torque_tau=_num(row.get("torque_tau", 0.0)),
+            torque_noise=_num(row.get("torque_noise", 0.0)),
+            torque_noise_interval=_num(row.get("torque_noise_interval", 0.0)),
+            torque_noise_seed=int(row.get("torque_noise_seed", 0)),
+            seed=None if row.get("seed") is None else int(row["seed"]),
         )
+
+
+#: The fields of :class:`Scenario` that a row holds only when they differ from these defaults.
+_EFFECT_DEFAULTS: dict[str, Any] = {
+    "action_delay": 0.0,
+    "observation_delay": 0.0,
+    "torque_tau": 0.0,
+    "torque_noise": 0.0,
+    "torque_noise_interval": 0.0,
+    "torque_noise_seed": 0,
+    "seed": None,
+}
 
 
 def _snap(t: float, h: float, minimum: int = 0) -> float:

@@ -8,7 +8,8 @@ listed, per-axis scores and their mean. ``afsmc_gym.leaderboard`` is its old pat
 - :mod:`~afsmc_gym.robustness.leaderboard.protocol`: :data:`PROTOCOL` (version 2.0, points scored with a margin band
   around the threshold; ``docs/protocol.md`` is generated from it), :data:`PROTOCOL_1` (all or nothing),
   :func:`evaluation_points`, :func:`quick_protocol`.
-- :mod:`~afsmc_gym.robustness.leaderboard.runner`: :func:`run_controllers` (batched, one vector env) and
+- :mod:`~afsmc_gym.robustness.leaderboard.runner`: the points as the one scenario record (:func:`point_scenario`)
+  on the one runner (:mod:`afsmc_gym.robustness.runner`): :func:`run_controllers` (batched, one vector env) and
   :func:`run_agent` (one episode per point, the actuator wrappers around the agent's env).
 - :mod:`~afsmc_gym.robustness.leaderboard.score`: :func:`score` (mean point credit per axis, their mean),
   :func:`cvar`, :func:`tail_risk`.

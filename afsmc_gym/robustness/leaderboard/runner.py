@@ -1,19 +1,21 @@
-"""Running the protocol's points: controllers batched on the native vector env, agents one episode per point.
+"""Running the protocol's points: a client of the one runner, :mod:`afsmc_gym.robustness.runner`.
 
-Both paths apply the same effects (:mod:`afsmc_gym.wrappers.effects`) in the same order, command -> delay ->
-first-order response -> torque noise -> plant -> measurement noise -> observation delay -> policy:
+Each point becomes the one scenario record, :class:`~afsmc_gym.robustness.scenarios.Scenario`
+(:func:`point_scenario`: the point's plant, its measurement noise and its actuator effects, its reset seed), and
+runs where every scenario runs:
 
-- :func:`run_controllers` puts every point of every controller in one
-  :class:`~afsmc_gym.envs.TwoLinkTrackingVectorEnv` (``len(names) x len(points)`` plants, a run that ends held
-  where it ended) and steps a python loop over the horizon, calling each batched controller's ``predict`` on
-  its ``(N, 14)`` observations. The effects are the batched classes with one row per env.
+- :func:`run_controllers` puts every point of every controller in one vector env
+  (:func:`afsmc_gym.robustness.runner.run_batches`: ``len(names) x len(points)`` plants, a python loop over the
+  horizon calling each batched controller's ``predict`` on its ``(N, 14)`` observations, the effects the batched
+  classes of :mod:`afsmc_gym.wrappers.effects` with one row per env);
 - :func:`run_agent` runs an agent (``predict`` and ``make_env(horizon)``, e.g.
-  :func:`afsmc_gym.sim.policies.load_agent`) on its own env, the actuator wrappers applied around it
-  (:func:`afsmc_gym.wrappers.apply_actuator`), one episode per point.
+  :func:`afsmc_gym.sim.policies.load_agent`) one episode per point on its own env, the actuator wrappers applied
+  around it (:func:`afsmc_gym.robustness.runner.run_agent`).
 
-The noise streams of a point are seeded like the wrappers seed them after ``reset(seed=point.seed)`` on
-``TwoLinkTracking-v0``, so a controller scored batched and the same controller run through the wrappers give
-the same numbers (tested).
+Both apply the effects in the same order, command -> delay -> first-order response -> torque noise -> plant ->
+measurement noise -> observation delay -> policy. The noise seeds of a point's scenario are the ones the wrappers
+draw after ``reset(seed=point.seed)`` on ``TwoLinkTracking-v0``, so a controller scored batched and the same
+controller run through the wrappers give the same numbers (tested).
 
 An exception a policy raises on a point (an NMPC solve, an agent's ``predict``, the env's step with the agent's
 action) is that point's failure: the run ends there, counts as diverged (no credit) and its :attr:`Outcome.error`
@@ -35,20 +37,12 @@ import numpy as np
 from gymnasium.utils import seeding
 from numpy.typing import NDArray
 
-from afsmc_gym.envs.tracking import TwoLinkTrackingVectorEnv
+from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.leaderboard.protocol import Point, Protocol
-from afsmc_gym.wrappers.effects import (
-    MEASUREMENT_STREAM,
-    TORQUE_STREAM,
-    Delay,
-    FirstOrderLag,
-    GaussianNoise,
-    apply_actuator,
-    effect_period,
-    noise_seed,
-    periods,
-    sensor_observation,
-)
+from afsmc_gym.robustness.runner import DIVERGED, OK, PolicyRuns, describe_error, run_batches, step_cost
+from afsmc_gym.robustness.runner import run_agent as _run_agent
+from afsmc_gym.robustness.scenarios import Scenario
+from afsmc_gym.wrappers.effects import noise_seed
 
 __all__ = [
     "Outcome",
@@ -56,9 +50,11 @@ __all__ = [
     "describe_error",
     "effect_settings",
     "failed",
+    "point_scenario",
     "predict_cost",
     "run_agent",
     "run_controllers",
+    "run_settings",
 ]
 
 #: Plant steps of the single-env run that :func:`run_controllers` times each controller's ``predict`` on.
@@ -114,12 +110,6 @@ class Outcome:
         )
 
 
-def describe_error(exc: BaseException) -> str:
-    """How an exception that ended a run is recorded: ``"TypeName: message"`` (the type alone without one)."""
-    text = str(exc).strip()
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
 def failed(at: float, error: str) -> Outcome:
     """The outcome of a run that a policy's exception ended at time ``at`` (s): diverged, no indices."""
     nan = (math.nan, math.nan)
@@ -135,14 +125,6 @@ class Outcomes:
     elapsed: float = 0.0
     cpu: float = 0.0
     meta: dict[str, Any] = field(default_factory=dict)
-
-
-def _cost(samples_ns: Sequence[int]) -> dict[str, float]:
-    """Median and 99th percentile (microseconds) of per-step times in nanoseconds."""
-    if not samples_ns:
-        return {"median_us": math.nan, "p99_us": math.nan, "steps": 0}
-    a = np.asarray(samples_ns, dtype=np.float64) / 1e3
-    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)), "steps": int(a.size)}
 
 
 def predict_cost(name: str, steps: int = COST_STEPS, config: Any = None) -> dict[str, float]:
@@ -167,21 +149,13 @@ def predict_cost(name: str, steps: int = COST_STEPS, config: Any = None) -> dict
         if terminated or truncated:
             break
     env.close()
-    return _cost(times[1:])  # the first call may compile
+    return step_cost(times[1:])  # the first call may compile
 
 
 def effect_settings(point: Point, protocol: Protocol, period: float) -> dict[str, Any]:
     """The keyword arguments of :func:`afsmc_gym.wrappers.apply_actuator` for ``point`` on a policy acting every
     ``period`` s (delays and the torque-noise hold in its control periods)."""
-    p = point.perturbation
-    return {
-        "action_delay": periods(p.action_delay, period, name="action delay"),
-        "observation_delay": periods(p.observation_delay, period, name="observation delay"),
-        "torque_noise": p.torque_noise,
-        "torque_noise_hold": max(1, periods(protocol.torque_noise_interval, period, name="torque noise interval")),
-        "torque_tau": p.torque_tau,
-        "sensor_noise": [p.q_noise, p.dq_noise, p.q_noise, p.dq_noise],
-    }
+    return point_scenario(point, protocol).effect_settings(period)
 
 
 def _noise_seeds(point: Point) -> tuple[int, int]:
@@ -194,25 +168,67 @@ def _noise_seeds(point: Point) -> tuple[int, int]:
     return torque, sensor
 
 
-def _window_steps(protocol: Protocol, period: float) -> tuple[int, int]:
-    c = protocol.criterion
-    return periods(c.horizon, period, name="horizon"), periods(c.horizon - c.window, period, name="window start")
-
-
-def _outcome(
-    diverged: bool, at: float, iae_start: FloatArray, iae: FloatArray, isv: FloatArray, window: float
-) -> Outcome:
-    if diverged:
-        nan = (math.nan, math.nan)
-        return Outcome(True, at, nan, nan, nan)
-    tail = (iae - iae_start) / window
-    return Outcome(
-        False,
-        math.nan,
-        (float(tail[0]), float(tail[1])),
-        (float(iae[0]), float(iae[1])),
-        (float(isv[0]), float(isv[1])),
+def point_scenario(point: Point, protocol: Protocol, sid: int = 0) -> Scenario:
+    """``point`` as the one scenario record (id ``sid``): the paper's scenario with the point's plant, measurement
+    noise and actuator effects, its reset seed, and the noise seeds the wrappers draw from that reset."""
+    p = point.perturbation
+    torque_seed, sensor_seed = _noise_seeds(point)
+    return Scenario(
+        id=sid,
+        group=point.group,
+        factor=point.group,
+        level=None if math.isnan(point.value) else point.value,
+        params=p.params(),
+        noise_q=p.q_noise,
+        noise_dq=p.dq_noise,
+        noise_seed=sensor_seed,
+        action_delay=p.action_delay,
+        observation_delay=p.observation_delay,
+        torque_tau=p.torque_tau,
+        torque_noise=p.torque_noise,
+        torque_noise_interval=protocol.torque_noise_interval,
+        torque_noise_seed=torque_seed,
+        seed=point.seed,
     )
+
+
+def run_settings(protocol: Protocol) -> RobustnessConfig:
+    """The run settings of ``protocol``'s points for the one runner: its horizon, the controllers' period, one
+    plant step per period."""
+    return RobustnessConfig(
+        horizon=protocol.criterion.horizon,
+        control_period=protocol.controller_period,
+        substeps=1,
+        policies=(),
+        monte_carlo=None,
+        sweeps={},
+    )
+
+
+def _outcomes(runs: PolicyRuns) -> list[Outcome]:
+    """The outcome of every scenario of ``runs`` (made with a ``window``)."""
+    tail = runs.tail_error
+    if tail is None:
+        raise ValueError("the runs were made without a tail window")
+    outs = []
+    for row, sid in enumerate(runs.scenario_ids.tolist()):
+        if runs.status[row] == OK:
+            iae, isv, te = runs.indices["IAE"][row], runs.indices["ISV"][row], tail[row]
+            outs.append(
+                Outcome(
+                    False,
+                    math.nan,
+                    (float(te[0]), float(te[1])),
+                    (float(iae[0]), float(iae[1])),
+                    (float(isv[0]), float(isv[1])),
+                )
+            )
+        elif sid in runs.notes and runs.status[row] == DIVERGED:
+            outs.append(failed(float(runs.diverged_at[row]), runs.notes[sid]))
+        else:
+            nan = (math.nan, math.nan)
+            outs.append(Outcome(True, float(runs.diverged_at[row]), nan, nan, nan))
+    return outs
 
 
 def run_controllers(
@@ -223,7 +239,7 @@ def run_controllers(
     configs: dict[str, Any] | None = None,
     cost: bool = False,
 ) -> dict[str, Outcomes]:
-    """Run the controllers ``names`` ("CSW", "FSW", "VUFSW", "VUFSW-fit") on every point, all in one vector env.
+    """Run the controllers ``names`` (the paper's, the references) on every point, all in one vector env.
 
     With ``cost``, each controller's compute time per control step acting alone (:func:`predict_cost`) goes
     into its ``meta["cost"]`` (not part of the outcomes)."""
@@ -234,94 +250,19 @@ def run_controllers(
     if not n or not m:
         raise ValueError(f"run_controllers needs points and controllers, got {n} and {m}")
     dt = protocol.controller_period
-    total = n * m
-    tiled = list(points) * m
-    settings = [effect_settings(p, protocol, dt) for p in tiled]
-    seeds = [_noise_seeds(p) for p in tiled]
-    env = TwoLinkTrackingVectorEnv(
-        num_envs=total,
-        params=[p.perturbation.params() for p in tiled],
-        horizon=protocol.criterion.horizon,
-        control_period=dt,
-        substeps=1,
-        autoreset_mode="disabled",
-    )
-    obs, info = env.reset(seed=[p.seed for p in tiled])
-    act_delay = Delay([s["action_delay"] for s in settings], total, 2)
-    obs_delay = Delay([s["observation_delay"] for s in settings], total, obs.shape[1])
-    lag = FirstOrderLag([s["torque_tau"] for s in settings], dt, total, 2)
-    hold = settings[0]["torque_noise_hold"]
-    tnoise = GaussianNoise(
-        [[s["torque_noise"]] * 2 for s in settings], [t for t, _ in seeds], width=2, stream=TORQUE_STREAM, hold=hold
-    )
-    snoise = GaussianNoise(
-        [s["sensor_noise"] for s in settings], [q for _, q in seeds], width=4, stream=MEASUREMENT_STREAM
-    )
-    act_delay.reset(0.0)
-    lag.reset(0.0)
-    seen = sensor_observation(obs, snoise.sample(0)) if snoise.active else obs
-    obs_delay.reset(seen)
-    ctrls = [make_controller(name, (configs or {}).get(name), num_envs=n, dt=dt) for name in names]
-    slices = [slice(i * n, (i + 1) * n) for i in range(m)]
-    steps, start_step = _window_steps(protocol, dt)
-    alive = np.ones(total, dtype=bool)
-    diverged_at = np.full(total, math.nan)
-    iae_start = np.zeros((total, 2))
-    u = np.empty((total, 2))
-    start: NDArray[np.bool_] | None = np.ones(n, dtype=bool)
-    # controller index -> (time, message, its points still running then) of the exception that stopped it
-    errors: dict[int, tuple[float, str, NDArray[np.bool_]]] = {}
-    for k in range(steps):
-        for ci, (c, sl) in enumerate(zip(ctrls, slices, strict=True)):
-            if ci in errors:
-                u[sl] = math.nan  # its runs ended at the exception
-                continue
-            try:
-                a, _ = c.predict(seen[sl], state=None, episode_start=start, deterministic=True)
-                u[sl] = a
-            except Exception as exc:  # a point's failure, never the board's: see the module docstring
-                errors[ci] = (k * dt, describe_error(exc), alive[sl].copy())
-                u[sl] = math.nan  # a non-finite torque: its running points end here
-        start = None
-        cmd = u
-        finite = np.isfinite(cmd).all(axis=1)
-        if not finite.all():
-            bad = alive & ~finite
-            diverged_at[bad] = k * dt
-            alive &= ~bad
-        cmd = np.where(alive[:, None], cmd, 0.0) if not alive.all() else cmd
-        applied = tnoise(lag(act_delay(cmd)))
-        if not alive.all():
-            applied = np.where(alive[:, None], applied, 0.0)
-        obs, _, terminated, _, info = env.step(applied)
-        if terminated.any():
-            newly = terminated & alive
-            diverged_at[newly] = info["time"][newly]
-            alive &= ~terminated
-        if snoise.active:
-            obs = sensor_observation(obs, snoise.sample(k + 1))
-        seen = obs_delay(obs)
-        if k + 1 == start_step:
-            iae_start = np.array(info["IAE"], dtype=np.float64)
-    iae, isv = np.array(info["IAE"]), np.array(info["ISV"])
-    env.close()
+    scenarios = [point_scenario(p, protocol, i) for i, p in enumerate(points)]
+    ctrls = [(name, make_controller(name, (configs or {}).get(name), num_envs=n, dt=dt)) for name in names]
+    runs = run_batches(ctrls, scenarios, run_settings(protocol), window=protocol.criterion.window, catch=True)
     elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = {}
-    for ci, (name, sl) in enumerate(zip(names, slices, strict=True)):
-        idx = range(sl.start, sl.stop)
-        outs = [
-            _outcome(not alive[i], diverged_at[i], iae_start[i], iae[i], isv[i], protocol.criterion.window) for i in idx
-        ]
-        meta: dict[str, Any] = {"batched_envs": total}
-        if ci in errors:
-            at, message, running = errors[ci]
-            if n == 1:  # the one point raised: its failure (unless its run had ended before)
-                outs = [failed(at, message) if running[0] else outs[0]]
-            else:  # which point raised is unknown: each point again on its own, where it fails alone
-                config = (configs or {}).get(name)
-                cfg = {name: config} if config is not None else None
-                outs = [run_controllers([name], [p], protocol, configs=cfg)[name].outcomes[0] for p in points]
-                meta["rerun_alone"] = message
+    for name, r in zip(names, runs, strict=True):
+        outs = _outcomes(r)
+        meta: dict[str, Any] = {"batched_envs": n * m}
+        if r.error and n > 1:  # which point raised is unknown: each point again on its own, where it fails alone
+            config = (configs or {}).get(name)
+            cfg = {name: config} if config is not None else None
+            outs = [run_controllers([name], [p], protocol, configs=cfg)[name].outcomes[0] for p in points]
+            meta["rerun_alone"] = r.error
         if cost:
             meta["cost"] = predict_cost(name, config=(configs or {}).get(name))
         out[name] = Outcomes(list(points), outs, elapsed=elapsed / m, cpu=cpu / m, meta=meta)
@@ -331,54 +272,12 @@ def run_controllers(
 def run_agent(agent: Any, points: Sequence[Point], protocol: Protocol, *, name: str = "agent") -> Outcomes:
     """Run ``agent`` (``predict`` and ``make_env(horizon)``) on every point, one episode each, on its own env with
     the actuator wrappers of the point applied around it."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    outs = []
-    period = None
-    times: list[int] = []
-    for point in points:
-        base = agent.make_env(protocol.criterion.horizon)
-        period = effect_period(base)
-        env = apply_actuator(base, **effect_settings(point, protocol, period))
-        obs, info = env.reset(seed=point.seed, options={"params": point.perturbation.params()})
-        t_start = protocol.criterion.horizon - protocol.criterion.window
-        iae_start = np.zeros(2)
-        state: Any = None
-        start: NDArray[np.bool_] | None = np.ones(1, dtype=bool)
-        diverged, at = False, math.nan
-        error = ""
-        while True:
-            try:  # an exception in the policy (or in the step its action drives) fails this point alone
-                tp = time.perf_counter_ns()
-                action, state = agent.predict(obs, state=state, episode_start=start, deterministic=True)
-                times.append(time.perf_counter_ns() - tp)
-                start = None
-                finite = bool(np.all(np.isfinite(np.asarray(action, dtype=np.float64))))
-                if finite:
-                    obs, _, terminated, truncated, info = env.step(action)
-            except Exception as exc:
-                diverged, at = True, float(getattr(env.unwrapped, "time", math.nan))
-                error = describe_error(exc)
-                break
-            if not finite:
-                diverged, at = True, float(getattr(env.unwrapped, "time", math.nan))
-                break
-            if abs(float(info["time"]) - t_start) < 1e-9:
-                iae_start = np.array(info["IAE"], dtype=np.float64)
-            if terminated:
-                diverged, at = True, float(info.get("time", math.nan))
-                break
-            if truncated:
-                break
-        env.close()
-        iae = np.asarray(info["IAE"], dtype=np.float64)
-        isv = np.asarray(info["ISV"], dtype=np.float64)
-        outs.append(
-            failed(at, error) if error else _outcome(diverged, at, iae_start, iae, isv, protocol.criterion.window)
-        )
+    scenarios = [point_scenario(p, protocol, i) for i, p in enumerate(points)]
+    runs = _run_agent(agent, scenarios, run_settings(protocol), name=name, window=protocol.criterion.window)
     return Outcomes(
         list(points),
-        outs,
-        elapsed=time.perf_counter() - t0,
-        cpu=time.process_time() - c0,
-        meta={"name": name, "control_period": period, "cost": _cost(times[1:])},
+        _outcomes(runs),
+        elapsed=runs.elapsed,
+        cpu=runs.cpu,
+        meta={"name": name, "control_period": runs.meta.get("control_period"), "cost": runs.meta["cost"]},
     )
