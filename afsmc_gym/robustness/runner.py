@@ -49,6 +49,7 @@ from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
 from afsmc_gym.sim.rollout import episode
+from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import whole_steps
 from afsmc_gym.vocabulary import INDICES, PolicyPredictor
 from afsmc_gym.wrappers.effects import (
@@ -74,7 +75,6 @@ __all__ = [
     "step_cost",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Status of a run.
 OK, DIVERGED, SKIPPED = "ok", "diverged", "skipped"

@@ -60,8 +60,6 @@ __all__ = [
 #: Plant steps of the single-env run that :func:`run_controllers` times each controller's ``predict`` on.
 COST_STEPS = 2000
 
-FloatArray = NDArray[np.float64]
-
 
 @dataclass
 class Outcome:
