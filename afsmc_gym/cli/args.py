@@ -1,5 +1,7 @@
 """The command-line options that several commands share, written once: ``--out``, ``--jobs``, ``--policy``,
-``--agent``, ``--entry``, and the standalone entry point that prints bad input as ``<prog>: error: ...``.
+``--agent``, ``--entry``, ``--no-figures``; the output folders held for a run (:func:`held_outputs`); and
+:class:`Command`, one sub-command's two parsers (under ``afsmc-gym`` and standalone, ``python -m ...``) and its
+standalone entry point that prints bad input as ``<prog>: error: ...``.
 
 ``afsmc-gym robustness`` and ``afsmc-gym leaderboard`` (and their ``python -m`` forms) build their parsers from
 these helpers, so an option means the same thing, with the same checks and wording, in every command.
@@ -8,19 +10,26 @@ these helpers, so an option means the same thing, with the same checks and wordi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 from afsmc_gym.argtypes import positive_int
 from afsmc_gym.validation import CLI_ERRORS
 
 __all__ = [
+    "Command",
     "add_agent_option",
     "add_entry_option",
     "add_jobs_option",
+    "add_no_figures_option",
     "add_out_option",
     "add_policy_option",
     "command_line",
+    "held_outputs",
     "standalone_main",
 ]
 
@@ -59,6 +68,61 @@ def add_agent_option(p: argparse.ArgumentParser) -> None:
 def add_entry_option(p: argparse.ArgumentParser, help_text: str) -> None:
     """``--entry NAME`` (repeatable): a leaderboard entry by its folder name."""
     p.add_argument("--entry", action="append", metavar="NAME", help=help_text)
+
+
+def add_no_figures_option(p: argparse.ArgumentParser, what: str) -> None:
+    """``--no-figures`` (``--no-figure`` too): skip the figures ``what`` (``args.no_figures``)."""
+    p.add_argument("--no-figures", "--no-figure", dest="no_figures", action="store_true", help=f"skip {what}")
+
+
+@contextlib.contextmanager
+def held_outputs(*folders: str | Path) -> Iterator[None]:
+    """Hold every output folder of a run (each once) while it lasts: its lock
+    (:func:`afsmc_gym.io.folder_lock`: a second run on it is refused at once), and a folder made for the run only
+    is removed again if the run fails (:func:`afsmc_gym.validation.cleanup_on_failure`)."""
+    from afsmc_gym.io import folder_lock
+    from afsmc_gym.validation import cleanup_on_failure
+
+    with contextlib.ExitStack() as held:
+        for folder in dict.fromkeys(str(f) for f in folders):
+            held.enter_context(cleanup_on_failure(folder))
+            held.enter_context(folder_lock(folder))
+        yield
+
+
+@dataclass(frozen=True)
+class Command:
+    """One sub-command of ``afsmc-gym`` that also runs standalone (``python -m ...``): ``name``, its ``prog`` for
+    messages, the one-line ``help`` of ``afsmc-gym --help``, the module ``doc`` (its first paragraph is the
+    description), ``configure`` (adds the options to a parser and returns it) and ``run`` (parsed args -> exit
+    status; bad input raises)."""
+
+    name: str
+    prog: str
+    help: str
+    doc: str
+    configure: Callable[[argparse.ArgumentParser], argparse.ArgumentParser]
+    run: Callable[[argparse.Namespace], int]
+
+    @property
+    def description(self) -> str:
+        return self.doc.split("\n\n")[0]
+
+    def add_subparser(self, subparsers: Any) -> argparse.ArgumentParser:
+        """Add the command to an ``argparse`` sub-parser set (``parser.add_subparsers()``)."""
+        p = self.configure(subparsers.add_parser(self.name, help=self.help, description=self.description))
+        p.set_defaults(func=self.run)
+        return p
+
+    def build_parser(self) -> argparse.ArgumentParser:
+        """The standalone parser (``prog``)."""
+        p = self.configure(argparse.ArgumentParser(prog=self.prog, description=self.description))
+        p.set_defaults(func=self.run)
+        return p
+
+    def main(self, argv: Sequence[str] | None = None) -> int:
+        """The standalone entry point: bad input prints ``<prog>: error: ...`` and returns 2."""
+        return standalone_main(self.build_parser, self.run, self.prog, argv)
 
 
 def command_line(prog: str, command: str) -> str:

@@ -19,15 +19,23 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-from afsmc_gym.cli.args import add_entry_option, add_jobs_option, add_out_option, command_line, standalone_main
+from afsmc_gym.cli.args import (
+    Command,
+    add_entry_option,
+    add_jobs_option,
+    add_no_figures_option,
+    add_out_option,
+    command_line,
+    held_outputs,
+)
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
 PROG = "afsmc-gym leaderboard"
+#: The one-line help of ``afsmc-gym --help``.
+HELP = "the robustness leaderboard: re-run and score every entry under the fixed protocol"
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -37,33 +45,17 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     add_out_option(p, None, "output folder (default: docs; with --quick: outputs/leaderboard-quick)")
     p.add_argument("--quick", action="store_true", help="a reduced protocol (2 s runs, 3 points per axis): a check")
     add_jobs_option(p, 1)
-    p.add_argument("--no-figure", action="store_true", help="skip figures/leaderboard.png")
+    add_no_figures_option(p, "figures/leaderboard.png")
     p.add_argument("--add-agent", metavar="PATH", help="add the agent run folder PATH as an entry (needs --name)")
     p.add_argument("--name", help="the name of the entry that --add-agent writes")
     p.add_argument("--force", action="store_true", help="with --add-agent: overwrite an existing entry of --name")
     p.add_argument("--write-protocol", action="store_true", help="write docs/protocol.md (or --out) and stop")
-    p.set_defaults(func=run)
     return p
-
-
-def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``leaderboard`` command to an ``argparse`` sub-parser set."""
-    p = subparsers.add_parser(
-        "leaderboard",
-        help="the robustness leaderboard: re-run and score every entry under the fixed protocol",
-        description=__doc__.split("\n\n")[0],
-    )
-    return _configure(p)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The standalone parser of ``python -m afsmc_gym.leaderboard``."""
-    return _configure(argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0]))
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the command described by parsed ``args``; returns the exit status (errors propagate)."""
-    from afsmc_gym.io import atomic_write, folder_lock
+    from afsmc_gym.io import atomic_write
     from afsmc_gym.robustness.leaderboard.board import (
         board_header,
         board_markdown,
@@ -74,13 +66,13 @@ def run(args: argparse.Namespace) -> int:
     )
     from afsmc_gym.robustness.leaderboard.entries import add_agent_entry, check_agent_folder, load_entries
     from afsmc_gym.robustness.leaderboard.protocol import PROTOCOL, protocol_markdown, quick_protocol
-    from afsmc_gym.validation import check_output_dir, cleanup_on_failure
+    from afsmc_gym.validation import check_output_dir
 
     if args.force and not args.add_agent:
         raise ValueError("--force only applies to --add-agent (it overwrites an existing entry)")
     if args.write_protocol:
         out = check_output_dir(args.out or "docs", "--out")
-        with folder_lock(out):
+        with held_outputs(out):
             text = protocol_markdown(PROTOCOL)
             atomic_write(out / "protocol.md", lambda fh: fh.write(text))
         print(f"wrote {out / 'protocol.md'} (protocol {PROTOCOL.version})")
@@ -108,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     def say(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
-    with cleanup_on_failure(out), folder_lock(out):
+    with held_outputs(out):
         earlier = load_board(out, protocol) if args.entry else []
         rows, elapsed = run_board(entries, protocol, repo=args.repo, jobs=args.jobs, say=say, command=command)
         board_command, board_elapsed = command, elapsed
@@ -116,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             rows = merge_rows(earlier, rows)
             board_command, board_elapsed = board_header(out)
         paths = write_board(
-            rows, protocol, out, command=board_command or command, elapsed=board_elapsed, figure=not args.no_figure
+            rows, protocol, out, command=board_command or command, elapsed=board_elapsed, figure=not args.no_figures
         )
     print(board_markdown(rows, protocol))
     merged = f" (re-ran {', '.join(args.entry)}, kept {len(rows) - len(entries)})" if earlier else ""
@@ -127,10 +119,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m afsmc_gym.leaderboard``; bad input prints an error and returns 2."""
-    return standalone_main(build_parser, run, PROG, argv)
-
+#: The command: ``add_subparser`` (under ``afsmc-gym``), ``build_parser`` (standalone) and ``main`` are its methods.
+COMMAND = Command("leaderboard", PROG, HELP, __doc__, _configure, run)
+add_subparser, build_parser, main = COMMAND.add_subparser, COMMAND.build_parser, COMMAND.main
 
 if __name__ == "__main__":
     sys.exit(main())

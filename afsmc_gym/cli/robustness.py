@@ -15,26 +15,28 @@ folder is refused at once instead of mixing its files with the first's. Bad inpu
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from afsmc_gym.argtypes import nonnegative_int, positive_float
 from afsmc_gym.cli.args import (
+    Command,
     add_agent_option,
     add_jobs_option,
+    add_no_figures_option,
     add_out_option,
     add_policy_option,
     command_line,
-    standalone_main,
+    held_outputs,
 )
 
 __all__ = ["add_subparser", "build_parser", "main", "run"]
 
 PROG = "afsmc-gym robustness"
+#: The one-line help of ``afsmc-gym --help``.
+HELP = "every policy over seeded perturbed scenarios: sweeps, Monte Carlo, summary table and plots"
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -76,30 +78,14 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         metavar="FOLDER",
         help="run nothing: summarise and plot again the results.json in FOLDER (with --docs: rewrite the docs page)",
     )
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    add_no_figures_option(p, "the PNG figures")
     p.add_argument(
         "--docs",
         metavar="FOLDER",
         help="also write FOLDER/robustness.md and FOLDER/figures/robustness_*.png (the committed docs: --docs docs)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
     return p
-
-
-def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``robustness`` command to an ``argparse`` sub-parser set (``parser.add_subparsers()``)."""
-    p = subparsers.add_parser(
-        "robustness",
-        help="every policy over seeded perturbed scenarios: sweeps, Monte Carlo, summary table and plots",
-        description=__doc__.split("\n\n")[0],
-    )
-    return _configure(p)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The standalone parser of ``python -m afsmc_gym.robustness``."""
-    return _configure(argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0]))
 
 
 def _note(message: str) -> None:
@@ -120,21 +106,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_dir(args.docs, "--docs")
     command = command_line("python -m afsmc_gym.robustness", "robustness")
     written_to = [*([] if args.from_results and args.docs else [args.out]), *([args.docs] if args.docs else [])]
-    with contextlib.ExitStack() as held:
-        for folder in dict.fromkeys(str(f) for f in written_to):
-            held.enter_context(_held(folder))
+    with held_outputs(*written_to):
         return _run(args, command)
-
-
-def _held(folder: str) -> contextlib.AbstractContextManager[Any]:
-    """The lock of an output folder; a folder made for it only is removed again if the run fails."""
-    from afsmc_gym.io import folder_lock
-    from afsmc_gym.validation import cleanup_on_failure
-
-    stack = contextlib.ExitStack()
-    stack.enter_context(cleanup_on_failure(folder))
-    stack.enter_context(folder_lock(folder))
-    return stack
 
 
 def _run(args: argparse.Namespace, command: str) -> int:
@@ -226,10 +199,9 @@ def _run(args: argparse.Namespace, command: str) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m afsmc_gym.robustness``; bad input prints an error and returns 2."""
-    return standalone_main(build_parser, run, PROG, argv)
-
+#: The command: ``add_subparser`` (under ``afsmc-gym``), ``build_parser`` (standalone) and ``main`` are its methods.
+COMMAND = Command("robustness", PROG, HELP, __doc__, _configure, run)
+add_subparser, build_parser, main = COMMAND.add_subparser, COMMAND.build_parser, COMMAND.main
 
 if __name__ == "__main__":
     sys.exit(main())
