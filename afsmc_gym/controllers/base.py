@@ -33,6 +33,11 @@ The laws are computed by one compiled kernel for every batch size (:mod:`afsmc_g
 classes here hold the state and the parameters, and check the inputs. The dense numpy form of every law is the
 oracle of ``tests/oracle.py``.
 
+:class:`PolicyBase` is the base of every controller of the package (these three, the references of
+:mod:`afsmc_gym.controllers.references` and the NMPC): the constructor ``(config=None, *, dt=1e-3, record=False,
+history=None, num_envs=None)`` with its checks, the batch size and its reset, the observation and ``episode_start``
+checks and SB3's predict contract, written once.
+
 Batch size: fixed by :meth:`FuzzySMCController.reset` (``num_envs=``) or, if not given, by the first call
 after the reset. A later call with another batch size raises ``ValueError``, except in
 :meth:`~FuzzySMCController.predict` when ``episode_start`` is true for every environment: all states are then
@@ -46,9 +51,9 @@ from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, NoReturn
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from afsmc_gym.config import ControllerConfig
+from afsmc_gym.config import ConfigBase, ControllerConfig
 from afsmc_gym.fuzzy import ProductBasis, equivalent_control_basis
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.observation import OBS_DIM
@@ -60,6 +65,9 @@ __all__ = [
     "GUARD_OBSERVATION",
     "ControllerHistory",
     "FuzzySMCController",
+    "PolicyBase",
+    "check_observation",
+    "episode_starts",
     "read_only",
     "sliding_surface",
 ]
@@ -150,7 +158,201 @@ def read_only(arr: FloatArray) -> FloatArray:
     return view
 
 
-class FuzzySMCController(ABC):
+def check_observation(observation: ArrayLike) -> tuple[FloatArray, bool]:
+    """The observation as a C-contiguous float64 ``(N, 14)`` array and whether it was a single ``(14,)`` one;
+    anything else raises ``ValueError`` naming the shape expected. A C-contiguous float64 array is used as it is
+    (no copy)."""
+    if type(observation) is np.ndarray and observation.dtype == np.float64 and observation.flags.c_contiguous:
+        obs = observation  # the common case, without a conversion
+    else:
+        try:
+            obs = np.ascontiguousarray(observation, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), got {observation!r}"
+            ) from None
+    shape = obs.shape
+    single = obs.ndim == 1
+    if single:
+        obs = obs.reshape(1, -1)
+    if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
+        raise ValueError(f"the observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {shape}")
+    return obs, single
+
+
+def episode_starts(episode_start: ArrayLike | None, n: int) -> NDArray[np.bool_] | None:
+    """SB3's ``episode_start`` for ``n`` observations as a boolean ``(n,)`` array (None stays None); another shape
+    raises ``ValueError``."""
+    if episode_start is None:
+        return None
+    starts = np.asarray(episode_start)
+    if starts.ndim == 0:
+        starts = starts.reshape(1)
+    if starts.shape != (n,):
+        raise ValueError(f"episode_start must have shape ({n},) for {n} observation(s), got {starts.shape}")
+    return starts.astype(bool)
+
+
+def _article(name: str) -> str:
+    """ "an" before a name read with a vowel sound first (``NMPCConfig``: en-em-pee-cee), else "a"."""
+    spelled = len(name) > 1 and name[1].isupper() and name[0] in "FHLMNRSX"
+    return "an" if name[:1] in "AEIOU" or spelled else "a"
+
+
+class PolicyBase:
+    """The base of every controller: the constructor, the batch size, SB3's predict contract.
+
+    - The constructor ``(config=None, *, dt=1e-3, record=False, history=None, num_envs=None)``: ``dt`` (the env's
+      control period, s) must be a positive number; ``config`` None is ``config_class()``, any other type raises
+      ``ValueError`` naming the class expected; ``history`` is attached as given, else a new one with ``record``
+      (else none). A subclass builds what it derives from the checked config in :meth:`_setup`, then the
+      constructor resets it to ``num_envs``.
+    - ``reset(num_envs=None)``: ``num_envs`` an integer >= 1 fixes the batch size (the state allocated by
+      :meth:`_allocate`), None defers it to the next call; the history is cleared.
+    - ``reset_envs(mask_or_indices)``: a boolean ``(N,)`` mask or indices in ``[0, N)``, checked; the rows go to
+      :meth:`_reset_rows`.
+    - ``predict(observation, state=None, episode_start=None, deterministic=True) -> (actions, None)`` on ``(14,)``
+      or ``(N, 14)`` observations (:func:`check_observation`); where ``episode_start[i]`` is true env ``i`` is reset
+      first, and a call whose every env starts may change the batch size. One control step: :meth:`_control`.
+    - ``act(obs)`` (also ``__call__``): ``predict`` without ``episode_start``; returns the actions.
+    """
+
+    config_class: ClassVar[type[ConfigBase]] = ConfigBase
+    name: ClassVar[str] = "policy"
+    #: A fair entry sees only the observation (every controller but the oracle reference).
+    fair: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        config: ConfigBase | None = None,
+        *,
+        dt: float = DEFAULT_DT,
+        record: bool = False,
+        history: ControllerHistory | None = None,
+        num_envs: int | None = None,
+    ) -> None:
+        dt = check_number(dt, "dt (the control period, s)", positive=True, allow_str=False, type_error=ValueError)
+        if config is None:
+            config = self.config_class()
+        if not isinstance(config, self.config_class):
+            expected = self.config_class.__name__
+            raise ValueError(
+                f"{type(self).__name__} needs {_article(expected)} {expected}, got {type(config).__name__}"
+            )
+        self.config: Any = config
+        #: The control period (s) of the env the controller runs in: the step of its laws.
+        self.dt = float(dt)
+        self.history: ControllerHistory | None = (
+            history if history is not None else (ControllerHistory() if record else None)
+        )
+        self._num_envs: int | None = None
+        self._setup()
+        self.reset(num_envs)
+
+    def _setup(self) -> None:
+        """What a controller builds from its checked ``config`` and ``dt`` before its first reset (nothing here)."""
+        return None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def num_envs(self) -> int | None:
+        """Batch size the state is allocated for (None until the first call after a reset without
+        num_envs)."""
+        return self._num_envs
+
+    def reset(self, num_envs: int | None = None) -> None:
+        """Every env back to its initial state and the history cleared; ``num_envs`` fixes the batch size, None
+        defers it to the next call (which then fixes it)."""
+        if num_envs is not None:
+            check_number(num_envs, "num_envs", integer=True, minimum=1, allow_str=False, type_error=ValueError)
+        if self.history is not None:
+            self.history.clear()
+        self._num_envs = None
+        if num_envs is not None:
+            self._allocate(int(num_envs))
+
+    def _allocate(self, n: int) -> None:
+        """The state of ``n`` envs at its initial value (a stateless law keeps only the size)."""
+        self._num_envs = n
+
+    def _env_rows(self, envs: ArrayLike) -> NDArray[np.intp]:
+        """The rows of ``envs``: a boolean ``(N,)`` mask or integer indices in ``[0, N)``; else ``ValueError``."""
+        n = self._num_envs or 0
+        sel = np.asarray(envs)
+        if sel.dtype == bool:
+            if sel.shape != (n,):
+                raise ValueError(f"an env mask must have shape ({n},), got {sel.shape}")
+            return np.flatnonzero(sel)
+        idx = np.atleast_1d(sel).astype(np.intp)
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            raise ValueError(f"env indices must be in [0, {n}), got {idx.tolist()}")
+        return idx
+
+    def reset_envs(self, envs: ArrayLike) -> None:
+        """Reset some envs: a boolean mask of shape ``(N,)`` or integer indices (nothing before the batch size is
+        fixed)."""
+        if self._num_envs is None:
+            return
+        idx = self._env_rows(envs)
+        if idx.size:
+            self._reset_rows(idx)
+
+    def _reset_rows(self, idx: NDArray[np.intp]) -> None:
+        """Back to the initial state for the envs ``idx`` (nothing here)."""
+        return None
+
+    def _batch(self, n: int, starts: NDArray[np.bool_] | None) -> None:
+        """Before a step on ``n`` observations: the state allocated (first call after a reset), the batch size
+        checked, the envs that start reset."""
+        if self._num_envs is None:
+            self._allocate(n)
+        elif n != self._num_envs:
+            raise ValueError(
+                f"{type(self).__name__} holds state for {self._num_envs} env(s) but got {n} observation(s); "
+                "call reset(num_envs=...) to change the batch size"
+            )
+        if starts is not None and starts.any():
+            self.reset_envs(starts)
+
+    # ------------------------------------------------------------------ protocol
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """SB3 ``PolicyPredictor.predict``: actions for a ``(14,)`` or ``(N, 14)`` observation.
+
+        ``state`` is ignored and None is returned in its place (the state lives in the controller);
+        ``deterministic`` is ignored (the controller is deterministic).
+        """
+        obs, single = check_observation(observation)
+        n = obs.shape[0]
+        starts = episode_starts(episode_start, n)
+        if self._num_envs is not None and n != self._num_envs and starts is not None and bool(starts.all()):
+            self._allocate(n)
+        actions = self._control(obs, starts)
+        return (actions[0] if single else actions), None
+
+    def act(self, obs: ArrayLike) -> FloatArray:
+        """The torque for a ``(14,)`` observation (shape ``(2,)``) or an ``(N, 14)`` batch (``(N, 2)``)."""
+        arr, single = check_observation(obs)
+        actions = self._control(arr, None)
+        return actions[0] if single else actions
+
+    def __call__(self, obs: ArrayLike) -> FloatArray:
+        return self.act(obs)
+
+    def _control(self, obs: FloatArray, starts: NDArray[np.bool_] | None) -> FloatArray:
+        """One control step on the checked ``(N, 14)`` observations: the ``(N, 2)`` torques."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(config={self.config!r}, num_envs={self._num_envs})"
+
+
+class FuzzySMCController(PolicyBase, ABC):
     """Base class: sliding surface, equivalent-control fuzzy system and its law, state, SB3 predict protocol.
 
     Public API (the same for CSW, FSW and VUFSW):
@@ -168,44 +370,24 @@ class FuzzySMCController(ABC):
       current estimates (read-only views); :meth:`internals` returns copies of all of them.
     - A law's subclass sets ``config_class``, ``name`` and ``kind``, derives what it needs from its config in
       :meth:`_configure` and adds its switching state; the constructor, ``(config=None, *, dt=1e-3,
-      record=False, history=None, num_envs=None)``, is this class's.
+      record=False, history=None, num_envs=None)``, is :class:`PolicyBase`'s (``dt``: the step of the
+      explicit-Euler adaptation laws, the control period of the env it runs in).
     """
 
     config_class: ClassVar[type[ControllerConfig]] = ControllerConfig
+    config: ControllerConfig
     name: ClassVar[str] = "base"
     #: The controller's kind in :mod:`afsmc_gym.kernels.controllers`.
     kind: ClassVar[int] = -1
     #: Whether the compensation term omega_hat is part of the control law.
     uses_omega_hat: bool = True
-    #: A fair entry sees only the observation (every controller here; the oracle reference does not).
-    fair: ClassVar[bool] = True
 
-    def __init__(
-        self,
-        config: ControllerConfig | None = None,
-        *,
-        dt: float = DEFAULT_DT,
-        record: bool = False,
-        history: ControllerHistory | None = None,
-        num_envs: int | None = None,
-    ) -> None:
-        dt = check_number(dt, "dt (the control period, s)", positive=True, allow_str=False, type_error=ValueError)
-        if config is None:
-            config = self.config_class()
-        if not isinstance(config, self.config_class):
-            raise ValueError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}")
-        self.config = config
+    def _setup(self) -> None:
         self._configure()
-        self.history: ControllerHistory | None = (
-            history if history is not None else (ControllerHistory() if record else None)
-        )
-        c = config
-        #: The step (s) of the explicit-Euler adaptation laws: the control period of the env it runs in.
-        self.dt = float(dt)
+        c = self.config
         self.basis: ProductBasis = equivalent_control_basis(c.eq_universe, c.eq_sets)
         self._n_rules = self.basis.n_rules
         self._params = self._parameters()
-        self._num_envs: int | None = None
         self._theta_e = np.zeros((0, 2, self._n_rules))
         self._omega_hat = np.zeros((0, 2))
         self._theta_s = np.zeros((0, 2, 0))
@@ -214,7 +396,6 @@ class FuzzySMCController(ABC):
         self._parts = np.zeros((0, 4, 2))
         self._scratch = np.zeros(32)
         self._scratch_idx = np.zeros(16, dtype=np.int64)
-        self.reset(num_envs)
 
     def _configure(self) -> None:
         """What a law derives from its (checked) ``config`` before the kernel's parameters are built (its switching
@@ -243,12 +424,6 @@ class FuzzySMCController(ABC):
 
     # ------------------------------------------------------------------ state
     @property
-    def num_envs(self) -> int | None:
-        """Batch size the state is allocated for (None until the first call after a reset without
-        num_envs)."""
-        return self._num_envs
-
-    @property
     def theta_e(self) -> FloatArray:
         """Equivalent-control consequents ``theta_ei``, shape ``(N, 2, 81)`` (read-only view)."""
         return read_only(self._theta_e)
@@ -261,21 +436,6 @@ class FuzzySMCController(ABC):
     def internals(self) -> dict[str, FloatArray]:
         """Copies of all current estimates."""
         return {"theta_e": self._theta_e.copy(), "omega_hat": self._omega_hat.copy()}
-
-    def reset(self, num_envs: int | None = None) -> None:
-        """Reset every estimate to its initial value and clear the history.
-
-        ``num_envs`` fixes the batch size; None defers it to the next call (which then fixes it).
-        """
-        if num_envs is not None and (
-            isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1
-        ):
-            raise ValueError(f"num_envs must be a positive integer or None, got {num_envs!r}")
-        if self.history is not None:
-            self.history.clear()
-        self._num_envs = None if num_envs is None else int(num_envs)
-        if self._num_envs is not None:
-            self._allocate(self._num_envs)
 
     def _allocate(self, n: int) -> None:
         self._num_envs = n
@@ -322,61 +482,15 @@ class FuzzySMCController(ABC):
             if self._num_envs is not None:
                 self._allocate(self._num_envs)
 
-    def reset_envs(self, envs: ArrayLike) -> None:
-        """Reset the estimates of some environments: a boolean mask of shape ``(N,)`` or integer indices."""
-        if self._num_envs is None:
-            return
-        sel = np.asarray(envs)
-        if sel.dtype == bool:
-            if sel.shape != (self._num_envs,):
-                raise ValueError(f"an env mask must have shape ({self._num_envs},), got {sel.shape}")
-            idx = np.flatnonzero(sel)
-        else:
-            idx = np.atleast_1d(sel).astype(np.intp)
-            if idx.size and (idx.min() < 0 or idx.max() >= self._num_envs):
-                raise ValueError(f"env indices must be in [0, {self._num_envs}), got {idx.tolist()}")
-        if idx.size == 0:
-            return
+    def _reset_rows(self, idx: NDArray[np.intp]) -> None:
         c = self.config
         self._theta_e[idx] = float(c.theta_e0)
         self._omega_hat[idx] = np.array(c.omega_hat0)
         self._reset_switching(idx)
 
     # ------------------------------------------------------------------ protocol
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """SB3 ``PolicyPredictor.predict``: actions for a ``(14,)`` or ``(N, 14)`` observation.
-
-        ``state`` is ignored and None is returned in its place (the adaptive state lives in the controller);
-        ``deterministic`` is ignored (the controller is deterministic).
-        """
-        obs, single = self._check_obs(observation)
-        n = obs.shape[0]
-        starts = None
-        if episode_start is not None:
-            starts = np.asarray(episode_start)
-            if starts.ndim == 0:
-                starts = starts.reshape(1)
-            if starts.shape != (n,):
-                raise ValueError(f"episode_start must have shape ({n},) for {n} observation(s), got {starts.shape}")
-            starts = starts.astype(bool)
-        if self._num_envs is not None and n != self._num_envs and starts is not None and bool(starts.all()):
-            self._allocate(n)
-        actions = self._guarded(obs, lambda: self._act(obs, starts))
-        return (actions[0] if single else actions), None
-
-    def act(self, obs: ArrayLike) -> FloatArray:
-        """The torque for a ``(14,)`` observation (shape ``(2,)``) or an ``(N, 14)`` batch (``(N, 2)``)."""
-        arr, single = self._check_obs(obs)
-        actions = self._guarded(arr, lambda: self._act(arr, None))
-        return actions[0] if single else actions
-
-    __call__ = act
+    def _control(self, obs: FloatArray, starts: NDArray[np.bool_] | None) -> FloatArray:
+        return self._guarded(obs, lambda: self._act(obs, starts))
 
     def _guarded(self, obs: FloatArray, step: Callable[[], FloatArray]) -> FloatArray:
         """``step()`` (one control step on the ``(N, 14)`` observations ``obs``) such that no non-finite value
@@ -426,35 +540,9 @@ class FuzzySMCController(ABC):
             "those envs were reset to their initial state"
         )
 
-    def _check_obs(self, observation: ArrayLike) -> tuple[FloatArray, bool]:
-        if type(observation) is np.ndarray and observation.dtype == np.float64 and observation.flags.c_contiguous:
-            obs = observation  # the common case, without a conversion
-        else:
-            try:
-                obs = np.ascontiguousarray(observation, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), got {observation!r}"
-                ) from None
-        shape = obs.shape
-        single = obs.ndim == 1
-        if single:
-            obs = obs.reshape(1, -1)
-        if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
-            raise ValueError(f"the observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {shape}")
-        return obs, single
-
     def _act(self, obs: FloatArray, starts: np.ndarray | None) -> FloatArray:
         n = obs.shape[0]
-        if self._num_envs is None:
-            self._allocate(n)
-        elif n != self._num_envs:
-            raise ValueError(
-                f"{type(self).__name__} holds state for {self._num_envs} env(s) but got {n} observation(s); "
-                "call reset(num_envs=...) to change the batch size"
-            )
-        if starts is not None and starts.any():
-            self.reset_envs(starts)
+        self._batch(n, starts)
         before = self._record_before() if self.history is not None else None
         u = np.empty((n, 2))
         bad = kc.controller_step(self.kind, obs, self.kernel_state(), u, self._scratch, self._scratch_idx)
@@ -498,6 +586,3 @@ class FuzzySMCController(ABC):
     def _switching_record(self) -> dict[str, FloatArray]:
         """The switching part's estimates to record (copied by the history)."""
         return {}
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}(config={self.config!r}, num_envs={self._num_envs})"

@@ -51,8 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from afsmc_gym.config import NMPCConfig
-from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory
-from afsmc_gym.controllers.references import _episode_starts, check_observation
+from afsmc_gym.controllers.base import PolicyBase, check_observation
+from afsmc_gym.controllers.base import episode_starts as _episode_starts
 from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number
 
@@ -213,7 +213,7 @@ def _cache_dir() -> Path:
     return Path(root) / "afsmc_gym" / "nmpc"
 
 
-class NMPCController:
+class NMPCController(PolicyBase):
     """Nonlinear MPC (see the module docstring); knob ``r`` (the torque weight). SB3's predict protocol on
     ``(14,)`` or ``(N, 14)`` observations, one warm start, observer and held torque per env; ``fair = True``.
 
@@ -221,44 +221,23 @@ class NMPCController:
     """
 
     config_class: ClassVar[type[NMPCConfig]] = NMPCConfig
+    config: NMPCConfig
     name: ClassVar[str] = "NMPC"
-    fair: ClassVar[bool] = True
 
-    def __init__(
-        self,
-        config: NMPCConfig | None = None,
-        *,
-        dt: float = DEFAULT_DT,
-        record: bool = False,
-        history: ControllerHistory | None = None,
-        num_envs: int | None = None,
-    ) -> None:
-        ca = _casadi()
-        dt = float(
-            check_number(dt, "dt (the control period, s)", positive=True, allow_str=False, type_error=ValueError)
-        )
-        if config is None:
-            config = NMPCConfig()
-        if not isinstance(config, NMPCConfig):
-            raise ValueError(f"NMPCController needs an NMPCConfig, got {type(config).__name__}")
+    def _setup(self) -> None:
+        ca = _casadi()  # without CasADi: the ImportError naming the extra
+        config, dt = self.config, self.dt
         ratio = config.period / dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ValueError(
                 f"NMPCConfig.period ({config.period} s) must be a whole number of the env's control period ({dt} s)"
             )
-        self.config = config
-        self.dt = dt
         #: Env steps per solve: the torque is held over them.
         self.hold = round(ratio)
-        self.history: ControllerHistory | None = (
-            history if history is not None else (ControllerHistory() if record else None)
-        )
         self._alpha = 1.0 - math.exp(-config.observer_bandwidth * dt) if config.observer else 0.0
         self._a = np.array(config.model)
         self.solve_log = SolveRecord()
         self._solver = self._build_solver(ca)
-        self._num_envs: int | None = None
-        self.reset(num_envs)
 
     # ------------------------------------------------------------------ the optimal control problem
     def _problem(self, ca: Any) -> dict[str, Any]:

@@ -43,13 +43,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.config import ConfigBase, CTCConfig, CTCOracleConfig, PDConfig, ReferenceConfig
-from afsmc_gym.controllers.base import DEFAULT_DT, ControllerHistory, read_only
+from afsmc_gym.controllers.base import (
+    DEFAULT_DT,
+    ControllerHistory,
+    PolicyBase,
+    check_observation,
+    episode_starts,
+    read_only,
+)
 from afsmc_gym.dynamics import sincos
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.kernels import references as kr
-from afsmc_gym.observation import OBS_DIM
 from afsmc_gym.typing import FloatArray
-from afsmc_gym.validation import check_number
 
 __all__ = [
     "CTCController",
@@ -77,36 +82,11 @@ def nominal_terms(q2: ArrayLike, dq: ArrayLike, a: ArrayLike) -> tuple[FloatArra
     return m, cdq
 
 
-def check_observation(observation: ArrayLike) -> tuple[FloatArray, bool]:
-    """The observation as a C-contiguous float64 ``(N, 14)`` array and whether it was a single ``(14,)`` one;
-    anything else raises ``ValueError`` naming the shape expected."""
-    try:
-        obs = np.ascontiguousarray(observation, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"the observation must be numeric of shape ({OBS_DIM},) or (N, {OBS_DIM}), got {observation!r}"
-        ) from None
-    shape = obs.shape
-    single = obs.ndim == 1
-    if single:
-        obs = obs.reshape(1, -1)
-    if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
-        raise ValueError(f"the observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {shape}")
-    return obs, single
+#: The old name of :func:`afsmc_gym.controllers.base.episode_starts`.
+_episode_starts = episode_starts
 
 
-def _episode_starts(episode_start: ArrayLike | None, n: int) -> NDArray[np.bool_] | None:
-    if episode_start is None:
-        return None
-    starts = np.asarray(episode_start)
-    if starts.ndim == 0:
-        starts = starts.reshape(1)
-    if starts.shape != (n,):
-        raise ValueError(f"episode_start must have shape ({n},) for {n} observation(s), got {starts.shape}")
-    return starts.astype(bool)
-
-
-class KernelReference:
+class KernelReference(PolicyBase):
     """Base of the references that run on :mod:`afsmc_gym.kernels.references`: state per env, SB3's predict
     protocol, and the kernel state the compiled closed loop takes (``kind``, :meth:`kernel_state`).
 
@@ -118,32 +98,12 @@ class KernelReference:
     """
 
     config_class: ClassVar[type[ReferenceConfig]] = ReferenceConfig
+    config: ReferenceConfig
     name: ClassVar[str] = "reference"
     kind: ClassVar[int] = -1
-    #: A fair entry sees only the observation (the oracle does not).
-    fair: ClassVar[bool] = True
 
-    def __init__(
-        self,
-        config: ReferenceConfig | None = None,
-        *,
-        dt: float = DEFAULT_DT,
-        record: bool = False,
-        history: ControllerHistory | None = None,
-        num_envs: int | None = None,
-    ) -> None:
-        dt = check_number(dt, "dt (the control period, s)", positive=True, allow_str=False, type_error=ValueError)
-        if config is None:
-            config = self.config_class()
-        if not isinstance(config, self.config_class):
-            raise ValueError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}")
-        self.config = config
-        self.dt = float(dt)
-        self.history: ControllerHistory | None = (
-            history if history is not None else (ControllerHistory() if record else None)
-        )
+    def _setup(self) -> None:
         self._params = self._parameters()
-        self._num_envs: int | None = None
         self._z = np.zeros((0, 2))
         self._mem = np.zeros((0, 2, kr.N_MEMORY))
         self._parts = np.zeros((0, 4, 2))
@@ -152,7 +112,6 @@ class KernelReference:
         self._bounds = np.zeros((0, 3, 2))
         self._scratch = np.zeros(32)
         self._scratch_idx = np.zeros(16, dtype=np.int64)
-        self.reset(num_envs)
 
     def gains(self) -> dict[str, FloatArray]:
         """The gain matrices ``K_P``, ``K_D`` (2, 2) and ``K_I`` (2,) of the law."""
@@ -171,11 +130,6 @@ class KernelReference:
 
     # ------------------------------------------------------------------ state
     @property
-    def num_envs(self) -> int | None:
-        """Batch size the state is allocated for (None until the first call after a reset without num_envs)."""
-        return self._num_envs
-
-    @property
     def integral(self) -> FloatArray:
         """The integral of the error ``int e dt`` per env, (N, 2) (read-only view)."""
         return read_only(self._z)
@@ -189,16 +143,6 @@ class KernelReference:
         """Copies of the state."""
         return {"z": self._z.copy(), "mem": self._mem.copy()}
 
-    def reset(self, num_envs: int | None = None) -> None:
-        """Every env back to its initial state; the batch size is ``num_envs`` or the size of the next call."""
-        if num_envs is not None:
-            check_number(num_envs, "num_envs", integer=True, minimum=1, allow_str=False, type_error=ValueError)
-            self._allocate(int(num_envs))
-        else:
-            self._num_envs = None
-        if self.history is not None:
-            self.history.clear()
-
     def _allocate(self, n: int) -> None:
         self._num_envs = n
         self._z = np.zeros((n, 2))
@@ -208,19 +152,7 @@ class KernelReference:
         self._unused2 = np.zeros((n, 0))
         self._bounds = np.zeros((n, 3, 2))
 
-    def reset_envs(self, envs: ArrayLike) -> None:
-        """Reset some envs: a boolean mask of shape ``(N,)`` or integer indices."""
-        if self._num_envs is None:
-            return
-        sel = np.asarray(envs)
-        if sel.dtype == bool:
-            if sel.shape != (self._num_envs,):
-                raise ValueError(f"an env mask must have shape ({self._num_envs},), got {sel.shape}")
-            idx = np.flatnonzero(sel)
-        else:
-            idx = np.atleast_1d(sel).astype(np.intp)
-            if idx.size and (idx.min() < 0 or idx.max() >= self._num_envs):
-                raise ValueError(f"env indices must be in [0, {self._num_envs}), got {idx.tolist()}")
+    def _reset_rows(self, idx: NDArray[np.intp]) -> None:
         self._z[idx] = 0.0
         self._mem[idx] = 0.0
 
@@ -230,42 +162,9 @@ class KernelReference:
         return self._params, self._unused3, self._z, self._mem, self._unused2, self._bounds, self._parts
 
     # ------------------------------------------------------------------ protocol
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """SB3 ``PolicyPredictor.predict``: actions for a ``(14,)`` or ``(N, 14)`` observation (``state`` and
-        ``deterministic`` are ignored; None is returned as the state)."""
-        obs, single = check_observation(observation)
+    def _control(self, obs: FloatArray, starts: NDArray[np.bool_] | None) -> FloatArray:
         n = obs.shape[0]
-        starts = _episode_starts(episode_start, n)
-        if self._num_envs is not None and n != self._num_envs and starts is not None and bool(starts.all()):
-            self._allocate(n)
-        actions = self._act(obs, starts)
-        return (actions[0] if single else actions), None
-
-    def act(self, obs: ArrayLike) -> FloatArray:
-        """The torque for a ``(14,)`` observation (shape ``(2,)``) or an ``(N, 14)`` batch (``(N, 2)``)."""
-        arr, single = check_observation(obs)
-        actions = self._act(arr, None)
-        return actions[0] if single else actions
-
-    __call__ = act
-
-    def _act(self, obs: FloatArray, starts: NDArray[np.bool_] | None) -> FloatArray:
-        n = obs.shape[0]
-        if self._num_envs is None:
-            self._allocate(n)
-        elif n != self._num_envs:
-            raise ValueError(
-                f"{type(self).__name__} holds state for {self._num_envs} env(s) but got {n} observation(s); "
-                "call reset(num_envs=...) to change the batch size"
-            )
-        if starts is not None and starts.any():
-            self.reset_envs(starts)
+        self._batch(n, starts)
         u = np.empty((n, 2))
         saved = self.internals()
         bad = kc.controller_step(self.kind, obs, self.kernel_state(), u, self._scratch, self._scratch_idx)
@@ -287,9 +186,6 @@ class KernelReference:
                 {"e": pt[:, 0], "u_feedback": pt[:, 1], "u_model": pt[:, 2], "u_disturbance": pt[:, 3], "u": u}
             )
         return u
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}(config={self.config!r}, num_envs={self._num_envs})"
 
 
 def _mass_matrix(a: ArrayLike, q2: float) -> FloatArray:
@@ -337,7 +233,7 @@ class CTCController(KernelReference):
         return p
 
 
-class CTCOracleController:
+class CTCOracleController(PolicyBase):
     """Computed torque with the scenario's true plant and the disturbance of the coming control period:
     ``u = M(q2) (ddy_d + 2 wn de + wn^2 e - D_k) + C(q, dq) dq`` with ``M``, ``C`` of the env's current plant
     (``env.unwrapped.params``) and ``D_k`` the mean of the env's disturbance over the plant steps of the period
@@ -375,17 +271,11 @@ class CTCOracleController:
             raise TypeError(f"CTC-oracle needs a TwoLinkTracking env, got {type(base).__name__}")
         if num_envs not in (None, 1):
             raise ValueError(f"CTC-oracle runs one env (the one it reads), got num_envs={num_envs!r}")
-        if config is None:
-            config = CTCOracleConfig()
-        if not isinstance(config, CTCOracleConfig):
-            raise ValueError(f"CTCOracleController needs a CTCOracleConfig, got {type(config).__name__}")
-        self.config = config
-        self.dt = float(check_number(dt, "dt", positive=True, allow_str=False, type_error=ValueError))
         self.env = base
-        self.history: ControllerHistory | None = (
-            history if history is not None else (ControllerHistory() if record else None)
-        )
-        self._kp, self._kd = config.wn**2, 2.0 * config.wn
+        super().__init__(config, dt=dt, record=record, history=history, num_envs=num_envs)
+
+    def _setup(self) -> None:
+        self._kp, self._kd = self.config.wn**2, 2.0 * self.config.wn
         self._coef_key: Any = None
         self._coef = np.zeros(4)
         self._offsets = np.zeros(0)
@@ -427,7 +317,7 @@ class CTCOracleController:
         obs, single = check_observation(observation)
         if obs.shape[0] != 1:
             raise ValueError(f"CTC-oracle runs one env (the one it reads), got {obs.shape[0]} observations")
-        _episode_starts(episode_start, 1)
+        episode_starts(episode_start, 1)
         if not np.isfinite(obs).all():
             raise ValueError(f"the observation must be finite, got {obs[0].tolist()}")
         o = obs[0]
@@ -442,8 +332,6 @@ class CTCOracleController:
     def act(self, obs: ArrayLike) -> FloatArray:
         """The torque for one observation."""
         return self.predict(np.asarray(obs))[0]
-
-    __call__ = act
 
     def __repr__(self) -> str:
         return f"CTCOracleController(config={self.config!r}, env={type(self.env).__name__})"
