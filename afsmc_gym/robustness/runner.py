@@ -49,9 +49,9 @@ from afsmc_gym.robustness.config import RobustnessConfig
 from afsmc_gym.robustness.noise import MeasurementNoise, noisy_observation
 from afsmc_gym.robustness.scenarios import Scenario, batch_signals
 from afsmc_gym.sim.rollout import episode
-from afsmc_gym.typing import FloatArray
+from afsmc_gym.typing import FloatArray, PolicyPredictor
 from afsmc_gym.validation import whole_steps
-from afsmc_gym.vocabulary import INDICES, PolicyPredictor
+from afsmc_gym.vocabulary import INDICES
 from afsmc_gym.wrappers.effects import (
     TORQUE_STREAM,
     Delay,
