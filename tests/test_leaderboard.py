@@ -665,6 +665,34 @@ def test_reference_rows_are_labelled_and_not_ranked(tmp_path: Path) -> None:
     ).read_text(encoding="utf-8")
 
 
+def test_a_point_ended_by_an_exception_is_listed_on_the_page(tmp_path: Path) -> None:
+    """The page lists every point a policy's exception ended, with the exception; the JSON keeps it per point; a
+    board without one has no such section."""
+    from afsmc_gym.leaderboard.board import BoardRow, errors_markdown, load_board, write_board
+    from afsmc_gym.leaderboard.entries import Entry
+    from afsmc_gym.leaderboard.runner import Outcomes, failed
+
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+    outs = [_ok(0.01) for _ in pts]
+    outs[4] = failed(0.25, "LinAlgError: Singular | matrix")
+    o = Outcomes(pts, outs, elapsed=1.0, cpu=1.0, meta={"cost": {"median_us": 1.0}})
+    rows = [BoardRow(Entry("NMPC", "controller", preset="NMPC"), score(pts, outs, proto), o, meta=dict(o.meta))]
+    table = errors_markdown(rows)
+    assert (
+        table.splitlines()[2]
+        == f"| NMPC | `{pts[4].group}` {pts[4].index} | 0.250 | LinAlgError: Singular \\| matrix |"
+    )
+    write_board(rows, proto, tmp_path, command="test", figure=False)
+    page = (tmp_path / "leaderboard.md").read_text(encoding="utf-8")
+    assert "## Points ended by an exception" in page and table in page
+    back = load_board(tmp_path, proto)
+    assert back[0].outcomes.outcomes[4].error == "LinAlgError: Singular | matrix"
+    assert back[0].score.overall == rows[0].score.overall < 1.0
+    clean = [BoardRow(rows[0].entry, score(pts, [_ok(0.01)] * len(pts), proto), Outcomes(pts, [_ok(0.01)] * len(pts)))]
+    assert errors_markdown(clean) == ""
+
+
 def test_oracle_entries_are_references_and_run_on_their_own_env() -> None:
     """CTC-oracle reads the env it runs in: it may only enter as a reference, and the board runs it one point at a
     time on its own env (it cannot share the batch), scoring it like every entry."""

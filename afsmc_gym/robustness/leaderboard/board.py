@@ -39,6 +39,7 @@ __all__ = [
     "BoardRow",
     "board_header",
     "board_markdown",
+    "errors_markdown",
     "load_board",
     "merge_rows",
     "run_board",
@@ -332,6 +333,24 @@ def risk_markdown(rows: Sequence[BoardRow], protocol: Protocol) -> str:
     return "\n".join(lines)
 
 
+def errors_markdown(rows: Sequence[BoardRow]) -> str:
+    """The points that a policy's exception ended (:attr:`~.runner.Outcome.error`), in board order: entry, point,
+    time and the exception; ``""`` when there are none."""
+    found = [
+        (r.entry.name, pt, o)
+        for r in sort_rows(rows)
+        for pt, o in zip(r.outcomes.points, r.outcomes.outcomes, strict=True)
+        if o.error
+    ]
+    if not found:
+        return ""
+    lines = ["| entry | point | at (s) | exception |", "|---|---|---|---|"]
+    for name, pt, o in found:
+        message = o.error.replace("|", "\\|").replace("\n", " ")
+        lines.append(f"| {name} | `{pt.group}` {pt.index} | {o.diverged_at:.3f} | {message} |")
+    return "\n".join(lines)
+
+
 def _page(rows: Sequence[BoardRow], protocol: Protocol, command: str, elapsed: float) -> str:
     rows = sort_rows(rows)
     table = board_markdown(rows, protocol)
@@ -390,6 +409,17 @@ def _page(rows: Sequence[BoardRow], protocol: Protocol, command: str, elapsed: f
         risk_markdown(rows, protocol),
         "",
     ]
+    failures = errors_markdown(rows)
+    if failures:
+        lines += [
+            "## Points ended by an exception",
+            "",
+            "A policy that raised an exception on a point failed that point alone (no credit, counted as diverged); "
+            "the other points and entries ran on.",
+            "",
+            failures,
+            "",
+        ]
     lines += [
         "## Re-verifying",
         "",
