@@ -218,3 +218,22 @@ def test_run_batches_catches_a_policys_exception_only_when_asked() -> None:
     assert all(math.isnan(v) for v in runs.tail_error.ravel())
     with pytest.raises(ValueError, match="window"):
         run_batch(_Raise(), sc, cfg, window=0.02)
+
+
+def test_actuator_effects_never_pass_the_compiled_loop_silently() -> None:
+    """The compiled loop cannot apply actuator effects: it refuses them, and run_controllers runs such a batch in the
+    python loop, which applies them (a delay changes the numbers; the same numbers as run_batches)."""
+    from afsmc_gym.controllers import make_controller
+    from afsmc_gym.robustness.runner import run_compiled
+
+    cfg = RobustnessConfig(horizon=0.5)
+    base = nominal_scenario()
+    delayed = Scenario(1, "x", "x", None, base.params, action_delay=0.02)
+    with pytest.raises(ValueError, match=r"takes no actuator effects, but scenario\(s\) \[1\]"):
+        run_compiled([("CSW", make_controller("CSW", num_envs=2))], [base, delayed], cfg)
+    got = run_scenario_controllers(["CSW"], [base, delayed], cfg)["CSW"]
+    want = run_batch(make_controller("CSW", num_envs=2), [base, delayed], cfg)
+    assert np.array_equal(got.indices["IAE"], want.indices["IAE"])
+    assert not np.array_equal(got.indices["IAE"][0], got.indices["IAE"][1])
+    alone = run_scenario_controllers(["CSW"], [base], cfg)["CSW"]  # the compiled loop: the same first row
+    assert np.array_equal(alone.indices["IAE"][0], got.indices["IAE"][0])

@@ -407,6 +407,12 @@ def run_compiled(
     n, m = len(scenarios), len(controllers)
     if not n or not m:
         raise ValueError(f"run_compiled needs at least one scenario and one controller, got {n} and {m}")
+    effects = [s.id for s in scenarios if s.has_actuator_effects]
+    if effects:
+        raise ValueError(
+            f"the compiled loop takes no actuator effects, but scenario(s) {effects[:10]} have some: run them with "
+            "run_batches (run_controllers does)"
+        )
     env, obs = _scenario_env(scenarios, config)
     noise = MeasurementNoise(np.array([s.measurement_std for s in scenarios]), [s.noise_seed for s in scenarios])
     steps = _steps(config)
@@ -472,7 +478,8 @@ def run_controllers(
 ) -> dict[str, PolicyRuns]:
     """Run the controllers ``names`` (fresh, the paper's parameters unless ``controller_configs[name]``) on every
     scenario, in the compiled closed loop per batch of at most ``batch_size`` scenarios (:func:`run_compiled`:
-    the numbers of :func:`run_batches`)."""
+    the numbers of :func:`run_batches`); a batch with actuator effects runs in :func:`run_batches`, which applies
+    them."""
     from afsmc_gym.controllers import make_controller
 
     if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
@@ -489,7 +496,11 @@ def run_controllers(
         ctrls = [
             make_controller(name, configs.get(name), num_envs=len(batch), dt=config.control_period) for name in names
         ]
-        runs = run_compiled(list(zip(names, ctrls, strict=True)), batch, config, progress=progress)
+        pairs = list(zip(names, ctrls, strict=True))
+        if any(s.has_actuator_effects for s in batch):  # the python loop applies them; the compiled one cannot
+            runs = run_batches(pairs, batch, config, progress=progress)
+        else:
+            runs = run_compiled(pairs, batch, config, progress=progress)
         for name, r in zip(names, runs, strict=True):
             parts[name].append(r)
     return {name: PolicyRuns.concat(p) for name, p in parts.items()}
