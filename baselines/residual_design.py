@@ -1044,9 +1044,14 @@ def plot_curves(
     return path
 
 
-def plot_front(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[str, Any], path: Path) -> Path:
-    """Each design's seed-mean 20 s IAE sum against its largest per-joint ISV change (the energy axis), with each
-    seed as a small dot."""
+def plot_front(
+    study: Mapping[str, Sequence[Mapping[str, Any]]],
+    base: Mapping[str, Any],
+    path: Path,
+    names: Sequence[str] | None = None,
+) -> Path:
+    """Each design's (of ``names``; None: all) seed-mean 20 s IAE sum against its largest per-joint ISV change (the
+    energy axis), with each seed as a small dot."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -1055,6 +1060,8 @@ def plot_front(study: Mapping[str, Sequence[Mapping[str, Any]]], base: Mapping[s
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     b = base["20"]
     for name, runs in study.items():
+        if names is not None and name not in names:
+            continue
         pts = []
         for r in runs:
             ind = r["scores"]["best"]["20"]
@@ -1166,7 +1173,7 @@ def report(
     plot_curves(study, base, figures / "residual_ppo.png", ppo)
     if off:
         plot_curves(study, base, figures / "residual_offpolicy.png", off)
-    plot_front(study, base, figures / "residual_front.png")
+    plot_front(study, base, figures / "residual_front.png", ppo)
     tables = report_tables(study, base)
     if doc is not None:
         doc.write_text(fill_doc(doc.read_text(encoding="utf-8"), tables), encoding="utf-8")
