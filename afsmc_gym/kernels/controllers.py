@@ -77,6 +77,8 @@ __all__ = [
     "controller_env",
     "controller_step",
     "first_non_finite",
+    "fuzzy_env",
+    "reference_law",
 ]
 
 # The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
@@ -183,7 +185,7 @@ def _contracted(s: float, lam: float, k: float) -> float:
 
 
 @jit(cache=True, inline="always")
-def controller_env(
+def fuzzy_env(
     kind: int,
     o: FloatArray,
     p: FloatArray,
@@ -197,13 +199,11 @@ def controller_env(
     w: FloatArray,
     idx: NDArray[np.int64],
 ) -> None:
-    """One step of one env: ``o`` (14,) its observation, ``th`` (2, R) ``theta_e``, ``om`` (2,) ``omega_hat``,
-    ``ts`` (2, n_s) FSW's ``theta_s``, ``beta`` (2,) VUFSW's ``beta``, ``bnd`` (3, 2) the bounds Me, Ms, M;
-    writes the torque ``u`` (2,) and ``parts`` (4, 2) = ``s, u_eq, u_sw, u_c``, and advances the state in place.
-    ``w`` (32,) and ``idx`` (16,) are scratch."""
-    if kind >= REFERENCE_KIND0:  # the model-based references: afsmc_gym.kernels.references
-        reference_env(kind, o, p, om, ts, u, parts)
-        return
+    """One step of one env of the paper's laws (``kind`` :data:`CSW`, :data:`FSW` or :data:`VUFSW`): ``o`` (14,)
+    its observation, ``th`` (2, R) ``theta_e``, ``om`` (2,) ``omega_hat``, ``ts`` (2, n_s) FSW's ``theta_s``,
+    ``beta`` (2,) VUFSW's ``beta``, ``bnd`` (3, 2) the bounds Me, Ms, M; writes the torque ``u`` (2,) and
+    ``parts`` (4, 2) = ``s, u_eq, u_sw, u_c``, and advances the state in place. ``w`` (32,) and ``idx`` (16,) are
+    scratch."""
     dt = p[P_DT]
     proj = p[P_PROJ] != 0.0
     # ---- the 16 active rules of the product basis (4.9)
@@ -332,6 +332,48 @@ def controller_env(
                 row[idx[c]] = row[idx[c]] + w[c] * dg
         if p[P_OMEGA] != 0.0:
             om[j] = om[j] + (dt * p[P_GAMMA]) * s
+
+
+@jit(cache=True, inline="always")
+def reference_law(
+    kind: int,
+    o: FloatArray,
+    p: FloatArray,
+    th: FloatArray,
+    om: FloatArray,
+    ts: FloatArray,
+    beta: FloatArray,
+    bnd: FloatArray,
+    u: FloatArray,
+    parts: FloatArray,
+    w: FloatArray,
+    idx: NDArray[np.int64],
+) -> None:
+    """:func:`afsmc_gym.kernels.references.reference_env` (``kind`` >= :data:`REFERENCE_KIND0`) with
+    :func:`fuzzy_env`'s arguments: the integral in ``om``'s place, the observer's memory in ``ts``'s."""
+    reference_env(kind, o, p, om, ts, u, parts)
+
+
+@jit(cache=True, inline="always")
+def controller_env(
+    kind: int,
+    o: FloatArray,
+    p: FloatArray,
+    th: FloatArray,
+    om: FloatArray,
+    ts: FloatArray,
+    beta: FloatArray,
+    bnd: FloatArray,
+    u: FloatArray,
+    parts: FloatArray,
+    w: FloatArray,
+    idx: NDArray[np.int64],
+) -> None:
+    """One step of one env of any kind: :func:`reference_law` for the references, else :func:`fuzzy_env`."""
+    if kind >= REFERENCE_KIND0:  # the model-based references: afsmc_gym.kernels.references
+        reference_law(kind, o, p, th, om, ts, beta, bnd, u, parts, w, idx)
+        return
+    fuzzy_env(kind, o, p, th, om, ts, beta, bnd, u, parts, w, idx)
 
 
 @_jit

@@ -37,13 +37,16 @@ them, so a change of any recompiles it.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Protocol
+import types
+from collections.abc import Callable
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, N_ACTIVE, N_SCRATCH, ControllerState, controller_env
+from afsmc_gym.kernels.controllers import KERNEL_OPTIONS, N_ACTIVE, N_SCRATCH, ControllerState, fuzzy_env, reference_law
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
+from afsmc_gym.kernels.references import REFERENCE_KIND0
 from afsmc_gym.observation import LAYOUT
 from afsmc_gym.typing import BoolArray, FloatArray, IntArray
 
@@ -57,6 +60,8 @@ __all__ = [
     "LoopOutputs",
     "LoopScratch",
     "closed_loop",
+    "closed_loop_references",
+    "loop_kernel",
 ]
 
 # The observation's layout (:mod:`afsmc_gym.observation`), as compile-time constants.
@@ -116,8 +121,17 @@ class LoopScratch(NamedTuple):
         return cls(np.zeros(N_LOOP_SCRATCH), np.zeros(N_ACTIVE, dtype=np.int64), np.zeros(n))
 
 
-@jit(**KERNEL_OPTIONS, error_model="numpy")
-def closed_loop(
+# The loop, written once (:func:`_loop_body`), is compiled as two kernels that differ in the law they inline (the
+# global ``_law``, bound per kernel): :func:`closed_loop` with the paper's three laws
+# (:func:`~afsmc_gym.kernels.controllers.fuzzy_env`) and :func:`closed_loop_references` with the references'
+# (:func:`~afsmc_gym.kernels.controllers.reference_law`), so that an evaluation of the paper's controllers
+# compiles no reference law: with both in one kernel its compilation took about 1.45 times as long (numba's IR
+# inliner is superlinear in the inlined code, numba issue 8989). ``_KINDS`` is the range of kinds a kernel runs.
+_law: Callable[..., None] = fuzzy_env
+_KINDS: tuple[int, int] = (0, REFERENCE_KIND0)
+
+
+def _loop_body(
     kind: int,
     ctrl_arrays: tuple[FloatArray, ...],
     plant_arrays: tuple[FloatArray, ...],
@@ -135,6 +149,8 @@ def closed_loop(
     torque); :class:`LoopOutputs` (at the end of control step ``s`` equal to ``marks[m]`` the indices go to
     ``out[m, i]``; when ``rec_obs`` and ``rec_u`` are not empty, row ``j`` gets the observation after step
     ``step0 + j`` and its torque); :class:`LoopScratch`."""
+    if kind < _KINDS[0] or kind >= _KINDS[1]:
+        raise ValueError("this closed-loop kernel does not run that controller kind: see loop_kernel(kind)")
     ctrl = ControllerState(*ctrl_arrays)
     plant = PlantArrays(*plant_arrays)
     inputs = LoopInputs(*inputs_arrays)
@@ -170,7 +186,7 @@ def closed_loop(
                 for m in range(_NJ):  # e = y_d - q and de = dy_d - dq: the noise of q_m and dq_m, negated
                     seen[_E0 + m] = seen[_E0 + m] - nz[2 * m]
                     seen[_DE0 + m] = seen[_DE0 + m] - nz[2 * m + 1]
-            controller_env(kind, seen, p, th, om, ts, bt, bnd, uc, pt, w, idx)
+            _law(kind, seen, p, th, om, ts, bt, bnd, uc, pt, w, idx)
             if not (math.isfinite(uc[0]) and math.isfinite(uc[1])):
                 status[i] = NON_FINITE_TORQUE
                 when[i] = step0 + j
@@ -203,6 +219,30 @@ def closed_loop(
                     rec_obs[i, j, m] = o[m]
                 for m in range(_NJ):
                     rec_u[i, j, m] = u[i, m]
+
+
+def _loop_kernel(name: str, law: Any, kinds: tuple[int, int]) -> Any:
+    """:func:`_loop_body` compiled as the kernel ``name`` with the law ``law`` for the kinds ``kinds``: a copy of
+    the function with its own globals (this module's, with ``_law`` and ``_KINDS`` bound) and its own name (numba
+    keeps a cache file per name)."""
+    scope = {**globals(), "_law": law, "_KINDS": kinds}
+    fn = types.FunctionType(_loop_body.__code__, scope, name, _loop_body.__defaults__, _loop_body.__closure__)
+    fn.__qualname__ = name
+    fn.__module__ = __name__
+    fn.__doc__ = _loop_body.__doc__
+    fn.__annotations__ = dict(_loop_body.__annotations__)
+    return jit(**KERNEL_OPTIONS, error_model="numpy")(fn)
+
+
+#: The closed loop of the paper's controllers (CSW, FSW, VUFSW): :func:`_loop_body` with their laws.
+closed_loop = _loop_kernel("closed_loop", fuzzy_env, (0, REFERENCE_KIND0))
+#: The closed loop of the model-based references (PD, CTC): :func:`_loop_body` with their laws.
+closed_loop_references = _loop_kernel("closed_loop_references", reference_law, (REFERENCE_KIND0, 1 << 30))
+
+
+def loop_kernel(kind: int) -> Any:
+    """The closed-loop kernel that runs controller ``kind``: :data:`closed_loop` or :data:`closed_loop_references`."""
+    return closed_loop_references if kind >= REFERENCE_KIND0 else closed_loop
 
 
 class KernelController(Protocol):
@@ -263,7 +303,7 @@ class AgentPeriod:
         self.rsum.fill(0.0)
         dist, ref = signals
         inputs = (a, dist, ref, lim, self._noise, extra, self._marks)  # LoopInputs, as a plain tuple
-        closed_loop(
+        loop_kernel(controller.kind)(
             controller.kind,
             tuple(controller.kernel_state()),
             tuple(plant),

@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import math
 
-from afsmc_gym.dynamics import sincos
-from afsmc_gym.kernels.jit import jit
+from afsmc_gym import dynamics
+from afsmc_gym.kernels.jit import jit, twin
 from afsmc_gym.observation import LAYOUT
 from afsmc_gym.typing import FloatArray
 
@@ -62,11 +62,16 @@ N_MEMORY = 5
 _X0, _E0, _DE0, _DDYD0 = LAYOUT.state, LAYOUT.e, LAYOUT.de, LAYOUT.ddyd
 _NJ = LAYOUT.n_joints
 
+# ``sin q2``, ``cos q2`` of the nominal model: the compiled twin of :func:`afsmc_gym.dynamics.sincos` (the plant's,
+# :mod:`afsmc_gym.kernels.plant`), inlined before typing; its ``register_jitable`` overload, inlined, is retyped at
+# every copy (the slow route of :mod:`afsmc_gym.kernels.jit`).
+_sincos = twin(dynamics.sincos)
+
 
 @jit(cache=True, inline="always")
 def _model(q2: float, dq1: float, dq2: float, p: FloatArray) -> tuple[float, float, float, float, float]:
     """``(M11, M12, M22, (C dq)_1, (C dq)_2)`` of the nominal model (5.2) at ``q2``, ``dq``."""
-    s, c = sincos(q2)
+    s, c = _sincos(q2)
     a1 = p[R_A]
     a2 = p[R_A + 1]
     a3 = p[R_A + 2]

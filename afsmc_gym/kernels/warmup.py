@@ -22,6 +22,7 @@ import numpy as np
 from afsmc_gym import signals
 from afsmc_gym.kernels import controllers as kc
 from afsmc_gym.kernels import loop, plant
+from afsmc_gym.kernels.references import REFERENCE_KIND0
 from afsmc_gym.observation import OBS_DIM
 
 __all__ = ["VARIANTS", "warmup"]
@@ -37,6 +38,7 @@ VARIANTS: dict[str, tuple[str, ...]] = {
     "plant_lockstep": ("block", "concatenated"),
     "controller_step": ("block",),
     "closed_loop": ("block", "concatenated", "env-major"),
+    "closed_loop_references": ("block", "concatenated", "env-major"),
     # the signal tables' sine and cosine (afsmc_gym.signals.sin_cos): flat float64 arrays, no signal table
     "sin_cos": ("flat",),
 }
@@ -81,7 +83,7 @@ def _arguments(kernel: str, form: str) -> tuple[Any, ...]:
     if kernel == "controller_step":
         scratch = np.zeros(kc.N_SCRATCH), np.zeros(kc.N_ACTIVE, dtype=np.int64)
         return (kc.VUFSW, np.zeros((n, OBS_DIM)), _controller(n), np.zeros((n, 2)), *scratch)
-    if kernel == "closed_loop":
+    if kernel in ("closed_loop", "closed_loop_references"):
         status, when, marks = (np.zeros(n, dtype=np.int64) for _ in range(3))
         inputs = loop.LoopInputs(np.zeros((1, 4)), dist, ref, lim, np.empty((0, 0, 4)), np.empty((0, 2)), marks)
         outputs = loop.LoopOutputs(
@@ -90,7 +92,8 @@ def _arguments(kernel: str, form: str) -> tuple[Any, ...]:
         )  # fmt: skip
         scratch = loop.LoopScratch.allocate(n)
         records = (_controller(n), _plant(n), inputs, outputs, scratch)
-        return (kc.VUFSW, *(tuple(r) for r in records), 0, 1)
+        kind = kc.VUFSW if kernel == "closed_loop" else REFERENCE_KIND0
+        return (kind, *(tuple(r) for r in records), 0, 1)
     if kernel == "sin_cos":
         return (np.zeros(4), np.zeros(4), np.zeros(4))
     raise ValueError(f"unknown kernel {kernel!r}; expected one of {sorted(VARIANTS)}")
@@ -102,6 +105,7 @@ def _dispatcher(kernel: str) -> Any:
         "plant_lockstep": plant.plant_lockstep,
         "controller_step": kc.controller_batch,
         "closed_loop": loop.closed_loop,
+        "closed_loop_references": loop.closed_loop_references,
         "sin_cos": signals._sincos_loop,
     }[kernel]
 

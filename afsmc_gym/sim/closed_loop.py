@@ -24,7 +24,7 @@ from afsmc_gym.kernels.loop import (
     LoopInputs,
     LoopOutputs,
     LoopScratch,
-    closed_loop,
+    loop_kernel,
 )
 from afsmc_gym.kernels.plant import PlantArrays
 from afsmc_gym.observation import OBS_DIM
@@ -197,7 +197,7 @@ def run_closed_loop(
             )
             inputs = LoopInputs(a=a, dist=dist, ref=ref, lim=lim, noise=nz, extra=no_extra, marks=mk)
             # the records as plain tuples, as closed_loop takes them (:mod:`afsmc_gym.kernels.loop`)
-            closed_loop(
+            loop_kernel(c.kind)(
                 c.kind, tuple(c.kernel_state()), tuple(plant.arrays()), tuple(inputs), tuple(outputs), scratch, s0, m
             )
             if r.obs is not None and r.u is not None:
