@@ -84,8 +84,9 @@ def command(case: str, root: Path, out: Path, args: argparse.Namespace) -> list[
     raise ValueError(f"unknown case {case!r}; expected one of {CASES}")
 
 
-def run(cmd: list[str], root: Path, cache: Path) -> tuple[float, float, float | None]:
-    """Wall and CPU seconds of ``cmd`` (with its children), and the first step's wall time if it printed one."""
+def run(cmd: list[str], root: Path, cache: Path) -> tuple[float, float, tuple[float, float] | None]:
+    """Wall and CPU seconds of ``cmd`` (with its children), and the first step's wall and CPU seconds if it printed
+    them."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(root), "PYTHONDONTWRITEBYTECODE": "1"}
     env.pop("AFSMC_GYM_CPU", None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -96,7 +97,14 @@ def run(cmd: list[str], root: Path, cache: Path) -> tuple[float, float, float | 
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed in {root}:\n{proc.stderr[-2000:]}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    step = next((float(line.split()[1]) for line in proc.stdout.splitlines() if line.startswith("STEP ")), None)
+    step = next(
+        (
+            (float(line.split()[1]), float(line.split()[2]))
+            for line in proc.stdout.splitlines()
+            if line.startswith("STEP ")
+        ),
+        None,
+    )
     return wall, cpu, step
 
 
@@ -119,36 +127,45 @@ def main() -> None:
     )
     cols = ("cold wall", "cold CPU", "warm wall", "warm CPU", "cold/warm")
     print(f"{'case':12s} {'root':28s} " + " ".join(f"{c:>9s}" for c in cols))
-    for case in cases:
+    rows = [(c, c) for c in cases if c != "step"]
+    if "step" in cases:
+        rows[0:0] = [("step", "step alone"), ("step", "step process")]
+    measured: dict[tuple[str, Path], list[tuple[tuple[float, float, float], tuple[float, float, float]]]] = {}
+    for case, row in rows:
         figures: list[tuple[float, float, float, float] | None] = []
         for root in roots:
             best: tuple[float, float, float, float] | None = None
-            for _ in range(args.repeats):
-                with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
-                    cmd = command(case, root, Path(tmp) / "out", args)
-                    if cmd is None:
-                        break
-                    cache = Path(tmp) / "numba"
-                    cw, cc, cs = run(cmd, root, cache)
-                    ww, wc, ws = run(cmd, root, cache)
-                    if case == "step":  # the step alone (wall), and the process's CPU
-                        cw, ww = cs or cw, ws or ww
-                    got = (cw, cc, ww, wc)
-                    best = got if best is None else tuple(min(a, b) for a, b in zip(best, got, strict=True))  # type: ignore[assignment]
+            if (case, root) not in measured:  # the step's two rows come from the same runs
+                runs = measured[(case, root)] = []
+                for _ in range(args.repeats):
+                    with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
+                        cmd = command(case, root, Path(tmp) / "out", args)
+                        if cmd is None:
+                            break
+                        cache = Path(tmp) / "numba"
+                        runs.append((run(cmd, root, cache), run(cmd, root, cache)))
+            for (cw, cc, cs), (ww, wc, ws) in measured[(case, root)]:
+                if row == "step alone" and cs is not None and ws is not None:  # timed inside the process
+                    (cw, cc), (ww, wc) = cs, ws
+                got = (cw, cc, ww, wc)
+                best = got if best is None else tuple(min(a, b) for a, b in zip(best, got, strict=True))  # type: ignore[assignment]
             figures.append(best)
             label = str(root)[-28:]
             if best is None:
-                print(f"{case:12s} {label:28s} {'-':>9s} {'-':>9s} {'-':>9s} {'-':>9s} {'-':>9s}")
+                print(f"{row:12s} {label:28s} {'-':>9s} {'-':>9s} {'-':>9s} {'-':>9s} {'-':>9s}")
                 continue
             cw, cc, ww, wc = best
-            print(f"{case:12s} {label:28s} {cw:9.2f} {cc:9.2f} {ww:9.2f} {wc:9.2f} {cw / ww:9.2f}")
+            print(f"{row:12s} {label:28s} {cw:9.2f} {cc:9.2f} {ww:9.2f} {wc:9.2f} {cw / ww:9.2f}")
         if len(roots) > 1 and figures[0] is not None:
             for root, fig in zip(roots[1:], figures[1:], strict=True):
                 if fig is None:
                     continue
                 r = [a / b for a, b in zip(figures[0], fig, strict=True)]
                 print(f"{'':12s} {'ratio first / ' + root.name:28s} {r[0]:9.3f} {r[1]:9.3f} {r[2]:9.3f} {r[3]:9.3f}")
-    print("step: the first env.step alone (wall), its process's CPU; the others: the whole process")
+    print(
+        "step alone: the first env.step, timed inside its process (wall, the process's CPU during it); step process "
+        "and the others: the whole process and its children"
+    )
 
 
 if __name__ == "__main__":
