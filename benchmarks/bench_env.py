@@ -12,7 +12,7 @@ With ``--tree``: this checkout and every ``OTHER`` (a checkout or an export of t
 dd98c29`` of 0.5.1 unpacked in /tmp) measured in fresh subprocesses (``PYTHONPATH`` and the working folder set to
 the tree), alternating tree after tree for ``--rounds`` rounds, so that every tree sees the same load: the single
 env's step (wall and CPU microseconds, best of the repeats) and the native vector env at N = 1024 and 4096 (plant
-steps per second), best over the rounds, with each other tree's ratio to this checkout. Each subprocess first
+steps per second), the best and the median over the rounds, with each other tree's ratio to this checkout. Each subprocess first
 steps every case once (compiling or loading its kernels) before it times anything.
 """
 
@@ -95,19 +95,29 @@ def run_tree(tree: Path, args: argparse.Namespace) -> dict[str, float]:
 
 def compare(trees: list[Path], args: argparse.Namespace) -> None:
     """Every tree measured ``args.rounds`` times, alternating; the best of each figure and the ratios."""
-    best: dict[Path, dict[str, float]] = {}
+    seen: dict[Path, list[dict[str, float]]] = {t: [] for t in trees}
     for r in range(args.rounds):
         for tree in trees:
             got = run_tree(tree, args)
             print(f"round {r + 1} {tree}: " + ", ".join(f"{k} {v:.4g}" for k, v in got.items()), flush=True)
-            old = best.setdefault(tree, dict(got))
-            for key, value in got.items():
-                lower_is_better = key.startswith("single")
-                old[key] = min(old[key], value) if lower_is_better else max(old[key], value)
+            seen[tree].append(got)
+    for label in ("best", "median"):
+        if label == "best":
+            figures = {
+                t: {k: (min if k.startswith("single") else max)(g[k] for g in runs) for k in runs[0]}
+                for t, runs in seen.items()
+            }
+        else:
+            figures = {t: {k: float(np.median([g[k] for g in runs])) for k in runs[0]} for t, runs in seen.items()}
+        table(trees, figures, f"{label} over {args.rounds} rounds")
+
+
+def table(trees: list[Path], best: dict[Path, dict[str, float]], title: str) -> None:
+    """One figure per tree and case, and the ratios of this checkout (the first tree) to the others."""
     base = trees[0]
     rows = [("single env step, wall us", "single_us"), ("single env step, CPU us", "single_cpu_us")]
     rows += [(f"vector env N={n}, M plant-steps/s", f"vector_{n}") for n in VECTOR_SIZES]
-    print(f"\nbest over {args.rounds} rounds (this checkout first; ratio = this checkout / tree, > 1 is faster here)")
+    print(f"\n{title} (this checkout first; ratio = this checkout / tree, > 1 is faster here)")
     print(
         f"{'case':36s}"
         + "".join(f" {str(t)[-28:]:>28s}" for t in trees)
