@@ -12,8 +12,8 @@ With ``--tree``: this checkout and every ``OTHER`` (a checkout or an export of t
 dd98c29`` of 0.5.1 unpacked in /tmp) measured in fresh subprocesses (``PYTHONPATH`` and the working folder set to
 the tree), alternating tree after tree for ``--rounds`` rounds, so that every tree sees the same load: the single
 env's step (wall and CPU microseconds, best of the repeats) and the native vector env at N = 1024 and 4096 (plant
-steps per second), the best and the median over the rounds, with each other tree's ratio to this checkout. Each subprocess first
-steps every case once (compiling or loading its kernels) before it times anything.
+steps per second), the best and the median over the rounds, with each other tree's ratio to this checkout. Each
+subprocess first steps every case once (compiling or loading its kernels) before it times anything.
 """
 
 from __future__ import annotations
