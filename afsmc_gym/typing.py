@@ -5,7 +5,8 @@ This module imports nothing from the rest of the package (any module may import 
 
 - Array aliases: :data:`FloatArray` (float64, the plant, the controllers, the indices), :data:`Float32Array` (the
   agents' observations), :data:`IntArray` (int64: the kernels' step counts and statuses), :data:`IndexArray`
-  (``intp``: numpy's own index type), :data:`BoolArray`.
+  (``intp``: numpy's own index type), :data:`BoolArray`, and :data:`ArrayTuple` (a kernel record as a plain
+  tuple).
 - :class:`PolicyPredictor`: SB3's ``predict`` protocol (``stable_baselines3.common.type_aliases``);
   :class:`TrainedAgent`, a predictor that also rebuilds its own env, and :class:`AgentLoader`, what turns a path
   into one (registered in the entry-point group ``afsmc_gym.agent_loaders``, see :mod:`afsmc_gym.agents`).
@@ -23,6 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "AgentLoader",
+    "ArrayTuple",
     "BoolArray",
     "Float32Array",
     "FloatArray",
@@ -42,6 +44,9 @@ IntArray = NDArray[np.int64]
 IndexArray = NDArray[np.intp]
 #: A boolean array: masks (active envs, diverged envs, terminations).
 BoolArray = NDArray[np.bool_]
+#: A kernel record's arrays as a plain tuple, ``tuple(record)``: what the compiled entry points take
+#: (:mod:`afsmc_gym.kernels`).
+ArrayTuple = tuple[NDArray[Any], ...]
 
 
 class PolicyPredictor(Protocol):

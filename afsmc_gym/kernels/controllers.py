@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.references import REFERENCE_KIND0, reference_env
 from afsmc_gym.observation import LAYOUT
-from afsmc_gym.typing import FloatArray, IntArray
+from afsmc_gym.typing import ArrayTuple, FloatArray, IntArray
 
 __all__ = [
     "CSW",
@@ -388,9 +388,7 @@ def first_non_finite(obs: FloatArray) -> int:
 
 
 @_jit
-def controller_batch(
-    kind: int, obs: FloatArray, state: tuple[FloatArray, ...], u: FloatArray, w: FloatArray, idx: IntArray
-) -> int:
+def controller_batch(kind: int, obs: FloatArray, state: ArrayTuple, u: FloatArray, w: FloatArray, idx: IntArray) -> int:
     """:func:`controller_step`, compiled: ``state`` is ``tuple(ctrl)`` (:class:`ControllerState`)."""
     bad = first_non_finite(obs)
     if bad >= 0:

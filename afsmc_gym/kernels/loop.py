@@ -48,7 +48,7 @@ from afsmc_gym.kernels.jit import jit
 from afsmc_gym.kernels.plant import PlantArrays, plant_env
 from afsmc_gym.kernels.references import REFERENCE_KIND0
 from afsmc_gym.observation import LAYOUT
-from afsmc_gym.typing import BoolArray, FloatArray, IntArray
+from afsmc_gym.typing import ArrayTuple, BoolArray, FloatArray, IntArray
 
 __all__ = [
     "HELD",
@@ -133,11 +133,11 @@ _KINDS: tuple[int, int] = (0, REFERENCE_KIND0)
 
 def _loop_body(
     kind: int,
-    ctrl_arrays: tuple[FloatArray, ...],
-    plant_arrays: tuple[FloatArray, ...],
-    inputs_arrays: tuple[FloatArray, ...],
-    outputs_arrays: tuple[FloatArray, ...],
-    scratch_arrays: tuple[FloatArray, ...],
+    ctrl_arrays: ArrayTuple,
+    plant_arrays: ArrayTuple,
+    inputs_arrays: ArrayTuple,
+    outputs_arrays: ArrayTuple,
+    scratch_arrays: ArrayTuple,
     step0: int,
     steps: int,
 ) -> None:

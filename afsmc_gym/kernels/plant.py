@@ -44,7 +44,7 @@ from afsmc_gym import dynamics
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
 from afsmc_gym.kernels.jit import jit, twin
 from afsmc_gym.observation import LAYOUT
-from afsmc_gym.typing import FloatArray, IntArray
+from afsmc_gym.typing import ArrayTuple, FloatArray, IntArray
 
 __all__ = [
     "N_LIMITS",
@@ -278,7 +278,7 @@ def plant_env(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_lockstep(
-    arrays: tuple[FloatArray, ...],
+    arrays: ArrayTuple,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
@@ -374,7 +374,7 @@ def plant_lockstep(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_envs(
-    arrays: tuple[FloatArray, ...],
+    arrays: ArrayTuple,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,

@@ -90,8 +90,7 @@ def _arguments(kernel: str, form: str) -> tuple[Any, ...]:
             np.empty(0), np.zeros((n, 2)), status, when, np.zeros((1, n, 6)), np.empty((0, 0, OBS_DIM)),
             np.empty((0, 0, 2)),
         )  # fmt: skip
-        scratch = loop.LoopScratch.allocate(n)
-        records = (_controller(n), _plant(n), inputs, outputs, scratch)
+        records = (_controller(n), _plant(n), inputs, outputs, loop.LoopScratch.allocate(n))
         kind = kc.VUFSW if kernel == "closed_loop" else REFERENCE_KIND0
         return (kind, *(tuple(r) for r in records), 0, 1)
     if kernel == "sin_cos":
