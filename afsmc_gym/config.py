@@ -1,7 +1,7 @@
 """Typed, frozen configurations of the three controllers and of the model-based references, loaded from YAML.
 
 The dataclass defaults are the single source of truth for the paper's parameters (section 5);
-``configs/paper.yaml`` in the repository writes the same values out (``tests/test_config.py`` holds the two
+``configs/paper.yaml`` in the repository writes the same values out (``tests/core/test_config.py`` holds the two
 equal) and :func:`paper_yaml` regenerates it.
 
 YAML layout: one mapping per controller, keyed by its name::
@@ -563,7 +563,7 @@ def paper_yaml() -> str:
     header = (
         "# Controller parameters of the paper, section 5 (generated from afsmc_gym.config.paper_yaml();\n"
         "# the dataclass defaults in afsmc_gym/config.py are the source of truth;\n"
-        "# tests/test_config.py checks that this file equals them).\n"
+        "# tests/core/test_config.py checks that this file equals them).\n"
     )
     body = {name: cls().to_dict() for name, cls in CONFIG_CLASSES.items()}
     return header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None)
@@ -581,7 +581,7 @@ def preset_yaml(name: str) -> str:
         f"# {key}: {preset.controller} with {changed}; everything else is the paper's section 5.\n"
         f"# Source: {preset.source}.\n"
         "# Generated from afsmc_gym.config.preset_yaml(); the preset in afsmc_gym/config.py is the source of truth\n"
-        "# (tests/test_config.py checks that this file equals it). Load with afsmc_gym.config.load_configs.\n"
+        "# (tests/core/test_config.py checks that this file equals it). Load with afsmc_gym.config.load_configs.\n"
     )
     return header + yaml.safe_dump({key: preset.config().to_dict()}, sort_keys=False, default_flow_style=None)
 
@@ -592,8 +592,9 @@ def references_yaml() -> str:
     header = (
         "# The model-based references beside the paper's controllers (docs/references.md): their defaults and the\n"
         "# plain forms CTC-plain and NMPC-plain (generated from afsmc_gym.config.references_yaml(); the dataclasses\n"
-        "# in afsmc_gym/config.py are the source of truth; tests/test_references.py checks that this file equals\n"
-        "# them). model = [a1, a2, a3, a4] of (5.3) is the paper's plant: the nominal model, kept on every plant.\n"
+        "# in afsmc_gym/config.py are the source of truth; tests/controllers/test_references.py checks that this\n"
+        "# file equals them). model = [a1, a2, a3, a4] of (5.3) is the paper's plant: the nominal model, kept on\n"
+        "# every plant.\n"
     )
     names = ["PD", "CTC", "CTC-plain", "NMPC", "NMPC-plain", "CTC-oracle"]
     body = {name: default_config(name).to_dict() for name in names}

@@ -18,7 +18,7 @@ over leading axes: ``x`` has shape ``(..., 4)``, ``u`` and ``d`` shape ``(..., 2
 
 These are the numpy forms of the physics (for analysis and as the reference of the tests); the envs step the plant
 with the compiled kernel :mod:`afsmc_gym.kernels.plant`, the same arithmetic on one env at a time, and
-``tests/test_dynamics.py`` holds the two equal bit for bit. ``sin q2`` and ``cos q2`` come from :func:`sincos`
+``tests/core/test_dynamics.py`` holds the two equal bit for bit. ``sin q2`` and ``cos q2`` come from :func:`sincos`
 everywhere here (not libm's): branch-free arithmetic that gives the same bits on numpy arrays, on floats and
 compiled, and that LLVM can vectorise over envs (a call to libm stops it).
 """
@@ -150,7 +150,7 @@ def sincos(x: Any) -> tuple[Any, Any]:
 
     Measured against glibc's ``sin``/``cos`` (``np.sin``/``np.cos``): at most 1 ulp apart over 1e7 uniform points
     of ``[-100, 100]`` and 2e6 of ``[-1000, 1000]`` plus points within 1e-6 and within 40 ulps of ``k pi/2``
-    (``|k| <= 640``); about 3 % of the values differ from glibc's by 1 ulp (``tests/test_dynamics.py`` checks
+    (``|k| <= 640``); about 3 % of the values differ from glibc's by 1 ulp (``tests/core/test_dynamics.py`` checks
     this, and against ``math.sin``/``mpmath``). That holds for ``|x| < 2^20 pi/2 ~ 1.6e6``, where ``k PIO2_1`` is
     exact; above, the absolute error grows like ``|x| 2^-53``, about the argument's own ulp (measured: 1e-9 up to
     1e7, 6e-5 up to 1e12, of order 1 above 1e15). The plant's angles stay within ``max_angle`` (100 rad by

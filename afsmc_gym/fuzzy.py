@@ -108,7 +108,7 @@ class TriangularPartition:
         return k, t - k
 
     def active_scalar(self, z: float) -> tuple[int, float]:
-        """:meth:`active` for one Python float (a fast path; ``tests/test_fuzzy.py`` holds the two equal)."""
+        """:meth:`active` for one Python float (a fast path; ``tests/core/test_fuzzy.py`` holds the two equal)."""
         lo = self.lo
         if z <= lo:
             return 0, 0.0

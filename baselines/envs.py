@@ -80,7 +80,7 @@ def make_training_vec_env(config: TrainConfig, seed: int) -> VecEnv:
     (:class:`afsmc_gym.envs.residual_vector.TwoLinkTrackingResidualVectorEnv`, one compiled call per agent step
     for every env) through :class:`baselines.vec_env.VectorEnvAdapter` and ``VecMonitor``: the same observations,
     rewards, dones and terminal observations as ``make_vec_env`` over :func:`make_agent_env`, bit for bit
-    (``tests/test_residual_vector.py``), so the same training. Otherwise ``make_vec_env`` over
+    (``tests/envs/test_residual_vector.py``), so the same training. Otherwise ``make_vec_env`` over
     :func:`make_agent_env` (``DummyVecEnv``, ``Monitor``).
     """
     if not native_vector_applies(config):

@@ -3,19 +3,24 @@
 An editable install carries the entry points of the pyproject.toml it was installed from, which may predate the
 group ``afsmc_gym.agent_loaders``; the tests run the tree's code, so they register the tree's loader
 (:func:`afsmc_gym.agents.register_agent_loader`) rather than depend on the install's metadata.
-``tests/test_policies.py`` checks the declaration and the look-up by entry point, the wheel test (slow) a real
+``tests/sim/test_policies.py`` checks the declaration and the look-up by entry point, the wheel test (slow) a real
 install.
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
 
 from afsmc_gym.sim import register_agent_loader, unregister_agent_loader
 from afsmc_gym.sim.policies import SB3_LOADER
+
+# tests/oracle.py (the dense numpy laws) is shared by suites in several folders
+sys.path.append(str(Path(__file__).resolve().parent))
 
 
 def _sb3_load_agent(path: str) -> Any:

@@ -8,8 +8,8 @@ they run. With ``e = y_d - y`` and ``de = dy_d - dy`` from the observation:
 - :class:`PDController` (``PD``): ``u = K_P e + K_D de`` with ``K_P = wn^2 M_n(q_lin)``,
   ``K_D = 2 zeta wn M_n(q_lin)``. Rule: the nominal model linearised at rest at ``q2 = q2_lin`` is
   ``qdd = M_n(q_lin)^{-1} u``, on which this PD gives ``dde + 2 zeta wn de + wn^2 e = 0`` per joint (both poles at
-  ``-wn`` for ``zeta = 1``; ``tests/test_references.py`` checks the poles with python-control). No feedforward
-  and no model on the trajectory: the reference's acceleration and the disturbance leave an error of order
+  ``-wn`` for ``zeta = 1``; ``tests/controllers/test_references.py`` checks the poles with python-control). No
+  feedforward and no model on the trajectory: the reference's acceleration and the disturbance leave an error of order
   ``1 / wn^2``.
 - :class:`CTCController` (``CTC``, and ``CTC-plain`` without its remedies): feedback linearisation with the
   nominal model, PD on the error and the reference's acceleration fed forward,

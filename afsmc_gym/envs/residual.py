@@ -340,7 +340,7 @@ class TwoLinkTrackingResidualEnv(InnerPlantState, gym.Env[FloatArray, NDArray[np
         """The agent period as one call of the closed-loop kernel (:func:`afsmc_gym.kernels.loop.closed_loop`):
         the base controller and the inner plant for ``inner_steps`` plant steps with the residual ``(r1, r2)``
         added to the controller's torque. The same numbers as the Python loop of :meth:`step`, bit for bit (the
-        same kernels, the same order of operations; ``tests/test_residual.py``), at about a fifth of its cost. The
+        same kernels, the same order of operations; ``tests/envs/test_residual.py``), at about a fifth of its cost. The
         arithmetic around the kernel is on Python floats: on 2-element arrays numpy's per-call cost is several
         times the arithmetic's."""
         inner = self.inner
@@ -402,7 +402,7 @@ class TwoLinkTrackingResidualVectorEnv(InnerPlantState, VectorEnv[FloatArray, Fl
 
     Same keyword arguments, spaces, rewards and ``info`` keys (batched, one row per env) as the single env, and
     the same numbers, bit for bit: env ``i`` reset with ``seed`` behaves as a single residual env reset with
-    ``seed + i`` (``tests/test_residual_vector.py``). One agent period of every env is one call of the compiled
+    ``seed + i`` (``tests/envs/test_residual_vector.py``). One agent period of every env is one call of the compiled
     closed loop (:func:`afsmc_gym.kernels.loop.closed_loop`): the batched base controller and the plants of an
     inner :class:`~afsmc_gym.envs.TwoLinkTrackingVectorEnv` at the plant step (its plant core, the plain envs'),
     with each env's residual added: the ``N`` adapter of :class:`ResidualCore`. Seeding costs no random generator

@@ -31,7 +31,7 @@ at numba's IR level (``inline="always"``): inlining ``register_jitable`` overloa
 route) retypes every inlined copy and made the plant kernel take 25 s to compile, against about 1 s this way
 (``docs/performance.md``). A twin reads its globals from its module at compile time, with every function that has
 a twin replaced by its twin, so a function swapped into :mod:`afsmc_gym.dynamics` before the kernels compile (as
-``tests/test_regression.py`` does with libm's sine) is the one they compile.
+``tests/sim/test_regression.py`` does with libm's sine) is the one they compile.
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ that LLVM vectorises (4 envs per AVX2 instruction). :func:`plant_step` picks one
 call first needs it: the single env's first step compiles :func:`plant_envs` alone (about 1 s; the one kernel
 that held both paths, with the physics inlined as ``register_jitable`` overloads, took 20-25 s). Both inline the
 twins of :mod:`afsmc_gym.dynamics`' numpy forms (:func:`afsmc_gym.kernels.jit.twin`) and the helpers below, so
-the arithmetic is written once; ``tests/test_vector_env.py`` checks the two paths equal bit for bit.
+the arithmetic is written once; ``tests/envs/test_vector_env.py`` checks the two paths equal bit for bit.
 """
 
 from __future__ import annotations

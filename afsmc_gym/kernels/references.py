@@ -7,7 +7,7 @@ state tuple (:data:`~afsmc_gym.kernels.controllers.ControllerState`): the parame
 below), ``omega_hat`` (N, 2) holds the integral of the error, ``theta_s`` (N, 2, 5) the observer's memory
 (per joint ``[q_prev, dq_prev, u_prev, d_hat, primed]``), ``parts`` (N, 4, 2) the step's
 ``e, u_feedback, u_model, u_disturbance``; ``theta_e``, ``beta`` and ``bounds`` are unused. The dense numpy form
-of both laws is in ``tests/test_references.py``.
+of both laws is in ``tests/controllers/test_references.py``.
 
 With ``x = [q1, dq1, q2, dq2]``, the nominal model ``M_n(q2)``, ``C_n(q, dq) dq`` of (5.2) with coefficients
 ``a = p[R_A:R_A + 4]`` and the observation's ``e``, ``de``, ``ddy_d``:

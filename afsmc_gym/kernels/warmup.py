@@ -4,7 +4,7 @@ A kernel is compiled once per combination of its arguments' types. The package's
 in three forms (a read-only view of one table block, a writable concatenation of several blocks, and the closed
 loop's env-major view of per-env tables), the rest of the arguments always in one form; :data:`VARIANTS` lists,
 per kernel, the forms it is called with, and :func:`warmup` compiles each (from small arrays of the same types,
-without running anything: numba loads it from the cache instead when it is there). ``tests/test_cold_start.py``
+without running anything: numba loads it from the cache instead when it is there). ``tests/kernels/test_cold_start.py``
 checks that after a warmup the env, the vector env, the controllers, the evaluation, the robustness runner and
 the residual env compile nothing.
 """

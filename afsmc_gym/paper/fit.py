@@ -14,7 +14,7 @@ so d = 1 is the paper exactly and d = 1.3 is on average 30 % off. :func:`bound_g
 of it, a heatmap); ``afsmc-gym fit`` runs the VUFSW and FSW studies and writes the fitted preset.
 
 Each cell is the same arithmetic as a single-env run of that controller with that bound (the vector env and the
-batched controller equal the single-env paths; ``tests/test_fit.py`` checks a cell against the harness).
+batched controller equal the single-env paths; ``tests/paper/test_fit.py`` checks a cell against the harness).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 # Controller parameters of the paper, section 5 (generated from afsmc_gym.config.paper_yaml();
 # the dataclass defaults in afsmc_gym/config.py are the source of truth;
-# tests/test_config.py checks that this file equals them).
+# tests/core/test_config.py checks that this file equals them).
 CSW:
   lam: [5.0, 5.0]
   gamma1: 1.0

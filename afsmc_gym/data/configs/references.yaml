@@ -1,7 +1,8 @@
 # The model-based references beside the paper's controllers (docs/references.md): their defaults and the
 # plain forms CTC-plain and NMPC-plain (generated from afsmc_gym.config.references_yaml(); the dataclasses
-# in afsmc_gym/config.py are the source of truth; tests/test_references.py checks that this file equals
-# them). model = [a1, a2, a3, a4] of (5.3) is the paper's plant: the nominal model, kept on every plant.
+# in afsmc_gym/config.py are the source of truth; tests/controllers/test_references.py checks that this
+# file equals them). model = [a1, a2, a3, a4] of (5.3) is the paper's plant: the nominal model, kept on
+# every plant.
 PD:
   model: [3.34, 0.97, 1.0392304845413265, 0.5999999999999999]
   wn: 10.0

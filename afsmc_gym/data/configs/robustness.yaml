@@ -1,5 +1,5 @@
 # Robustness benchmark (afsmc_gym.robustness): `afsmc-gym robustness --config configs/robustness.yaml`.
-# Every value here is the built-in default (tests/test_robustness.py holds the two equal). Ranges [lo, hi] are
+# Every value here is the built-in default (tests/robustness/test_robustness.py holds the two equal). Ranges [lo, hi] are
 # drawn uniformly; every draw and every noise stream is a function of `seed`. Write 1.0e-3, not 1e-3.
 seed: 2026
 horizon: 20.0            # s per run

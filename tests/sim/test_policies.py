@@ -32,7 +32,7 @@ from afsmc_gym.sim import (
     unregister_agent_loader,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 class ControllerAgent:

@@ -10,7 +10,7 @@ import pytest
 from afsmc_gym import vocabulary
 from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS, PAPER_CONTROLLERS, PRESET_NAMES, canonical_name
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_imports_nothing_from_the_package() -> None:

@@ -128,7 +128,7 @@ def test_no_cache_location_degrades_to_compiling_in_memory(tmp_path: Path) -> No
         "    from afsmc_gym.controllers import make_controller\n"
         "print(len([x for x in w if 'nowhere to cache' in str(x.message)]), make_controller('CSW').act(np.zeros(14)))\n"
     )
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     env = {
         **os.environ,
         "NUMBA_CACHE_LOCATOR_CLASSES": "oracle.NoCacheLocator",

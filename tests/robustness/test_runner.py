@@ -34,7 +34,7 @@ from afsmc_gym.robustness.runner import run_batch, run_batches
 from afsmc_gym.robustness.runner import run_controllers as run_scenario_controllers
 from afsmc_gym.robustness.scenarios import Scenario, generate_scenarios, nominal_scenario
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 REFERENCE = json.loads((REPO / "tests" / "data" / "runner_reference.json").read_text(encoding="utf-8"))
 BOARD = json.loads((REPO / "docs" / "leaderboard.json").read_text(encoding="utf-8"))
 PPO = REPO / "baselines" / "trained" / "ppo-s0"
@@ -89,19 +89,21 @@ def test_leaderboard_agent_reproduces_the_reference_bit_for_bit() -> None:
 
 
 def test_the_committed_board_rescores_exactly_and_keeps_its_verdicts(controllers: dict[str, Any]) -> None:
-    """Every committed entry's stored outcomes give its committed scores under protocol 1.0, and the re-run
-    controllers keep every point's verdict under 1.0 and 2.0, their tail errors within :data:`BOARD_RTOL`."""
-    assert BOARD["protocol_version"] == "1.0"
-    points = evaluation_points(PROTOCOL_1)
+    """Every committed entry's stored outcomes give its committed scores under the board's protocol (2.0), the
+    controllers' outcomes give protocol 1.0's scores of the 1.0 board (VUFSW-fit 0.7621, CSW 0.5020, VUFSW 0.4586,
+    to 4 decimals), and the re-run controllers keep every point's verdict under 1.0 and 2.0, their tail errors
+    within :data:`BOARD_RTOL`."""
+    assert BOARD["protocol_version"] == PROTOCOL.version == "2.0"
+    points = evaluation_points(PROTOCOL)
+    assert points == evaluation_points(PROTOCOL_1)
     for e in BOARD["entries"]:
         outs = [Outcome.from_dict(p) for p in e["points"]]
-        s = score(points, outs, PROTOCOL_1)
+        s = score(points, outs, PROTOCOL)
         assert s.overall == e["score"]["overall"], e["name"]
         assert s.axes == e["score"]["axes"], e["name"]
-    # protocol 2.0 on the committed outcomes (the figures the closing note gives to 4 decimals)
-    for name, v in (("VUFSW-fit", 0.7506), ("CSW", 0.5067), ("PPO-s0", 0.5856)):
+    for name, v in (("VUFSW-fit", 0.7621), ("CSW", 0.5020), ("VUFSW", 0.4586)):
         outs = [Outcome.from_dict(p) for p in _committed(name)["points"]]
-        assert score(points, outs, PROTOCOL).overall == pytest.approx(v, abs=5e-5), name
+        assert score(points, outs, PROTOCOL_1).overall == pytest.approx(v, abs=5e-5), name
     index = {(p.group, p.index): i for i, p in enumerate(points)}
     threshold = PROTOCOL_1.criterion.threshold
     for name in ("CSW", "VUFSW-fit"):

@@ -30,7 +30,7 @@ from afsmc_gym.controllers import CTCController, PDController, make_controller
 from afsmc_gym.dynamics import PlantParams, accelerations, coriolis_matrix, mass_matrix
 from afsmc_gym.vocabulary import KNOWN_CONTROLLER_NAMES, ORACLE_NAMES, REFERENCE_NAMES, canonical_name
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FAIR_REFERENCES = [n for n in REFERENCE_NAMES if n not in ORACLE_NAMES]
 KERNEL_REFERENCES = ["PD", "CTC", "CTC-plain"]
 

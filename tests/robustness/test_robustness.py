@@ -48,7 +48,7 @@ from afsmc_gym.sim import evaluate
 from afsmc_gym.vocabulary import INDICES
 from afsmc_gym.vocabulary import PAPER_CONTROLLERS as CONTROLLERS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: A small config: short runs, a handful of Monte-Carlo scenarios, two short sweeps.
 SMALL: dict[str, Any] = {

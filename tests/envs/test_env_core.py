@@ -22,7 +22,7 @@ from afsmc_gym.envs.residual import (
 )
 
 INFO_KEYS = ("time", "e", "u", "disturbance", "IAE", "ITAE", "ISV", "saturated", "diverged")
-TRAINED = Path(__file__).resolve().parents[1] / "baselines" / "trained"
+TRAINED = Path(__file__).resolve().parents[2] / "baselines" / "trained"
 
 
 def _equal(a: Any, b: Any) -> bool:

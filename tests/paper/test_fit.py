@@ -31,7 +31,7 @@ from afsmc_gym.robustness import RobustnessConfig
 from afsmc_gym.sim import ControllerSpec, evaluate, paper_table
 from afsmc_gym.vocabulary import INDICES, JOINTS, canonical_name
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 # ---------------------------------------------------------------------- the distance
@@ -241,7 +241,7 @@ def test_vufsw_fit_distance_to_the_paper() -> None:
     """VUFSW-fit (M = (20, 7.3), section 5 otherwise) on the paper's scenario: distance x1.1108 to Tables 2-3 (the
     published VUFSW: x2.92). Ours / paper: 20 s rod1 1.01 / 1.16 / 0.98, rod2 0.98 / 1.20 / 1.00; 100 s rod1
     1.07 / 1.27 / 1.04, rod2 1.09 / 1.42 / 1.10 (IAE / ITAE / ISV). Its indices are regression references of
-    tests/test_regression.py (1e-9)."""
+    tests/sim/test_regression.py (1e-9)."""
     ev = evaluate(["VUFSW-fit"], horizons=(20.0, 100.0), record=False, jobs=1, progress=False)
     assert paper_distance(ev.rollouts["VUFSW-fit"].indices, "VUFSW-fit") == pytest.approx(1.1108, abs=5e-4)
 

@@ -23,7 +23,7 @@ from baselines.envs import ScaleObservation, make_agent_env
 from baselines.scoring import rollout_indices
 from baselines.train import Args, run_name, train
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TRAINED = REPO / "baselines" / "trained"
 CASES = [
     ("ppo", None),

@@ -356,7 +356,7 @@ def test_no_committed_point_lies_below_the_committed_floor() -> None:
     from afsmc_gym.paper.bound import load_bound
     from afsmc_gym.paper.front import _load_points, analyse
 
-    docs = Path(__file__).resolve().parents[1] / "docs" / "front"
+    docs = Path(__file__).resolve().parents[2] / "docs" / "front"
     analysis = analyse(_load_points(docs / "front.json"), load_bound(docs / "bound.json"))
     for h, keys in (("20", ("ratio_to_bound", "ratio_to_bound_ITAE")), ("100", ("ratio_to_bound",))):
         rows = [r for r in analysis[h] if r["kind"] != "oracle"]

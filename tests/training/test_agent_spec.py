@@ -18,7 +18,7 @@ from baselines.agents import load_agent
 from baselines.scoring import rollout_indices
 from baselines.spec import make_spec_env, read_agent_spec, spec_mismatches
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TRAINED = REPO / "baselines" / "trained"
 RESIDUAL_FIT = TRAINED / "sac-residual-fit-s0"
 PLAIN = TRAINED / "ppo-s0"

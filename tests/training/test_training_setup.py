@@ -20,7 +20,7 @@ from baselines.config import CONFIG_DIR, load_train_config
 from baselines.envs import make_agent_env
 from baselines.report import Curve, crossover, crossover_table, seed_mean, targets
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _wrapped(**kw: object) -> TrackingTraining:

@@ -89,7 +89,7 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
 
     from baselines import distributed
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     script = (root / "baselines" / "run_benchmark.sh").read_text()
     assert "benchmark_jobs.txt" in script and "--algo" not in script.split("JOBLIST=", 1)[1].split("\n", 1)[0]
     bench = distributed.benchmark()

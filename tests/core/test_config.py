@@ -20,7 +20,7 @@ from afsmc_gym.config import (
     paper_yaml,
 )
 
-PAPER_YAML = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
+PAPER_YAML = Path(__file__).resolve().parents[2] / "configs" / "paper.yaml"
 
 
 def test_defaults_are_section_5() -> None:

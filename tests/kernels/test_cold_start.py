@@ -22,7 +22,7 @@ from afsmc_gym import dynamics
 from afsmc_gym.kernels import jit as kjit
 from afsmc_gym.kernels import plant
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Run in a subprocess: records every compilation of a package kernel (``pid name`` lines in the file argv[1]),
 #: then runs the code of argv[2].

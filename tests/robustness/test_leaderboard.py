@@ -26,7 +26,7 @@ from afsmc_gym.leaderboard.protocol import (
 from afsmc_gym.leaderboard.runner import Outcome, run_agent, run_controllers
 from afsmc_gym.leaderboard.score import score
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 # ---------------------------------------------------------------------- protocol

@@ -65,7 +65,7 @@ ULP_FACTOR = 10.0
 #: Below this relative distance two runs count as equal whatever the one-ulp change gives (float noise).
 FLOOR = 1e-12
 
-DATA = Path(__file__).resolve().parent / "data" / "regression_references.json"
+DATA = Path(__file__).resolve().parents[1] / "data" / "regression_references.json"
 REFERENCES: dict[str, Any] = json.loads(DATA.read_text())
 POLICIES = ("CSW", "FSW", "VUFSW", "VUFSW-fit")
 HORIZONS = ("20", "100")
