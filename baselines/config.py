@@ -252,12 +252,14 @@ class TrainConfig:
 
     def label(self) -> str:
         """``SAC``, ``SAC-residual`` (on the published VUFSW) or ``SAC-residual-fit`` (on VUFSW-fit); on another
-        base controller ``SAC-residual-<base>``; a plain agent with an ``actuator`` section ``PPO-robust``."""
+        base controller ``SAC-residual-<base>``; with an ``actuator`` section (trained on randomised plants and
+        actuators) ``-robust`` appended: ``PPO-robust``, ``PPO-residual-fit-robust``."""
+        robust = "-robust" if self.actuator else ""
         if self.residual is None:
-            return self.algo.upper() + ("-robust" if self.actuator else "")
+            return self.algo.upper() + robust
         base = self.residual.base_controller
         suffix = {"VUFSW": "", "VUFSW-fit": "-fit"}.get(base, f"-{base.lower()}")
-        return f"{self.algo.upper()}-residual{suffix}"
+        return f"{self.algo.upper()}-residual{suffix}{robust}"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML-ready values."""

@@ -46,6 +46,8 @@ from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS
 
 __all__ = [
     "Curve",
+    "base_crossover_table",
+    "beats_base",
     "collect",
     "crossover",
     "crossover_table",
@@ -86,6 +88,7 @@ GROUP_ORDER = (
     "SAC-residual-fit",
     "TD3-residual-fit",
     "PPO-residual-fit",
+    "PPO-residual-fit-robust",
 )
 
 
@@ -202,7 +205,9 @@ def group_of(name: str) -> str:
 
 
 def reference_of(group: str) -> str:
-    """The controller a group is compared with: its base controller for residual agents, CSW for plain ones."""
+    """The controller a group is compared with: its base controller for residual agents (a robust one's too:
+    ``PPO-residual-fit-robust`` against VUFSW-fit), CSW for plain ones."""
+    group = group.removesuffix("-robust")
     if group.endswith("-residual-fit"):
         return "VUFSW-fit"
     if group.endswith("-residual"):
@@ -469,6 +474,60 @@ def crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon
     return "\n".join(lines)
 
 
+#: The ISV allowance of "beats its base": at most this much more energy (relative) per joint.
+ISV_ALLOWANCE = 0.05
+
+
+def beats_base(
+    steps: np.ndarray,
+    values: Mapping[str, np.ndarray],
+    base: Mapping[str, Mapping[str, float]],
+    wall: np.ndarray | None = None,
+    isv_allowance: float = ISV_ALLOWANCE,
+) -> tuple[float, float] | None:
+    """The first evaluation at which every IAE and ITAE cell (``values[f"{index}_{joint}"]``) is below the base's
+    (``base[joint][index]``) by more than :data:`BEATS_RTOL` relative and each joint's ISV at most
+    ``1 + isv_allowance`` times the base's: ``(steps, wall)`` there, or None if none is (NaN counts as not)."""
+    if not (isinstance(isv_allowance, (int, float)) and math.isfinite(isv_allowance) and isv_allowance >= 0):
+        raise ValueError(f"isv_allowance must be a finite number >= 0, got {isv_allowance!r}")
+    ok = np.ones(len(steps), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for j in JOINTS:
+            for i in ("IAE", "ITAE"):
+                v = np.asarray(values[f"{i}_{j}"], dtype=np.float64)
+                ok &= np.isfinite(v) & (v < base[j][i] * (1.0 - BEATS_RTOL))
+            v = np.asarray(values[f"ISV_{j}"], dtype=np.float64)
+            ok &= np.isfinite(v) & (v <= base[j]["ISV"] * (1.0 + isv_allowance))
+    hit = np.flatnonzero(ok)
+    if not hit.size:
+        return None
+    k = int(hit[0])
+    return float(steps[k]), (float(wall[k]) if wall is not None else math.nan)
+
+
+def base_crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon: str = "20") -> str:
+    """Markdown: per residual group (algorithm and base), where its seed mean first beats its base on every IAE
+    and ITAE cell of the periodic ``horizon`` s evaluation at no more than +5 % ISV per joint (:func:`beats_base`)."""
+    lines = [
+        "| group | n | base | budget (steps) | beats its base (every IAE and ITAE cell, ISV at most +5 % per joint) |",
+        "|---|---|---|---|---|",
+    ]
+    for g, runs in curves.items():
+        if "-residual" not in g:
+            continue
+        steps, wall, values = seed_mean(runs)
+        base = reference_of(g)
+        hit = beats_base(steps, values, table[horizon][base], wall)
+        if hit is None:
+            cell = "not within budget"
+        elif hit[0] == 0:
+            cell = "from the start"
+        else:
+            cell = f"{hit[0]:,.0f} steps" + (f", {hit[1] / 60:.1f} min" if math.isfinite(hit[1]) else "")
+        lines.append(f"| {g} | {len(runs)} | {base} | {steps[-1]:,.0f} | {cell} |")
+    return "\n".join(lines)
+
+
 _CONTROLLER_STYLE = {
     "CSW": ("tab:blue", "--"),
     "FSW": ("tab:green", "--"),
@@ -682,6 +741,14 @@ def main(argv: list[str] | None = None) -> int:
         "20 s paper-scenario evaluation first has a lower IAE than the controller on both joints. The periodic "
         "evaluation scores the policy of that moment, not the selected best model.\n\n"
         + crossover_table(curves, table)
+        + "\n"
+        "\n### Time to beat the base\n\n"
+        "Per residual algorithm and base: the env steps and the wall time of training on this machine at which the "
+        "seed mean of the periodic 20 s paper-scenario evaluation first beats the base controller on every IAE and "
+        "ITAE cell (both joints) at no more than +5 % ISV on each joint. The periodic evaluation scores the policy "
+        "of that moment (the 100 s figures of the selected best models are in the tables above); the wall times "
+        "come from trainings that shared the machine's 2 cores with other work.\n\n"
+        + base_crossover_table(curves, table)
         + "\n"
     )
     text += "\n### Targets\n\n" + "\n".join(

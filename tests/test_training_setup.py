@@ -18,7 +18,16 @@ import afsmc_gym  # noqa: F401  (registers the ids)
 from afsmc_gym.wrappers import TRAIN_OBS_SCALE, TrackingTraining, make_training_env
 from baselines.config import CONFIG_DIR, load_train_config
 from baselines.envs import make_agent_env
-from baselines.report import Curve, crossover, crossover_table, seed_mean, targets
+from baselines.report import (
+    Curve,
+    base_crossover_table,
+    beats_base,
+    crossover,
+    crossover_table,
+    reference_of,
+    seed_mean,
+    targets,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -194,6 +203,51 @@ def test_seed_mean_and_the_crossover_table() -> None:
     assert text.strip().endswith("not within budget |")
     with pytest.raises(ValueError, match="different steps"):
         seed_mean([runs[0], Curve("x", runs[0].steps * 2, runs[0].wall, runs[0].values)])
+
+
+def _cells(iae: list[float], itae: list[float], isv: list[float]) -> dict[str, np.ndarray]:
+    return {
+        f"{i}_{j}": np.array(v, dtype=float)
+        for i, v in (("IAE", iae), ("ITAE", itae), ("ISV", isv))
+        for j in ("rod1", "rod2")
+    }
+
+
+def test_beats_base_needs_every_iae_and_itae_cell_and_at_most_5_percent_more_isv() -> None:
+    base = {j: {"IAE": 1.0, "ITAE": 2.0, "ISV": 100.0} for j in ("rod1", "rod2")}
+    steps = np.array([0.0, 10.0, 20.0, 30.0, 40.0])
+    # step 10: ITAE not below; step 20: ISV +6 %; step 30: ISV +5 % exactly (allowed); step 40: better still
+    values = _cells([1.0, 0.9, 0.9, 0.9, 0.8], [2.0, 2.0, 1.5, 1.5, 1.0], [100.0, 100.0, 106.0, 105.0, 90.0])
+    assert beats_base(steps, values, base, steps / 10) == (30.0, 3.0)
+    values["ITAE_rod2"][3] = math.nan  # a diverged evaluation is not a win
+    assert beats_base(steps, values, base)[0] == 40.0  # type: ignore[index]
+    assert beats_base(steps, values, base, isv_allowance=0.0)[0] == 40.0  # type: ignore[index]
+    values["IAE_rod1"][4] = 1.0 * (1 - 1e-13)  # equal to the base up to floating-point noise
+    assert beats_base(steps, values, base) is None
+    for bad in (-0.1, math.nan, "5 %"):
+        with pytest.raises(ValueError, match="isv_allowance"):
+            beats_base(steps, values, base, isv_allowance=bad)  # type: ignore[arg-type]
+
+
+def test_the_base_crossover_table_has_one_row_per_residual_group() -> None:
+    base = {j: {"IAE": 1.0, "ITAE": 2.0, "ISV": 100.0} for j in ("rod1", "rod2")}
+    other = {j: {"IAE": 0.1, "ITAE": 0.1, "ISV": 1.0} for j in ("rod1", "rod2")}
+    table = {"20": {"CSW": other, "FSW": other, "VUFSW": other, "VUFSW-fit": base}}
+    steps = np.array([0.0, 1000.0, 2000.0])
+
+    def run(name: str, iae: float) -> Curve:
+        return Curve(name, steps, steps / 100.0, _cells([1.0, 1.0, iae], [2.0, 2.0, 1.0], [100.0, 100.0, 100.0]))
+
+    curves = {
+        "PPO": [run("PPO-s0", 0.5)],
+        "TD3-residual-fit": [run("TD3-residual-fit-s0", 0.5), run("TD3-residual-fit-s1", 1.3)],  # mean 0.9
+        "PPO-residual-fit-robust": [run("PPO-residual-fit-robust-s0", 1.1)],
+    }
+    text = base_crossover_table(curves, table)
+    assert "| TD3-residual-fit | 2 | VUFSW-fit | 2,000 | 2,000 steps, 0.3 min |" in text
+    assert "| PPO-residual-fit-robust | 1 | VUFSW-fit | 2,000 | not within budget |" in text
+    assert "| PPO |" not in text  # plain agents have no base
+    assert reference_of("PPO-residual-robust") == "VUFSW" and reference_of("PPO-robust") == "CSW"
 
 
 def test_targets_on_a_synthetic_table() -> None:
