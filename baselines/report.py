@@ -52,6 +52,7 @@ __all__ = [
     "crossover",
     "crossover_table",
     "degenerate_reason",
+    "divergence_table",
     "group_of",
     "learning_curves",
     "load_curves",
@@ -474,8 +475,12 @@ def crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon
     return "\n".join(lines)
 
 
-#: The ISV allowance of "beats its base": at most this much more energy (relative) per joint.
+#: The ISV allowance of "beats its base" and of the residual target: at most this much more energy (relative)
+#: per joint.
 ISV_ALLOWANCE = 0.05
+#: The residual target on VUFSW-fit (issue 23): the seed mean's IAE and ITAE at least this much (relative) below
+#: VUFSW-fit's on both joints at both horizons, at most :data:`ISV_ALLOWANCE` more ISV.
+RESIDUAL_TARGET = {"IAE": 0.20, "ITAE": 0.50}
 
 
 def beats_base(
@@ -526,6 +531,39 @@ def base_crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, ho
             cell = f"{hit[0]:,.0f} steps" + (f", {hit[1] / 60:.1f} min" if math.isfinite(hit[1]) else "")
         lines.append(f"| {g} | {len(runs)} | {base} | {steps[-1]:,.0f} | {cell} |")
     return "\n".join(lines)
+
+
+def divergence_table(runs_csv: Sequence[Path], group: str = "monte_carlo") -> tuple[str, bool]:
+    """Markdown and verdict: per residual agent in the ``runs.csv`` files of ``afsmc-gym robustness`` (one row per
+    scenario and policy), on the scenarios of ``group`` that it ran, how many diverged, how many its base
+    controller diverged on, and how many it diverged on where its base did not. The verdict is whether that last
+    count is 0 for every agent. An agent whose base is missing from the same file raises ``ValueError``."""
+    status: dict[str, dict[str, str]] = defaultdict(dict)
+    for path in runs_csv:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for r in csv.DictReader(fh):
+                if r["group"] == group:
+                    status[r["policy"]][r["scenario"]] = r["status"]
+    lines = [
+        "| agent | base | scenarios | diverged | base diverged | diverged where the base did not |",
+        "|---|---|---|---|---|---|",
+    ]
+    ok = True
+    for name in sorted(status, key=lambda n: (_order(group_of(n)), n)):
+        if name in CONTROLLER_NAMES or "-residual" not in name:
+            continue
+        base = reference_of(group_of(name))
+        if base not in status:
+            raise ValueError(f"{name}: its base {base} has no {group!r} runs in {[str(p) for p in runs_csv]}")
+        mine = status[name]
+        ref = status[base]
+        ids = [sid for sid in mine if sid in ref]
+        div = sum(mine[sid] == "diverged" for sid in ids)
+        bdiv = sum(ref[sid] == "diverged" for sid in ids)
+        worse = sum(mine[sid] == "diverged" and ref[sid] != "diverged" for sid in ids)
+        ok &= worse == 0
+        lines.append(f"| {name} | {base} | {len(ids)} | {div} | {bdiv} | {worse} |")
+    return "\n".join(lines), ok
 
 
 _CONTROLLER_STYLE = {
@@ -647,17 +685,17 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
         for h in HORIZONS:
             ref = table[h]["VUFSW-fit"]
             for j in JOINTS:
-                for i in ("IAE", "ITAE"):
+                for i, cut in (("IAE", RESIDUAL_TARGET["IAE"]), ("ITAE", RESIDUAL_TARGET["ITAE"])):
                     m = _mean(table, h, by_group[g], j, i)
                     change = m / ref[j][i] - 1.0
-                    ok &= bool(change <= -0.20)
+                    ok &= bool(change <= -cut)
                     cells.append(f"{h} s {j} {i} {100 * change:+.0f} %")
                 m = _mean(table, h, by_group[g], j, "ISV")
-                ok &= bool(m <= ref[j]["ISV"])
+                ok &= bool(m <= ref[j]["ISV"] * (1.0 + ISV_ALLOWANCE))
                 cells.append(f"{h} s {j} ISV {100 * (m / ref[j]['ISV'] - 1):+.0f} %")
         entry = (
-            f"Residual on VUFSW-fit ({g}, n={len(by_group[g])}): IAE and ITAE -20 % on both joints at 20 s and "
-            "100 s, ISV no higher",
+            f"Residual on VUFSW-fit ({g}, n={len(by_group[g])}): IAE at least 20 % and ITAE at least 50 % below "
+            "VUFSW-fit's on both joints at 20 s and 100 s, ISV at most +5 % on each joint",
             ok,
             "; ".join(cells),
         )
@@ -667,6 +705,34 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
             best = entry
     if best is not None:
         out.append(best)
+    plain = [g for g in by_group if "-residual" not in g]
+    for g in seeded or fit_groups:
+        winners = [p for p in plain if _dominates(table, by_group[p], by_group[g])]
+        out.append(
+            (
+                f"No plain agent dominates {g} (a seed mean at least as good on every index of both joints at both "
+                "horizons)",
+                not winners,
+                f"dominated by {', '.join(winners)}" if winners else f"checked against {', '.join(plain) or 'none'}",
+            )
+        )
+    fit_ref = {h: table[h]["VUFSW-fit"] for h in HORIZONS}
+    for g in [g for g in by_group if g.endswith("-residual")]:
+        cells, ok = [], True
+        for h in HORIZONS:
+            for j in JOINTS:
+                for i in ("IAE", "ITAE"):
+                    m = _mean(table, h, by_group[g], j, i)
+                    ok &= bool(m < fit_ref[h][j][i])
+                    cells.append(f"{h} s {j} {i} {_fmt(m)} vs {_fmt(fit_ref[h][j][i])}")
+        out.append(
+            (
+                f"Residual on the published VUFSW ({g}, n={len(by_group[g])}): below VUFSW-fit on every IAE and ITAE "
+                "cell",
+                ok,
+                "; ".join(cells),
+            )
+        )
     paper = _paper_vufsw()
     stretch_ok, stretch_name = False, "none"
     for n in names:
@@ -691,6 +757,18 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
     return out
 
 
+def _dominates(table: Table, winners: Sequence[str], losers: Sequence[str]) -> bool:
+    """Whether the seed mean of ``winners`` is at least as good (no higher) as that of ``losers`` on every index of
+    both joints at both horizons (a NaN mean, a diverged seed, is never at least as good)."""
+    for h in HORIZONS:
+        for j in JOINTS:
+            for i in INDICES:
+                a, b = _mean(table, h, winners, j, i), _mean(table, h, losers, j, i)
+                if not (math.isfinite(a) and (a <= b or not math.isfinite(b))):
+                    return False
+    return True
+
+
 def _paper_vufsw() -> dict[str, dict[str, dict[str, float]]]:
     from afsmc_gym.sim.paper_tables import paper_table
 
@@ -710,7 +788,20 @@ def main(argv: list[str] | None = None) -> int:
         help="take the indices from this results.json instead of scoring (re-tabulate committed numbers; the "
         "agents under --trained must be in it)",
     )
+    p.add_argument(
+        "--robustness",
+        action="append",
+        default=[],
+        metavar="FOLDER",
+        help="an output folder of afsmc-gym robustness (its runs.csv) with residual agents and their bases: adds "
+        "the Monte-Carlo divergence check to RESULTS.md (repeatable)",
+    )
     args = p.parse_args(argv)
+    runs_csv = [Path(f) / "runs.csv" for f in args.robustness]
+    for f in runs_csv:
+        if not f.is_file():
+            print(f"python -m baselines.report: error: --robustness: no runs.csv in {f.parent}", file=sys.stderr)
+            return 2
     trained = Path(args.trained)
     trained.mkdir(parents=True, exist_ok=True)
     if args.collect:
@@ -751,6 +842,26 @@ def main(argv: list[str] | None = None) -> int:
         + base_crossover_table(curves, table)
         + "\n"
     )
+    if runs_csv:
+        try:
+            div, div_ok = divergence_table(runs_csv)
+        except ValueError as exc:
+            print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
+            return 2
+        text += (
+            "\n### Monte Carlo: no residual agent diverges where its base does not\n\n"
+            "The Monte-Carlo scenarios of `afsmc-gym robustness` (configs/robustness.yaml: perturbed plants, "
+            "payloads, disturbances, references, initial states and measurement noise, 20 s each) that each "
+            "agent ran, with its base controller on the same scenarios: "
+            + (
+                "no agent diverges where its base does not."
+                if div_ok
+                else "**an agent diverges where its base does not.**"
+            )
+            + "\n\n"
+            + div
+            + "\n"
+        )
     text += "\n### Targets\n\n" + "\n".join(
         f"- **{'met' if ok else 'missed'}**: {s}. {d}" for s, ok, d in targets(table)
     )

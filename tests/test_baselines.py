@@ -394,3 +394,48 @@ def test_the_run_folder_stays_inside_out(name: str, tmp_path: Path, capsys: pyte
         capsys.readouterr().err
     )
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------- the committed agents' own configs
+#: The configs of committed agents beside the defaults (``run.command`` names them with ``--config``): a tiny
+#: training of each runs, names its agent, and its untrained residual is exactly the base (zero torque added).
+FINAL_CONFIGS = [
+    ("td3", "vufsw-fit", "td3_residual_fit_stable.yaml", "TD3-residual-fit"),
+    ("td3", "vufsw", "td3_residual_stable.yaml", "TD3-residual"),
+    ("ppo", "vufsw-fit", "ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("algo", "residual", "file", "label"), FINAL_CONFIGS, ids=[c[2] for c in FINAL_CONFIGS])
+def test_a_tiny_training_of_each_final_config_runs(
+    algo: str, residual: str, file: str, label: str, tmp_path: Path
+) -> None:
+    cfg = load_train_config(CONFIG_DIR / file)
+    assert cfg.label() == label and cfg.residual is not None and cfg.residual.zero_init
+    hp = dict(cfg.hyperparams)
+    if algo == "ppo":
+        hp.update(n_steps=64, batch_size=32, n_epochs=1)
+    else:
+        hp.update(learning_starts=50, buffer_size=1000, batch_size=32)
+    tiny = cfg.replace(n_timesteps=200, eval_freq=100, checkpoint_freq=100, train_horizon=1.0, hyperparams=hp)
+    path = tmp_path / file
+    path.write_text(yaml.safe_dump(tiny.to_dict(), sort_keys=False), encoding="utf-8")
+    args = Args(algo=algo, residual=residual, config=str(path), out=str(tmp_path / "runs"), progress=False)
+    run_dir = train(args, ["--algo", algo, "--config", str(path)])
+    meta = yaml.safe_load((run_dir / "config.yaml").read_text())["run"]
+    assert meta["status"] == "finished" and meta["name"] == f"{label}-s0"
+    assert meta["training_env"] == "TwoLinkTrackingResidual-v0" + ("+actuator" if cfg.actuator else "")
+    agent = load_agent(run_dir)
+    assert agent.name == f"{label}-s0"
+    # the periodic evaluation before any training is the base controller itself: the residual starts at zero
+    with open(run_dir / "evaluations.csv", newline="") as fh:
+        first = next(csv.DictReader(fh))
+    base = cfg.residual.base_controller
+    untrained = build_model(cfg, make_agent_env(cfg, 1.0), seed=0)
+    zero, _ = rollout_indices(untrained, make_agent_env(cfg, 20.0), (20.0,))
+    from afsmc_gym.sim import evaluate
+
+    ref = evaluate([base], horizons=(20.0,), record=False).to_dict()["20"][base]
+    assert zero["20"] == ref  # bit for bit
+    assert float(first["IAE_rod1"]) == ref["rod1"]["IAE"] and float(first["IAE_rod2"]) == ref["rod2"]["IAE"]

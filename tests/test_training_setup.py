@@ -3,6 +3,7 @@ the benchmark report's crossover computation, and rl-zoo3 as a client."""
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import math
 import subprocess
@@ -24,6 +25,7 @@ from baselines.report import (
     beats_base,
     crossover,
     crossover_table,
+    divergence_table,
     reference_of,
     seed_mean,
     targets,
@@ -250,6 +252,34 @@ def test_the_base_crossover_table_has_one_row_per_residual_group() -> None:
     assert reference_of("PPO-residual-robust") == "VUFSW" and reference_of("PPO-robust") == "CSW"
 
 
+def test_the_divergence_table_counts_where_an_agent_diverges_and_its_base_does_not(tmp_path: Path) -> None:
+    runs = [
+        ("nominal", 0, "PPO-residual-fit-s0", "diverged"),  # not a Monte-Carlo scenario: not counted
+        ("nominal", 0, "VUFSW-fit", "ok"),
+        *[("monte_carlo", k, "VUFSW-fit", "diverged" if k == 2 else "ok") for k in range(1, 5)],
+        *[("monte_carlo", k, "PPO-residual-fit-s0", "diverged" if k in (2, 3) else "ok") for k in range(1, 5)],
+        *[("monte_carlo", k, "SAC-residual-s0", "ok") for k in range(1, 4)],
+        *[("monte_carlo", k, "VUFSW", "diverged") for k in range(1, 5)],
+        ("monte_carlo", 1, "PPO-s0", "diverged"),  # a plain agent: no base, not in the table
+    ]
+    path = tmp_path / "runs.csv"
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["scenario", "group", "policy", "status"])
+        w.writerows([(k, g, p, st) for g, k, p, st in runs])
+    text, ok = divergence_table([path])
+    assert "| PPO-residual-fit-s0 | VUFSW-fit | 4 | 2 | 1 | 1 |" in text
+    assert "| SAC-residual-s0 | VUFSW | 3 | 0 | 3 | 0 |" in text
+    assert "PPO-s0" not in text and ok is False
+    with open(path, "a", newline="", encoding="utf-8") as fh:
+        csv.writer(fh).writerow([1, "monte_carlo", "TD3-residual-fit-robust-s0", "ok"])
+    assert "| TD3-residual-fit-robust-s0 | VUFSW-fit | 1 | 0 | 0 | 0 |" in divergence_table([path])[0]
+    only = tmp_path / "only.csv"
+    only.write_text("scenario,group,policy,status\n1,monte_carlo,SAC-residual-s0,ok\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="its base VUFSW has no"):
+        divergence_table([only])
+
+
 def test_targets_on_a_synthetic_table() -> None:
     def row(iae: float, itae: float, isv: float) -> dict:
         return {j: {"IAE": iae, "ITAE": itae, "ISV": isv} for j in ("rod1", "rod2")}
@@ -262,12 +292,30 @@ def test_targets_on_a_synthetic_table() -> None:
             "VUFSW-fit": row(1, 1, 10),
             "PPO-s0": row(0.5, 0.5, 9),
             "PPO-s1": row(0.7, 0.9, 10),
-            "SAC-residual-fit-s0": row(0.79, 0.79, 10),
+            "SAC-residual-fit-s0": row(0.79, 0.49, 10.5),  # IAE -21 %, ITAE -51 %, ISV +5 %: the target exactly
         }
         for h in ("20", "100")
     }
     got = [ok for _, ok, _ in targets(table)]
-    assert got == [True, True, True, False]  # the stretch target compares with the paper's own VUFSW rows
+    # PPO's mean (0.6, 0.7, 9.5) has a higher ITAE: no plain agent dominates; the stretch target compares with the
+    # paper's own VUFSW rows
+    assert got == [True, True, True, True, False]
+    for h in ("20", "100"):
+        table[h]["SAC-residual-fit-s0"] = row(0.79, 0.49, 10.6)  # ISV +6 %
+    assert [ok for s, ok, _ in targets(table) if s.startswith("Residual on VUFSW-fit")] == [False]
+    for h in ("20", "100"):
+        table[h]["SAC-residual-fit-s0"] = row(0.79, 0.49, 10.5)
+        table[h]["TD3-s0"] = row(0.79, 0.49, 10.5)  # as good everywhere: dominates (at least as good)
+        table[h]["SAC-residual-s0"] = row(0.99, 0.5, 10)
+    res = {s: (ok, d) for s, ok, d in targets(table)}
+    dom = [v for s, v in res.items() if s.startswith("No plain agent dominates SAC-residual-fit")]
+    assert dom == [(False, "dominated by TD3")]
+    pub = [ok for s, ok, _ in targets(table) if s.startswith("Residual on the published VUFSW (SAC-residual")]
+    assert pub == [True]
+    table["100"]["SAC-residual-s0"] = row(1.0, 0.5, 10)  # equal to VUFSW-fit's IAE at 100 s: not below
+    assert [ok for s, ok, _ in targets(table) if s.startswith("Residual on the published VUFSW")] == [False]
+    for h in ("20", "100"):
+        del table[h]["TD3-s0"], table[h]["SAC-residual-s0"]
     for h in ("20", "100"):
         table[h]["PPO-s9"] = row(1e-3, 1e-3, 1.0)
     assert targets(table)[-1][1:] == (True, "PPO-s9")
@@ -281,7 +329,7 @@ def test_targets_on_a_synthetic_table() -> None:
     # several seeded residual groups: one line each (the target is for the best algorithm, the one with seeds)
     for h in ("20", "100"):
         for s in range(2):
-            table[h][f"PPO-residual-fit-s{s}"] = row(0.7, 0.75, 9)
+            table[h][f"PPO-residual-fit-s{s}"] = row(0.7, 0.45, 9)
             table[h][f"SAC-residual-fit-s{s + 1}"] = row(0.81, 0.7, 10)
     fit = {s.split("(")[1].split(",")[0]: ok for s, ok, _ in targets(table) if s.startswith("Residual on VUFSW-fit")}
     assert fit == {"SAC-residual-fit": False, "PPO-residual-fit": True}

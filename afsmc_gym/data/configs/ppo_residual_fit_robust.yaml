@@ -31,8 +31,8 @@ actuator:
   q_noise: [0.0, 0.01]
   dq_noise: [0.0, 0.1]
 n_envs: 8
-n_timesteps: 5.0e+5
-eval_freq: 40000
+n_timesteps: 3.0e+5
+eval_freq: 20000
 checkpoint_freq: 250000
 train_horizon: 5.0
 hyperparams:
