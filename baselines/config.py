@@ -204,8 +204,8 @@ class TrainConfig:
     #: Length in s of the periodic evaluation on the paper's scenario (the learning curves).
     eval_horizon: float = 20.0
     #: Validation episodes per evaluation on the training distribution (seeds ``10_000 + k``), whose mean return
-    #: picks ``best_model.zip`` when a ``training`` section is set (never the paper's scenario); 0, or no
-    #: ``training`` section: the paper-scenario evaluation's return picks it.
+    #: picks ``best_model.zip`` when a ``training`` or an ``actuator`` section is set (never the paper's scenario);
+    #: 0, or neither section: the paper-scenario evaluation's return picks it.
     n_val_episodes: int = 3
     #: Agent steps during which the actor is frozen while the critics learn ("critic burn-in" of residual RL,
     #: Silver et al. 2018); a residual actor then stays exactly zero, i.e. VUFSW plus the exploration noise.

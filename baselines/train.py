@@ -339,7 +339,10 @@ def _train(args: Args, argv: list[str] | None, config: TrainConfig, name: str, r
     write_status(run_dir, "running")
     env = FiniteActionsVecEnv(make_training_vec_env(config, args.seed))  # refuses non-finite actions and rewards
     eval_env = make_agent_env(config, config.eval_horizon)  # the paper's scenario: the learning curves
-    val_env = make_agent_env(config, config.train_horizon, training=True) if config.training is not None else None
+    # the best model is picked on the training distribution where it differs from the paper's scenario: the plain
+    # agents' training set-up, or randomised plants and actuators (an actuator section)
+    randomised = config.training is not None or bool(config.actuator)
+    val_env = make_agent_env(config, config.train_horizon, training=True) if randomised else None
     model: BaseAlgorithm = build_model(config, env, args.seed, tensorboard_log=str(run_dir / "tb"))
     callbacks = CallbackList(
         [

@@ -1,10 +1,7 @@
-# Residual TD3 on top of the published VUFSW, the set-up of the committed TD3 residual agents: td3_residual.yaml (kept as
-# the residual design study's baseline) with the practitioner's remedies for a residual actor that drifts away
-# from its base: a critic warmed up on the base's data before the actor moves (2k steps of the base plus Gaussian
-# noise 0.1, the actor frozen meanwhile: base_warmup, actor_warmup), LayerNorm critics, a ten times lower learning
-# rate (1e-4) and half the exploration noise (0.05). With td3_residual_fit.yaml on VUFSW-fit, seed 0 stayed finite over
-# 20k steps but every periodic evaluation after the first learning steps scored below the base's return (the
-# best model is then the zero residual, which baselines.report refuses as degenerate).
+# Residual TD3 on top of the published VUFSW with the remedies of td3_residual_fit_stable.yaml: td3_residual.yaml
+# (kept as the residual design study's baseline) with a critic warmed up on the base's data before the actor moves
+# (2k steps of the base plus Gaussian noise 0.1, the actor frozen meanwhile: base_warmup, actor_warmup), LayerNorm
+# critics, a ten times lower learning rate (1e-4) and half the exploration noise (0.05).
 algo: td3
 env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
