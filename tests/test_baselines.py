@@ -397,21 +397,24 @@ def test_the_run_folder_stays_inside_out(name: str, tmp_path: Path, capsys: pyte
 
 
 # ---------------------------------------------------------------------- the committed agents' own configs
-#: The configs of committed agents beside the defaults (``run.command`` names them with ``--config``): a tiny
-#: training of each runs, names its agent, and its untrained residual is exactly the base (zero torque added).
+#: The robust residual's config (its agents' ``run.command`` names it with ``--config``) and the residual TD3 tries
+#: (baselines/tries/README.md): a tiny training of each runs, names its agent, and its untrained residual is exactly
+#: the base (zero torque added).
 FINAL_CONFIGS = [
-    ("td3", "vufsw-fit", "td3_residual_fit_stable.yaml", "TD3-residual-fit"),
-    ("td3", "vufsw", "td3_residual_stable.yaml", "TD3-residual"),
-    ("ppo", "vufsw-fit", "ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
+    ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_stable.yaml", "TD3-residual-fit"),
+    ("td3", "vufsw", "baselines/tries/td3_residual_stable.yaml", "TD3-residual"),
+    ("ppo", "vufsw-fit", "afsmc_gym/data/configs/ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
 ]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("algo", "residual", "file", "label"), FINAL_CONFIGS, ids=[c[2] for c in FINAL_CONFIGS])
+@pytest.mark.parametrize(
+    ("algo", "residual", "file", "label"), FINAL_CONFIGS, ids=[Path(c[2]).name for c in FINAL_CONFIGS]
+)
 def test_a_tiny_training_of_each_final_config_runs(
     algo: str, residual: str, file: str, label: str, tmp_path: Path
 ) -> None:
-    cfg = load_train_config(CONFIG_DIR / file)
+    cfg = load_train_config(REPO / file)
     assert cfg.label() == label and cfg.residual is not None and cfg.residual.zero_init
     hp = dict(cfg.hyperparams)
     if algo == "ppo":
@@ -419,7 +422,7 @@ def test_a_tiny_training_of_each_final_config_runs(
     else:
         hp.update(learning_starts=50, buffer_size=1000, batch_size=32)
     tiny = cfg.replace(n_timesteps=200, eval_freq=100, checkpoint_freq=100, train_horizon=1.0, hyperparams=hp)
-    path = tmp_path / file
+    path = tmp_path / Path(file).name
     path.write_text(yaml.safe_dump(tiny.to_dict(), sort_keys=False), encoding="utf-8")
     args = Args(algo=algo, residual=residual, config=str(path), out=str(tmp_path / "runs"), progress=False)
     run_dir = train(args, ["--algo", algo, "--config", str(path)])

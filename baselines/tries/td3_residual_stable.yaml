@@ -1,7 +1,10 @@
-# Residual TD3 on top of the published VUFSW with the remedies of td3_residual_fit_stable.yaml: td3_residual.yaml
-# (kept as the residual design study's baseline) with a critic warmed up on the base's data before the actor moves
-# (2k steps of the base plus Gaussian noise 0.1, the actor frozen meanwhile: base_warmup, actor_warmup), LayerNorm
-# critics, a ten times lower learning rate (1e-4) and half the exploration noise (0.05).
+# Practitioner's try for residual TD3 on the published VUFSW (issue 23): configs/td3_residual.yaml with the remedies of
+# td3_residual_fit_stable.yaml (base warm-up 2k steps with the actor frozen, LayerNorm critics, learning rate 1e-4,
+# action noise 0.05).
+# Run: python -m baselines.train --algo td3 --residual vufsw --config baselines/tries/td3_residual_stable.yaml --timesteps 10000 --seed 0 --out runs --name td3-residual-stable-s0
+# Measured (seed 0, stopped at 5k steps, results/td3-residual-stable-s0/): finite throughout, but the periodic 20 s
+# return fell from the base's -227.9 to -315.0 at 3k steps and -475.8 at 5k (rod2 IAE 2.83 against 0.74); no
+# evaluation after learning began beat the base, so the best model is the zero residual (degenerate).
 algo: td3
 env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
