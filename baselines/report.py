@@ -74,7 +74,9 @@ HORIZONS = ("20", "100")
 #: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
 #: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
 #: are held to 1e-9 (``afsmc_gym.paper.digits.TOLERANCE``).
-AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005}
+#: PPO-residual-fit-robust (the same algorithm, base, network and agent period as PPO-residual-fit) takes
+#: PPO-residual-fit's tolerance; its own move across machines was not measured.
+AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005, "PPO-residual-fit-robust": 0.005}
 #: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).
 DEFAULT_AGENT_TOLERANCE = 1e-4
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]

@@ -10,7 +10,7 @@ A printed number passes when ``|printed - recomputed| <= half a unit of its last
 - ``docs/fit.md``: the fitted cell beside the paper's VUFSW rows (both horizons, every index) and the published
   distances of CSW, FSW and VUFSW;
 - ``baselines/trained/RESULTS.md``: the controllers' rows and the rows of one single-seed agent group
-  (PPO-residual) and one three-seed group (PPO: mean and sample standard deviation) at 20 s and 100 s, to
+  (PPO-residual-fit-robust) and one three-seed group (PPO: mean and sample standard deviation) at 20 s and 100 s, to
   :func:`baselines.report.agent_tolerance` for the agents;
 - ``docs/leaderboard.json``: the nominal point's IAE of the paper's controllers' entries (to ``TOLERANCE``) and of
   the agent entries PPO-s0 and TD3-s2 (to :data:`LEADERBOARD_AGENT_RTOL`).
@@ -150,7 +150,7 @@ def without_projection() -> Nested:
     return evaluate(specs, (20.0, 100.0), record=False).table.to_dict()  # type: ignore[no-any-return]
 
 
-AGENTS = ("ppo-s0", "ppo-s1", "ppo-s2", "ppo-residual-s0")
+AGENTS = ("ppo-s0", "ppo-s1", "ppo-s2", "ppo-residual-fit-robust-s0")
 
 
 @pytest.fixture(scope="module")
@@ -212,7 +212,10 @@ def results_pairs(text: str, controllers: Nested, agents: Nested) -> Pairs:
     for c in CONTROLLERS:
         for (h, j, i), (mean, _) in results_rows(text, c).items():
             pairs.append((f"RESULTS.md {c} {h} s {j} {i}", mean, controllers[h][c][j][i], TOLERANCE))
-    for group, members in (("PPO", ("PPO-s0", "PPO-s1", "PPO-s2")), ("PPO-residual", ("PPO-residual-s0",))):
+    for group, members in (
+        ("PPO", ("PPO-s0", "PPO-s1", "PPO-s2")),
+        ("PPO-residual-fit-robust", ("PPO-residual-fit-robust-s0",)),
+    ):
         rows = results_rows(text, group)
         assert rows, f"RESULTS.md has no row {group}"
         for (h, j, i), (mean, sd) in rows.items():
