@@ -46,10 +46,13 @@ from afsmc_gym.vocabulary import CONTROLLER_NAMES, INDICES, JOINTS
 
 __all__ = [
     "Curve",
+    "base_crossover_table",
+    "beats_base",
     "collect",
     "crossover",
     "crossover_table",
     "degenerate_reason",
+    "divergence_table",
     "group_of",
     "learning_curves",
     "load_curves",
@@ -71,7 +74,9 @@ HORIZONS = ("20", "100")
 #: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
 #: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
 #: are held to 1e-9 (``afsmc_gym.paper.digits.TOLERANCE``).
-AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005}
+#: PPO-residual-fit-robust (the same algorithm, base, network and agent period as PPO-residual-fit) takes
+#: PPO-residual-fit's tolerance; its own move across machines was not measured.
+AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005, "PPO-residual-fit-robust": 0.005}
 #: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).
 DEFAULT_AGENT_TOLERANCE = 1e-4
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
@@ -86,6 +91,7 @@ GROUP_ORDER = (
     "SAC-residual-fit",
     "TD3-residual-fit",
     "PPO-residual-fit",
+    "PPO-residual-fit-robust",
 )
 
 
@@ -202,7 +208,9 @@ def group_of(name: str) -> str:
 
 
 def reference_of(group: str) -> str:
-    """The controller a group is compared with: its base controller for residual agents, CSW for plain ones."""
+    """The controller a group is compared with: its base controller for residual agents (a robust one's too:
+    ``PPO-residual-fit-robust`` against VUFSW-fit), CSW for plain ones."""
+    group = group.removesuffix("-robust")
     if group.endswith("-residual-fit"):
         return "VUFSW-fit"
     if group.endswith("-residual"):
@@ -469,6 +477,97 @@ def crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon
     return "\n".join(lines)
 
 
+#: The ISV allowance of "beats its base" and of the residual target: at most this much more energy (relative)
+#: per joint.
+ISV_ALLOWANCE = 0.05
+#: The residual target on VUFSW-fit (issue 23): the seed mean's IAE and ITAE at least this much (relative) below
+#: VUFSW-fit's on both joints at both horizons, at most :data:`ISV_ALLOWANCE` more ISV.
+RESIDUAL_TARGET = {"IAE": 0.20, "ITAE": 0.50}
+
+
+def beats_base(
+    steps: np.ndarray,
+    values: Mapping[str, np.ndarray],
+    base: Mapping[str, Mapping[str, float]],
+    wall: np.ndarray | None = None,
+    isv_allowance: float = ISV_ALLOWANCE,
+) -> tuple[float, float] | None:
+    """The first evaluation at which every IAE and ITAE cell (``values[f"{index}_{joint}"]``) is below the base's
+    (``base[joint][index]``) by more than :data:`BEATS_RTOL` relative and each joint's ISV at most
+    ``1 + isv_allowance`` times the base's: ``(steps, wall)`` there, or None if none is (NaN counts as not)."""
+    if not (isinstance(isv_allowance, (int, float)) and math.isfinite(isv_allowance) and isv_allowance >= 0):
+        raise ValueError(f"isv_allowance must be a finite number >= 0, got {isv_allowance!r}")
+    ok = np.ones(len(steps), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for j in JOINTS:
+            for i in ("IAE", "ITAE"):
+                v = np.asarray(values[f"{i}_{j}"], dtype=np.float64)
+                ok &= np.isfinite(v) & (v < base[j][i] * (1.0 - BEATS_RTOL))
+            v = np.asarray(values[f"ISV_{j}"], dtype=np.float64)
+            ok &= np.isfinite(v) & (v <= base[j]["ISV"] * (1.0 + isv_allowance))
+    hit = np.flatnonzero(ok)
+    if not hit.size:
+        return None
+    k = int(hit[0])
+    return float(steps[k]), (float(wall[k]) if wall is not None else math.nan)
+
+
+def base_crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, horizon: str = "20") -> str:
+    """Markdown: per residual group (algorithm and base), where its seed mean first beats its base on every IAE
+    and ITAE cell of the periodic ``horizon`` s evaluation at no more than +5 % ISV per joint (:func:`beats_base`)."""
+    lines = [
+        "| group | n | base | budget (steps) | beats its base (every IAE and ITAE cell, ISV at most +5 % per joint) |",
+        "|---|---|---|---|---|",
+    ]
+    for g, runs in curves.items():
+        if "-residual" not in g:
+            continue
+        steps, wall, values = seed_mean(runs)
+        base = reference_of(g)
+        hit = beats_base(steps, values, table[horizon][base], wall)
+        if hit is None:
+            cell = "not within budget"
+        elif hit[0] == 0:
+            cell = "from the start"
+        else:
+            cell = f"{hit[0]:,.0f} steps" + (f", {hit[1] / 60:.1f} min" if math.isfinite(hit[1]) else "")
+        lines.append(f"| {g} | {len(runs)} | {base} | {steps[-1]:,.0f} | {cell} |")
+    return "\n".join(lines)
+
+
+def divergence_table(runs_csv: Sequence[Path], group: str = "monte_carlo") -> tuple[str, bool]:
+    """Markdown and verdict: per residual agent in the ``runs.csv`` files of ``afsmc-gym robustness`` (one row per
+    scenario and policy), on the scenarios of ``group`` that it ran, how many diverged, how many its base
+    controller diverged on, and how many it diverged on where its base did not. The verdict is whether that last
+    count is 0 for every agent. An agent whose base is missing from the same file raises ``ValueError``."""
+    status: dict[str, dict[str, str]] = defaultdict(dict)
+    for path in runs_csv:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for r in csv.DictReader(fh):
+                if r["group"] == group:
+                    status[r["policy"]][r["scenario"]] = r["status"]
+    lines = [
+        "| agent | base | scenarios | diverged | base diverged | diverged where the base did not |",
+        "|---|---|---|---|---|---|",
+    ]
+    ok = True
+    for name in sorted(status, key=lambda n: (_order(group_of(n)), n)):
+        if name in CONTROLLER_NAMES or "-residual" not in name:
+            continue
+        base = reference_of(group_of(name))
+        if base not in status:
+            raise ValueError(f"{name}: its base {base} has no {group!r} runs in {[str(p) for p in runs_csv]}")
+        mine = status[name]
+        ref = status[base]
+        ids = [sid for sid in mine if sid in ref]
+        div = sum(mine[sid] == "diverged" for sid in ids)
+        bdiv = sum(ref[sid] == "diverged" for sid in ids)
+        worse = sum(mine[sid] == "diverged" and ref[sid] != "diverged" for sid in ids)
+        ok &= worse == 0
+        lines.append(f"| {name} | {base} | {len(ids)} | {div} | {bdiv} | {worse} |")
+    return "\n".join(lines), ok
+
+
 _CONTROLLER_STYLE = {
     "CSW": ("tab:blue", "--"),
     "FSW": ("tab:green", "--"),
@@ -588,17 +687,17 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
         for h in HORIZONS:
             ref = table[h]["VUFSW-fit"]
             for j in JOINTS:
-                for i in ("IAE", "ITAE"):
+                for i, cut in (("IAE", RESIDUAL_TARGET["IAE"]), ("ITAE", RESIDUAL_TARGET["ITAE"])):
                     m = _mean(table, h, by_group[g], j, i)
                     change = m / ref[j][i] - 1.0
-                    ok &= bool(change <= -0.20)
+                    ok &= bool(change <= -cut)
                     cells.append(f"{h} s {j} {i} {100 * change:+.0f} %")
                 m = _mean(table, h, by_group[g], j, "ISV")
-                ok &= bool(m <= ref[j]["ISV"])
+                ok &= bool(m <= ref[j]["ISV"] * (1.0 + ISV_ALLOWANCE))
                 cells.append(f"{h} s {j} ISV {100 * (m / ref[j]['ISV'] - 1):+.0f} %")
         entry = (
-            f"Residual on VUFSW-fit ({g}, n={len(by_group[g])}): IAE and ITAE -20 % on both joints at 20 s and "
-            "100 s, ISV no higher",
+            f"Residual on VUFSW-fit ({g}, n={len(by_group[g])}): IAE at least 20 % and ITAE at least 50 % below "
+            "VUFSW-fit's on both joints at 20 s and 100 s, ISV at most +5 % on each joint",
             ok,
             "; ".join(cells),
         )
@@ -608,6 +707,34 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
             best = entry
     if best is not None:
         out.append(best)
+    plain = [g for g in by_group if "-residual" not in g]
+    for g in seeded or fit_groups:
+        winners = [p for p in plain if _dominates(table, by_group[p], by_group[g])]
+        out.append(
+            (
+                f"No plain agent dominates {g} (a seed mean at least as good on every index of both joints at both "
+                "horizons)",
+                not winners,
+                f"dominated by {', '.join(winners)}" if winners else f"checked against {', '.join(plain) or 'none'}",
+            )
+        )
+    fit_ref = {h: table[h]["VUFSW-fit"] for h in HORIZONS}
+    for g in [g for g in by_group if g.endswith("-residual")]:
+        cells, ok = [], True
+        for h in HORIZONS:
+            for j in JOINTS:
+                for i in ("IAE", "ITAE"):
+                    m = _mean(table, h, by_group[g], j, i)
+                    ok &= bool(m < fit_ref[h][j][i])
+                    cells.append(f"{h} s {j} {i} {_fmt(m)} vs {_fmt(fit_ref[h][j][i])}")
+        out.append(
+            (
+                f"Residual on the published VUFSW ({g}, n={len(by_group[g])}): below VUFSW-fit on every IAE and ITAE "
+                "cell",
+                ok,
+                "; ".join(cells),
+            )
+        )
     paper = _paper_vufsw()
     stretch_ok, stretch_name = False, "none"
     for n in names:
@@ -632,6 +759,18 @@ def targets(table: Table) -> list[tuple[str, bool, str]]:
     return out
 
 
+def _dominates(table: Table, winners: Sequence[str], losers: Sequence[str]) -> bool:
+    """Whether the seed mean of ``winners`` is at least as good (no higher) as that of ``losers`` on every index of
+    both joints at both horizons (a NaN mean, a diverged seed, is never at least as good)."""
+    for h in HORIZONS:
+        for j in JOINTS:
+            for i in INDICES:
+                a, b = _mean(table, h, winners, j, i), _mean(table, h, losers, j, i)
+                if not (math.isfinite(a) and (a <= b or not math.isfinite(b))):
+                    return False
+    return True
+
+
 def _paper_vufsw() -> dict[str, dict[str, dict[str, float]]]:
     from afsmc_gym.sim.paper_tables import paper_table
 
@@ -651,7 +790,20 @@ def main(argv: list[str] | None = None) -> int:
         help="take the indices from this results.json instead of scoring (re-tabulate committed numbers; the "
         "agents under --trained must be in it)",
     )
+    p.add_argument(
+        "--robustness",
+        action="append",
+        default=[],
+        metavar="FOLDER",
+        help="an output folder of afsmc-gym robustness (its runs.csv) with residual agents and their bases: adds "
+        "the Monte-Carlo divergence check to RESULTS.md (repeatable)",
+    )
     args = p.parse_args(argv)
+    runs_csv = [Path(f) / "runs.csv" for f in args.robustness]
+    for f in runs_csv:
+        if not f.is_file():
+            print(f"python -m baselines.report: error: --robustness: no runs.csv in {f.parent}", file=sys.stderr)
+            return 2
     trained = Path(args.trained)
     trained.mkdir(parents=True, exist_ok=True)
     if args.collect:
@@ -683,7 +835,35 @@ def main(argv: list[str] | None = None) -> int:
         "evaluation scores the policy of that moment, not the selected best model.\n\n"
         + crossover_table(curves, table)
         + "\n"
+        "\n### Time to beat the base\n\n"
+        "Per residual algorithm and base: the env steps and the wall time of training on this machine at which the "
+        "seed mean of the periodic 20 s paper-scenario evaluation first beats the base controller on every IAE and "
+        "ITAE cell (both joints) at no more than +5 % ISV on each joint. The periodic evaluation scores the policy "
+        "of that moment (the 100 s figures of the selected best models are in the tables above); the wall times "
+        "come from trainings that shared the machine's 2 cores with other work.\n\n"
+        + base_crossover_table(curves, table)
+        + "\n"
     )
+    if runs_csv:
+        try:
+            div, div_ok = divergence_table(runs_csv)
+        except ValueError as exc:
+            print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
+            return 2
+        text += (
+            "\n### Monte Carlo: no residual agent diverges where its base does not\n\n"
+            "The Monte-Carlo scenarios of `afsmc-gym robustness` (configs/robustness.yaml: perturbed plants, "
+            "payloads, disturbances, references, initial states and measurement noise, 20 s each) that each "
+            "agent ran, with its base controller on the same scenarios: "
+            + (
+                "no agent diverges where its base does not."
+                if div_ok
+                else "**an agent diverges where its base does not.**"
+            )
+            + "\n\n"
+            + div
+            + "\n"
+        )
     text += "\n### Targets\n\n" + "\n".join(
         f"- **{'met' if ok else 'missed'}**: {s}. {d}" for s, ok, d in targets(table)
     )
