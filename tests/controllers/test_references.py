@@ -30,7 +30,7 @@ from afsmc_gym.controllers import CTCController, PDController, make_controller
 from afsmc_gym.dynamics import PlantParams, accelerations, coriolis_matrix, mass_matrix
 from afsmc_gym.vocabulary import KNOWN_CONTROLLER_NAMES, ORACLE_NAMES, REFERENCE_NAMES, canonical_name
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FAIR_REFERENCES = [n for n in REFERENCE_NAMES if n not in ORACLE_NAMES]
 KERNEL_REFERENCES = ["PD", "CTC", "CTC-plain"]
 
@@ -574,3 +574,19 @@ def test_nmpc_hands_on_a_failed_solve_as_a_non_finite_torque(monkeypatch: pytest
         obs, *_ = env.step(u)
         u, _ = ctrl.predict(obs)
     assert not np.isfinite(u).any()
+
+
+def test_warmup_mpc_builds_both_nmpc_solvers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``afsmc-gym warmup --mpc`` builds NMPC and NMPC-plain (their generated C) after the numba kernels; plain
+    ``warmup`` builds no NMPC. The kernels' warmup and the builds are replaced by recorders here."""
+    import afsmc_gym.controllers as controllers
+    import afsmc_gym.kernels.warmup as kernel_warmup
+    from afsmc_gym.cli.main import main
+
+    built: list[str] = []
+    monkeypatch.setattr(kernel_warmup, "warmup", lambda verbose=True: {})
+    monkeypatch.setattr(controllers, "make_controller", lambda name, **kw: built.append(name))
+    assert main(["warmup", "--quiet"]) == 0
+    assert built == []
+    assert main(["warmup", "--mpc", "--quiet"]) == 0
+    assert built == ["NMPC", "NMPC-plain"]
