@@ -711,7 +711,7 @@ class RecedingHorizon:
         elapsed = 0.0
         try:
             env.reset(seed=0)
-            base = env.unwrapped
+            base: Any = env.unwrapped  # TwoLinkTrackingEnv: its state and time
             x = np.asarray(base.state, dtype=np.float64).copy()
             k = 0
             plan: tuple[FloatArray, FloatArray] | None = None
