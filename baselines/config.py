@@ -204,8 +204,8 @@ class TrainConfig:
     #: Length in s of the periodic evaluation on the paper's scenario (the learning curves).
     eval_horizon: float = 20.0
     #: Validation episodes per evaluation on the training distribution (seeds ``10_000 + k``), whose mean return
-    #: picks ``best_model.zip`` when a ``training`` section is set (never the paper's scenario); 0, or no
-    #: ``training`` section: the paper-scenario evaluation's return picks it.
+    #: picks ``best_model.zip`` when a ``training`` or an ``actuator`` section is set (never the paper's scenario);
+    #: 0, or neither section: the paper-scenario evaluation's return picks it.
     n_val_episodes: int = 3
     #: Agent steps during which the actor is frozen while the critics learn ("critic burn-in" of residual RL,
     #: Silver et al. 2018); a residual actor then stays exactly zero, i.e. VUFSW plus the exploration noise.
@@ -252,12 +252,14 @@ class TrainConfig:
 
     def label(self) -> str:
         """``SAC``, ``SAC-residual`` (on the published VUFSW) or ``SAC-residual-fit`` (on VUFSW-fit); on another
-        base controller ``SAC-residual-<base>``; a plain agent with an ``actuator`` section ``PPO-robust``."""
+        base controller ``SAC-residual-<base>``; with an ``actuator`` section (trained on randomised plants and
+        actuators) ``-robust`` appended: ``PPO-robust``, ``PPO-residual-fit-robust``."""
+        robust = "-robust" if self.actuator else ""
         if self.residual is None:
-            return self.algo.upper() + ("-robust" if self.actuator else "")
+            return self.algo.upper() + robust
         base = self.residual.base_controller
         suffix = {"VUFSW": "", "VUFSW-fit": "-fit"}.get(base, f"-{base.lower()}")
-        return f"{self.algo.upper()}-residual{suffix}"
+        return f"{self.algo.upper()}-residual{suffix}{robust}"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML-ready values."""

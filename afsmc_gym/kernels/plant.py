@@ -30,7 +30,7 @@ that LLVM vectorises (4 envs per AVX2 instruction). :func:`plant_step` picks one
 call first needs it: the single env's first step compiles :func:`plant_envs` alone (about 1 s; the one kernel
 that held both paths, with the physics inlined as ``register_jitable`` overloads, took 20-25 s). Both inline the
 twins of :mod:`afsmc_gym.dynamics`' numpy forms (:func:`afsmc_gym.kernels.jit.twin`) and the helpers below, so
-the arithmetic is written once; ``tests/test_vector_env.py`` checks the two paths equal bit for bit.
+the arithmetic is written once; ``tests/envs/test_vector_env.py`` checks the two paths equal bit for bit.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from afsmc_gym import dynamics
 from afsmc_gym.kernels.controllers import KERNEL_OPTIONS
 from afsmc_gym.kernels.jit import jit, twin
 from afsmc_gym.observation import LAYOUT
-from afsmc_gym.typing import FloatArray, IntArray
+from afsmc_gym.typing import ArrayTuple, FloatArray, IntArray
 
 __all__ = [
     "N_LIMITS",
@@ -278,7 +278,7 @@ def plant_env(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_lockstep(
-    arrays: tuple[FloatArray, ...],
+    arrays: ArrayTuple,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
@@ -374,7 +374,7 @@ def plant_lockstep(
 
 @jit(**KERNEL_OPTIONS, error_model="numpy")
 def plant_envs(
-    arrays: tuple[FloatArray, ...],
+    arrays: ArrayTuple,
     a: FloatArray,
     dist: FloatArray,
     ref: FloatArray,
