@@ -32,19 +32,30 @@ plugins:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
-  - The environment: environment.md
+  - The environment:
+      - The task: environment.md
+      - Using it: env-usage.md
   - The paper:
+      - Overview: paper.md
       - Controllers and readings: readings.md
       - Reproduction: reproduction.md
       - The fitted bound: fit.md
+      - The same numbers on every machine: reproducibility.md
   - Model-based references: references.md
+  - RL agents:
+      - Agents: rl.md
+      - Residual RL: residual.md
   - Robustness:
+      - Guide: robustness-guide.md
       - Robustness study: robustness.md
+      - Leaderboard guide: leaderboard-guide.md
       - Leaderboard: leaderboard.md
       - Protocol: protocol.md
   - The IAE-ISV front: front.md
   - Distributed runs: distributed.md
   - Performance: performance.md
+  - Bad input: errors.md
+  - Layout of the code: layout.md
   - API reference:
       - Environments: api/envs.md
       - Controllers: api/controllers.md
