@@ -1,0 +1,75 @@
+algo: ppo
+env_id: TwoLinkTrackingResidual-v0
+env_kwargs:
+  reward_weights:
+  - 1.0
+  - 0.0002
+residual:
+  base_controller: VUFSW
+  residual_scale:
+  - 10.0
+  - 5.0
+  agent_period: 0.01
+  zero_init: true
+  actor_init_scale: null
+  observation: null
+  reward: null
+  base_warmup: 0
+  base_warmup_noise: 0.1
+  critic_layer_norm: false
+obs_scale:
+- 0.1
+- 0.1
+- 1.0
+- 1.0
+- 1.0
+- 1.0
+- 10.0
+- 5.0
+- 1.0
+- 1.0
+- 1.0
+- 1.0
+n_timesteps: 150000
+eval_freq: 10000
+checkpoint_freq: 50000
+train_horizon: 20.0
+n_envs: 8
+training: null
+eval_horizon: 20.0
+n_val_episodes: 3
+actor_warmup: 0
+hyperparams:
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    log_std_init: -1.0
+actuator: null
+run:
+  name: PPO-residual-s1
+  run_name: ppo-residual-s1
+  seed: 1
+  timesteps: 151552
+  training_env: TwoLinkTrackingResidual-v0
+  command: python -m baselines.train --algo ppo --residual vufsw --seed 1 --name ppo-residual-s1
+    --out runs/final --no-progress
+  versions:
+    stable_baselines3: 2.9.2
+    torch: 2.13.0+cpu
+    gymnasium: 1.4.0
+    numpy: 2.4.6
+    python: 3.11.7
+  started: 2026-12-22T02:58:12+0000
+  timesteps_requested: 150000
+  status: finished
+  wall_time_s: 310.1
+  finished: 2026-12-22T03:03:33+0000
