@@ -4,7 +4,7 @@ A kernel is compiled once per combination of its arguments' types. The package's
 in three forms (a read-only view of one table block, a writable concatenation of several blocks, and the closed
 loop's env-major view of per-env tables), the rest of the arguments always in one form; :data:`VARIANTS` lists,
 per kernel, the forms it is called with, and :func:`warmup` compiles each (from small arrays of the same types,
-without running anything: numba loads it from the cache instead when it is there). ``tests/test_cold_start.py``
+without running anything: numba loads it from the cache instead when it is there). ``tests/kernels/test_cold_start.py``
 checks that after a warmup the env, the vector env, the controllers, the evaluation, the robustness runner and
 the residual env compile nothing.
 """
@@ -79,15 +79,18 @@ def _arguments(kernel: str, form: str) -> tuple[Any, ...]:
     if kernel == "plant_lockstep":
         return (_plant(n), np.zeros((1, 4)), dist, ref, 0, lim, *flags, np.zeros(n))
     if kernel == "controller_step":
-        scratch = np.zeros(32), np.zeros(16, dtype=np.int64)
+        scratch = np.zeros(kc.N_SCRATCH), np.zeros(kc.N_ACTIVE, dtype=np.int64)
         return (kc.VUFSW, np.zeros((n, OBS_DIM)), _controller(n), np.zeros((n, 2)), *scratch)
     if kernel == "closed_loop":
-        ints = [np.zeros(n, dtype=np.int64) for _ in range(3)]  # status, when, marks
-        return (
-            kc.VUFSW, _controller(n), _plant(n), np.zeros((1, 4)), dist, ref, lim, np.empty((0, 0, 4)),
-            np.empty((0, 2)), np.empty(0), np.zeros((n, 2)), *ints, np.zeros((1, n, 6)), np.empty((0, 0, OBS_DIM)),
-            np.empty((0, 0, 2)), np.zeros(64), np.zeros(16, dtype=np.int64), np.zeros(n), 0, 1,
+        status, when, marks = (np.zeros(n, dtype=np.int64) for _ in range(3))
+        inputs = loop.LoopInputs(np.zeros((1, 4)), dist, ref, lim, np.empty((0, 0, 4)), np.empty((0, 2)), marks)
+        outputs = loop.LoopOutputs(
+            np.empty(0), np.zeros((n, 2)), status, when, np.zeros((1, n, 6)), np.empty((0, 0, OBS_DIM)),
+            np.empty((0, 0, 2)),
         )  # fmt: skip
+        scratch = loop.LoopScratch.allocate(n)
+        records = (_controller(n), _plant(n), inputs, outputs, scratch)
+        return (kc.VUFSW, *(tuple(r) for r in records), 0, 1)
     if kernel == "sin_cos":
         return (np.zeros(4), np.zeros(4), np.zeros(4))
     raise ValueError(f"unknown kernel {kernel!r}; expected one of {sorted(VARIANTS)}")
@@ -97,7 +100,7 @@ def _dispatcher(kernel: str) -> Any:
     return {
         "plant_envs": plant.plant_envs,
         "plant_lockstep": plant.plant_lockstep,
-        "controller_step": kc.controller_step,
+        "controller_step": kc.controller_batch,
         "closed_loop": loop.closed_loop,
         "sin_cos": signals._sincos_loop,
     }[kernel]

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from afsmc_gym.paper.bound import BoundTable, HeldTorque
+from afsmc_gym.paper.bound import BoundTable, HeldTorque, PointFloor
 from afsmc_gym.paper.pareto import dominated, dominates, dominators, non_dominated
 
 # ---------------------------------------------------------------------- dominance (pure, no solver)
@@ -98,7 +98,22 @@ def test_bound_table_nodes_take_the_least_solution_within_budgets() -> None:
     # at a node the interpolation is the node's value; half-way (in log) between two nodes, their geometric mean
     assert table.least("rod1", 1000.0, 100.0) == pytest.approx(0.8, rel=1e-12)
     assert table.least("rod1", 2000.0, 100.0) == pytest.approx(np.sqrt(0.8 * 0.2), rel=1e-12)
-    assert table.least("rod1", 5000.0, 100.0) is None  # outside the grid: no extrapolation
+    # outside the grid no extrapolation: the least solution within the budgets (rod1 0.2 at (4000, 100))
+    assert table.least("rod1", 5000.0, 100.0) == pytest.approx(0.2, rel=1e-15)
+    assert table.least("rod1", 900.0, 100.0) is None  # nothing within, outside the grid
+    # never above a solution within the budgets: a solution at (1500, 100) with rod1 0.1 becomes the node value
+    # at (4000, 100); below 1500 the interpolation holds, from 1500 on the solution itself undercuts it
+    low = BoundTable(
+        20.0,
+        "IAE",
+        table.budgets1,
+        table.budgets2,
+        [*table.solutions[:3], _solution((1500.0, 100.0), (0.1, 0.5), weights=alone1)],
+    )
+    assert low.least("rod1", 1400.0, 100.0) == pytest.approx(
+        0.8 ** (1 - np.log(1.4) / np.log(4)) * 0.1 ** (np.log(1.4) / np.log(4)), rel=1e-12
+    )
+    assert low.least("rod1", 1500.0, 100.0) == pytest.approx(0.1, rel=1e-15)
     with pytest.raises(ValueError, match="what must be"):
         table.node_values("rod3")
 
@@ -114,6 +129,9 @@ def test_held_torque_holds_each_torque_for_its_period() -> None:
 
 # ---------------------------------------------------------------------- the bound, solved (CasADi)
 HORIZON = 2.0
+#: The receding horizon's energy prices in its test (IAE per N^2 m^2 s): over 2 s their runs spend (132, 41),
+#: (506, 89) and (1067, 303); every controller here but FSW spends more than one of them on both joints.
+RH_PRICES = [(1e-3, 1e-3), (1e-4, 1e-3), (1e-4, 1e-4)]
 
 
 @pytest.fixture(scope="module")
@@ -140,6 +158,14 @@ def problem():  # type: ignore[no-untyped-def]
     from afsmc_gym.paper.bound import BoundProblem
 
     return BoundProblem(HORIZON, "IAE")
+
+
+@pytest.fixture(scope="module")
+def problem_itae():  # type: ignore[no-untyped-def]
+    pytest.importorskip("casadi", reason="the clairvoyant bound needs the extra [mpc] (casadi)")
+    from afsmc_gym.paper.bound import BoundProblem
+
+    return BoundProblem(HORIZON, "ITAE")
 
 
 def test_short_bound_converges_and_the_env_reproduces_it(problem) -> None:  # type: ignore[no-untyped-def]
@@ -175,6 +201,33 @@ def test_no_controller_lies_below_the_bound_at_its_energy(problem, controllers_2
             assert sj.env[j]["IAE"] < ind[j]["IAE"], (name, j, sj.env[j]["IAE"], ind[j]["IAE"])
 
 
+def test_itae_objective_is_the_time_weighted_trapezoid(problem, problem_itae) -> None:  # type: ignore[no-untyped-def]
+    sol = problem_itae.solve((2000.0, 300.0), (1.0, 1.0))
+    assert sol.status == "Solve_Succeeded", sol.status
+    assert sol.index == "ITAE" and sol.within_budgets()
+    for j in ("rod1", "rod2"):
+        # the NLP samples |e| every 10 ms, the env every 1 ms: they agree to 1e-4 (measured 2e-5 on this problem)
+        assert sol.env[j]["ITAE"] == pytest.approx(sol.predicted[j]["ITAE"], abs=1e-4)
+    other = problem.solve((2000.0, 300.0), (1.0, 1.0))
+
+    def total(s: object, i: str) -> float:
+        return s.env["rod1"][i] + s.env["rod2"][i]  # type: ignore[attr-defined]
+
+    # the ITAE optimum has the lower ITAE sum, the IAE optimum of the same budgets the lower IAE sum
+    assert total(sol, "ITAE") < total(other, "ITAE")
+    assert total(sol, "IAE") > total(other, "IAE")
+
+
+def test_no_controller_lies_below_the_itae_bound_at_its_energy(problem_itae, controllers_2s) -> None:  # type: ignore[no-untyped-def]
+    for name, ind in controllers_2s.items():
+        budgets = (ind["rod1"]["ISV"], ind["rod2"]["ISV"])
+        sol = problem_itae.solve(budgets, (1.0, 1.0))
+        assert sol.converged, (name, sol.status)
+        assert sol.within_budgets(), name
+        bound = sol.env["rod1"]["ITAE"] + sol.env["rod2"]["ITAE"]
+        assert bound < ind["rod1"]["ITAE"] + ind["rod2"]["ITAE"], (name, bound, ind)
+
+
 def test_bad_budgets_raise(problem) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ValueError, match="budgets"):
         problem.solve((2000.0,), (1.0, 1.0))
@@ -182,6 +235,56 @@ def test_bad_budgets_raise(problem) -> None:  # type: ignore[no-untyped-def]
         problem.solve((2000.0, -1.0), (1.0, 1.0))
     with pytest.raises(ValueError, match="weights must not both be 0"):
         problem.solve((2000.0, 300.0), (0.0, 0.0))
+
+
+def test_point_floor_is_the_least_point_within_the_energy() -> None:
+    floor = PointFloor.from_receding(
+        {
+            "solutions": [
+                {"weights": [1.0, 1.0], "env": {"100": _solution((1000.0, 200.0), (0.5, 0.2))["env"]}},
+                {"weights": [1.0, 1.0], "env": {"100": _solution((3000.0, 300.0), (0.3, 0.1))["env"]}},
+                {"weights": [1.0, 1.0], "env": {"20": _solution((900.0, 100.0), (0.01, 0.01))["env"]}},  # not 100
+            ]
+        },
+        "100",
+    )
+    assert len(floor.solutions) == 2
+    assert floor.least("sum", 1000.0, 200.0) == pytest.approx(0.7, rel=1e-15)
+    assert floor.least("sum", 2999.0, 1e6) == pytest.approx(0.7, rel=1e-15)  # the second is over its ISV_1
+    assert floor.least("rod1", 5000.0, 400.0) == pytest.approx(0.3, rel=1e-15)
+    assert floor.least("sum", 999.0, 1e6) is None  # no point within: no floor, no ratio
+    with pytest.raises(ValueError, match="what must be"):
+        floor.least("rod3", 1.0, 1.0)
+
+
+def test_receding_horizon_plays_on_the_env_and_no_controller_lies_below_it(controllers_2s) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("casadi", reason="the clairvoyant receding horizon needs the extra [mpc] (casadi)")
+    from afsmc_gym.paper.bound import RecedingHorizon
+
+    rh = RecedingHorizon(HORIZON, window=1.0, apply=0.5)
+    runs = [rh.run(rho, (1.0, 1.0)) for rho in RH_PRICES]
+    for sol in runs:
+        assert sol.converged, sol.status_counts()
+        assert len(sol.statuses) == 4  # 2 s in steps of 0.5 s
+        assert np.all(np.abs(sol.u) <= 100.0)
+        (env,) = sol.env.values()
+        # the replay of the torques played scores exactly what the env reported while the receding horizon played
+        for j in ("rod1", "rod2"):
+            for i in ("IAE", "ITAE", "ISV"):
+                assert env[j][i] == sol.played[j][i], (j, i)
+    # the floor as the front reads it: the least IAE of the runs within a controller's ISV on both joints
+    floor = PointFloor.from_receding({"solutions": [r.to_dict() for r in runs]}, "2")
+    compared = 0
+    for name, ind in controllers_2s.items():
+        least = floor.least("sum", ind["rod1"]["ISV"], ind["rod2"]["ISV"])
+        if least is not None:
+            compared += 1
+            assert ind["rod1"]["IAE"] + ind["rod2"]["IAE"] > least, (name, least, ind)
+    assert compared >= 4, compared  # measured: CSW, VUFSW, VUFSW-fit, PD, CTC (FSW spends less than every run)
+    with pytest.raises(ValueError, match="apply"):
+        RecedingHorizon(HORIZON, window=0.5, apply=1.0)
+    with pytest.raises(ValueError, match="prices"):
+        rh.run((1e-3,), (1.0, 1.0))
 
 
 # ---------------------------------------------------------------------- the front's analysis on synthetic points
@@ -212,16 +315,18 @@ def test_front_analysis_dominance_and_distance_to_the_bound() -> None:
         pt("B", "controller", (0.5, 0.3), (1000.0, 100.0)),  # dominated by A
         pt("C", "agent", (0.1, 0.1), (4000.0, 400.0)),
         pt("O", "oracle", (0.01, 0.01), (1000.0, 100.0)),  # not an entry: never dominates, never ranked
-        pt("X", "agent", (0.3, 0.3), (9000.0, 100.0)),  # outside the bound's grid
+        pt("X", "agent", (0.3, 0.3), (9000.0, 100.0)),  # outside the bound's grid: the solutions within it
+        pt("Y", "agent", (0.5, 0.6), (900.0, 100.0)),  # outside, and no solution within it
     ]
     rows = {r["name"]: r for r in analyse(points, {("20", "IAE"): table})["20"]}
-    assert [rows[n]["dominated"] for n in "ABCX"] == [False, True, False, False]
+    assert [rows[n]["dominated"] for n in "ABCXY"] == [False, True, False, False, False]
     assert rows["O"]["dominated"] is None
     assert rows["A"]["ratio_to_bound"]["rod1"] == pytest.approx(0.4 / 0.2, rel=1e-12)
     assert rows["A"]["ratio_to_bound"]["rod2"] == pytest.approx(0.2 / 0.1, rel=1e-12)
     assert rows["A"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.34, rel=1e-12)
     assert rows["C"]["ratio_to_bound"]["rod2"] == pytest.approx(0.1 / 0.02, rel=1e-12)
-    assert rows["X"]["ratio_to_bound"]["sum"] is None
+    assert rows["X"]["ratio_to_bound"]["sum"] == pytest.approx(0.6 / 0.34, rel=1e-12)
+    assert rows["Y"]["ratio_to_bound"]["sum"] is None
     assert best_at(list(rows.values()), (1000.0, 100.0))["name"] == "A"  # the oracle is left out
     with pytest.raises(ValueError, match="no point within"):
         best_at(list(rows.values()), (10.0, 10.0))
@@ -239,3 +344,25 @@ def test_the_package_imports_without_casadi_and_names_the_extra(monkeypatch: pyt
         bound.require_casadi()
     with pytest.raises(ImportError, match=r"\[mpc\]"):
         bound.BoundProblem(2.0)
+
+
+def test_no_committed_point_lies_below_the_committed_floor() -> None:
+    """The committed front (docs/front/front.json's points) against the committed bound (docs/front/bound.json):
+    every fair point's IAE (per joint and summed) at 20 s and 100 s, and its ITAE at 20 s, is at or above the
+    floor at its energy wherever the floor has a value, and the 20 s and 100 s floors have a value for most
+    points (the comparison is not empty)."""
+    from pathlib import Path
+
+    from afsmc_gym.paper.bound import load_bound
+    from afsmc_gym.paper.front import _load_points, analyse
+
+    docs = Path(__file__).resolve().parents[2] / "docs" / "front"
+    analysis = analyse(_load_points(docs / "front.json"), load_bound(docs / "bound.json"))
+    for h, keys in (("20", ("ratio_to_bound", "ratio_to_bound_ITAE")), ("100", ("ratio_to_bound",))):
+        rows = [r for r in analysis[h] if r["kind"] != "oracle"]
+        placed = [r for r in rows if r["ratio_to_bound"]["sum"] is not None]
+        assert len(placed) >= len(rows) // 2, (h, len(placed), len(rows))
+        for r in rows:
+            for key in keys:
+                for what, v in r[key].items():
+                    assert v is None or v >= 1.0, (h, key, r["name"], what, v)

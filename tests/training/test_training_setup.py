@@ -31,7 +31,7 @@ from baselines.report import (
     targets,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _wrapped(**kw: object) -> TrackingTraining:

@@ -26,7 +26,7 @@ from afsmc_gym.leaderboard.protocol import (
 from afsmc_gym.leaderboard.runner import Outcome, run_agent, run_controllers
 from afsmc_gym.leaderboard.score import score
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 # ---------------------------------------------------------------------- protocol
@@ -187,6 +187,93 @@ def test_batched_runner_equals_the_wrappers_bit_for_bit() -> None:
         assert_array_equal(a.iae, b.iae)
         assert_array_equal(a.isv, b.isv)
     assert batched.outcomes[1].iae != batched.outcomes[0].iae
+
+
+class _Raises:
+    """A policy that raises ``RuntimeError("QP failed")`` at its call ``at`` (0-based) of an episode, when
+    ``armed``; otherwise it is the policy it wraps."""
+
+    def __init__(self, policy: Any, at: int, armed: bool) -> None:
+        self.policy, self.at, self.armed, self.calls = policy, at, armed, 0
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        if episode_start is not None and np.all(episode_start):
+            self.calls = 0
+        if self.armed and self.calls == self.at:
+            raise RuntimeError("QP failed")
+        self.calls += 1
+        return self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def _fault_points() -> tuple[Protocol, list[Point]]:
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+    keep = [pts[0], next(p for p in pts if p.group == "torque_noise" and p.value > 0)]
+    keep.append(next(p for p in pts if p.group == "action_delay" and p.value > 0))
+    return proto, keep
+
+
+def test_a_batched_controller_that_raises_fails_only_the_point_that_raised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A controller's exception on one point is that point's failure with its message: the batch is run again one
+    point at a time, the other points keep their numbers bit for bit, the other controllers are untouched."""
+    import afsmc_gym.controllers as controllers
+
+    proto, pts = _fault_points()
+    clean = run_controllers(["CSW", "PD"], pts, proto)
+    real = controllers.make_controller
+    alone: list[int] = []
+
+    def make(name: str, config: Any = None, **kw: Any) -> Any:
+        ctrl = real(name, config, **kw)
+        if name != "PD":
+            return ctrl
+        if kw.get("num_envs") == 1:  # the points run again alone, in order: the second one raises at call 7
+            alone.append(1)
+            return _Raises(ctrl, at=7, armed=len(alone) == 2)
+        return _Raises(ctrl, at=3, armed=True)  # the batch raises at call 3
+
+    monkeypatch.setattr(controllers, "make_controller", make)
+    got = run_controllers(["CSW", "PD"], pts, proto)
+    assert len(alone) == len(pts)
+    assert [o.to_dict() for o in got["CSW"].outcomes] == [o.to_dict() for o in clean["CSW"].outcomes]
+    bad = got["PD"].outcomes[1]
+    assert bad.diverged and bad.error == "RuntimeError: QP failed"
+    assert bad.diverged_at == pytest.approx(7 * proto.controller_period, abs=1e-15)
+    assert not bad.success(proto.criterion.threshold) and proto.criterion.credit(True, bad.tail_error) == 0.0
+    for i in (0, 2):
+        assert got["PD"].outcomes[i].to_dict() == clean["PD"].outcomes[i].to_dict()
+        assert not got["PD"].outcomes[i].error
+    assert got["PD"].meta["rerun_alone"] == "RuntimeError: QP failed"
+    # the record: written with the message, read back with it; a run without an exception writes no "error"
+    assert Outcome.from_dict(json.loads(json.dumps(bad.to_dict()))) == bad
+    assert "error" not in clean["PD"].outcomes[0].to_dict()
+
+
+def test_an_agent_that_raises_fails_only_that_point() -> None:
+    """An agent's ``predict`` raising on a point ends that point as a failure naming the exception; the points
+    before and after run as without it."""
+    proto, pts = _fault_points()
+
+    class Faulty(_ControllerAgent):
+        episodes = 0
+
+        def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+            if episode_start is not None:
+                self.episodes += 1
+                self.k = 0
+            self.k += 1
+            if self.episodes == 2 and self.k == 12:
+                raise FloatingPointError("overflow in the solve")
+            return super().predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+    clean = run_agent(_ControllerAgent("PD"), pts, proto)
+    got = run_agent(Faulty("PD"), pts, proto)
+    bad = got.outcomes[1]
+    assert bad.diverged and bad.error == "FloatingPointError: overflow in the solve"
+    assert bad.diverged_at == pytest.approx(11 * proto.controller_period, abs=1e-12)
+    assert math.isnan(bad.iae[0]) and math.isnan(bad.tail_error[1])
+    for i in (0, 2):
+        assert got.outcomes[i].to_dict() == clean.outcomes[i].to_dict()
 
 
 def test_nominal_controllers_succeed_under_the_protocol() -> None:
@@ -576,6 +663,34 @@ def test_reference_rows_are_labelled_and_not_ranked(tmp_path: Path) -> None:
     assert back[2].entry.reference and "Rows marked *reference, not ranked* (ORACLE)" in (
         tmp_path / "leaderboard.md"
     ).read_text(encoding="utf-8")
+
+
+def test_a_point_ended_by_an_exception_is_listed_on_the_page(tmp_path: Path) -> None:
+    """The page lists every point a policy's exception ended, with the exception; the JSON keeps it per point; a
+    board without one has no such section."""
+    from afsmc_gym.leaderboard.board import BoardRow, errors_markdown, load_board, write_board
+    from afsmc_gym.leaderboard.entries import Entry
+    from afsmc_gym.leaderboard.runner import Outcomes, failed
+
+    proto = quick_protocol()
+    pts = evaluation_points(proto)
+    outs = [_ok(0.01) for _ in pts]
+    outs[4] = failed(0.25, "LinAlgError: Singular | matrix")
+    o = Outcomes(pts, outs, elapsed=1.0, cpu=1.0, meta={"cost": {"median_us": 1.0}})
+    rows = [BoardRow(Entry("NMPC", "controller", preset="NMPC"), score(pts, outs, proto), o, meta=dict(o.meta))]
+    table = errors_markdown(rows)
+    assert (
+        table.splitlines()[2]
+        == f"| NMPC | `{pts[4].group}` {pts[4].index} | 0.250 | LinAlgError: Singular \\| matrix |"
+    )
+    write_board(rows, proto, tmp_path, command="test", figure=False)
+    page = (tmp_path / "leaderboard.md").read_text(encoding="utf-8")
+    assert "## Points ended by an exception" in page and table in page
+    back = load_board(tmp_path, proto)
+    assert back[0].outcomes.outcomes[4].error == "LinAlgError: Singular | matrix"
+    assert back[0].score.overall == rows[0].score.overall < 1.0
+    clean = [BoardRow(rows[0].entry, score(pts, [_ok(0.01)] * len(pts), proto), Outcomes(pts, [_ok(0.01)] * len(pts)))]
+    assert errors_markdown(clean) == ""
 
 
 def test_oracle_entries_are_references_and_run_on_their_own_env() -> None:
