@@ -403,6 +403,7 @@ def test_the_run_folder_stays_inside_out(name: str, tmp_path: Path, capsys: pyte
 FINAL_CONFIGS = [
     ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_stable.yaml", "TD3-residual-fit"),
     ("td3", "vufsw", "baselines/tries/td3_residual_stable.yaml", "TD3-residual"),
+    ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_small.yaml", "TD3-residual-fit"),
     ("ppo", "vufsw-fit", "afsmc_gym/data/configs/ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
 ]
 

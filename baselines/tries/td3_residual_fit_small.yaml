@@ -1,0 +1,38 @@
+# Practitioner's try for residual TD3 on VUFSW-fit (issue 23): td3_residual_fit_stable.yaml with a five times smaller
+# residual scale, (4, 2) N*m, which bounds what a saturated actor can do.
+# Run: python -m baselines.train --algo td3 --residual vufsw-fit --config baselines/tries/td3_residual_fit_small.yaml --timesteps 8000 --seed 0 --out runs --name td3-residual-fit-small-s0
+algo: td3
+env_id: TwoLinkTrackingResidual-v0
+env_kwargs:
+  reward_weights: [1.0, 1.0e-4]
+residual:
+  base_controller: VUFSW-fit
+  residual_scale: [4.0, 2.0]
+  agent_period: 0.01
+  zero_init: true
+  actor_init_scale: null
+  observation: null
+  reward: null
+  base_warmup: 2000
+  base_warmup_noise: 0.1
+  critic_layer_norm: true
+actor_warmup: 2000
+obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
+n_timesteps: 2.0e+4
+eval_freq: 1000
+checkpoint_freq: 5000
+train_horizon: 5.0
+hyperparams:
+  learning_rate: 1.0e-4
+  buffer_size: 100000
+  batch_size: 256
+  learning_starts: 1000
+  tau: 0.005
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  policy_delay: 2
+  target_policy_noise: 0.1
+  target_noise_clip: 0.3
+  action_noise: {sigma: 0.05}
+  policy_kwargs: {net_arch: [64, 64]}
