@@ -850,11 +850,24 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             print(f"python -m baselines.report: error: {exc}", file=sys.stderr)
             return 2
+        sets = set()
+        for f in runs_csv:
+            mc = (
+                yaml.safe_load((f.parent / "config.yaml").read_text(encoding="utf-8"))
+                if (f.parent / "config.yaml").is_file()
+                else {}
+            )
+            sets.add(
+                f"seed {mc.get('seed')}, n = {(mc.get('monte_carlo') or {}).get('n')}"
+                + (f", agents on the first {mc['agent_monte_carlo']}" if mc.get("agent_monte_carlo") else "")
+            )
         text += (
             "\n### Monte Carlo: no residual agent diverges where its base does not\n\n"
             "The Monte-Carlo scenarios of `afsmc-gym robustness` (configs/robustness.yaml: perturbed plants, "
-            "payloads, disturbances, references, initial states and measurement noise, 20 s each) that each "
-            "agent ran, with its base controller on the same scenarios: "
+            "payloads, disturbances, references, initial states and measurement noise, 20 s each; here "
+            + "; ".join(sorted(sets))
+            + ": the scenarios are drawn for that n, so they are not the first ones of the default n = 1000) that "
+            "each agent ran, with its base controller on the same scenarios: "
             + (
                 "no agent diverges where its base does not."
                 if div_ok
