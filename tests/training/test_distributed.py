@@ -84,7 +84,8 @@ def test_distributed_trainings_run_as_ray_tasks(local_ray: RayExecutor, tmp_path
 
 def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     """One list of the benchmark's trainings (baselines/benchmark_jobs.txt) for both runners; each folder name says
-    what its arguments train (<algo>[-residual[-fit]]-s<seed>), as the reports read it."""
+    what its arguments train (<algo>[-residual[-fit]][-robust]-s<seed>, -robust for a config with randomised plants
+    and actuators), as the reports read it."""
     import re
 
     from baselines import distributed
@@ -94,7 +95,7 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     assert "benchmark_jobs.txt" in script and "--algo" not in script.split("JOBLIST=", 1)[1].split("\n", 1)[0]
     bench = distributed.benchmark()
     names = [n for n, _ in bench]
-    assert len(names) == len(set(names)) == 19
+    assert len(names) == len(set(names)) == 22
     # the committed agents are those trainings (the untrained TD3 residuals were dropped from both)
     assert set(names) == {p.name for p in (root / "baselines" / "trained").iterdir() if p.is_dir()}
     for name, line in bench:
@@ -103,6 +104,8 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
         seed = args[args.index("--seed") + 1]
         base = args[args.index("--residual") + 1] if "--residual" in args else None
         suffix = {None: "", "vufsw": "-residual", "vufsw-fit": "-residual-fit"}[base]
+        if "--config" in args and "robust" in Path(args[args.index("--config") + 1]).stem:
+            suffix += "-robust"
         assert name == f"{algo}{suffix}-s{seed}", (name, line)
         assert re.fullmatch(r"[a-z0-9-]+", name)
     todo = distributed.jobs("out", None)
