@@ -537,9 +537,10 @@ def base_crossover_table(curves: Mapping[str, Sequence[Curve]], table: Table, ho
 
 def divergence_table(runs_csv: Sequence[Path], group: str = "monte_carlo") -> tuple[str, bool]:
     """Markdown and verdict: per residual agent in the ``runs.csv`` files of ``afsmc-gym robustness`` (one row per
-    scenario and policy), on the scenarios of ``group`` that it ran, how many diverged, how many its base
-    controller diverged on, and how many it diverged on where its base did not. The verdict is whether that last
-    count is 0 for every agent. An agent whose base is missing from the same file raises ``ValueError``."""
+    scenario and policy), on the scenarios of ``group`` that it ran (not those ``skipped``), how many diverged,
+    how many its base controller diverged on, and how many it diverged on where its base did not. The verdict is
+    whether that last count is 0 for every agent. An agent whose base is missing from the same file raises
+    ``ValueError``."""
     status: dict[str, dict[str, str]] = defaultdict(dict)
     for path in runs_csv:
         with open(path, newline="", encoding="utf-8") as fh:
@@ -559,7 +560,7 @@ def divergence_table(runs_csv: Sequence[Path], group: str = "monte_carlo") -> tu
             raise ValueError(f"{name}: its base {base} has no {group!r} runs in {[str(p) for p in runs_csv]}")
         mine = status[name]
         ref = status[base]
-        ids = [sid for sid in mine if sid in ref]
+        ids = [sid for sid in mine if sid in ref and mine[sid] != "skipped"]  # only the scenarios it ran
         div = sum(mine[sid] == "diverged" for sid in ids)
         bdiv = sum(ref[sid] == "diverged" for sid in ids)
         worse = sum(mine[sid] == "diverged" and ref[sid] != "diverged" for sid in ids)
@@ -866,7 +867,7 @@ def main(argv: list[str] | None = None) -> int:
             "The Monte-Carlo scenarios of `afsmc-gym robustness` (configs/robustness.yaml: perturbed plants, "
             "payloads, disturbances, references, initial states and measurement noise, 20 s each; here "
             + "; ".join(sorted(sets))
-            + ": the scenarios are drawn for that n, so they are not the first ones of the default n = 1000) that "
+            + ": the scenarios are drawn for their n, so only those of n = 1000 are the default's) that "
             "each agent ran, with its base controller on the same scenarios: "
             + (
                 "no agent diverges where its base does not."

@@ -261,6 +261,9 @@ def test_the_divergence_table_counts_where_an_agent_diverges_and_its_base_does_n
         *[("monte_carlo", k, "SAC-residual-s0", "ok") for k in range(1, 4)],
         *[("monte_carlo", k, "VUFSW", "diverged") for k in range(1, 5)],
         ("monte_carlo", 1, "PPO-s0", "diverged"),  # a plain agent: no base, not in the table
+        # a scenario an agent did not run (afsmc-gym robustness --agent-monte-carlo): not counted for it
+        ("monte_carlo", 5, "PPO-residual-fit-s0", "skipped"),
+        ("monte_carlo", 5, "VUFSW-fit", "diverged"),
     ]
     path = tmp_path / "runs.csv"
     with open(path, "w", newline="", encoding="utf-8") as fh:
