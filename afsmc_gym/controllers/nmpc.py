@@ -48,11 +48,10 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from afsmc_gym.config import NMPCConfig
-from afsmc_gym.controllers.base import PolicyBase, check_observation
-from afsmc_gym.controllers.base import episode_starts as _episode_starts
+from afsmc_gym.controllers.base import PolicyBase
 from afsmc_gym.typing import FloatArray
 from afsmc_gym.validation import check_number
 
@@ -418,27 +417,11 @@ class NMPCController(PolicyBase):
         return self._d.copy()
 
     # ------------------------------------------------------------------ protocol
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """SB3 ``PolicyPredictor.predict``: actions for a ``(14,)`` or ``(N, 14)`` observation; a solve every
+    def _control(self, obs: FloatArray, starts: NDArray[np.bool_] | None) -> FloatArray:
+        """One control step (``predict``/``act`` of :class:`PolicyBase`) on ``(N, 14)`` observations: a solve every
         ``hold`` calls per env, the held torque in between."""
-        obs, single = check_observation(observation)
         n = obs.shape[0]
-        starts = _episode_starts(episode_start, n)
-        if self._num_envs is None or (n != self._num_envs and starts is not None and bool(starts.all())):
-            self._allocate(n)
-        elif n != self._num_envs:
-            raise ValueError(
-                f"NMPCController holds state for {self._num_envs} env(s) but got {n} observation(s); "
-                "call reset(num_envs=...) to change the batch size"
-            )
-        if starts is not None and starts.any():
-            self.reset_envs(starts)
+        self._batch(n, starts)
         if not np.isfinite(obs).all():
             raise ValueError(
                 f"the observation must be finite; non-finite entries at {np.argwhere(~np.isfinite(obs)).tolist()[:10]}"
@@ -448,13 +431,7 @@ class NMPCController(PolicyBase):
         u = self._u.copy()
         if self.history is not None:
             self.history.append({"u": u, "d_hat": self._d.copy()})
-        return (u[0] if single else u), None
-
-    def act(self, obs: ArrayLike) -> FloatArray:
-        """The torque for a ``(14,)`` observation or an ``(N, 14)`` batch."""
-        return self.predict(np.asarray(obs, dtype=np.float64))[0]
-
-    __call__ = act
+        return u
 
     def _observe(self, i: int, o: FloatArray) -> None:
         """The disturbance observer's step: the law of :mod:`afsmc_gym.kernels.references`' CTC, in Python floats
