@@ -24,9 +24,11 @@ from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
+from . import residual as rd
 from .config import TrainConfig, load_train_config
 from .envs import make_agent_env
-from .spec import AGENT_SPEC_FILE, agent_spec, check_env_matches, read_agent_spec, write_agent_spec
+from .residual import actor_output_layers
+from .spec import AGENT_SPEC_FILE, agent_name, agent_spec, check_env_matches, read_agent_spec, write_agent_spec
 
 __all__ = [
     "AGENT_SPEC_FILE",
@@ -121,24 +123,6 @@ def _hyperparam_number(key: str, value: Any, *, whole: bool) -> Any:
     return value
 
 
-def actor_output_layers(model: BaseAlgorithm) -> list[torch.nn.Linear]:
-    """The actor's output layer(s) of the mean action: SAC ``actor.mu``, TD3 the last ``Linear`` of ``actor.mu``,
-    PPO ``action_net``."""
-    policy: Any = model.policy
-    if isinstance(model, SAC):
-        layers = [policy.actor.mu]
-    elif isinstance(model, TD3):
-        layers = [m for m in policy.actor.mu if isinstance(m, torch.nn.Linear)][-1:]
-    elif isinstance(model, PPO):
-        layers = [policy.action_net]
-    else:
-        raise ValueError(f"no known actor output layer for {type(model).__name__}")
-    for layer in layers:
-        if not isinstance(layer, torch.nn.Linear):
-            raise ValueError(f"expected a Linear actor output layer, got {layer!r}")
-    return layers
-
-
 def zero_last_actor_layer(model: BaseAlgorithm) -> None:
     """Zero the weights and bias of the actor's output layer (mean action), so the policy outputs exactly 0.
 
@@ -160,8 +144,6 @@ def build_model(
     config: TrainConfig, env: gym.Env[Any, Any], seed: int, tensorboard_log: str | None = None
 ) -> BaseAlgorithm:
     """A fresh SB3 model for ``config`` on ``env`` (seeded), with the residual zeroed if configured."""
-    from . import residual_design as rd
-
     cls: type[BaseAlgorithm] = ALGOS[config.algo]
     policy: str | type[BasePolicy] = "MlpPolicy"
     res = config.residual
@@ -294,8 +276,7 @@ def load_agent(path: str | Path, env: gym.Env[Any, Any] | None = None) -> Loaded
                 f"({config.env_id}) has shape {want.shape}"
             )
     own_env.close()
-    seed = run.get("seed")
-    name = str(run.get("name") or f"{config.label()}-s{seed}")
+    name = agent_name(config, run)
     spec = agent_spec(config, name)
     spec_path = config_path.parent / AGENT_SPEC_FILE
     if spec_path.is_file():

@@ -97,6 +97,10 @@ def _reward(where: str, value: Any) -> dict[str, Any] | None:
         raise ValueError(str(exc)) from None
 
 
+#: The env keyword arguments a config may set for its training envs alone (``train_env_kwargs``).
+TRAIN_ONLY_ENV_KWARGS = ("init_noise", "param_noise")
+
+
 @dataclass(frozen=True)
 class ResidualSettings:
     """How the residual env wraps the base controller (see ``TwoLinkTrackingResidualEnv``)."""
@@ -217,6 +221,11 @@ class TrainConfig:
     #: N*m, ``torque_tau`` s, ``q_noise`` rad, ``dq_noise`` rad/s, ``torque_noise_interval`` s) drawn per episode,
     #: and ``param_noise`` (the env's relative plant randomisation). Scoring never sees it.
     actuator: dict[str, Any] | None = None
+    #: Keyword arguments of the env for the training envs only, among :data:`TRAIN_ONLY_ENV_KWARGS`: ``init_noise``
+    #: (rad, rad/s: a uniform draw added to each component of the initial state per episode, randomised initial
+    #: errors) and ``param_noise`` (the env's relative plant randomisation). The periodic paper-scenario evaluation
+    #: that picks ``best_model.zip``, the agent spec (``agent.json``) and scoring never see them.
+    train_env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.algo not in ALGO_NAMES:
@@ -230,6 +239,21 @@ class TrainConfig:
             )
         if "horizon" in self.env_kwargs:
             raise ValueError("env_kwargs must not set horizon: it is set by train_horizon and by the scorer")
+        unknown = [k for k in self.train_env_kwargs if k not in TRAIN_ONLY_ENV_KWARGS]
+        if unknown:
+            raise ValueError(
+                f"train_env_kwargs: unknown key(s) {unknown}; valid keys are {list(TRAIN_ONLY_ENV_KWARGS)}"
+            )
+        for key, value in self.train_env_kwargs.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) < math.inf:
+                raise ValueError(f"train_env_kwargs.{key} must be a finite number >= 0, got {value!r}")
+            if key in self.env_kwargs:
+                raise ValueError(
+                    f"train_env_kwargs.{key}={value!r} and env_kwargs.{key}={self.env_kwargs[key]!r}: set it in one "
+                    "place (env_kwargs: every env, the evaluation's too; train_env_kwargs: the training envs only)"
+                )
+        if "param_noise" in self.train_env_kwargs and self.actuator and "param_noise" in self.actuator:
+            raise ValueError("param_noise is set in both train_env_kwargs and actuator: set it in one place")
         if self.training is not None and self.residual is not None:
             raise ValueError("a training section is for plain agents; a residual agent trains on the index reward")
         res = self.residual
@@ -286,7 +310,8 @@ class TrainConfig:
         residual = d.get("residual")
         env_kwargs = d.get("env_kwargs") or {}
         hyper = d.get("hyperparams") or {}
-        for key, val in (("env_kwargs", env_kwargs), ("hyperparams", hyper)):
+        train_kwargs = d.get("train_env_kwargs") or {}
+        for key, val in (("env_kwargs", env_kwargs), ("hyperparams", hyper), ("train_env_kwargs", train_kwargs)):
             if not isinstance(val, Mapping):
                 raise ValueError(f"{where}.{key} must be a mapping, got {val!r}")
         training = d.get("training")
@@ -333,6 +358,7 @@ class TrainConfig:
                 ),
                 hyperparams=dict(hyper),
                 actuator=None if actuator is None else dict(actuator),
+                train_env_kwargs=dict(train_kwargs),
             )
         except ValueError as exc:
             msg = str(exc)

@@ -49,8 +49,10 @@ def env_kwargs_of(config: TrainConfig) -> dict[str, Any]:
     return kwargs
 
 
-def _env_kwargs(config: TrainConfig, horizon: float | None) -> dict[str, Any]:
+def _env_kwargs(config: TrainConfig, horizon: float | None, *, training: bool = False) -> dict[str, Any]:
     kwargs = env_kwargs_of(config)
+    if training:
+        kwargs.update(config.train_env_kwargs)  # training envs only: never the evaluation's or the scorer's
     kwargs["horizon"] = float(config.train_horizon if horizon is None else horizon)
     return kwargs
 
@@ -92,9 +94,9 @@ def make_training_vec_env(config: TrainConfig, seed: int) -> VecEnv:
         num_envs=config.n_envs,
         vectorization_mode="vector_entry_point",
         autoreset_mode=AutoresetMode.SAME_STEP,
-        **_env_kwargs(config, config.train_horizon),
+        **_env_kwargs(config, config.train_horizon, training=True),
     )
-    from .residual_design import wrap_training_vec_env
+    from .residual import wrap_training_vec_env
 
     env = VecMonitor(wrap_training_vec_env(VectorEnvAdapter(venv, config.obs_scale), config))
     env.seed(seed)
@@ -108,11 +110,11 @@ def make_agent_env(config: TrainConfig, horizon: float | None = None, *, trainin
     (:class:`afsmc_gym.wrappers.TrackingTraining`, between the action rescaling and the observation scaling) when
     it has one: the env the agent is trained on. Scoring always uses ``training=False``: the paper's scenario.
     """
-    kwargs = _env_kwargs(config, horizon)
+    kwargs = _env_kwargs(config, horizon, training=training)
     actuator = dict(config.actuator or {}) if training else {}
     if "param_noise" in actuator:
         kwargs["param_noise"] = float(actuator.pop("param_noise"))
-    from .residual_design import wrap_agent_env
+    from .residual import wrap_agent_env
 
     env: gym.Env[Any, Any] = gym.make(config.env_id, **kwargs)
     env = wrap_agent_env(env, config, training=training, stage="plant")  # the residual's training reward

@@ -243,23 +243,37 @@ def check_env_matches(spec: Mapping[str, Any], env: gym.Env[Any, Any], where: st
         )
 
 
+def agent_name(config: TrainConfig, run: Mapping[str, Any]) -> str:
+    """A trained agent's name: its config's ``run.name``, else ``<label>-s<seed>``."""
+    return str(run.get("name") or f"{config.label()}-s{run.get('seed')}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m baselines.spec RUN_FOLDER ...``: write (or rewrite) ``agent.json`` in each run folder from its
-    ``config.yaml`` (the name from its ``run`` section), for agents trained before the training command wrote it."""
+    ``config.yaml`` (the name from its ``run`` section), for agents trained before the training command wrote it.
+    The model itself is checked against the spec when it is loaded (:func:`baselines.agents.load_agent`)."""
     import argparse
     import sys
 
-    from .agents import load_agent
+    import yaml
+
+    from .config import load_train_config
 
     p = argparse.ArgumentParser(prog="python -m baselines.spec", description=main.__doc__)
     p.add_argument("folders", nargs="+", help="run folders (best_model.zip and config.yaml inside)")
     args = p.parse_args(argv)
     for folder in args.folders:
         try:
-            spec_file = Path(folder) / AGENT_SPEC_FILE
-            spec_file.unlink(missing_ok=True)  # rewritten from the config: a stale one must not block the load
-            agent = load_agent(folder)
-            print(write_agent_spec(folder, agent.config, agent.name))
+            root = Path(folder)
+            for needed in ("best_model.zip", "config.yaml"):
+                if not (root / needed).is_file():
+                    raise FileNotFoundError(f"{root / needed}: not found (expected a run folder)")
+            config_path = root / "config.yaml"
+            config = load_train_config(config_path)
+            raw = yaml.safe_load(config_path.read_text(encoding="utf-8"))
+            run = dict(raw.get("run") or {}) if isinstance(raw, dict) else {}
+            (root / AGENT_SPEC_FILE).unlink(missing_ok=True)
+            print(write_agent_spec(root, config, agent_name(config, run)))
         except (ValueError, FileNotFoundError) as exc:
             print(f"python -m baselines.spec: error: {exc}", file=sys.stderr)
             return 2

@@ -52,8 +52,8 @@ def module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def modules() -> dict[str, Path]:
-    found = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+def modules(package: Path = PACKAGE) -> dict[str, Path]:
+    found = {module_name(p): p for p in sorted(package.rglob("*.py"))}
     return {
         name: p
         for name, p in found.items()
@@ -78,16 +78,17 @@ def _imports(tree: ast.AST, own: str, is_package: bool) -> Iterator[tuple[str, l
             yield mod, [a.name for a in node.names]
 
 
-def import_graph() -> dict[str, set[str]]:
+def import_graph(package: Path = PACKAGE) -> dict[str, set[str]]:
     """Module -> the package's modules it imports (``from pkg import sub`` counts as importing ``pkg.sub``)."""
-    known = modules()
-    everything = {module_name(p) for p in PACKAGE.rglob("*.py")}
+    known = modules(package)
+    everything = {module_name(p) for p in package.rglob("*.py")}
+    top = package.name
     graph: dict[str, set[str]] = {}
     for name, path in known.items():
         tree = ast.parse(path.read_text(), filename=str(path))
         edges: set[str] = set()
         for mod, names in _imports(tree, name, path.name == "__init__.py"):
-            if not (mod == "afsmc_gym" or mod.startswith("afsmc_gym.")):
+            if not (mod == top or mod.startswith(top + ".")):
                 continue
             subs = [f"{mod}.{n}" for n in names if f"{mod}.{n}" in everything]
             edges.update(subs if subs and len(subs) == len(names) else [mod, *subs])
@@ -169,6 +170,43 @@ def test_arrows_point_down_the_layers() -> None:
             if dep_level > level:
                 upward.append(f"{mod} ({group}) -> {dep} ({dep_group})")
     assert upward == [], "imports that run up a layer:\n" + "\n".join(upward)
+
+
+#: The training package's layers, bottom up: the residual-RL options under the envs and agents that apply them,
+#: the agent spec under the agents, the apps (training, report) above, the design study and the Ray runner on top.
+TRAINING = ROOT / "baselines"
+TRAINING_LAYERS: dict[str, int] = {
+    "baselines.config": 0,
+    "baselines.vec_env": 0,
+    "baselines.guard": 0,
+    "baselines.scoring": 0,
+    "baselines.residual": 1,
+    "baselines.envs": 2,
+    "baselines.spec": 3,
+    "baselines.agents": 4,
+    "baselines.train": 5,
+    "baselines.report": 5,
+    "baselines.residual_design": 6,
+    "baselines.distributed": 6,
+    "baselines": 7,
+}
+
+
+def test_the_training_package_has_no_import_cycles() -> None:
+    cycles = find_cycles(import_graph(TRAINING))
+    assert cycles == [], f"import cycles in baselines/: {cycles}"
+
+
+def test_the_training_package_arrows_point_down() -> None:
+    graph = import_graph(TRAINING)
+    assert set(graph) == set(TRAINING_LAYERS), f"modules without a layer: {sorted(set(graph) ^ set(TRAINING_LAYERS))}"
+    upward = [
+        f"{mod} -> {dep}"
+        for mod, deps in sorted(graph.items())
+        for dep in sorted(deps)
+        if TRAINING_LAYERS[dep] > TRAINING_LAYERS[mod]
+    ]
+    assert upward == [], "imports that run up a layer in baselines/:\n" + "\n".join(upward)
 
 
 def test_no_app_imports_another_app() -> None:
