@@ -74,6 +74,8 @@ HORIZONS = ("20", "100")
 #: (``docs/reproducibility.md``). Each tolerance is about three times the largest measured move or more; groups not
 #: named take :data:`DEFAULT_AGENT_TOLERANCE`. The controllers' rows are the same bits on every x86-64 machine and
 #: are held to 1e-9 (``afsmc_gym.paper.digits.TOLERANCE``).
+#: PPO-residual (the 2M-step agents on VUFSW, 5 ms): a re-run with ``MKL_CBWR=COMPATIBLE`` moves them by at most
+#: 1.5e-8, within the default tolerance.
 #: PPO-residual-fit-robust (the same algorithm, base, network and agent period as PPO-residual-fit) takes
 #: PPO-residual-fit's tolerance; its own move across machines was not measured.
 AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005, "PPO-residual-fit-robust": 0.005}
@@ -829,8 +831,8 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(table, paper_table(), meta)
     text += (
         "\n### Crossover: how much data RL needs to beat the controllers\n\n"
-        "The env steps (agent steps at the config's agent period, 10 ms, or 5 ms for the residual PPO on "
-        "VUFSW-fit; summed over parallel envs) and the wall time of training on this "
+        "The env steps (agent steps at the config's agent period, 10 ms, or 5 ms for the residual PPO agents "
+        "on both bases; summed over parallel envs) and the wall time of training on this "
         "machine (two trainings at a time on 2 cores, one torch thread each) at which the seed mean of the periodic "
         "20 s paper-scenario evaluation first has a lower IAE than the controller on both joints. The periodic "
         "evaluation scores the policy of that moment, not the selected best model.\n\n"

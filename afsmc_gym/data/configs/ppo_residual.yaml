@@ -1,3 +1,6 @@
+# A lighter set-up of residual PPO on the published VUFSW (10 ms, residual scale (10, 5) N*m, energy weight 2e-4,
+# 150k steps), the default of `python -m baselines.train --algo ppo --residual vufsw`. The committed PPO-residual
+# agents were trained with ppo_residual_w2e5.yaml (baselines/benchmark_jobs.txt).
 # Residual PPO on top of VUFSW; env and residual as in sac_residual.yaml.
 algo: ppo
 env_id: TwoLinkTrackingResidual-v0

@@ -3,14 +3,20 @@ env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
   reward_weights:
   - 1.0
-  - 0.0002
+  - 2.5e-05
 residual:
   base_controller: VUFSW
   residual_scale:
+  - 20.0
   - 10.0
-  - 5.0
-  agent_period: 0.01
+  agent_period: 0.005
   zero_init: true
+  actor_init_scale: null
+  observation: null
+  reward: null
+  base_warmup: 0
+  base_warmup_noise: 0.1
+  critic_layer_norm: false
 obs_scale:
 - 0.1
 - 0.1
@@ -24,10 +30,10 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 150000
-eval_freq: 10000
-checkpoint_freq: 50000
-train_horizon: 20.0
+n_timesteps: 2000000
+eval_freq: 40000
+checkpoint_freq: 250000
+train_horizon: 5.0
 n_envs: 8
 training: null
 eval_horizon: 20.0
@@ -35,11 +41,11 @@ n_val_episodes: 3
 actor_warmup: 0
 hyperparams:
   learning_rate: 0.0003
-  n_steps: 256
-  batch_size: 128
+  n_steps: 512
+  batch_size: 256
   n_epochs: 10
-  gamma: 0.98
-  gae_lambda: 0.95
+  gamma: 0.99
+  gae_lambda: 0.975
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
@@ -47,19 +53,23 @@ hyperparams:
     - 64
     - 64
     log_std_init: -1.0
+actuator: null
 run:
   name: PPO-residual-s0
   run_name: ppo-residual-s0
   seed: 0
-  timesteps: 150000
-  command: python -m baselines.train --algo ppo --residual vufsw --seed 0 --name ppo-residual-s0
-    --out /work/bench/runs/benchmark --no-progress
+  timesteps: 2002944
+  training_env: TwoLinkTrackingResidual-v0
+  command: python -m baselines.train --algo ppo --residual vufsw --config afsmc_gym/data/configs/ppo_residual_w2e5.yaml
+    --seed 0 --name ppo-residual-s0 --out runs/final --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-15T06:56:19+0000
-  wall_time_s: 276.7
-  finished: 2026-12-15T07:00:59+0000
+  started: 2026-12-25T05:07:18+0000
+  timesteps_requested: 2000000
+  status: finished
+  wall_time_s: 2010.3
+  finished: 2026-12-25T05:40:51+0000

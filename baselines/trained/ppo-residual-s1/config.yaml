@@ -3,13 +3,13 @@ env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
   reward_weights:
   - 1.0
-  - 0.0002
+  - 2.5e-05
 residual:
   base_controller: VUFSW
   residual_scale:
+  - 20.0
   - 10.0
-  - 5.0
-  agent_period: 0.01
+  agent_period: 0.005
   zero_init: true
   actor_init_scale: null
   observation: null
@@ -30,10 +30,10 @@ obs_scale:
 - 1.0
 - 1.0
 - 1.0
-n_timesteps: 150000
-eval_freq: 10000
-checkpoint_freq: 50000
-train_horizon: 20.0
+n_timesteps: 2000000
+eval_freq: 40000
+checkpoint_freq: 250000
+train_horizon: 5.0
 n_envs: 8
 training: null
 eval_horizon: 20.0
@@ -41,11 +41,11 @@ n_val_episodes: 3
 actor_warmup: 0
 hyperparams:
   learning_rate: 0.0003
-  n_steps: 256
-  batch_size: 128
+  n_steps: 512
+  batch_size: 256
   n_epochs: 10
-  gamma: 0.98
-  gae_lambda: 0.95
+  gamma: 0.99
+  gae_lambda: 0.975
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
@@ -54,22 +54,23 @@ hyperparams:
     - 64
     log_std_init: -1.0
 actuator: null
+train_env_kwargs: {}
 run:
   name: PPO-residual-s1
   run_name: ppo-residual-s1
   seed: 1
-  timesteps: 151552
+  timesteps: 2002944
   training_env: TwoLinkTrackingResidual-v0
-  command: python -m baselines.train --algo ppo --residual vufsw --seed 1 --name ppo-residual-s1
-    --out runs/final --no-progress
+  command: python -m baselines.train --algo ppo --residual vufsw --config afsmc_gym/data/configs/ppo_residual_w2e5.yaml
+    --seed 1 --name ppo-residual-s1 --out runs/final --no-progress
   versions:
     stable_baselines3: 2.9.2
     torch: 2.13.0+cpu
     gymnasium: 1.4.0
     numpy: 2.4.6
     python: 3.11.7
-  started: 2026-12-22T02:58:12+0000
-  timesteps_requested: 150000
+  started: 2026-12-25T05:33:21+0000
+  timesteps_requested: 2000000
   status: finished
-  wall_time_s: 310.1
-  finished: 2026-12-22T03:03:33+0000
+  wall_time_s: 1774.5
+  finished: 2026-12-25T06:03:00+0000
