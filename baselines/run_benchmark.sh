@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The benchmark run whose models are committed under baselines/trained/ (see baselines/trained/RESULTS.md):
-# plain PPO, SAC and TD3 x 3 seeds (the TrackingTraining set-up of configs/{ppo,sac,td3}.yaml); on the published
-# VUFSW (folders <algo>-residual-s<seed>) residual SAC x 3 seeds, PPO and TD3 x 1; on VUFSW-fit (folders
-# <algo>-residual-fit-s<seed>) residual SAC and PPO x 3 seeds, TD3 x 1. Two trainings at a time (2 CPU cores; torch uses one thread per training),
+# plain PPO, SAC and TD3 x 3 seeds (the TrackingTraining set-up of configs/{ppo,sac,td3}.yaml); residual SAC and PPO
+# x 3 seeds on the published VUFSW (folders <algo>-residual-s<seed>) and on VUFSW-fit (<algo>-residual-fit-s<seed>),
+# and the robust residual PPO on VUFSW-fit (no residual TD3: baselines/tries/README.md). Two trainings at a time (2 CPU
+# cores; torch uses one thread per training),
 # in the order of baselines/benchmark_jobs.txt (the most informative first), each training's log in <out>/logs/.
 # Usage: bash baselines/run_benchmark.sh [out_dir]      (default runs/benchmark)
 #        JOBS=2 PY=.venv/bin/python ONLY="ppo-s1 sac-s0" bash baselines/run_benchmark.sh runs/benchmark
