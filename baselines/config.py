@@ -97,6 +97,17 @@ def _reward(where: str, value: Any) -> dict[str, Any] | None:
         raise ValueError(str(exc)) from None
 
 
+def _joint_weights(where: str, value: Any) -> tuple[float, float]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (value, value)
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ValueError(f"{where} must be one number or two (one per joint), got {value!r}")
+    pair = (_number(where, value[0], positive=False), _number(where, value[1], positive=False))
+    if min(pair) < 0:
+        raise ValueError(f"{where} must be >= 0 on each joint, got {value!r}")
+    return pair
+
+
 #: The env keyword arguments a config may set for its training envs alone (``train_env_kwargs``).
 TRAIN_ONLY_ENV_KWARGS = ("init_noise", "param_noise")
 
@@ -131,6 +142,12 @@ class ResidualSettings:
     base_warmup_noise: float = 0.1
     #: SAC / TD3: a LayerNorm after every hidden layer of the critics (Q networks and their targets).
     critic_layer_norm: bool = False
+    #: Per-joint weights ``(p1, p2)`` of a penalty on the residual action, ``-(p1 a1^2 + p2 a2^2)`` added to every
+    #: agent step's reward (``a`` in [-1, 1] units, clipped), in training and in the periodic evaluation that picks
+    #: ``best_model.zip``; (0, 0): none. It keeps a deterministic actor off the bounds of its tanh.
+    action_penalty: tuple[float, float] = (0.0, 0.0)
+    #: Every agent step's reward (index or env reward, and the action penalty) multiplied by this factor (> 0).
+    reward_scale: float = 1.0
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any], where: str = "residual") -> ResidualSettings:
@@ -166,7 +183,14 @@ class ResidualSettings:
                 f"{where}.base_warmup_noise", d.get("base_warmup_noise", cls.base_warmup_noise), positive=False
             ),
             critic_layer_norm=bool(d.get("critic_layer_norm", cls.critic_layer_norm)),
+            action_penalty=_joint_weights(f"{where}.action_penalty", d.get("action_penalty", cls.action_penalty)),
+            reward_scale=_number(f"{where}.reward_scale", d.get("reward_scale", cls.reward_scale)),
         )
+
+    @property
+    def shapes_reward(self) -> bool:
+        """Whether the action penalty or the reward scale changes the reward."""
+        return any(self.action_penalty) or self.reward_scale != 1.0
 
     def env_kwargs(self) -> dict[str, Any]:
         """The residual env's keyword arguments that these settings fix."""
@@ -295,6 +319,7 @@ class TrainConfig:
                 **asdict(self.residual),
                 "residual_scale": list(self.residual.residual_scale),
                 "observation": None if obs is None else list(obs),
+                "action_penalty": list(self.residual.action_penalty),
             }
         return d
 

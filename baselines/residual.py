@@ -13,6 +13,8 @@
   the critics warm up on the base's data (with ``actor_warmup`` the actor stays frozen meanwhile);
 - ``critic_layer_norm``: LayerNorm after every hidden layer of the Q networks (:class:`LayerNormSACPolicy`,
   :class:`LayerNormTD3Policy`);
+- ``action_penalty`` / ``reward_scale``: a per-joint penalty on the residual action and a factor on the reward
+  (:class:`ActionPenalty`, :class:`VecActionPenalty`), the usual shaping of an off-policy actor's objective;
 - ``agent_period``, ``residual_scale`` (per joint) and ``env_kwargs.reward_weights`` (the energy weight) are options
   of the residual env itself.
 
@@ -43,17 +45,20 @@ from afsmc_gym.envs.residual import RESIDUAL_OBS_NAMES
 from afsmc_gym.wrappers.residual_reward import IndexReward, IndexRewardWeights, index_reward
 
 __all__ = [
+    "ActionPenalty",
     "BaseWarmupSAC",
     "BaseWarmupTD3",
     "LayerNormCritic",
     "LayerNormSACPolicy",
     "LayerNormTD3Policy",
     "SelectObservation",
+    "VecActionPenalty",
     "VecIndexReward",
     "VecSelectObservation",
     "actor_output_layers",
     "observation_indices",
     "scale_last_actor_layer",
+    "shaped_reward",
     "wrap_agent_env",
     "wrap_training_vec_env",
 ]
@@ -239,19 +244,73 @@ class VecIndexReward(VecEnvWrapper):
         return obs, out, dones, infos
 
 
+def _penalty_weights(action_penalty: Any, reward_scale: float) -> tuple[np.ndarray, float]:
+    weights = np.asarray(action_penalty, dtype=np.float64).reshape(-1)
+    if weights.size != 2 or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+        raise ValueError(f"action_penalty must be two finite values >= 0 (one per joint), got {action_penalty!r}")
+    scale = float(reward_scale)
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"reward_scale must be finite and > 0, got {reward_scale!r}")
+    return weights, scale
+
+
+def shaped_reward(reward: Any, action: Any, weights: np.ndarray, scale: float) -> Any:
+    """``scale * (reward - sum_i weights_i * clip(a_i, -1, 1)^2)``, for one action (shape ``(2,)``) or a batch
+    (shape ``(n, 2)``, one reward per row)."""
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    return scale * (reward - (a * a) @ weights)
+
+
+class ActionPenalty(gym.Wrapper[Any, Any, Any, Any]):
+    """The reward of a residual env shaped for its agent: ``reward_scale * (r - p1 a1^2 - p2 a2^2)`` with ``a`` the
+    agent's action in [-1, 1] units (clipped). With penalty (0, 0) and scale 1 the reward is unchanged."""
+
+    def __init__(self, env: gym.Env[Any, Any], action_penalty: Any = (0.0, 0.0), reward_scale: float = 1.0) -> None:
+        super().__init__(env)
+        self.weights, self.scale = _penalty_weights(action_penalty, reward_scale)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, float(shaped_reward(float(reward), action, self.weights, self.scale)), terminated, truncated, info
+
+
+class VecActionPenalty(VecEnvWrapper):
+    """:class:`ActionPenalty` for an SB3 ``VecEnv``: the same rewards, env by env."""
+
+    def __init__(self, venv: VecEnv, action_penalty: Any = (0.0, 0.0), reward_scale: float = 1.0) -> None:
+        super().__init__(venv)
+        self.weights, self.scale = _penalty_weights(action_penalty, reward_scale)
+        self._actions = np.zeros((venv.num_envs, 2))
+
+    def reset(self) -> VecEnvObs:
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        shaped = shaped_reward(np.asarray(rewards, dtype=np.float64), self._actions, self.weights, self.scale)
+        return obs, shaped.astype(np.float32), dones, infos
+
+
 def wrap_agent_env(env: gym.Env[Any, Any], config: Any, *, training: bool, stage: str) -> gym.Env[Any, Any]:
     """The residual design's wrappers of a single env: ``stage="plant"`` right after ``gym.make`` (the index reward),
-    ``stage="agent"`` outermost (the observation selection). Both apply with or without ``training``: the periodic
-    evaluation's return, which picks ``best_model.zip``, is then the training objective; scoring reads the indices,
-    never the reward."""
+    ``stage="agent"`` outermost (the action penalty and reward scale, then the observation selection). Both apply
+    with or without ``training``: the periodic evaluation's return, which picks ``best_model.zip``, is then the
+    training objective; scoring reads the indices, never the reward."""
     del training
     res = getattr(config, "residual", None)
     if res is None:
         return env
     if stage == "plant" and res.reward is not None:
         return IndexReward(env, **res.reward)
-    if stage == "agent" and res.observation is not None:
-        return SelectObservation(env, res.observation)
+    if stage == "agent":
+        if res.shapes_reward:
+            env = ActionPenalty(env, res.action_penalty, res.reward_scale)
+        if res.observation is not None:
+            env = SelectObservation(env, res.observation)
     return env
 
 
@@ -262,6 +321,8 @@ def wrap_training_vec_env(venv: VecEnv, config: Any) -> VecEnv:
         return venv
     if res.reward is not None:
         venv = VecIndexReward(venv, res.agent_period, **res.reward)
+    if res.shapes_reward:
+        venv = VecActionPenalty(venv, res.action_penalty, res.reward_scale)
     if res.observation is not None:
         venv = VecSelectObservation(venv, res.observation)
     return venv

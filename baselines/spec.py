@@ -57,6 +57,9 @@ SPEC_FORMAT = "afsmc-gym-agent/1"
 SCORE_HORIZONS = (20.0, 100.0)
 #: Wrappers that ``gym.make`` adds by itself: not part of an agent's spec.
 _AUTOMATIC_WRAPPERS = ("OrderEnforcing", "PassiveEnvChecker", "TimeLimit", "EnvCompatibility")
+#: Wrappers that change only the reward (the residual's training objective), never what the policy sees or does:
+#: a replay does not need them, and an env with or without them steps the agent alike.
+_REWARD_WRAPPERS = ("IndexReward", "ActionPenalty")
 RESCALE_ENTRY_POINT = "gymnasium.wrappers:RescaleAction"
 SCALE_ENTRY_POINT = "afsmc_gym.wrappers:ScaleObservation"
 
@@ -211,7 +214,8 @@ def spec_mismatches(spec: Mapping[str, Any], env: gym.Env[Any, Any]) -> list[str
             continue
         if not _same(got, want):
             out.append(f"{key}={_plain(got)!r} ({how}), the agent's is {want!r}")
-    wrappers = [w for w in _chain(env) if type(w).__name__ not in _AUTOMATIC_WRAPPERS][::-1]  # inner to outer
+    ignored = _AUTOMATIC_WRAPPERS + _REWARD_WRAPPERS
+    wrappers = [w for w in _chain(env) if type(w).__name__ not in ignored][::-1]  # inner to outer
     got_names = [type(w).__name__ for w in wrappers]
     want_names = [str(w["entry_point"]).rsplit(":", 1)[-1] for w in spec["wrappers"]]
     if got_names != want_names:
