@@ -143,10 +143,10 @@ class ResidualSettings:
     #: SAC / TD3: a LayerNorm after every hidden layer of the critics (Q networks and their targets).
     critic_layer_norm: bool = False
     #: Per-joint weights ``(p1, p2)`` of a penalty on the residual action, ``-(p1 a1^2 + p2 a2^2)`` added to every
-    #: agent step's reward (``a`` in [-1, 1] units, clipped), in training and in the periodic evaluation that picks
-    #: ``best_model.zip``; (0, 0): none. It keeps a deterministic actor off the bounds of its tanh.
+    #: agent step's reward (``a`` in [-1, 1] units, clipped) in the training envs; (0, 0): none. A regulariser of
+    #: the actor: the periodic evaluation that picks ``best_model.zip`` keeps the unshaped return.
     action_penalty: tuple[float, float] = (0.0, 0.0)
-    #: Every agent step's reward (index or env reward, and the action penalty) multiplied by this factor (> 0).
+    #: Every training step's reward (index or env reward, and the action penalty) multiplied by this factor (> 0).
     reward_scale: float = 1.0
 
     @classmethod

@@ -263,7 +263,8 @@ def shaped_reward(reward: Any, action: Any, weights: np.ndarray, scale: float) -
 
 class ActionPenalty(gym.Wrapper[Any, Any, Any, Any]):
     """The reward of a residual env shaped for its agent: ``reward_scale * (r - p1 a1^2 - p2 a2^2)`` with ``a`` the
-    agent's action in [-1, 1] units (clipped). With penalty (0, 0) and scale 1 the reward is unchanged."""
+    agent's action in [-1, 1] units (clipped). With penalty (0, 0) and scale 1 the reward is unchanged. Training
+    envs only: the periodic evaluation's return (which picks ``best_model.zip``) is the unshaped objective."""
 
     def __init__(self, env: gym.Env[Any, Any], action_penalty: Any = (0.0, 0.0), reward_scale: float = 1.0) -> None:
         super().__init__(env)
@@ -297,17 +298,17 @@ class VecActionPenalty(VecEnvWrapper):
 
 def wrap_agent_env(env: gym.Env[Any, Any], config: Any, *, training: bool, stage: str) -> gym.Env[Any, Any]:
     """The residual design's wrappers of a single env: ``stage="plant"`` right after ``gym.make`` (the index reward),
-    ``stage="agent"`` outermost (the action penalty and reward scale, then the observation selection). Both apply
-    with or without ``training``: the periodic evaluation's return, which picks ``best_model.zip``, is then the
-    training objective; scoring reads the indices, never the reward."""
-    del training
+    ``stage="agent"`` outermost (the action penalty and reward scale, with ``training`` alone; then the observation
+    selection). The index reward applies with or without ``training``: the periodic evaluation's return, which picks
+    ``best_model.zip``, is then the training objective without the actor's regulariser; scoring reads the indices,
+    never the reward."""
     res = getattr(config, "residual", None)
     if res is None:
         return env
     if stage == "plant" and res.reward is not None:
         return IndexReward(env, **res.reward)
     if stage == "agent":
-        if res.shapes_reward:
+        if training and res.shapes_reward:  # a regulariser of the actor: the evaluation scores the objective
             env = ActionPenalty(env, res.action_penalty, res.reward_scale)
         if res.observation is not None:
             env = SelectObservation(env, res.observation)

@@ -52,8 +52,8 @@ def test_defaults_leave_the_reward_alone() -> None:
 def test_penalty_and_scale_are_exact_on_every_step() -> None:
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1.5, 1.5, size=(12, 2)).astype(np.float32)  # some beyond the bounds: clipped
-    plain = _rewards(make_agent_env(_config()), actions)
-    shaped_env = make_agent_env(_config(action_penalty=[0.05, 0.2], reward_scale=3.0))
+    plain = _rewards(make_agent_env(_config(), training=True), actions)
+    shaped_env = make_agent_env(_config(action_penalty=[0.05, 0.2], reward_scale=3.0), training=True)
     shaped = _rewards(shaped_env, actions)
     a = np.clip(actions.astype(np.float64), -1.0, 1.0)
     expected = 3.0 * (plain - (0.05 * a[:, 0] ** 2 + 0.2 * a[:, 1] ** 2))
@@ -67,6 +67,12 @@ def test_penalty_and_scale_are_exact_on_every_step() -> None:
         *_, info_s = shaped_env.step(act)
     np.testing.assert_array_equal(info["IAE"], info_s["IAE"])
     np.testing.assert_array_equal(info["ISV"], info_s["ISV"])
+
+
+def test_the_evaluation_env_keeps_the_unshaped_reward() -> None:
+    actions = np.full((6, 2), 0.5, dtype=np.float32)
+    shaped = _config(action_penalty=[0.05, 0.2], reward_scale=3.0)
+    np.testing.assert_array_equal(_rewards(make_agent_env(shaped), actions), _rewards(make_agent_env(_config()), actions))
 
 
 def test_zero_action_costs_nothing() -> None:
