@@ -404,6 +404,11 @@ FINAL_CONFIGS = [
     ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_stable.yaml", "TD3-residual-fit"),
     ("td3", "vufsw", "baselines/tries/td3_residual_stable.yaml", "TD3-residual"),
     ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_small.yaml", "TD3-residual-fit"),
+    ("sac", "vufsw-fit", "baselines/tries/sac_residual_fit_p5ms.yaml", "SAC-residual-fit"),
+    ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_pen.yaml", "TD3-residual-fit"),
+    ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_nstep.yaml", "TD3-residual-fit"),
+    ("sac", "vufsw-fit", "baselines/tries/sac_residual_fit_nstep.yaml", "SAC-residual-fit"),
+    ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_nou.yaml", "TD3-residual-fit"),
     ("ppo", "vufsw-fit", "afsmc_gym/data/configs/ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
 ]
 
