@@ -251,10 +251,15 @@ def load_agent(path: str | Path, env: gym.Env[Any, Any] | None = None) -> Loaded
     run = dict(raw.get("run") or {}) if isinstance(raw, dict) else {}
     cls = ALGOS[config.algo]
     own_env = make_agent_env(config, config.train_horizon)
+    custom: dict[str, Any] = {"lr_schedule": 0.0}
+    if config.residual is not None and config.residual.critic_layer_norm:
+        # the model names its policy class by the module it was trained under (``baselines.residual`` in a
+        # clone); give the class itself, so that the installed package (``afsmc_baselines``) loads it too
+        custom["policy_class"] = {"sac": rd.LayerNormSACPolicy, "td3": rd.LayerNormTD3Policy}[config.algo]
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            model = cls.load(model_path, device="cpu", custom_objects={"lr_schedule": 0.0})
+            model = cls.load(model_path, device="cpu", custom_objects=custom)
     except Exception as exc:
         raise ValueError(
             f"{model_path}: not a readable {config.algo.upper()} model as {config_path.name} declares "

@@ -1,6 +1,7 @@
 # Residual TD3 on top of the published VUFSW with the design of td3_residual_fit_n20.yaml (which says what it is
 # and why); the base differs, and the energy weight is 2.5e-5 as in ppo_residual_w2e5.yaml, the residual PPO on
-# this base.
+# this base. Not a benchmark config: two seeds were unstable on this base (evaluations that diverge, errors
+# that grow after 25k steps), so no TD3 residual on VUFSW is committed (baselines/tries/README.md).
 algo: td3
 env_id: TwoLinkTrackingResidual-v0
 env_kwargs:
