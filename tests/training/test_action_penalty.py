@@ -72,7 +72,9 @@ def test_penalty_and_scale_are_exact_on_every_step() -> None:
 def test_the_evaluation_env_keeps_the_unshaped_reward() -> None:
     actions = np.full((6, 2), 0.5, dtype=np.float32)
     shaped = _config(action_penalty=[0.05, 0.2], reward_scale=3.0)
-    np.testing.assert_array_equal(_rewards(make_agent_env(shaped), actions), _rewards(make_agent_env(_config()), actions))
+    np.testing.assert_array_equal(
+        _rewards(make_agent_env(shaped), actions), _rewards(make_agent_env(_config()), actions)
+    )
 
 
 def test_zero_action_costs_nothing() -> None:

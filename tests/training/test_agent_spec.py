@@ -4,8 +4,11 @@ the loaders' refusal of an env that is not the agent's."""
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -109,3 +112,21 @@ def test_every_committed_agent_has_its_spec() -> None:
             assert {"base_controller", "agent_period", "residual_scale"} <= set(spec["env_kwargs"])
         else:
             assert spec["wrappers"][0]["entry_point"] == "gymnasium.wrappers:RescaleAction"
+
+
+def test_an_agent_with_layernorm_critics_loads_outside_the_clone(tmp_path: Path) -> None:
+    """TD3-residual-fit's models name their policy class by the clone's module (``baselines.residual``); the
+    loaders give the class itself, so the installed package (``afsmc_baselines``) loads them from anywhere."""
+    run = TRAINED / "td3-residual-fit-s0"
+    assert yaml_flag(run, "critic_layer_norm")
+    code = f"from afsmc_gym.agents import load_agent; print(load_agent({str(run)!r}).name)"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "TD3-residual-fit-s0"
+
+
+def yaml_flag(run: Path, key: str) -> bool:
+    import yaml
+
+    return bool(yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))["residual"][key])
