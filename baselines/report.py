@@ -78,7 +78,14 @@ HORIZONS = ("20", "100")
 #: 1.5e-8, within the default tolerance.
 #: PPO-residual-fit-robust (the same algorithm, base, network and agent period as PPO-residual-fit) takes
 #: PPO-residual-fit's tolerance; its own move across machines was not measured.
-AGENT_TOLERANCE: dict[str, float] = {"TD3": 0.02, "PPO-residual-fit": 0.005, "PPO-residual-fit-robust": 0.005}
+#: TD3-residual-fit (1e5 steps, 5 ms, 20-step returns): a re-run with ``MKL_CBWR=COMPATIBLE`` moves it by up to
+#: 3.3e-5 (seed 2; seeds 0 and 1 at most 9.6e-7); held to 1e-3, thirty times that.
+AGENT_TOLERANCE: dict[str, float] = {
+    "TD3": 0.02,
+    "PPO-residual-fit": 0.005,
+    "PPO-residual-fit-robust": 0.005,
+    "TD3-residual-fit": 0.001,
+}
 #: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).
 DEFAULT_AGENT_TOLERANCE = 1e-4
 Table = dict[str, dict[str, dict[str, dict[str, float]]]]
