@@ -80,6 +80,8 @@ HORIZONS = ("20", "100")
 #: PPO-residual-fit's tolerance; its own move across machines was not measured.
 #: TD3-residual-fit (1e5 steps, 5 ms, 20-step returns): a re-run with ``MKL_CBWR=COMPATIBLE`` moves it by up to
 #: 3.3e-5 (seed 2; seeds 0 and 1 at most 9.6e-7); held to 1e-3, thirty times that.
+#: TD3-residual (the 5e4-step agents on VUFSW, 5 ms, 20-step returns): a re-run with ``MKL_CBWR=COMPATIBLE`` moves
+#: them by at most 1.3e-8, within the default tolerance.
 AGENT_TOLERANCE: dict[str, float] = {
     "TD3": 0.02,
     "PPO-residual-fit": 0.005,

@@ -409,6 +409,10 @@ FINAL_CONFIGS = [
     ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_nstep.yaml", "TD3-residual-fit"),
     ("sac", "vufsw-fit", "baselines/tries/sac_residual_fit_nstep.yaml", "SAC-residual-fit"),
     ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_nou.yaml", "TD3-residual-fit"),
+    ("td3", "vufsw", "baselines/tries/td3_residual_n20_scale20.yaml", "TD3-residual"),
+    ("td3", "vufsw", "baselines/tries/td3_residual_small_pen.yaml", "TD3-residual"),
+    ("ppo", "vufsw", "baselines/tries/ppo_residual_scale40.yaml", "PPO-residual"),
+    ("ppo", "vufsw", "baselines/tries/ppo_residual_scale40_j1.yaml", "PPO-residual"),
     ("ppo", "vufsw-fit", "afsmc_gym/data/configs/ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
 ]
 

@@ -95,7 +95,7 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     assert "benchmark_jobs.txt" in script and "--algo" not in script.split("JOBLIST=", 1)[1].split("\n", 1)[0]
     bench = distributed.benchmark()
     names = [n for n, _ in bench]
-    assert len(names) == len(set(names)) == 25
+    assert len(names) == len(set(names)) == 28
     # the committed agents are those trainings (the untrained TD3 residuals were dropped from both; the TD3
     # residuals of configs/td3_residual_fit_n20.yaml are in both)
     assert set(names) == {p.name for p in (root / "baselines" / "trained").iterdir() if p.is_dir()}

@@ -1,0 +1,42 @@
+# Residual TD3 on top of the published VUFSW: configs/td3_residual_n20.yaml (20-step returns, lr 1e-4, LayerNorm
+# critics warmed up on the base) with the residual scale halved to (10, 5) N*m and the action penalty quadrupled to
+# 0.2 per joint. With (20, 10) and 0.05 two seeds were unstable on this base (evaluations that diverge, errors that
+# grow after 25k steps); a smaller, more strongly penalised residual bounds what the actor's drift can do.
+# Command: python -m baselines.train --algo td3 --residual vufsw --config baselines/tries/td3_residual_small_pen.yaml --seed 0
+algo: td3
+env_id: TwoLinkTrackingResidual-v0
+env_kwargs:
+  reward_weights: [1.0, 2.5e-5]
+residual:
+  base_controller: VUFSW
+  residual_scale: [10.0, 5.0]
+  agent_period: 0.005
+  zero_init: true
+  actor_init_scale: null
+  observation: null
+  reward: null
+  base_warmup: 2000
+  base_warmup_noise: 0.1
+  critic_layer_norm: true
+  action_penalty: [0.2, 0.2]
+actor_warmup: 2000
+obs_scale: [0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 10.0, 5.0, 1.0, 1.0, 1.0, 1.0]
+n_timesteps: 1.0e+5
+eval_freq: 5000
+checkpoint_freq: 25000
+train_horizon: 5.0
+hyperparams:
+  learning_rate: 1.0e-4
+  buffer_size: 100000
+  batch_size: 256
+  learning_starts: 1000
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  n_steps: 20
+  policy_delay: 2
+  target_policy_noise: 0.1
+  target_noise_clip: 0.3
+  action_noise: {sigma: 0.1}
+  policy_kwargs: {net_arch: [64, 64]}
