@@ -1,7 +1,8 @@
 # Residual PPO on top of the published VUFSW: the set-up of ppo_residual_w2e5.yaml with the residual scale doubled to
-# (40, 20) N*m. With (20, 10) the committed PPO-residual agents hold the residual at its bound for 53-62 % (joint 1)
-# and 74-75 % (joint 2) of the first 0.5 s, and joint 1's IAE over that transient (0.363-0.367) is above VUFSW-fit's
-# (0.326): the bound limits how much of VUFSW's transient the residual can repair.
+# (40, 20) N*m. With (20, 10) the committed PPO-residual agents hold the residual at its bound for 53-68 % (joint 1)
+# and 64-75 % (joint 2) of the first 0.5 s, and joint 1's IAE over that transient (0.360-0.367) is above VUFSW-fit's
+# (0.326). The try asks whether the bound is what limits the repair of VUFSW's transient (it is not:
+# baselines/tries/README.md, "The residual's bound on the published VUFSW").
 # Command: python -m baselines.train --algo ppo --residual vufsw --config baselines/tries/ppo_residual_scale40.yaml --seed 0
 algo: ppo
 env_id: TwoLinkTrackingResidual-v0
