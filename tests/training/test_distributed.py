@@ -97,7 +97,7 @@ def test_distributed_benchmark_is_the_list_of_run_benchmark() -> None:
     names = [n for n, _ in bench]
     assert len(names) == len(set(names)) == 28
     # the committed agents are those trainings (the untrained TD3 residuals were dropped from both; the TD3
-    # residuals of configs/td3_residual_fit_n20.yaml are in both)
+    # residuals of configs/td3_residual_fit_n20.yaml and configs/td3_residual_n20.yaml are in both)
     assert set(names) == {p.name for p in (root / "baselines" / "trained").iterdir() if p.is_dir()}
     for name, line in bench:
         args = line.split()
