@@ -82,10 +82,15 @@ HORIZONS = ("20", "100")
 #: 3.3e-5 (seed 2; seeds 0 and 1 at most 9.6e-7); held to 1e-3, thirty times that.
 #: TD3-residual (the 5e4-step agents on VUFSW, 5 ms, 20-step returns): a re-run with ``MKL_CBWR=COMPATIBLE`` moves
 #: them by at most 1.3e-8, within the default tolerance.
+#: SAC-residual-fit (the 1e5-step agents of ``configs/sac_residual_fit_n20.yaml``, 5 ms, 20-step returns; the figures
+#: above for this group are of the 4e4-step agents they replaced): a re-run with ``MKL_CBWR=COMPATIBLE`` moves them
+#: by up to 4.2e-5 (seed 1's 100 s ISV of rod2; seeds 0 and 2: 9.5e-6 and 2.8e-5); held to 1e-3, as
+#: TD3-residual-fit of the same design.
 AGENT_TOLERANCE: dict[str, float] = {
     "TD3": 0.02,
     "PPO-residual-fit": 0.005,
     "PPO-residual-fit-robust": 0.005,
+    "SAC-residual-fit": 0.001,
     "TD3-residual-fit": 0.001,
 }
 #: The tolerance of the agent groups :data:`AGENT_TOLERANCE` does not name (measured moves at most 1.5e-5).

@@ -2,10 +2,10 @@
 # The benchmark run whose models are committed under baselines/trained/ (see baselines/trained/RESULTS.md):
 # plain PPO, SAC and TD3 x 3 seeds (the TrackingTraining set-up of configs/{ppo,sac,td3}.yaml); residual SAC and PPO
 # x 3 seeds on the published VUFSW (folders <algo>-residual-s<seed>) and on VUFSW-fit (<algo>-residual-fit-s<seed>),
-# the robust residual PPO on VUFSW-fit, and residual TD3 x 3 seeds on both bases (20-step returns and an action
-# penalty: configs/td3_residual_fit_n20.yaml on VUFSW-fit; configs/td3_residual_n20.yaml, a smaller and more
-# strongly penalised residual, on the published VUFSW). Two trainings at a time (2 CPU cores; torch uses one
-# thread per training),
+# the robust residual PPO on VUFSW-fit, and residual TD3 x 3 seeds on both bases. The off-policy residuals on
+# VUFSW-fit and the TD3 ones on VUFSW use 20-step returns and an action penalty (configs/sac_residual_fit_n20.yaml,
+# configs/td3_residual_fit_n20.yaml; configs/td3_residual_n20.yaml, a smaller and more strongly penalised residual,
+# on the published VUFSW). Two trainings at a time (2 CPU cores; torch uses one thread per training),
 # in the order of baselines/benchmark_jobs.txt (the most informative first), each training's log in <out>/logs/.
 # Usage: bash baselines/run_benchmark.sh [out_dir]      (default runs/benchmark)
 #        JOBS=2 PY=.venv/bin/python ONLY="ppo-s1 sac-s0" bash baselines/run_benchmark.sh runs/benchmark

@@ -114,16 +114,18 @@ def test_every_committed_agent_has_its_spec() -> None:
             assert spec["wrappers"][0]["entry_point"] == "gymnasium.wrappers:RescaleAction"
 
 
-def test_an_agent_with_layernorm_critics_loads_outside_the_clone(tmp_path: Path) -> None:
-    """TD3-residual-fit's models name their policy class by the clone's module (``baselines.residual``); the
-    loaders give the class itself, so the installed package (``afsmc_baselines``) loads them from anywhere."""
-    run = TRAINED / "td3-residual-fit-s0"
+@pytest.mark.parametrize("folder", ["td3-residual-fit-s0", "sac-residual-fit-s0"])
+def test_an_agent_with_layernorm_critics_loads_outside_the_clone(folder: str, tmp_path: Path) -> None:
+    """The LayerNorm-critic models (TD3 and SAC residuals) name their policy class by the clone's module
+    (``baselines.residual``); the loaders give the class itself, so the installed package (``afsmc_baselines``)
+    loads them from anywhere."""
+    run = TRAINED / folder
     assert yaml_flag(run, "critic_layer_norm")
     code = f"from afsmc_gym.agents import load_agent; print(load_agent({str(run)!r}).name)"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, env=env)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip().splitlines()[-1] == "TD3-residual-fit-s0"
+    assert out.stdout.strip().splitlines()[-1] == read_agent_spec(run)["name"]
 
 
 def yaml_flag(run: Path, key: str) -> bool:
