@@ -397,9 +397,9 @@ def test_the_run_folder_stays_inside_out(name: str, tmp_path: Path, capsys: pyte
 
 
 # ---------------------------------------------------------------------- the committed agents' own configs
-#: The robust residual's config (its agents' ``run.command`` names it with ``--config``) and the residual TD3 tries
-#: (baselines/tries/README.md): a tiny training of each runs, names its agent, and its untrained residual is exactly
-#: the base (zero torque added).
+#: The robust residual's and the SAC-residual-fit agents' configs (their ``run.command`` names them with
+#: ``--config``) and the residual tries (baselines/tries/README.md): a tiny training of each runs, names its agent,
+#: and its untrained residual is exactly the base (zero torque added).
 FINAL_CONFIGS = [
     ("td3", "vufsw-fit", "baselines/tries/td3_residual_fit_stable.yaml", "TD3-residual-fit"),
     ("td3", "vufsw", "baselines/tries/td3_residual_stable.yaml", "TD3-residual"),
@@ -414,6 +414,7 @@ FINAL_CONFIGS = [
     ("ppo", "vufsw", "baselines/tries/ppo_residual_scale40.yaml", "PPO-residual"),
     ("ppo", "vufsw", "baselines/tries/ppo_residual_scale40_j1.yaml", "PPO-residual"),
     ("ppo", "vufsw-fit", "afsmc_gym/data/configs/ppo_residual_fit_robust.yaml", "PPO-residual-fit-robust"),
+    ("sac", "vufsw-fit", "afsmc_gym/data/configs/sac_residual_fit_n20.yaml", "SAC-residual-fit"),
 ]
 
 
